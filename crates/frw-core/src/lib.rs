@@ -1,0 +1,33 @@
+//! # frw-core
+//!
+//! Ride dynamics of a tracked vehicle with flexible road wheels: the 7-DOF half-vehicle
+//! model of the paper in `shared/seed` with the conventions of `MODEL.md`, classical RK4,
+//! ISO 8608 road synthesis, spectra with `scipy.signal`'s conventions, modal analysis and
+//! linear frequency response, Tables 5–7 metrics, ISO 2631-1 comfort, and the wheel
+//! stiffness fit. Pure computation: no files, no printing.
+//!
+//! ```
+//! use frw_core::{scenario::Scenario, simulate::Simulation};
+//! let mut sc = Scenario::default();
+//! sc.run.duration = 1.0;
+//! let run = Simulation::new(&sc, None).unwrap().run_collect().unwrap();
+//! assert_eq!(run.len(), 201); // 200 Hz output, t = 0 included
+//! ```
+
+pub mod channels;
+pub mod comfort;
+pub mod error;
+pub mod integrate;
+pub mod metrics;
+pub mod modal;
+pub mod road;
+pub mod scenario;
+pub mod simulate;
+pub mod spectra;
+pub mod vehicle;
+pub mod wheel;
+
+pub use error::{Error, Result};
+
+/// The crate version, recorded in logs.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

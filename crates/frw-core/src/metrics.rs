@@ -1,0 +1,132 @@
+//! Maximum and RMS of each channel (the layout of the paper's Tables 5–7), and the
+//! comparison of two runs with a Variation column in per cent.
+
+use serde::Serialize;
+
+use crate::channels::{Channels, NAMES};
+use crate::spectra::rms;
+
+/// Table 5 (hull): BA, AA, BD, PA.
+pub const TABLE5: [&str; 4] = ["body_acc", "pitch_acc", "body_z", "pitch"];
+/// Table 6 (suspension dynamic deflection).
+pub const TABLE6: [&str; 5] = ["defl_1", "defl_2", "defl_3", "defl_4", "defl_5"];
+/// Table 7 (wheel dynamic load).
+pub const TABLE7: [&str; 5] = [
+    "dyn_load_1",
+    "dyn_load_2",
+    "dyn_load_3",
+    "dyn_load_4",
+    "dyn_load_5",
+];
+
+/// The paper's abbreviation for a channel in Tables 5–7, if it has one.
+pub fn paper_label(name: &str) -> Option<String> {
+    let n = name.rsplit('_').next().unwrap_or("");
+    match name {
+        "body_acc" => Some("BA".into()),
+        "pitch_acc" => Some("AA".into()),
+        "body_z" => Some("BD".into()),
+        "pitch" => Some("PA".into()),
+        _ if name.starts_with("defl_") => Some(format!("DD of S {n}")),
+        _ if name.starts_with("dyn_load_") => Some(format!("DL of W {n}")),
+        _ => None,
+    }
+}
+
+/// Maximum of |x| and RMS of one channel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChannelStats {
+    /// Channel name.
+    pub name: String,
+    /// max |x| (channel unit).
+    pub max_abs: f64,
+    /// sqrt(mean x²) (channel unit); deviations from static equilibrium.
+    pub rms: f64,
+}
+
+/// Statistics of every channel but `t`.
+pub fn channel_stats(ch: &Channels) -> Vec<ChannelStats> {
+    NAMES[1..]
+        .iter()
+        .filter_map(|&n| ch.get(n).map(|x| (n, x)))
+        .map(|(n, x)| ChannelStats {
+            name: n.to_string(),
+            max_abs: x.iter().fold(0.0, |m, v| m.max(v.abs())),
+            rms: rms(x),
+        })
+        .collect()
+}
+
+/// One row of a side-by-side comparison.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ComparisonRow {
+    /// Channel name.
+    pub name: String,
+    /// max |x| of run A and run B.
+    pub max: [f64; 2],
+    /// (B − A)/A in per cent.
+    pub max_variation_pct: f64,
+    /// RMS of run A and run B.
+    pub rms: [f64; 2],
+    /// (B − A)/A in per cent.
+    pub rms_variation_pct: f64,
+}
+
+/// Compares run B against run A (the paper: A = linear model, B = nonlinear model).
+pub fn compare(a: &[ChannelStats], b: &[ChannelStats]) -> Vec<ComparisonRow> {
+    let var = |x: f64, y: f64| {
+        if x != 0.0 {
+            100.0 * (y - x) / x
+        } else {
+            f64::NAN
+        }
+    };
+    a.iter()
+        .filter_map(|sa| b.iter().find(|sb| sb.name == sa.name).map(|sb| (sa, sb)))
+        .map(|(sa, sb)| ComparisonRow {
+            name: sa.name.clone(),
+            max: [sa.max_abs, sb.max_abs],
+            max_variation_pct: var(sa.max_abs, sb.max_abs),
+            rms: [sa.rms, sb.rms],
+            rms_variation_pct: var(sa.rms, sb.rms),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::channels::Sample;
+
+    #[test]
+    fn stats_and_variation() {
+        let mut ch = Channels::default();
+        for (i, v) in [3.0, -4.0].into_iter().enumerate() {
+            ch.push(&Sample {
+                t: i as f64,
+                body: [0.0, 0.0, v],
+                ..Default::default()
+            });
+        }
+        let s = channel_stats(&ch);
+        let ba = s.iter().find(|s| s.name == "body_acc").unwrap();
+        assert_eq!(ba.max_abs, 4.0);
+        assert!((ba.rms - 12.5f64.sqrt()).abs() < 1e-12);
+        let half: Vec<ChannelStats> = s
+            .iter()
+            .map(|c| ChannelStats {
+                max_abs: c.max_abs / 2.0,
+                rms: c.rms / 2.0,
+                ..c.clone()
+            })
+            .collect();
+        let rows = compare(&s, &half);
+        let r = rows.iter().find(|r| r.name == "body_acc").unwrap();
+        assert!(
+            (r.max_variation_pct + 50.0).abs() < 1e-12
+                && (r.rms_variation_pct + 50.0).abs() < 1e-12
+        );
+        assert_eq!(paper_label("defl_2").as_deref(), Some("DD of S 2"));
+        assert_eq!(paper_label("pitch").as_deref(), Some("PA"));
+    }
+}

@@ -1,0 +1,219 @@
+//! Running a scenario: the model, the road under each station, RK4, and streaming output.
+
+use std::ops::ControlFlow;
+
+use crate::channels::{Channels, Sample};
+use crate::error::{Error, Result};
+use crate::integrate::{max_stable_step, rk4_step};
+use crate::modal::LinearModel;
+use crate::road::Profile;
+use crate::scenario::Scenario;
+use crate::vehicle::{DOF, Model, STATE_LEN, STATE_NAMES, STATIONS, State};
+
+/// Where a run's samples go. Return `ControlFlow::Break(())` to stop the run early (the
+/// sink keeps its own error, e.g. a failed write).
+pub trait Sink {
+    /// Receives one output sample.
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()>;
+}
+
+impl Sink for Channels {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        self.push(sample);
+        ControlFlow::Continue(())
+    }
+}
+
+impl<F: FnMut(&Sample) -> ControlFlow<()>> Sink for F {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        self(sample)
+    }
+}
+
+/// What a finished run reports besides its samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunInfo {
+    /// Integration steps taken.
+    pub steps: u64,
+    /// Samples emitted.
+    pub samples: u64,
+    /// Whether the sink stopped the run early.
+    pub stopped: bool,
+}
+
+/// A prepared run: compiled model, road, and time stepping.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    /// The compiled model.
+    pub model: Model,
+    /// The road profile every station reads.
+    pub road: Profile,
+    /// Speed (m/s).
+    pub speed: f64,
+    /// RK4 step (s).
+    pub dt: f64,
+    /// Number of steps.
+    pub steps: u64,
+    /// Steps per output sample.
+    pub decimation: u64,
+    /// Position (m) of the hull centre of mass on the road at t = 0.
+    pub x0: f64,
+    /// Largest RK4-stable step of the linearised model (s).
+    pub max_stable_dt: f64,
+}
+
+impl Simulation {
+    /// Prepares `sc`. `road` is a measured profile, or `None` to synthesise the scenario's
+    /// road (with its fade-in). The rear station starts over the profile's first sample.
+    pub fn new(sc: &Scenario, road: Option<Profile>) -> Result<Self> {
+        let model = sc.model()?;
+        let max_stable_dt = check_step(&model, sc.run.dt)?;
+        let l = model.params.stations;
+        let wheelbase = l[0] - l[STATIONS - 1];
+        let road = match road {
+            Some(p) => p,
+            None => {
+                let mut p = sc
+                    .road
+                    .spec()
+                    .synthesize(wheelbase + sc.run.speed * sc.run.duration + 1.0)?;
+                if sc.road.lead_in > 0.0 {
+                    p.fade_in(wheelbase, sc.road.lead_in);
+                }
+                p
+            }
+        };
+        let x0 = road.x_start() - l[STATIONS - 1];
+        let need_to = x0 + l[0] + sc.run.speed * sc.run.duration;
+        if need_to > road.x_end() + 1e-9 {
+            return Err(Error::RoadTooShort {
+                have_from: road.x_start(),
+                have_to: road.x_end(),
+                need_from: road.x_start(),
+                need_to,
+            });
+        }
+        Ok(Simulation {
+            model,
+            road,
+            speed: sc.run.speed,
+            dt: sc.run.dt,
+            steps: sc.steps(),
+            decimation: sc.decimation()?,
+            x0,
+            max_stable_dt,
+        })
+    }
+
+    /// Road elevation (m) and rate (m/s) under each station at time t.
+    #[inline]
+    fn road_at(&self, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
+        let mut z = [0.0; STATIONS];
+        let mut v = [0.0; STATIONS];
+        let x = self.x0 + self.speed * t;
+        for i in 0..STATIONS {
+            let (zi, slope) = self.road.eval(x + self.model.params.stations[i]);
+            z[i] = zi;
+            v[i] = self.speed * slope;
+        }
+        (z, v)
+    }
+
+    fn sample(&self, step: u64, t: f64, y: &State) -> Sample {
+        let (zr, vr) = self.road_at(t);
+        let mut dy = [0.0; STATE_LEN];
+        let f = self.model.derivatives(y, &zr, &vr, &mut dy);
+        let mut s = Sample {
+            step,
+            t,
+            ..Default::default()
+        };
+        s.body = [y[0], y[DOF], dy[DOF]];
+        s.pitch = [y[1], y[DOF + 1], dy[DOF + 1]];
+        for i in 0..STATIONS {
+            s.wheel_z[i] = y[2 + i];
+            s.wheel_vz[i] = y[DOF + 2 + i];
+            s.wheel_acc[i] = dy[DOF + 2 + i];
+            s.defl[i] = f.defl[i];
+            s.load[i] = f.load[i];
+            s.dyn_load[i] = f.load[i] - self.model.op.static_load[i];
+            s.contact[i] = f64::from(u8::from(f.contact[i]));
+            s.road[i] = zr[i];
+        }
+        s
+    }
+
+    /// Runs from static equilibrium, streaming every `decimation`-th sample to `sink`.
+    pub fn run(&self, sink: &mut impl Sink) -> Result<RunInfo> {
+        self.run_from([0.0; STATE_LEN], sink)
+    }
+
+    /// Runs from the initial deviation state `y0`.
+    pub fn run_from(&self, y0: State, sink: &mut impl Sink) -> Result<RunInfo> {
+        let mut y = y0;
+        let mut rhs = |t: f64, y: &State, dy: &mut State| {
+            let (zr, vr) = self.road_at(t);
+            self.model.derivatives(y, &zr, &vr, dy);
+        };
+        let mut samples = 0;
+        for step in 0..=self.steps {
+            let t = step as f64 * self.dt;
+            if step % self.decimation == 0 {
+                samples += 1;
+                if sink.record(&self.sample(step, t, &y)).is_break() {
+                    return Ok(RunInfo {
+                        steps: step,
+                        samples,
+                        stopped: true,
+                    });
+                }
+            }
+            if step == self.steps {
+                break;
+            }
+            rk4_step(&mut rhs, t, &mut y, self.dt);
+            if let Some(j) = y.iter().position(|v| !v.is_finite()) {
+                return Err(Error::Diverged {
+                    t: t + self.dt,
+                    step: step + 1,
+                    state: STATE_NAMES[j].to_string(),
+                    value: y[j],
+                });
+            }
+        }
+        Ok(RunInfo {
+            steps: self.steps,
+            samples,
+            stopped: false,
+        })
+    }
+
+    /// Runs and keeps every sample in memory.
+    pub fn run_collect(&self) -> Result<Channels> {
+        let mut ch = Channels::with_capacity((self.steps / self.decimation + 1) as usize);
+        self.run(&mut ch)?;
+        Ok(ch)
+    }
+
+    /// Output sample rate (Hz).
+    pub fn output_rate(&self) -> f64 {
+        1.0 / (self.dt * self.decimation as f64)
+    }
+}
+
+/// Refuses a step beyond the RK4 stability bound of the model linearised at its operating
+/// point; returns that bound (s).
+pub fn check_step(model: &Model, dt: f64) -> Result<f64> {
+    let lams = LinearModel::new(model).eigenvalues();
+    let (hmax, lam) = max_stable_step(&lams);
+    if dt > hmax {
+        return Err(Error::StepTooLarge {
+            dt,
+            max_stable_dt: hmax,
+            lambda_max: lam.norm(),
+            f_max_hz: lam.norm() / (2.0 * std::f64::consts::PI),
+            bound: hmax * lam.norm(),
+        });
+    }
+    Ok(hmax)
+}
