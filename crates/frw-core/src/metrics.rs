@@ -3,7 +3,10 @@
 
 use serde::Serialize;
 
-use crate::channels::{Channels, NAMES};
+use std::ops::ControlFlow;
+
+use crate::channels::{Channels, N_CHANNELS, NAMES, Sample};
+use crate::simulate::Sink;
 use crate::spectra::rms;
 
 /// Table 5 (hull): BA, AA, BD, PA.
@@ -55,6 +58,63 @@ pub fn channel_stats(ch: &Channels) -> Vec<ChannelStats> {
             rms: rms(x),
         })
         .collect()
+}
+
+/// Streaming max |x| and RMS of every channel, so a long run need not be kept in memory.
+/// It also keeps the hull's heave and pitch accelerations, which comfort needs whole.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accumulator {
+    max_abs: [f64; N_CHANNELS],
+    sum_sq: [f64; N_CHANNELS],
+    count: u64,
+    /// body_acc samples (m/s²).
+    pub body_acc: Vec<f64>,
+    /// pitch_acc samples (rad/s²).
+    pub pitch_acc: Vec<f64>,
+}
+
+impl Default for Accumulator {
+    fn default() -> Self {
+        Accumulator {
+            max_abs: [0.0; N_CHANNELS],
+            sum_sq: [0.0; N_CHANNELS],
+            count: 0,
+            body_acc: vec![],
+            pitch_acc: vec![],
+        }
+    }
+}
+
+impl Accumulator {
+    /// Adds one sample.
+    pub fn push(&mut self, s: &Sample) {
+        for (i, v) in s.values().into_iter().enumerate() {
+            self.max_abs[i] = self.max_abs[i].max(v.abs());
+            self.sum_sq[i] += v * v;
+        }
+        self.count += 1;
+        self.body_acc.push(s.body[2]);
+        self.pitch_acc.push(s.pitch[2]);
+    }
+
+    /// Statistics of every channel but `t` (same as [`channel_stats`] on the whole run).
+    pub fn stats(&self) -> Vec<ChannelStats> {
+        let n = self.count.max(1) as f64;
+        (1..N_CHANNELS)
+            .map(|i| ChannelStats {
+                name: NAMES[i].to_string(),
+                max_abs: self.max_abs[i],
+                rms: (self.sum_sq[i] / n).sqrt(),
+            })
+            .collect()
+    }
+}
+
+impl Sink for Accumulator {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        self.push(sample);
+        ControlFlow::Continue(())
+    }
 }
 
 /// One row of a side-by-side comparison.
@@ -128,5 +188,19 @@ mod tests {
         );
         assert_eq!(paper_label("defl_2").as_deref(), Some("DD of S 2"));
         assert_eq!(paper_label("pitch").as_deref(), Some("PA"));
+        let mut acc = Accumulator::default();
+        for (i, v) in [3.0, -4.0].into_iter().enumerate() {
+            acc.push(&Sample {
+                t: i as f64,
+                body: [0.0, 0.0, v],
+                ..Default::default()
+            });
+        }
+        let streamed = acc.stats();
+        for (a, b) in streamed.iter().zip(&s) {
+            assert_eq!(a.name, b.name);
+            assert!((a.max_abs - b.max_abs).abs() < 1e-15 && (a.rms - b.rms).abs() < 1e-15);
+        }
+        assert_eq!(acc.body_acc, vec![3.0, -4.0]);
     }
 }

@@ -30,6 +30,17 @@ impl<F: FnMut(&Sample) -> ControlFlow<()>> Sink for F {
     }
 }
 
+/// Sends every sample to two sinks; stops when either stops.
+#[derive(Debug)]
+pub struct Tee<'a, A: Sink, B: Sink>(pub &'a mut A, pub &'a mut B);
+
+impl<A: Sink, B: Sink> Sink for Tee<'_, A, B> {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        self.0.record(sample)?;
+        self.1.record(sample)
+    }
+}
+
 /// What a finished run reports besides its samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunInfo {

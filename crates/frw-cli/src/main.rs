@@ -1,0 +1,127 @@
+//! `frw`: ride dynamics of a tracked vehicle with flexible road wheels, from the command line.
+
+mod commands;
+mod plot;
+mod progress;
+mod report;
+mod tables;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// Ride-dynamics simulator for tracked vehicles with flexible road wheels (7-DOF half vehicle).
+#[derive(Debug, Parser)]
+#[command(name = "frw", version, about, long_about = None)]
+pub struct Cli {
+    /// Print exactly one JSON object on stdout instead of tables.
+    #[arg(long, global = true)]
+    json: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Road synthesis method.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum MethodArg {
+    /// Filtered white noise (exact Ornstein–Uhlenbeck transition).
+    Fwn,
+    /// Harmonic superposition.
+    Harmonic,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate a scenario: writes an MCAP log and prints Tables 5–7 and ISO 2631-1 comfort.
+    Run {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// MCAP log to write [default: out/<scenario name>.mcap].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Do not write an MCAP log.
+        #[arg(long, conflicts_with = "output")]
+        no_log: bool,
+        /// Also write every channel as CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Write plots (SVG) and an index page into this directory.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// Run two scenarios on the same road and compare them (Tables 5–7 with Variation).
+    Compare {
+        /// Reference scenario (the paper's linear model).
+        a: PathBuf,
+        /// Scenario compared against it (the paper's nonlinear model).
+        b: PathBuf,
+        /// Write overlaid plots and an index page into this directory.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// Natural frequencies and damped modes of the linearised model (Table 3 layout).
+    Modes {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+        /// Override the wheel stiffness (N/m); Table 3 uses 6.24e5.
+        #[arg(long)]
+        wheel_stiffness: Option<f64>,
+    },
+    /// Synthesise an ISO 8608 road profile and check its PSD against Gd(n).
+    Road {
+        /// Road class A–H.
+        #[arg(long, default_value = "D")]
+        class: String,
+        /// Length (m).
+        #[arg(long, default_value_t = 2000.0)]
+        length: f64,
+        /// Synthesis method.
+        #[arg(long, value_enum, default_value = "fwn")]
+        method: MethodArg,
+        /// ChaCha20 seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Sample spacing (m).
+        #[arg(long, default_value_t = 0.025)]
+        dx: f64,
+        /// CSV file for the profile (x, z).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Fit linear and quadratic wheel stiffness laws to load–deflection data (Table 1).
+    FitWheel {
+        /// CSV with columns `deflection` (m) and `load` (N).
+        data: PathBuf,
+    },
+    /// Welch PSD, 1/3-octave band levels and peaks of one channel of a log.
+    Spectra {
+        /// Log file (.mcap or .csv).
+        log: PathBuf,
+        /// Channel name, e.g. body_acc.
+        #[arg(long)]
+        channel: String,
+        /// Welch segment length (samples) [default: about 10 s of data].
+        #[arg(long)]
+        nperseg: Option<usize>,
+        /// CSV file for the PSD (f, psd).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Validate a scenario without running it.
+    Check {
+        /// Scenario TOML file.
+        scenario: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match commands::dispatch(cli.command, cli.json) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,223 @@
+//! Minimal SVG line plots for reports: axes, ticks, labels and a legend, with linear or
+//! logarithmic axes. Text is left to the viewer's fonts, so no font files are needed.
+
+use std::fmt::Write as _;
+
+/// One line of a plot.
+#[derive(Debug, Clone)]
+pub struct Series<'a> {
+    /// Legend label.
+    pub label: String,
+    /// Abscissae.
+    pub x: &'a [f64],
+    /// Ordinates.
+    pub y: &'a [f64],
+}
+
+/// A plot's frame.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Title.
+    pub title: String,
+    /// X label with unit.
+    pub xlabel: String,
+    /// Y label with unit.
+    pub ylabel: String,
+    /// Logarithmic x axis.
+    pub logx: bool,
+    /// Logarithmic y axis.
+    pub logy: bool,
+}
+
+const COLORS: [&str; 6] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
+];
+const W: f64 = 720.0;
+const H: f64 = 360.0;
+const L: f64 = 80.0;
+const R: f64 = 20.0;
+const T: f64 = 36.0;
+const B: f64 = 50.0;
+
+fn ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
+    if log {
+        let (a, b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+        let step = ((b - a) / 6).max(1);
+        (a..=b)
+            .step_by(step as usize)
+            .map(|k| 10f64.powi(k))
+            .filter(|v| *v >= lo * 0.999 && *v <= hi * 1.001)
+            .collect()
+    } else {
+        let span = (hi - lo).max(1e-300);
+        let raw = span / 6.0;
+        let mag = 10f64.powf(raw.log10().floor());
+        let step = [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|m| m * mag)
+            .find(|s| span / s <= 7.0)
+            .unwrap_or(10.0 * mag);
+        let mut v = (lo / step).ceil() * step;
+        let mut out = vec![];
+        while v <= hi + 1e-9 * step {
+            out.push(if v.abs() < 1e-12 * step { 0.0 } else { v });
+            v += step;
+        }
+        out
+    }
+}
+
+fn fmt_tick(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 1e4 || v.abs() < 1e-2 {
+        format!("{v:.0e}")
+    } else {
+        format!("{}", (v * 1e6).round() / 1e6)
+    }
+}
+
+/// Renders `series` in `frame` as an SVG document.
+pub fn svg(frame: &Frame, series: &[Series]) -> String {
+    let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.x.iter().zip(s.y.iter()))
+        .map(|(&x, &y)| (x, y))
+        .filter(|&(x, y)| ok(x, frame.logx) && ok(y, frame.logy))
+        .collect();
+    let range = |vals: &mut dyn Iterator<Item = f64>| {
+        vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        })
+    };
+    let (mut x0, mut x1) = range(&mut pts.iter().map(|p| p.0));
+    let (mut y0, mut y1) = range(&mut pts.iter().map(|p| p.1));
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    if frame.logy && y1 / y0 > 1e8 {
+        y0 = y1 * 1e-8;
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= y0 {
+        y1 = y0 + if frame.logy { y0.max(1e-300) } else { 1.0 };
+    }
+    let map = |v: f64, lo: f64, hi: f64, log: bool| {
+        if log {
+            (v.log10() - lo.log10()) / (hi.log10() - lo.log10())
+        } else {
+            (v - lo) / (hi - lo)
+        }
+    };
+    let px = |x: f64| L + map(x, x0, x1, frame.logx) * (W - L - R);
+    let py = |y: f64| H - B - map(y.max(y0), y0, y1, frame.logy) * (H - T - B);
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        W / 2.0,
+        esc(&frame.title)
+    );
+    for t in ticks(x0, x1, frame.logx) {
+        let x = px(t);
+        let _ = write!(
+            s,
+            r##"<line x1="{x:.1}" y1="{T}" x2="{x:.1}" y2="{}" stroke="#ddd"/><text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"##,
+            H - B,
+            H - B + 16.0,
+            fmt_tick(t)
+        );
+    }
+    for t in ticks(y0, y1, frame.logy) {
+        let y = py(t);
+        let _ = write!(
+            s,
+            r##"<line x1="{L}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
+            W - R,
+            L - 6.0,
+            y + 4.0,
+            fmt_tick(t)
+        );
+    }
+    let _ = write!(
+        s,
+        r#"<rect x="{L}" y="{T}" width="{}" height="{}" fill="none" stroke="black"/><text x="{}" y="{}" text-anchor="middle">{}</text><text transform="translate(18,{}) rotate(-90)" text-anchor="middle">{}</text>"#,
+        W - L - R,
+        H - T - B,
+        (L + W - R) / 2.0,
+        H - 10.0,
+        esc(&frame.xlabel),
+        (T + H - B) / 2.0,
+        esc(&frame.ylabel)
+    );
+    for (k, ser) in series.iter().enumerate() {
+        let color = COLORS[k % COLORS.len()];
+        let stride = (ser.x.len() / 4000).max(1);
+        let mut d = String::new();
+        for (x, y) in ser.x.iter().zip(ser.y.iter()).step_by(stride) {
+            if ok(*x, frame.logx) && ok(*y, frame.logy) && *x >= x0 && *x <= x1 {
+                let _ = write!(
+                    d,
+                    "{}{:.1},{:.1} ",
+                    if d.is_empty() { "M" } else { "L" },
+                    px(*x),
+                    py(*y)
+                );
+            }
+        }
+        let _ = write!(
+            s,
+            r#"<path d="{d}" fill="none" stroke="{color}" stroke-width="1.2"/>"#
+        );
+        let ly = T + 16.0 + 16.0 * k as f64;
+        let _ = write!(
+            s,
+            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{color}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
+            W - R - 150.0,
+            W - R - 130.0,
+            W - R - 125.0,
+            ly + 4.0,
+            esc(&ser.label)
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+fn esc(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renders_a_well_formed_document() {
+        let x = [1.0, 2.0, 3.0];
+        let y = [1e-3, 1e-2, 1e-1];
+        let f = Frame {
+            title: "a < b".into(),
+            xlabel: "f (Hz)".into(),
+            ylabel: "PSD".into(),
+            logx: true,
+            logy: true,
+        };
+        let s = svg(
+            &f,
+            &[Series {
+                label: "LM".into(),
+                x: &x,
+                y: &y,
+            }],
+        );
+        assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
+        assert!(s.contains("a &lt; b") && s.contains("<path d=\"M"));
+        assert_eq!(ticks(0.0, 10.0, false), [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
+    }
+}

@@ -1,0 +1,66 @@
+//! A progress bar on stderr for runs that take over a second, only on a terminal.
+
+use std::io::IsTerminal;
+use std::ops::ControlFlow;
+use std::time::{Duration, Instant};
+
+use frw_core::channels::Sample;
+use frw_core::simulate::Sink;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// Wraps a sink; shows a bar once the run has taken a second.
+#[derive(Debug)]
+pub struct Progress<'a, S: Sink> {
+    inner: &'a mut S,
+    total: u64,
+    done: u64,
+    start: Instant,
+    bar: Option<ProgressBar>,
+    label: String,
+}
+
+impl<'a, S: Sink> Progress<'a, S> {
+    /// `total` samples expected.
+    pub fn new(inner: &'a mut S, total: u64, label: &str) -> Self {
+        Progress {
+            inner,
+            total,
+            done: 0,
+            start: Instant::now(),
+            bar: None,
+            label: label.to_string(),
+        }
+    }
+
+    /// Clears the bar.
+    pub fn finish(self) {
+        if let Some(b) = self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+impl<S: Sink> Sink for Progress<'_, S> {
+    fn record(&mut self, s: &Sample) -> ControlFlow<()> {
+        self.done += 1;
+        if self.done % 512 == 0 {
+            if self.bar.is_none()
+                && self.start.elapsed() > Duration::from_secs(1)
+                && std::io::stderr().is_terminal()
+            {
+                let b =
+                    ProgressBar::with_draw_target(Some(self.total), ProgressDrawTarget::stderr());
+                b.set_style(
+                    ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} samples, eta {eta}")
+                        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                );
+                b.set_message(self.label.clone());
+                self.bar = Some(b);
+            }
+            if let Some(b) = &self.bar {
+                b.set_position(self.done);
+            }
+        }
+        self.inner.record(s)
+    }
+}

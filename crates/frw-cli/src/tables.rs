@@ -1,0 +1,123 @@
+//! Readable tables in the layout of the paper.
+
+use frw_core::channels::unit;
+use frw_core::comfort::Comfort;
+use frw_core::metrics::{ChannelStats, ComparisonRow, TABLE5, TABLE6, TABLE7, paper_label};
+use frw_core::modal::{DampedMode, Mode};
+
+/// The three groups of Tables 5–7.
+pub const GROUPS: [(&str, &[&str]); 3] = [
+    ("Table 5: hull", &TABLE5),
+    ("Table 6: suspension dynamic deflection", &TABLE6),
+    ("Table 7: wheel dynamic load", &TABLE7),
+];
+
+fn label(name: &str) -> String {
+    format!(
+        "{} ({name}, {})",
+        paper_label(name).unwrap_or_default(),
+        unit(name)
+    )
+}
+
+/// Tables 5–7 of one run: maximum and RMS.
+pub fn run_tables(stats: &[ChannelStats]) -> String {
+    let mut out = String::new();
+    for (title, names) in GROUPS {
+        out.push_str(&format!(
+            "{title}\n  {:<34} {:>12} {:>12}\n",
+            "index", "max |x|", "RMS"
+        ));
+        for n in names {
+            if let Some(s) = stats.iter().find(|s| s.name == *n) {
+                out.push_str(&format!(
+                    "  {:<34} {:>12.4e} {:>12.4e}\n",
+                    label(n),
+                    s.max_abs,
+                    s.rms
+                ));
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Tables 5–7 side by side with the Variation column.
+pub fn compare_tables(rows: &[ComparisonRow], a: &str, b: &str) -> String {
+    let mut out = String::new();
+    for (title, names) in GROUPS {
+        out.push_str(&format!(
+            "{title}\n  {:<30} {:>11} {:>11} {:>9}   {:>11} {:>11} {:>9}\n",
+            "index",
+            format!("max {a}"),
+            format!("max {b}"),
+            "var %",
+            format!("RMS {a}"),
+            format!("RMS {b}"),
+            "var %"
+        ));
+        for n in names {
+            if let Some(r) = rows.iter().find(|r| r.name == *n) {
+                out.push_str(&format!(
+                    "  {:<30} {:>11.4e} {:>11.4e} {:>+9.2}   {:>11.4e} {:>11.4e} {:>+9.2}\n",
+                    label(n),
+                    r.max[0],
+                    r.max[1],
+                    r.max_variation_pct,
+                    r.rms[0],
+                    r.rms[1],
+                    r.rms_variation_pct
+                ));
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// ISO 2631-1 figures.
+pub fn comfort_table(rows: &[(String, Comfort)]) -> String {
+    let mut out = format!(
+        "ISO 2631-1 (Wk, vertical)\n  {:<22} {:>9} {:>9} {:>9} {:>7}  {}\n",
+        "position", "a_w m/s2", "VDV", "MTVV", "CF", "Annex C"
+    );
+    for (pos, c) in rows {
+        out.push_str(&format!(
+            "  {:<22} {:>9.4} {:>9.4} {:>9.4} {:>7.2}  {}\n",
+            pos, c.a_w, c.vdv, c.mtvv, c.crest_factor, c.reaction
+        ));
+    }
+    out
+}
+
+/// Table 3 layout plus damped modes.
+pub fn modes_table(undamped: &[Mode], damped: &[DampedMode]) -> String {
+    let mut out = format!(
+        "Undamped natural frequencies (Table 3 layout)\n  {:<5} {:>10}  {}\n",
+        "mode", "f (Hz)", "vibration mode"
+    );
+    for (i, m) in undamped.iter().enumerate() {
+        out.push_str(&format!(
+            "  {:<5} {:>10.3}  {}\n",
+            i + 1,
+            m.freq_hz,
+            m.label
+        ));
+    }
+    out.push_str(&format!(
+        "\nDamped modes\n  {:<5} {:>10} {:>12} {:>9}  {}\n",
+        "mode", "f_d (Hz)", "f_n (Hz)", "zeta", "dominant motion"
+    ));
+    for (i, m) in damped.iter().enumerate() {
+        out.push_str(&format!(
+            "  {:<5} {:>10.3} {:>12.3} {:>9.3}  {}\n",
+            i + 1,
+            m.freq_hz,
+            m.natural_hz,
+            m.damping_ratio,
+            m.label
+        ));
+    }
+    out
+}

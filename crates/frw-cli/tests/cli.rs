@@ -1,0 +1,349 @@
+//! End-to-end tests of the built `frw` binary on the bundled configs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+fn frw(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_frw"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+fn json(args: &[&str], dir: &Path) -> Value {
+    let mut a = args.to_vec();
+    a.push("--json");
+    let out = frw(&a, dir);
+    assert!(
+        out.status.success(),
+        "frw {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("frw {args:?}: stdout is not one JSON object: {e}"))
+}
+
+fn config(name: &str) -> String {
+    root().join("configs").join(name).display().to_string()
+}
+
+fn fails(args: &[&str], dir: &Path, needles: &[&str]) -> String {
+    let out = frw(args, dir);
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!out.status.success(), "frw {args:?} should fail");
+    for n in needles {
+        assert!(err.contains(n), "frw {args:?}: stderr lacks `{n}`:\n{err}");
+    }
+    err
+}
+
+#[test]
+fn run_writes_a_log_and_prints_the_documented_keys() {
+    let d = tempfile::tempdir().unwrap();
+    for cfg in ["m113_frw.toml", "paper_linear.toml", "paper_nonlinear.toml"] {
+        let log = d.path().join(cfg.replace(".toml", ".mcap"));
+        let csv = d.path().join(cfg.replace(".toml", ".csv"));
+        let v = json(
+            &[
+                "run",
+                &config(cfg),
+                "-o",
+                log.to_str().unwrap(),
+                "--csv",
+                csv.to_str().unwrap(),
+            ],
+            d.path(),
+        );
+        for key in [
+            "scenario",
+            "mode",
+            "contact",
+            "static_loads",
+            "metrics",
+            "comfort",
+            "outputs",
+            "samples",
+            "elapsed_s",
+        ] {
+            assert!(v.get(key).is_some(), "{cfg}: missing key {key}");
+        }
+        for name in &frw_core::channels::NAMES[1..] {
+            assert!(
+                v["metrics"][name]["rms"].is_f64(),
+                "{cfg}: metrics.{name}.rms"
+            );
+        }
+        assert!(v["comfort"]["cg"]["a_w"].as_f64().unwrap() > 0.0);
+        assert!(v["comfort"]["seat"]["vdv"].as_f64().unwrap() > 0.0);
+        assert!(log.exists() && csv.exists());
+        check_log(&log, v["samples"].as_u64().unwrap());
+    }
+}
+
+fn check_log(path: &Path, samples: u64) {
+    let bytes = std::fs::read(path).unwrap();
+    let mut counts = std::collections::BTreeMap::<String, u64>::new();
+    let mut last = std::collections::BTreeMap::<String, u64>::new();
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let topic = msg.channel.topic.clone();
+        let prev = last.insert(topic.clone(), msg.log_time);
+        assert!(
+            prev.is_none_or(|p| p < msg.log_time),
+            "{topic}: time stamps not increasing"
+        );
+        *counts.entry(topic).or_default() += 1;
+        let schema = msg.channel.schema.as_ref().unwrap();
+        assert_eq!(schema.encoding, "jsonschema");
+        let s: Value = serde_json::from_slice(&schema.data).unwrap();
+        assert_eq!(s["type"], "object");
+        let m: Value = serde_json::from_slice(&msg.data).unwrap();
+        for req in s["required"].as_array().unwrap() {
+            assert!(
+                m.get(req.as_str().unwrap()).is_some(),
+                "{}: message lacks required {req}",
+                schema.name
+            );
+        }
+    }
+    assert_eq!(counts["/hull"], samples);
+    for i in 1..=5 {
+        assert_eq!(counts[&format!("/station_{i}")], samples);
+    }
+    assert!(counts["/tf"] > 0 && counts["/scene"] > 0);
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(
+        summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd")
+    );
+}
+
+#[test]
+fn compare_reproduces_the_direction_of_the_papers_result() {
+    let d = tempfile::tempdir().unwrap();
+    let report = d.path().join("rep");
+    let v = json(
+        &[
+            "compare",
+            &config("paper_linear.toml"),
+            &config("paper_nonlinear.toml"),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        d.path(),
+    );
+    let rows = v["comparison"].as_array().unwrap();
+    let ba = rows.iter().find(|r| r["name"] == "body_acc").unwrap();
+    assert!(ba["rms_variation_pct"].as_f64().unwrap() < -20.0, "{ba}");
+    assert!(report.join("index.md").exists() && report.join("body_acc_psd.svg").exists());
+    let index = std::fs::read_to_string(report.join("index.md")).unwrap();
+    assert!(index.contains("Table 5") && index.contains("road_psd.svg"));
+}
+
+#[test]
+fn modes_reproduce_table_3_with_the_reference_stiffness() {
+    let d = tempfile::tempdir().unwrap();
+    let v = json(
+        &[
+            "modes",
+            &config("paper_linear.toml"),
+            "--wheel-stiffness",
+            "6.24e5",
+        ],
+        d.path(),
+    );
+    let und = v["undamped"].as_array().unwrap();
+    let f = |label: &str| {
+        und.iter().find(|m| m["label"] == label).unwrap()["freq_hz"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((f("hull bounce") - 1.485).abs() < 0.01);
+    assert!((f("wheel 1st bounce") - 12.75).abs() < 0.01);
+    // Overdamped modes appear as pairs of real eigenvalues, so there are at least 7 entries.
+    let damped = v["damped"].as_array().unwrap();
+    assert!(
+        damped.len() >= 7
+            && damped
+                .iter()
+                .all(|m| m["damping_ratio"].as_f64().unwrap() > 0.0)
+    );
+}
+
+#[test]
+fn road_fit_spectra_check() {
+    let d = tempfile::tempdir().unwrap();
+    let road = d.path().join("road.csv");
+    let v = json(
+        &[
+            "road",
+            "--class",
+            "C",
+            "--length",
+            "1000",
+            "--seed",
+            "4",
+            "-o",
+            road.to_str().unwrap(),
+        ],
+        d.path(),
+    );
+    assert!(v["max_band_deviation_db"].as_f64().unwrap() < 3.0);
+    assert!(v["within_1_5_db"].is_boolean() && road.exists());
+    let data = root().join("data/frw_load_deflection_synthetic.csv");
+    let v = json(&["fit-wheel", data.to_str().unwrap()], d.path());
+    assert!(
+        v["quadratic"]["adj_r_squared"].as_f64().unwrap()
+            > v["linear"]["adj_r_squared"].as_f64().unwrap()
+    );
+    let log = d.path().join("r.mcap");
+    let csv = d.path().join("r.csv");
+    json(
+        &[
+            "run",
+            &config("paper_nonlinear.toml"),
+            "-o",
+            log.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+        d.path(),
+    );
+    for file in [&log, &csv] {
+        let v = json(
+            &["spectra", file.to_str().unwrap(), "--channel", "body_acc"],
+            d.path(),
+        );
+        assert!(
+            v["psd"].as_array().unwrap().len() > 10
+                && v["bands"].is_array()
+                && v["peaks"].is_array()
+        );
+    }
+    let v = json(&["check", &config("m113_frw.toml")], d.path());
+    assert_eq!(v["valid"], true);
+    let w: f64 = v["static_loads"]["W"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .sum();
+    assert!((w - (5109.0 + 5.0 * 113.5) * 9.81).abs() < 1e-3);
+    fails(
+        &["spectra", log.to_str().unwrap(), "--channel", "body_ac"],
+        d.path(),
+        &["did you mean `body_acc`"],
+    );
+}
+
+#[test]
+fn synthetic_wheel_data_is_what_its_generator_makes() {
+    // data/frw_load_deflection_synthetic.csv: 40 samples to 39 mm, σ = 1200 N, seed 7.
+    let (x, y) = frw_core::wheel::synthetic_samples(40, 0.039, 1200.0, 7);
+    let path = root().join("data/frw_load_deflection_synthetic.csv");
+    let mut text = String::from(
+        "# SYNTHETIC load-deflection data, not a measurement: F = 2.01e5*d + 3.47e7*d^2 (Table 1)\n\
+         # plus Gaussian noise sigma = 1200 N, 40 deflections evenly spaced to 39 mm, ChaCha20 seed 7.\n\
+         # Regenerate: FRW_REGENERATE=1 cargo test -p frw-cli synthetic_wheel_data\n\
+         deflection,load\n",
+    );
+    for (a, b) in x.iter().zip(&y) {
+        text.push_str(&format!("{a},{b}\n"));
+    }
+    if std::env::var_os("FRW_REGENERATE").is_some() {
+        std::fs::write(&path, &text).unwrap();
+    }
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+}
+
+#[test]
+fn bad_input_gets_a_clear_error_and_nonzero_exit() {
+    let d = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = d.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let s = write("typo.toml", "[vehicle]\nhull_mas = 5109.0\n");
+    fails(
+        &["run", &s],
+        d.path(),
+        &["typo.toml:2:", "hull_mas", "did you mean `hull_mass`"],
+    );
+    let s = write("type.toml", "[run]\nspeed = \"fast\"\n");
+    fails(&["check", &s], d.path(), &["type.toml:2:"]);
+    let s = write("mass.toml", "[vehicle]\nhull_mass = -1.0\n");
+    fails(
+        &["run", &s],
+        d.path(),
+        &["mass.toml:2:", "vehicle.hull_mass"],
+    );
+    let s = write("speed.toml", "[run]\nspeed = 0.0\n");
+    fails(&["run", &s], d.path(), &["run.speed"]);
+    let s = write("profile.toml", "[road]\nprofile = \"missing.csv\"\n");
+    fails(
+        &["run", &s],
+        d.path(),
+        &["profile.toml:2:", "missing.csv", "does not exist"],
+    );
+    let s = write("dt.toml", "[run]\ndt = 0.05\noutput_rate = 20.0\n");
+    fails(
+        &["run", &s],
+        d.path(),
+        &["dt.toml:2:", "too large for stability", "run.dt"],
+    );
+    let out = d.path().join("no/such/dir/run.mcap");
+    fails(
+        &["run", &config("m113_frw.toml"), "-o", out.to_str().unwrap()],
+        d.path(),
+        &["no/such/dir"],
+    );
+    assert!(!out.exists());
+    fails(&["run", "missing.toml"], d.path(), &["missing.toml"]);
+    fails(
+        &[
+            "fit-wheel",
+            &write("bad.csv", "deflection,load\n0.01,abc\n"),
+        ],
+        d.path(),
+        &["bad.csv: line 2", "not a number"],
+    );
+    fails(
+        &[
+            "spectra",
+            &write("junk.mcap", "not an mcap file at all"),
+            "--channel",
+            "body_acc",
+        ],
+        d.path(),
+        &["junk.mcap", "MCAP"],
+    );
+}
+
+#[test]
+fn a_killed_run_leaves_no_partial_log() {
+    let d = tempfile::tempdir().unwrap();
+    let s = d.path().join("long.toml");
+    std::fs::write(&s, "[run]\nduration = 3000.0\n").unwrap();
+    let out = d.path().join("long.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_frw"))
+        .args(["run", s.to_str().unwrap(), "-o", out.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!out.exists(), "a killed run left {}", out.display());
+}

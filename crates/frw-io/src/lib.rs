@@ -1,0 +1,13 @@
+//! # frw-io
+//!
+//! frw's file formats, shared by the `frw` command line and the Python package: TOML
+//! scenarios with located errors, CSV runs, profiles and load–deflection data, and MCAP
+//! logs for Foxglove. Every writer is atomic (temporary file, then rename).
+
+pub mod atomic;
+pub mod csv;
+pub mod error;
+pub mod mcap_log;
+pub mod scenario_file;
+
+pub use error::{Error, Result};

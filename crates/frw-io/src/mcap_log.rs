@@ -1,0 +1,613 @@
+//! MCAP logs that open in Foxglove.
+//!
+//! Layout (JSON messages, `jsonschema` schemas, zstd chunks):
+//! - `/hull` (`frw.Hull`): t, body_z, body_vz, body_acc, pitch, pitch_rate, pitch_acc;
+//! - `/station_i` (`frw.Station_i`, i = 1..5): wheel_z_i, wheel_acc_i, defl_i, load_i,
+//!   dyn_load_i, contact_i, road_i — field names from the channel dictionary, so the Plot
+//!   panel path is e.g. `/station_1.defl_1` (time is the message's log time, as for `t`);
+//! - `/tf` (`foxglove.FrameTransforms`, a list of `foxglove.FrameTransform`): frames `hull`
+//!   and `wheel_i` in `world` (x along the road, z up; nose-up pitch is a negative rotation
+//!   about +y), at most 25 Hz;
+//! - `/scene` (`foxglove.SceneUpdate`): the hull as a box, the wheels as cylinders (frame
+//!   locked), and the road around the vehicle as a line strip, every second.
+//!
+//! Log time of every message = step counter × dt (ns, integer). Metadata records:
+//! `frw` (version, mode), `scenario` (the TOML as run), `static_loads`, `metrics`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::BufWriter;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use frw_core::channels::{NAMES, Sample};
+use frw_core::road::Profile;
+use frw_core::simulate::{Simulation, Sink};
+use frw_core::vehicle::STATIONS;
+use tempfile::NamedTempFile;
+
+use crate::atomic::Pending;
+use crate::csv::push_f64;
+use crate::error::{Error, Result};
+
+/// Hull channel names (after `t`).
+pub const HULL_FIELDS: [&str; 6] = [
+    "body_z",
+    "body_vz",
+    "body_acc",
+    "pitch",
+    "pitch_rate",
+    "pitch_acc",
+];
+/// Per-station channel stems; the field is `STEM_i`.
+pub const STATION_STEMS: [&str; 7] = [
+    "wheel_z",
+    "wheel_acc",
+    "defl",
+    "load",
+    "dyn_load",
+    "contact",
+    "road",
+];
+
+/// Wheel radius drawn in the 3-D view (m); the model has no wheel radius of its own.
+pub const VIEW_WHEEL_RADIUS: f64 = 0.32;
+/// Height of the hull frame above the wheel centres in the 3-D view (m).
+pub const VIEW_HULL_HEIGHT: f64 = 0.7;
+/// Largest rate of `/tf` (Hz).
+pub const TF_RATE: f64 = 25.0;
+/// Period of `/scene` (s).
+pub const SCENE_PERIOD: f64 = 1.0;
+
+fn number_schema(title: &str, fields: &[String]) -> String {
+    let props: Vec<String> = fields
+        .iter()
+        .map(|f| {
+            format!(
+                "\"{f}\":{{\"type\":\"number\",\"description\":\"{}\"}}",
+                frw_core::channels::unit(f)
+            )
+        })
+        .collect();
+    let req: Vec<String> = fields.iter().map(|f| format!("\"{f}\"")).collect();
+    format!(
+        "{{\"title\":\"{title}\",\"type\":\"object\",\"properties\":{{{}}},\"required\":[{}]}}",
+        props.join(","),
+        req.join(",")
+    )
+}
+
+const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"required":["sec","nsec"]}"#;
+const DURATION: &str = r#"{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"required":["sec","nsec"]}"#;
+const VEC3: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}},"required":["x","y","z"]}"#;
+const QUAT: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}},"required":["x","y","z","w"]}"#;
+const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}},"required":["r","g","b","a"]}"#;
+
+/// `foxglove.FrameTransform` JSON schema (the published one's fields and required list).
+pub fn frame_transform_schema() -> String {
+    format!(
+        r#"{{"title":"foxglove.FrameTransform","type":"object","properties":{{"timestamp":{TIME},"parent_frame_id":{{"type":"string"}},"child_frame_id":{{"type":"string"}},"translation":{VEC3},"rotation":{QUAT}}},"required":["timestamp","parent_frame_id","child_frame_id","translation","rotation"]}}"#
+    )
+}
+
+/// `foxglove.FrameTransforms` JSON schema: an array of `foxglove.FrameTransform`.
+pub fn frame_transforms_schema() -> String {
+    format!(
+        r#"{{"title":"foxglove.FrameTransforms","type":"object","properties":{{"transforms":{{"type":"array","items":{}}}}},"required":["transforms"]}}"#,
+        frame_transform_schema()
+    )
+}
+
+/// `foxglove.SceneUpdate` JSON schema, restricted to the primitives frw draws (cubes,
+/// cylinders, lines); every published required field of those objects is required here.
+pub fn scene_update_schema() -> String {
+    let pose = format!(
+        r#"{{"type":"object","properties":{{"position":{VEC3},"orientation":{QUAT}}},"required":["position","orientation"]}}"#
+    );
+    let cube = format!(
+        r#"{{"type":"object","properties":{{"pose":{pose},"size":{VEC3},"color":{COLOR}}},"required":["pose","size","color"]}}"#
+    );
+    let cyl = format!(
+        r#"{{"type":"object","properties":{{"pose":{pose},"size":{VEC3},"bottom_scale":{{"type":"number"}},"top_scale":{{"type":"number"}},"color":{COLOR}}},"required":["pose","size","bottom_scale","top_scale","color"]}}"#
+    );
+    let line = format!(
+        r#"{{"type":"object","properties":{{"type":{{"type":"integer"}},"pose":{pose},"thickness":{{"type":"number"}},"scale_invariant":{{"type":"boolean"}},"points":{{"type":"array","items":{VEC3}}},"color":{COLOR},"colors":{{"type":"array","items":{COLOR}}},"indices":{{"type":"array","items":{{"type":"integer","minimum":0}}}}}},"required":["type","pose","thickness","scale_invariant","points","color","colors","indices"]}}"#
+    );
+    let arr = r#"{"type":"array","items":{"type":"object"}}"#;
+    let entity = format!(
+        r#"{{"type":"object","properties":{{"timestamp":{TIME},"frame_id":{{"type":"string"}},"id":{{"type":"string"}},"lifetime":{DURATION},"frame_locked":{{"type":"boolean"}},"metadata":{arr},"arrows":{arr},"cubes":{{"type":"array","items":{cube}}},"spheres":{arr},"cylinders":{{"type":"array","items":{cyl}}},"lines":{{"type":"array","items":{line}}},"triangles":{arr},"texts":{arr},"models":{arr}}},"required":["timestamp","frame_id","id","lifetime","frame_locked","metadata","arrows","cubes","spheres","cylinders","lines","triangles","texts","models"]}}"#
+    );
+    format!(
+        r#"{{"title":"foxglove.SceneUpdate","type":"object","properties":{{"deletions":{arr},"entities":{{"type":"array","items":{entity}}}}},"required":["deletions","entities"]}}"#
+    )
+}
+
+type McapWriter = mcap::Writer<BufWriter<NamedTempFile>>;
+
+/// Geometry the 3-D view needs.
+#[derive(Debug, Clone)]
+struct View {
+    x0: f64,
+    speed: f64,
+    stations: [f64; STATIONS],
+    road: Arc<Profile>,
+}
+
+/// Streams a run into an MCAP file, atomically (renamed into place by [`McapSink::finish`]).
+pub struct McapSink {
+    writer: Option<McapWriter>,
+    path: PathBuf,
+    hull: u16,
+    stations: [u16; STATIONS],
+    tf: u16,
+    scene: u16,
+    seq: u32,
+    dt_ns: u64,
+    dt: f64,
+    tf_every: u64,
+    scene_every: u64,
+    view: View,
+    buf: String,
+    error: Option<Error>,
+    messages: u64,
+}
+
+impl std::fmt::Debug for McapSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink")
+            .field("path", &self.path)
+            .field("messages", &self.messages)
+            .finish()
+    }
+}
+
+impl McapSink {
+    /// Opens a log for `sim` at `path` (a temporary beside it until [`McapSink::finish`]).
+    pub fn create(path: &Path, sim: &Simulation) -> Result<Self> {
+        let (file, _) = Pending::create(path)?.into_parts();
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .library(format!("frw {}", frw_core::VERSION))
+            .chunk_size(Some(1 << 20));
+        let m = |e: mcap::McapError| Error::mcap(path, e);
+        let mut w = opts.create(file).map_err(m)?;
+        let none = BTreeMap::new();
+        let hull_fields: Vec<String> = std::iter::once("t")
+            .chain(HULL_FIELDS)
+            .map(String::from)
+            .collect();
+        let hs = w
+            .add_schema(
+                "frw.Hull",
+                "jsonschema",
+                number_schema("frw.Hull", &hull_fields).as_bytes(),
+            )
+            .map_err(m)?;
+        let hull = w.add_channel(hs, "/hull", "json", &none).map_err(m)?;
+        let mut stations = [0u16; STATIONS];
+        for (i, ch) in stations.iter_mut().enumerate() {
+            let fields: Vec<String> = STATION_STEMS
+                .iter()
+                .map(|s| format!("{s}_{}", i + 1))
+                .collect();
+            let title = format!("frw.Station_{}", i + 1);
+            let s = w
+                .add_schema(
+                    &title,
+                    "jsonschema",
+                    number_schema(&title, &fields).as_bytes(),
+                )
+                .map_err(m)?;
+            *ch = w
+                .add_channel(s, &format!("/station_{}", i + 1), "json", &none)
+                .map_err(m)?;
+        }
+        let ts = w
+            .add_schema(
+                "foxglove.FrameTransforms",
+                "jsonschema",
+                frame_transforms_schema().as_bytes(),
+            )
+            .map_err(m)?;
+        let tf = w.add_channel(ts, "/tf", "json", &none).map_err(m)?;
+        let ss = w
+            .add_schema(
+                "foxglove.SceneUpdate",
+                "jsonschema",
+                scene_update_schema().as_bytes(),
+            )
+            .map_err(m)?;
+        let scene = w.add_channel(ss, "/scene", "json", &none).map_err(m)?;
+        let out_dt = sim.dt * sim.decimation as f64;
+        Ok(McapSink {
+            writer: Some(w),
+            path: path.to_path_buf(),
+            hull,
+            stations,
+            tf,
+            scene,
+            seq: 0,
+            dt_ns: (sim.dt * 1e9).round() as u64,
+            dt: sim.dt,
+            tf_every: ((1.0 / (TF_RATE * out_dt)).ceil() as u64).max(1) * sim.decimation,
+            scene_every: ((SCENE_PERIOD / out_dt).round() as u64).max(1) * sim.decimation,
+            view: View {
+                x0: sim.x0,
+                speed: sim.speed,
+                stations: sim.model.params.stations,
+                road: Arc::new(sim.road.clone()),
+            },
+            buf: String::with_capacity(4096),
+            error: None,
+            messages: 0,
+        })
+    }
+
+    fn write(&mut self, channel: u16, log_time: u64) -> std::result::Result<(), mcap::McapError> {
+        self.seq = self.seq.wrapping_add(1);
+        self.messages += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time,
+            publish_time: log_time,
+        };
+        match self.writer.as_mut() {
+            Some(w) => w.write_to_known_channel(&header, self.buf.as_bytes()),
+            None => Ok(()),
+        }
+    }
+
+    fn record_inner(&mut self, s: &Sample) -> std::result::Result<(), mcap::McapError> {
+        let time = s.step * self.dt_ns;
+        let v = s.values();
+        self.buf.clear();
+        self.buf.push_str("{\"t\":");
+        push_f64(&mut self.buf, s.t);
+        for (k, name) in HULL_FIELDS.iter().enumerate() {
+            let _ = write!(self.buf, ",\"{name}\":");
+            push_f64(&mut self.buf, v[1 + k]);
+        }
+        self.buf.push('}');
+        self.write(self.hull, time)?;
+        for i in 0..STATIONS {
+            self.buf.clear();
+            for (g, stem) in STATION_STEMS.iter().enumerate() {
+                let _ = write!(
+                    self.buf,
+                    "{}\"{stem}_{}\":",
+                    if g == 0 { '{' } else { ',' },
+                    i + 1
+                );
+                push_f64(&mut self.buf, v[7 + g * STATIONS + i]);
+            }
+            self.buf.push('}');
+            self.write(self.stations[i], time)?;
+        }
+        if s.step % self.tf_every == 0 {
+            self.transforms(s, time)?;
+        }
+        if s.step % self.scene_every == 0 {
+            self.scene_update(s, time)?;
+        }
+        Ok(())
+    }
+
+    fn stamp(&mut self, time: u64) {
+        let _ = write!(
+            self.buf,
+            "{{\"sec\":{},\"nsec\":{}}}",
+            time / 1_000_000_000,
+            time % 1_000_000_000
+        );
+    }
+
+    fn transforms(&mut self, s: &Sample, time: u64) -> std::result::Result<(), mcap::McapError> {
+        let x = self.view.x0 + self.view.speed * s.t;
+        let half = -0.5 * s.pitch[0];
+        let frames: Vec<(String, [f64; 3], [f64; 4])> = std::iter::once((
+            "hull".to_string(),
+            [x, 0.0, VIEW_WHEEL_RADIUS + VIEW_HULL_HEIGHT + s.body[0]],
+            [0.0, half.sin(), 0.0, half.cos()],
+        ))
+        .chain((0..STATIONS).map(|i| {
+            (
+                format!("wheel_{}", i + 1),
+                [
+                    x + self.view.stations[i],
+                    0.0,
+                    VIEW_WHEEL_RADIUS + s.wheel_z[i],
+                ],
+                [0.0, 0.0, 0.0, 1.0],
+            )
+        }))
+        .collect();
+        self.buf.clear();
+        self.buf.push_str("{\"transforms\":[");
+        for (k, (child, p, q)) in frames.into_iter().enumerate() {
+            self.buf.push_str(if k == 0 {
+                "{\"timestamp\":"
+            } else {
+                ",{\"timestamp\":"
+            });
+            self.stamp(time);
+            let _ = write!(
+                self.buf,
+                ",\"parent_frame_id\":\"world\",\"child_frame_id\":\"{child}\",\"translation\":{{\"x\":{:.5},\"y\":0,\"z\":{:.5}}},\"rotation\":{{\"x\":0,\"y\":{:.7},\"z\":0,\"w\":{:.7}}}}}",
+                p[0], p[2], q[1], q[3]
+            );
+        }
+        self.buf.push_str("]}");
+        self.write(self.tf, time)
+    }
+
+    fn entity(
+        &mut self,
+        time: u64,
+        frame: &str,
+        id: &str,
+        locked: bool,
+        cubes: &str,
+        cylinders: &str,
+        lines: &str,
+    ) {
+        self.buf.push_str("{\"timestamp\":");
+        self.stamp(time);
+        let _ = write!(
+            self.buf,
+            ",\"frame_id\":\"{frame}\",\"id\":\"{id}\",\"lifetime\":{{\"sec\":0,\"nsec\":0}},\"frame_locked\":{locked},\"metadata\":[],\"arrows\":[],\"cubes\":[{cubes}],\"spheres\":[],\"cylinders\":[{cylinders}],\"lines\":[{lines}],\"triangles\":[],\"texts\":[],\"models\":[]}}"
+        );
+    }
+
+    fn scene_update(&mut self, s: &Sample, time: u64) -> std::result::Result<(), mcap::McapError> {
+        const ID: &str =
+            r#"{"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}}"#;
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        let length = self.view.stations[0] - self.view.stations[STATIONS - 1] + 1.2;
+        let hull = format!(
+            r#"{{"pose":{{"position":{{"x":{},"y":0,"z":0.25}},"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},"size":{{"x":{length},"y":1.4,"z":0.9}},"color":{{"r":0.35,"g":0.45,"b":0.3,"a":0.9}}}}"#,
+            0.5 * (self.view.stations[0] + self.view.stations[STATIONS - 1])
+        );
+        let wheel = format!(
+            r#"{{"pose":{{"position":{{"x":0,"y":0,"z":0}},"orientation":{{"x":{r},"y":0,"z":0,"w":{r}}}}},"size":{{"x":{d},"y":{d},"z":0.25}},"bottom_scale":1,"top_scale":1,"color":{{"r":0.1,"g":0.1,"b":0.1,"a":1}}}}"#,
+            d = 2.0 * VIEW_WHEEL_RADIUS
+        );
+        let x = self.view.x0 + self.view.speed * s.t;
+        let mut pts = String::new();
+        let mut xi = x - 10.0;
+        while xi <= x + 20.0 {
+            let z = self.view.road.eval(xi).0;
+            if !pts.is_empty() {
+                pts.push(',');
+            }
+            let _ = write!(pts, "{{\"x\":{xi:.2},\"y\":0,\"z\":{z:.4}}}");
+            xi += 0.1;
+        }
+        let road = format!(
+            r#"{{"type":0,"pose":{ID},"thickness":0.04,"scale_invariant":false,"points":[{pts}],"color":{{"r":0.6,"g":0.4,"b":0.2,"a":1}},"colors":[],"indices":[]}}"#
+        );
+        self.buf.clear();
+        self.buf.push_str("{\"deletions\":[],\"entities\":[");
+        self.entity(time, "hull", "hull", true, &hull, "", "");
+        for i in 0..STATIONS {
+            self.buf.push(',');
+            let frame = format!("wheel_{}", i + 1);
+            self.entity(time, &frame, &frame, true, "", &wheel, "");
+        }
+        self.buf.push(',');
+        self.entity(time, "world", "road", false, "", "", &road);
+        self.buf.push_str("]}");
+        self.write(self.scene, time)
+    }
+
+    /// Writes the metadata records, finishes the MCAP (summary, CRCs) and renames the file
+    /// into place. Returns the number of messages written.
+    pub fn finish(mut self, metadata: &BTreeMap<String, BTreeMap<String, String>>) -> Result<u64> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        let path = self.path.clone();
+        let mut w = self
+            .writer
+            .take()
+            .ok_or_else(|| Error::mcap(&path, "log already finished"))?;
+        let m = |e: mcap::McapError| Error::mcap(&path, e);
+        for (name, map) in metadata {
+            w.write_metadata(&mcap::records::Metadata {
+                name: name.clone(),
+                metadata: map.clone(),
+            })
+            .map_err(m)?;
+        }
+        w.finish().map_err(m)?;
+        let file = w.into_inner();
+        Pending::from_parts(file, path).commit()?;
+        Ok(self.messages)
+    }
+
+    /// Output time step (s) of the underlying run.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+}
+
+impl Sink for McapSink {
+    fn record(&mut self, s: &Sample) -> ControlFlow<()> {
+        if self.error.is_some() {
+            return ControlFlow::Break(());
+        }
+        match self.record_inner(s) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.error = Some(Error::mcap(&self.path, format!("write failed: {e}")));
+                ControlFlow::Break(())
+            }
+        }
+    }
+}
+
+/// A log read back: channels present (dictionary order) and metadata records.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Log {
+    /// Channel names, `t` first.
+    pub names: Vec<String>,
+    /// Columns, same order.
+    pub columns: Vec<Vec<f64>>,
+    /// Metadata records by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+}
+
+impl Log {
+    /// A column by name.
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.columns[i].as_slice())
+    }
+}
+
+/// Largest MCAP file read (bytes).
+pub const MAX_MCAP_BYTES: u64 = 4 << 30;
+
+/// Reads an frw MCAP log (CRCs checked): the dictionary channels from `/hull` and
+/// `/station_i`, and the metadata records.
+pub fn read_mcap(path: &Path) -> Result<Log> {
+    let bytes = crate::atomic::read_limited(path, MAX_MCAP_BYTES)?;
+    let m = |e: mcap::McapError| Error::mcap(path, format!("not a complete MCAP file: {e}"));
+    let mut cols: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let stream = mcap::MessageStream::new(&bytes).map_err(m)?;
+    for msg in stream {
+        let msg = msg.map_err(m)?;
+        let topic = msg.channel.topic.as_str();
+        if topic != "/hull" && !topic.starts_with("/station_") {
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_slice(&msg.data).map_err(|e| {
+            Error::mcap(
+                path,
+                format!(
+                    "message on {topic} at log time {} ns is not JSON: {e}",
+                    msg.log_time
+                ),
+            )
+        })?;
+        let obj = v
+            .as_object()
+            .ok_or_else(|| Error::mcap(path, format!("message on {topic} is not a JSON object")))?;
+        for (k, val) in obj {
+            let x = val.as_f64().ok_or_else(|| {
+                Error::mcap(path, format!("field {k} on {topic} is not a number"))
+            })?;
+            cols.entry(k.clone()).or_default().push(x);
+        }
+    }
+    let mut metadata = BTreeMap::new();
+    for rec in mcap::read::LinearReader::new(&bytes).map_err(m)? {
+        if let mcap::records::Record::Metadata(md) = rec.map_err(m)? {
+            metadata.insert(md.name.clone(), md.metadata.clone());
+        }
+    }
+    let mut log = Log {
+        metadata,
+        ..Default::default()
+    };
+    for name in NAMES {
+        if let Some(c) = cols.remove(name) {
+            log.names.push(name.to_string());
+            log.columns.push(c);
+        }
+    }
+    if log.names.first().map(String::as_str) != Some("t") {
+        return Err(Error::mcap(
+            path,
+            "no /hull messages: this is not an frw log",
+        ));
+    }
+    let n = log.columns[0].len();
+    if let Some((name, c)) = log
+        .names
+        .iter()
+        .zip(&log.columns)
+        .find(|(_, c)| c.len() != n)
+    {
+        return Err(Error::mcap(
+            path,
+            format!("channel {name} has {} samples but t has {n}", c.len()),
+        ));
+    }
+    Ok(log)
+}
+
+/// Reads a run log: `.mcap` by [`read_mcap`], anything else as CSV whose header names must
+/// all be dictionary channels (`t` first).
+pub fn read_log(path: &Path) -> Result<Log> {
+    if path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+    {
+        return read_mcap(path);
+    }
+    let t = crate::csv::read_table(path)?;
+    for name in &t.names {
+        if !NAMES.contains(&name.as_str()) {
+            let near = frw_core::channels::nearest(name, NAMES).unwrap_or("t");
+            return Err(Error::csv(
+                path,
+                1,
+                format!(
+                    "unknown column `{name}` (did you mean `{near}`?); columns must be channel names"
+                ),
+            ));
+        }
+    }
+    if t.names.first().map(String::as_str) != Some("t") {
+        return Err(Error::csv(path, 1, "the first column must be `t` (s)"));
+    }
+    Ok(Log {
+        names: t.names,
+        columns: t.columns,
+        metadata: BTreeMap::new(),
+    })
+}
+
+/// The metadata records frw writes with every log.
+pub fn standard_metadata(
+    scenario_toml: &str,
+    sim: &Simulation,
+) -> BTreeMap<String, BTreeMap<String, String>> {
+    let mut md = BTreeMap::new();
+    let mut frw = BTreeMap::new();
+    frw.insert("version".into(), frw_core::VERSION.to_string());
+    frw.insert(
+        "mode".into(),
+        format!("{:?}", sim.model.mode).to_lowercase(),
+    );
+    frw.insert(
+        "contact".into(),
+        format!("{:?}", sim.model.wheels[0].contact).to_lowercase(),
+    );
+    frw.insert("dt".into(), sim.dt.to_string());
+    frw.insert("output_rate".into(), sim.output_rate().to_string());
+    md.insert("frw".into(), frw);
+    md.insert(
+        "scenario".into(),
+        BTreeMap::from([("toml".to_string(), scenario_toml.to_string())]),
+    );
+    let mut loads = BTreeMap::new();
+    for i in 0..STATIONS {
+        loads.insert(
+            format!("W_{}", i + 1),
+            sim.model.op.static_load[i].to_string(),
+        );
+        loads.insert(
+            format!("delta0_{}", i + 1),
+            sim.model.op.delta0[i].to_string(),
+        );
+    }
+    md.insert("static_loads".into(), loads);
+    md
+}

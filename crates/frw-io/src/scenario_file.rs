@@ -1,0 +1,251 @@
+//! Scenario files: TOML in, [`Scenario`] out, with errors that name the file, line, column
+//! and key, and suggest the nearest valid key for a misspelling.
+
+use std::path::{Path, PathBuf};
+
+use frw_core::channels::levenshtein;
+use frw_core::road::Profile;
+use frw_core::scenario::Scenario;
+
+use crate::csv::read_profile;
+use crate::error::{Error, Result};
+
+/// Scenario files larger than this are refused (they are hand-written text).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
+/// A scenario with the text and path it came from.
+#[derive(Debug, Clone)]
+pub struct ScenarioFile {
+    /// Where it was read from (`<string>` for text given directly).
+    pub path: PathBuf,
+    /// The TOML text as read.
+    pub text: String,
+    /// The parsed, validated scenario.
+    pub scenario: Scenario,
+}
+
+impl ScenarioFile {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let bytes = crate::atomic::read_limited(path, MAX_SCENARIO_BYTES)?;
+        let text = String::from_utf8(bytes).map_err(|e| Error::Scenario {
+            path: path.to_path_buf(),
+            line: 0,
+            column: 0,
+            message: format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+            hint: Some("save the scenario as UTF-8".into()),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates TOML text; `path` is used in messages and to resolve
+    /// `road.profile`.
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
+        scenario.validate().map_err(|e| core_error(text, path, e))?;
+        Ok(ScenarioFile {
+            path: path.to_path_buf(),
+            text: text.to_string(),
+            scenario,
+        })
+    }
+
+    /// Wraps a scenario built in code (its TOML text is generated).
+    pub fn from_scenario(scenario: Scenario) -> Result<Self> {
+        scenario.validate()?;
+        let text = to_toml(&scenario);
+        Ok(ScenarioFile {
+            path: PathBuf::from("<scenario>"),
+            text,
+            scenario,
+        })
+    }
+
+    /// The measured road profile named by `road.profile`, resolved against the scenario's
+    /// directory; `None` for a synthetic road.
+    pub fn road(&self) -> Result<Option<Profile>> {
+        let Some(rel) = &self.scenario.road.profile else {
+            return Ok(None);
+        };
+        let base = self.path.parent().unwrap_or(Path::new("."));
+        let p = base.join(rel);
+        if !p.exists() {
+            let (line, column) = locate(&self.text, "road.profile");
+            return Err(Error::Scenario {
+                path: self.path.clone(),
+                line,
+                column,
+                message: format!("road.profile: file {} does not exist", p.display()),
+                hint: Some("the path is relative to the scenario file's directory".into()),
+            });
+        }
+        read_profile(&p).map(Some)
+    }
+
+    /// The prepared simulation (road synthesised or read).
+    pub fn simulation(&self) -> Result<frw_core::simulate::Simulation> {
+        let road = self.road()?;
+        frw_core::simulate::Simulation::new(&self.scenario, road)
+            .map_err(|e| core_error(&self.text, &self.path, e))
+    }
+}
+
+/// The scenario as TOML text, every key explicit.
+pub fn to_toml(s: &Scenario) -> String {
+    toml::to_string(s).unwrap_or_else(|e| format!("# could not serialise the scenario: {e}\n"))
+}
+
+/// 1-based (line, column) of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// Finds the line of a dotted key such as `vehicle.hull_mass` or `vehicle.wheel_mass[2]`
+/// (table headers tracked line by line); (0, 0) if the key is not written in the file.
+pub fn locate(text: &str, dotted: &str) -> (usize, usize) {
+    let dotted = dotted.split('[').next().unwrap_or(dotted);
+    let (section, key) = match dotted.rsplit_once('.') {
+        Some((s, k)) => (s, k),
+        None => ("", dotted),
+    };
+    let mut current = String::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if let Some(h) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
+            current = h.trim().to_string();
+            continue;
+        }
+        let Some((k, _)) = line.split_once('=') else {
+            continue;
+        };
+        let k = k.trim().trim_matches('"');
+        let full = if current.is_empty() {
+            k.to_string()
+        } else {
+            format!("{current}.{k}")
+        };
+        if full == format!("{section}.{key}")
+            || (section.is_empty() && current.is_empty() && k == key)
+            || full == dotted
+        {
+            let col = raw.find(k).map_or(1, |c| c + 1);
+            return (i + 1, col);
+        }
+    }
+    (0, 0)
+}
+
+fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
+    let (line, column) = e.span().map_or((0, 0), |s| line_col(text, s.start));
+    let message = e.message().trim().to_string();
+    let hint = unknown_field_hint(&message).or_else(|| {
+        if message.contains("invalid type") {
+            Some("check the value's type: numbers without quotes, names in quotes, per-station values as a number or [5 numbers]".into())
+        } else {
+            None
+        }
+    });
+    Error::Scenario {
+        path: path.to_path_buf(),
+        line,
+        column,
+        message,
+        hint,
+    }
+}
+
+/// For serde's "unknown field `x`, expected one of `a`, `b`" message: the nearest valid key.
+fn unknown_field_hint(message: &str) -> Option<String> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (bad, tail) = rest.split_once('`')?;
+    let candidates: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+    let best = candidates.iter().min_by_key(|c| levenshtein(bad, c))?;
+    Some(format!(
+        "did you mean `{best}`? valid keys here: {}",
+        candidates.join(", ")
+    ))
+}
+
+/// Maps a core validation error to the scenario file, with the key's line.
+pub fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
+    match &e {
+        frw_core::Error::InvalidParameter {
+            key,
+            value,
+            reason,
+            hint,
+        } => {
+            let (line, column) = locate(text, key);
+            Error::Scenario {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: format!("invalid value for `{key}`: {value} ({reason})"),
+                hint: Some(hint.clone()),
+            }
+        }
+        frw_core::Error::StepTooLarge { .. } => {
+            let (line, column) = locate(text, "run.dt");
+            Error::Scenario {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: e.to_string(),
+                hint: None,
+            }
+        }
+        _ => Error::Core(e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> String {
+        ScenarioFile::parse(text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn misspelled_key_names_line_and_nearest_key() {
+        let e = err("mode = \"paper\"\n[vehicle]\nhull_mas = 5000.0\n");
+        assert!(e.starts_with("s.toml:3:"), "{e}");
+        assert!(
+            e.contains("hull_mas") && e.contains("did you mean `hull_mass`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn non_physical_value_names_its_line() {
+        let e = err("[vehicle]\n\nhull_mass = -5.0\n");
+        assert!(
+            e.starts_with("s.toml:3:1:") && e.contains("vehicle.hull_mass"),
+            "{e}"
+        );
+        let e = err("[run]\nspeed = 0\n");
+        assert!(e.contains("run.speed") && e.starts_with("s.toml:2"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_is_explained() {
+        let e = err("[run]\nspeed = \"fast\"\n");
+        assert!(e.starts_with("s.toml:2") && e.contains("hint"), "{e}");
+    }
+
+    #[test]
+    fn generated_toml_round_trips() {
+        let s = Scenario::default();
+        let text = to_toml(&s);
+        let back = ScenarioFile::parse(&text, Path::new("x.toml")).unwrap();
+        assert_eq!(back.scenario, s);
+    }
+}
