@@ -45,7 +45,10 @@ impl ScenarioFile {
     /// `road.profile`.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
         let scenario: Scenario = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
-        scenario.validate().map_err(|e| core_error(text, path, e))?;
+        // Validation includes the model: static equilibrium and the RK4 step bound.
+        let model = scenario.model().map_err(|e| core_error(text, path, e))?;
+        frw_core::simulate::check_step(&model, scenario.run.dt)
+            .map_err(|e| core_error(text, path, e))?;
         Ok(ScenarioFile {
             path: path.to_path_buf(),
             text: text.to_string(),
@@ -143,7 +146,15 @@ pub fn locate(text: &str, dotted: &str) -> (usize, usize) {
 
 fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
     let (line, column) = e.span().map_or((0, 0), |s| line_col(text, s.start));
-    let message = e.message().trim().to_string();
+    let source_line = text
+        .lines()
+        .nth(line.saturating_sub(1))
+        .map(str::trim)
+        .filter(|l| line > 0 && !l.is_empty());
+    let message = match source_line {
+        Some(l) => format!("{} (in `{l}`)", e.message().trim()),
+        None => e.message().trim().to_string(),
+    };
     let hint = unknown_field_hint(&message).or_else(|| {
         if message.contains("invalid type") {
             Some("check the value's type: numbers without quotes, names in quotes, per-station values as a number or [5 numbers]".into())

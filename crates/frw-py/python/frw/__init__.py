@@ -1,0 +1,30 @@
+"""frw: ride dynamics of a tracked vehicle with flexible road wheels.
+
+>>> import frw
+>>> run = frw.simulate(frw.Scenario(mode="paper", duration=2.0))
+>>> run["body_acc"].shape
+(401,)
+"""
+
+from . import comfort, modal, road, spectra, wheel
+from ._frw import CHANNELS, __version__
+from .errors import FileError, FrwError, InputError
+from .run import Run, read_log, simulate
+from .scenario import Scenario
+
+__all__ = [
+    "CHANNELS",
+    "FileError",
+    "FrwError",
+    "InputError",
+    "Run",
+    "Scenario",
+    "__version__",
+    "comfort",
+    "modal",
+    "read_log",
+    "road",
+    "simulate",
+    "spectra",
+    "wheel",
+]

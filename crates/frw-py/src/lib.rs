@@ -1,0 +1,476 @@
+//! `frw._frw`: the compiled core of the `frw` Python package.
+//!
+//! Scenarios cross the boundary as canonical JSON text (the Python `Scenario` holds a
+//! dict); arrays as numpy float64/complex128. Long computations run with the GIL released
+//! (`py.detach`), so Python threads simulate in parallel. Errors are raised as the Python
+//! classes of `frw.errors`: `InputError` (a `ValueError`) for bad input, `FileError` (an
+//! `OSError`) for files that cannot be read or written.
+
+use std::path::{Path, PathBuf};
+
+use frw_core::channels::{Channels, NAMES};
+use frw_core::comfort;
+use frw_core::metrics::{ChannelStats, channel_stats};
+use frw_core::modal::{
+    LinearModel, damped_modes, frf as model_frf, response_psd as model_psd, undamped_modes,
+};
+use frw_core::road::{Method, RoadClass, RoadSpec};
+use frw_core::scenario::Scenario;
+use frw_core::spectra;
+use frw_core::vehicle::STATIONS;
+use frw_io::scenario_file::ScenarioFile;
+use num_complex::Complex64;
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyType;
+
+/// Which Python class an error becomes.
+enum Kind {
+    Input,
+    File,
+}
+
+fn raise(kind: Kind, msg: String) -> PyErr {
+    let name = match kind {
+        Kind::Input => "InputError",
+        Kind::File => "FileError",
+    };
+    Python::attach(|py| {
+        match py
+            .import("frw.errors")
+            .and_then(|m| m.getattr(name))
+            .and_then(|c| Ok(c.cast_into::<PyType>()?))
+        {
+            Ok(cls) => PyErr::from_type(cls, msg),
+            Err(e) => e,
+        }
+    })
+}
+
+fn io_err(e: frw_io::Error) -> PyErr {
+    let kind = if e.is_io() { Kind::File } else { Kind::Input };
+    raise(kind, e.to_string())
+}
+
+fn core_err(e: frw_core::Error) -> PyErr {
+    raise(Kind::Input, e.to_string())
+}
+
+fn json_err(e: serde_json::Error) -> PyErr {
+    raise(Kind::Input, format!("scenario: {e}"))
+}
+
+fn vec(a: &PyReadonlyArray1<'_, f64>) -> Vec<f64> {
+    a.as_array().iter().copied().collect()
+}
+
+/// Parses and validates scenario JSON; `path` names it in errors and resolves the profile.
+fn scenario_file(json: &str, path: &str) -> PyResult<ScenarioFile> {
+    let sc: Scenario = serde_json::from_str(json).map_err(json_err)?;
+    let text = frw_io::scenario_file::to_toml(&sc);
+    ScenarioFile::parse(&text, Path::new(path)).map_err(io_err)
+}
+
+/// TOML text → canonical scenario JSON (validated). `path` is used in messages.
+#[pyfunction]
+fn parse_toml(text: &str, path: &str) -> PyResult<String> {
+    let sf = ScenarioFile::parse(text, Path::new(path)).map_err(io_err)?;
+    serde_json::to_string(&sf.scenario).map_err(json_err)
+}
+
+/// Reads a scenario file → (canonical JSON, TOML text as read).
+#[pyfunction]
+fn load_toml(path: PathBuf) -> PyResult<(String, String)> {
+    let sf = ScenarioFile::load(&path).map_err(io_err)?;
+    Ok((
+        serde_json::to_string(&sf.scenario).map_err(json_err)?,
+        sf.text,
+    ))
+}
+
+/// Validates scenario JSON (e.g. after edits in Python) → canonical JSON.
+#[pyfunction]
+fn validate(json: &str, path: &str) -> PyResult<String> {
+    let sf = scenario_file(json, path)?;
+    serde_json::to_string(&sf.scenario).map_err(json_err)
+}
+
+/// Scenario JSON → TOML text.
+#[pyfunction]
+fn to_toml(json: &str) -> PyResult<String> {
+    let sc: Scenario = serde_json::from_str(json).map_err(json_err)?;
+    Ok(frw_io::scenario_file::to_toml(&sc))
+}
+
+type Columns<'py> = Vec<Bound<'py, PyArray1<f64>>>;
+
+fn columns<'py>(py: Python<'py>, ch: Vec<Vec<f64>>) -> Columns<'py> {
+    ch.into_iter().map(|c| PyArray1::from_vec(py, c)).collect()
+}
+
+/// Simulates → (channel names, columns, info JSON: static loads, mode, output rate, road).
+#[pyfunction]
+fn simulate<'py>(
+    py: Python<'py>,
+    json: &str,
+    path: &str,
+) -> PyResult<(Vec<String>, Columns<'py>, String)> {
+    let sf = scenario_file(json, path)?;
+    let (ch, info) = py
+        .detach(|| -> Result<(Channels, serde_json::Value), frw_io::Error> {
+            let sim = sf.simulation()?;
+            let ch = sim.run_collect()?;
+            let info = serde_json::json!({
+                "static_load": sim.model.op.static_load,
+                "delta0": sim.model.op.delta0,
+                "mode": sim.model.mode,
+                "output_rate": sim.output_rate(),
+                "max_stable_dt": sim.max_stable_dt,
+                "road_x0": sim.road.x_start(),
+                "road_dx": sim.road.dx(),
+            });
+            Ok((ch, info))
+        })
+        .map_err(io_err)?;
+    Ok((
+        NAMES.iter().map(|s| s.to_string()).collect(),
+        columns(py, ch.columns),
+        info.to_string(),
+    ))
+}
+
+/// The scenario's road profile → (x, z) (synthesised with its fade-in, or read).
+#[pyfunction]
+fn scenario_road<'py>(
+    py: Python<'py>,
+    json: &str,
+    path: &str,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let sf = scenario_file(json, path)?;
+    let sim = py.detach(|| sf.simulation()).map_err(io_err)?;
+    let r = &sim.road;
+    let x: Vec<f64> = (0..r.z().len())
+        .map(|k| r.x_start() + k as f64 * r.dx())
+        .collect();
+    Ok((PyArray1::from_vec(py, x), PyArray1::from_slice(py, r.z())))
+}
+
+/// Reads an frw log (.mcap or .csv) → (names, columns, metadata JSON).
+#[pyfunction]
+fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Vec<String>, Columns<'py>, String)> {
+    let log = py
+        .detach(|| frw_io::mcap_log::read_log(&path))
+        .map_err(io_err)?;
+    let md = serde_json::to_string(&log.metadata).map_err(json_err)?;
+    Ok((log.names, columns(py, log.columns), md))
+}
+
+/// Tables 5–7 statistics and ISO 2631-1 comfort of named columns → JSON.
+#[pyfunction]
+fn metrics(
+    py: Python<'_>,
+    names: Vec<String>,
+    cols: Vec<PyReadonlyArray1<'_, f64>>,
+    fs: f64,
+    seat_x: f64,
+) -> PyResult<String> {
+    let data: Vec<Vec<f64>> = cols.iter().map(vec).collect();
+    py.detach(|| -> Result<String, frw_core::Error> {
+        let mut ch = Channels { columns: vec![Vec::new(); NAMES.len()] };
+        for (n, c) in names.iter().zip(data) {
+            if let Some(i) = frw_core::channels::index(n) {
+                ch.columns[i] = c;
+            }
+        }
+        let stats: Vec<ChannelStats> = channel_stats(&ch).into_iter().filter(|s| names.contains(&s.name)).collect();
+        let mut out = serde_json::json!({"channels": stats.iter().map(|s| (s.name.clone(), serde_json::json!({"max": s.max_abs, "rms": s.rms}))).collect::<serde_json::Map<_, _>>()});
+        if let (Some(a), Some(p)) = (ch.get("body_acc").filter(|c| !c.is_empty()), ch.get("pitch_acc").filter(|c| !c.is_empty())) {
+            let cg = comfort::evaluate(a, fs)?;
+            let seat = comfort::evaluate(&comfort::point_acceleration(a, p, seat_x), fs)?;
+            out["comfort"] = serde_json::json!({"cg": cg, "seat": seat, "seat_x": seat_x});
+        }
+        Ok(out.to_string())
+    })
+    .map_err(core_err)
+}
+
+/// Welch PSD → (f, Pxx).
+#[pyfunction]
+fn welch<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+    fs: f64,
+    nperseg: usize,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let x = vec(&x);
+    let s = py
+        .detach(|| spectra::welch(&x, fs, nperseg))
+        .map_err(core_err)?;
+    Ok((PyArray1::from_vec(py, s.f), PyArray1::from_vec(py, s.p)))
+}
+
+type ComplexOut<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<Complex64>>);
+
+/// Cross-spectral density → (f, Pxy).
+#[pyfunction]
+fn csd<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+    y: PyReadonlyArray1<'py, f64>,
+    fs: f64,
+    nperseg: usize,
+) -> PyResult<ComplexOut<'py>> {
+    let (x, y) = (vec(&x), vec(&y));
+    let s = py
+        .detach(|| spectra::csd(&x, &y, fs, nperseg))
+        .map_err(core_err)?;
+    Ok((PyArray1::from_vec(py, s.f), PyArray1::from_vec(py, s.p)))
+}
+
+/// H1 frequency response → (f, H).
+#[pyfunction]
+fn frf_h1<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+    y: PyReadonlyArray1<'py, f64>,
+    fs: f64,
+    nperseg: usize,
+) -> PyResult<ComplexOut<'py>> {
+    let (x, y) = (vec(&x), vec(&y));
+    let s = py
+        .detach(|| spectra::frf_h1(&x, &y, fs, nperseg))
+        .map_err(core_err)?;
+    Ok((PyArray1::from_vec(py, s.f), PyArray1::from_vec(py, s.p)))
+}
+
+/// Magnitude-squared coherence → (f, Cxy).
+#[pyfunction]
+fn coherence<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+    y: PyReadonlyArray1<'py, f64>,
+    fs: f64,
+    nperseg: usize,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let (x, y) = (vec(&x), vec(&y));
+    let s = py
+        .detach(|| spectra::coherence(&x, &y, fs, nperseg))
+        .map_err(core_err)?;
+    Ok((PyArray1::from_vec(py, s.f), PyArray1::from_vec(py, s.p)))
+}
+
+/// 1/3-octave bands → JSON list of {center, lower, upper, power, level_db}.
+#[pyfunction]
+fn band_levels(
+    f: PyReadonlyArray1<'_, f64>,
+    p: PyReadonlyArray1<'_, f64>,
+    fmin: f64,
+    fmax: f64,
+) -> PyResult<String> {
+    serde_json::to_string(&spectra::band_levels(&vec(&f), &vec(&p), fmin, fmax)).map_err(json_err)
+}
+
+/// Spectral peaks → JSON list of {index, f, value, prominence_db}.
+#[pyfunction]
+fn find_peaks(
+    f: PyReadonlyArray1<'_, f64>,
+    p: PyReadonlyArray1<'_, f64>,
+    min_prominence_db: f64,
+) -> PyResult<String> {
+    serde_json::to_string(&spectra::find_peaks(&vec(&f), &vec(&p), min_prominence_db))
+        .map_err(json_err)
+}
+
+fn method(name: &str) -> PyResult<Method> {
+    match name {
+        "fwn" => Ok(Method::Fwn),
+        "harmonic" => Ok(Method::Harmonic),
+        other => Err(raise(
+            Kind::Input,
+            format!("unknown road method `{other}`: use \"fwn\" or \"harmonic\""),
+        )),
+    }
+}
+
+/// Synthesises a class road → (x, z).
+#[pyfunction]
+fn road_synthesize<'py>(
+    py: Python<'py>,
+    class: &str,
+    length: f64,
+    method_name: &str,
+    seed: u64,
+    dx: f64,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let spec = RoadSpec::class(
+        RoadClass::parse(class).map_err(core_err)?,
+        method(method_name)?,
+        seed,
+        dx,
+    );
+    let p = py.detach(|| spec.synthesize(length)).map_err(core_err)?;
+    let x: Vec<f64> = (0..p.z().len())
+        .map(|k| p.x_start() + k as f64 * p.dx())
+        .collect();
+    Ok((PyArray1::from_vec(py, x), PyArray1::from_slice(py, p.z())))
+}
+
+/// PSD check of a profile against a class → JSON (the CLI's `road --json` fields).
+#[pyfunction]
+fn road_psd_check(z: PyReadonlyArray1<'_, f64>, dx: f64, class: &str) -> PyResult<String> {
+    let class = RoadClass::parse(class).map_err(core_err)?;
+    let p = frw_core::road::Profile::new(0.0, dx, vec(&z)).map_err(core_err)?;
+    let c = frw_core::road::psd_check(&p, class.gd_n0()).map_err(core_err)?;
+    let bands: Vec<_> = c
+        .bands
+        .iter()
+        .map(|b| serde_json::json!({"n": b.0, "measured": b.1, "target": b.2, "deviation_db": b.3}))
+        .collect();
+    Ok(serde_json::json!({"class": class, "gd_n0": class.gd_n0(), "band": c.band, "bands": bands, "max_band_deviation_db": c.max_band_deviation_db, "within_1_5_db": c.max_band_deviation_db <= 1.5}).to_string())
+}
+
+fn linear(json: &str, path: &str, k: Option<f64>) -> PyResult<LinearModel> {
+    let sf = scenario_file(json, path)?;
+    let model = sf.scenario.model().map_err(core_err)?;
+    Ok(match k {
+        Some(k) if k.is_finite() && k > 0.0 => {
+            LinearModel::with_wheel_stiffness(&model, [k; STATIONS])
+        }
+        Some(k) => {
+            return Err(raise(
+                Kind::Input,
+                format!("wheel_stiffness must be a positive number of N/m, got {k}"),
+            ));
+        }
+        None => LinearModel::new(&model),
+    })
+}
+
+/// Undamped and damped modes → JSON {wheel_stiffness, undamped, damped} (as `frw modes --json`).
+#[pyfunction]
+#[pyo3(signature = (json, path, wheel_stiffness=None))]
+fn modes(json: &str, path: &str, wheel_stiffness: Option<f64>) -> PyResult<String> {
+    let lm = linear(json, path, wheel_stiffness)?;
+    Ok(serde_json::json!({"wheel_stiffness": lm.wheel_stiffness, "undamped": undamped_modes(&lm), "damped": damped_modes(&lm)}).to_string())
+}
+
+/// Linear FRFs from the road under station 1 → (names, complex columns over f).
+#[pyfunction]
+fn frf<'py>(
+    py: Python<'py>,
+    json: &str,
+    path: &str,
+    f: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Vec<String>, Vec<Bound<'py, PyArray1<Complex64>>>)> {
+    let lm = linear(json, path, None)?;
+    let speed = serde_json::from_str::<Scenario>(json)
+        .map_err(json_err)?
+        .run
+        .speed;
+    let f = vec(&f);
+    let cols = py.detach(|| {
+        let mut cols = vec![Vec::with_capacity(f.len()); NAMES.len()];
+        for &fi in &f {
+            for (c, h) in cols.iter_mut().zip(model_frf(&lm, speed, fi)) {
+                c.push(h);
+            }
+        }
+        cols
+    });
+    Ok((
+        NAMES.iter().map(|s| s.to_string()).collect(),
+        cols.into_iter()
+            .map(|c| PyArray1::from_vec(py, c))
+            .collect(),
+    ))
+}
+
+/// Analytic response PSDs on the scenario's synthetic road (its exact sampled spectrum)
+/// → (names, columns over f in Hz).
+#[pyfunction]
+fn response_psd<'py>(
+    py: Python<'py>,
+    json: &str,
+    path: &str,
+    f: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Vec<String>, Columns<'py>)> {
+    let lm = linear(json, path, None)?;
+    let sc: Scenario = serde_json::from_str(json).map_err(json_err)?;
+    let spec = sc.road.spec();
+    let f = vec(&f);
+    let cols = py.detach(|| model_psd(&lm, sc.run.speed, |n| spec.profile_psd(n), &f));
+    Ok((
+        NAMES.iter().map(|s| s.to_string()).collect(),
+        columns(py, cols),
+    ))
+}
+
+/// ISO 2631-1 evaluation of an acceleration record → JSON.
+#[pyfunction]
+fn comfort_evaluate(py: Python<'_>, acc: PyReadonlyArray1<'_, f64>, fs: f64) -> PyResult<String> {
+    let a = vec(&acc);
+    let c = py.detach(|| comfort::evaluate(&a, fs)).map_err(core_err)?;
+    serde_json::to_string(&c).map_err(json_err)
+}
+
+/// Wk-weighted acceleration.
+#[pyfunction]
+fn comfort_weight<'py>(
+    py: Python<'py>,
+    acc: PyReadonlyArray1<'py, f64>,
+    fs: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let a = vec(&acc);
+    let w = py.detach(|| comfort::weight(&a, fs)).map_err(core_err)?;
+    Ok(PyArray1::from_vec(py, w))
+}
+
+/// The Wk weighting at frequencies f (Hz).
+#[pyfunction]
+fn comfort_wk<'py>(
+    py: Python<'py>,
+    f: PyReadonlyArray1<'py, f64>,
+) -> Bound<'py, PyArray1<Complex64>> {
+    PyArray1::from_vec(py, vec(&f).into_iter().map(comfort::wk).collect())
+}
+
+/// Wheel stiffness fit → JSON {linear, quadratic}.
+#[pyfunction]
+fn wheel_fit(
+    deflection: PyReadonlyArray1<'_, f64>,
+    load: PyReadonlyArray1<'_, f64>,
+) -> PyResult<String> {
+    let fit = frw_core::wheel::fit(&vec(&deflection), &vec(&load)).map_err(core_err)?;
+    serde_json::to_string(&fit).map_err(json_err)
+}
+
+/// The compiled module.
+#[pymodule]
+fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", frw_core::VERSION)?;
+    m.add("CHANNELS", NAMES.to_vec())?;
+    m.add_function(wrap_pyfunction!(parse_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(load_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
+    m.add_function(wrap_pyfunction!(to_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_road, m)?)?;
+    m.add_function(wrap_pyfunction!(read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(welch, m)?)?;
+    m.add_function(wrap_pyfunction!(csd, m)?)?;
+    m.add_function(wrap_pyfunction!(frf_h1, m)?)?;
+    m.add_function(wrap_pyfunction!(coherence, m)?)?;
+    m.add_function(wrap_pyfunction!(band_levels, m)?)?;
+    m.add_function(wrap_pyfunction!(find_peaks, m)?)?;
+    m.add_function(wrap_pyfunction!(road_synthesize, m)?)?;
+    m.add_function(wrap_pyfunction!(road_psd_check, m)?)?;
+    m.add_function(wrap_pyfunction!(modes, m)?)?;
+    m.add_function(wrap_pyfunction!(frf, m)?)?;
+    m.add_function(wrap_pyfunction!(response_psd, m)?)?;
+    m.add_function(wrap_pyfunction!(comfort_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(comfort_weight, m)?)?;
+    m.add_function(wrap_pyfunction!(comfort_wk, m)?)?;
+    m.add_function(wrap_pyfunction!(wheel_fit, m)?)?;
+    Ok(())
+}

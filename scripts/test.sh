@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Every test of the project: Rust (whole workspace, release) and Python (the frw wheel is
+# built from crates/frw-py into .venv, then mypy --strict and pytest run against it).
+# This is the README's test command, and .ci/run calls it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== Rust: cargo test (release)"
+cargo build --release --workspace --exclude frw-py
+cargo test --release --workspace --exclude frw-py
+
+echo "== Python: .venv with requirements-dev.txt and the frw wheel"
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet -r requirements-dev.txt
+.venv/bin/python -m pip install --quiet --force-reinstall --no-deps ./crates/frw-py
+
+echo "== Python: mypy --strict"
+.venv/bin/python -m mypy --strict crates/frw-py/python/frw tests/python examples
+
+echo "== Python: pytest"
+FRW_BIN="$PWD/target/release/frw" .venv/bin/python -m pytest tests/python -q
