@@ -194,7 +194,9 @@ pub fn undamped_modes(lm: &LinearModel) -> Vec<Mode> {
     let eig = (sm * lm.k * sm).symmetric_eigen();
     let mut order: Vec<usize> = (0..DOF).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let raw: Vec<(f64, [f64; DOF], [f64; DOF], Group, usize)> = order
+    // (frequency Hz, shape, energy shares, group, dominant station)
+    type Raw = (f64, [f64; DOF], [f64; DOF], Group, usize);
+    let raw: Vec<Raw> = order
         .into_iter()
         .map(|j| {
             let shape: [f64; DOF] = std::array::from_fn(|r| s[r] * eig.eigenvectors[(r, j)]);

@@ -63,7 +63,7 @@ impl WheelLaw {
     pub fn compression_for(&self, load: f64) -> f64 {
         match *self {
             WheelLaw::Linear { k } => load / k,
-            WheelLaw::Quadratic { k1, k2 } if k2 == 0.0 => load / k1,
+            WheelLaw::Quadratic { k1, k2: 0.0 } => load / k1,
             WheelLaw::Quadratic { k1, k2 } => {
                 (-k1 + (k1 * k1 + 4.0 * k2 * load).sqrt()) / (2.0 * k2)
             }

@@ -220,3 +220,13 @@ fn the_road_must_cover_the_run() {
         Err(Error::RoadTooShort { .. })
     ));
 }
+
+#[test]
+fn a_vehicle_that_tips_at_rest_is_refused() {
+    // All stations ahead of the centre of mass: no static equilibrium with every wheel loaded.
+    let mut sc = Scenario::default();
+    sc.vehicle.stations = [3.0, 2.5, 2.0, 1.5, 1.0];
+    let e = Simulation::new(&sc, None).unwrap_err();
+    assert!(matches!(e, Error::StaticEquilibrium(_)), "{e}");
+    assert!(e.to_string().contains("wheel"), "{e}");
+}

@@ -31,15 +31,8 @@ use crate::atomic::Pending;
 use crate::csv::push_f64;
 use crate::error::{Error, Result};
 
-/// Hull channel names (after `t`).
-pub const HULL_FIELDS: [&str; 6] = [
-    "body_z",
-    "body_vz",
-    "body_acc",
-    "pitch",
-    "pitch_rate",
-    "pitch_acc",
-];
+/// Hull channel names (the dictionary's `body_z` … `pitch_acc`, after `t`).
+pub const HULL_FIELDS: &[&str] = NAMES.split_at(7).0.split_at(1).1;
 /// Per-station channel stems; the field is `STEM_i`.
 pub const STATION_STEMS: [&str; 7] = [
     "wheel_z",
@@ -175,7 +168,7 @@ impl McapSink {
         let mut w = opts.create(file).map_err(m)?;
         let none = BTreeMap::new();
         let hull_fields: Vec<String> = std::iter::once("t")
-            .chain(HULL_FIELDS)
+            .chain(HULL_FIELDS.iter().copied())
             .map(String::from)
             .collect();
         let hs = w
@@ -343,16 +336,9 @@ impl McapSink {
         self.write(self.tf, time)
     }
 
-    fn entity(
-        &mut self,
-        time: u64,
-        frame: &str,
-        id: &str,
-        locked: bool,
-        cubes: &str,
-        cylinders: &str,
-        lines: &str,
-    ) {
+    /// One SceneEntity; `primitives` are the JSON bodies of its cubes, cylinders and lines.
+    fn entity(&mut self, time: u64, frame: &str, id: &str, locked: bool, primitives: [&str; 3]) {
+        let [cubes, cylinders, lines] = primitives;
         self.buf.push_str("{\"timestamp\":");
         self.stamp(time);
         let _ = write!(
@@ -390,14 +376,14 @@ impl McapSink {
         );
         self.buf.clear();
         self.buf.push_str("{\"deletions\":[],\"entities\":[");
-        self.entity(time, "hull", "hull", true, &hull, "", "");
+        self.entity(time, "hull", "hull", true, [&hull, "", ""]);
         for i in 0..STATIONS {
             self.buf.push(',');
             let frame = format!("wheel_{}", i + 1);
-            self.entity(time, &frame, &frame, true, "", &wheel, "");
+            self.entity(time, &frame, &frame, true, ["", &wheel, ""]);
         }
         self.buf.push(',');
-        self.entity(time, "world", "road", false, "", "", &road);
+        self.entity(time, "world", "road", false, ["", "", &road]);
         self.buf.push_str("]}");
         self.write(self.scene, time)
     }

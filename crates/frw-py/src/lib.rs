@@ -103,6 +103,9 @@ fn to_toml(json: &str) -> PyResult<String> {
 }
 
 type Columns<'py> = Vec<Bound<'py, PyArray1<f64>>>;
+type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+type Table<'py> = (Vec<String>, Columns<'py>, String);
+type ComplexColumns<'py> = (Vec<String>, Vec<Bound<'py, PyArray1<Complex64>>>);
 
 fn columns<'py>(py: Python<'py>, ch: Vec<Vec<f64>>) -> Columns<'py> {
     ch.into_iter().map(|c| PyArray1::from_vec(py, c)).collect()
@@ -110,11 +113,7 @@ fn columns<'py>(py: Python<'py>, ch: Vec<Vec<f64>>) -> Columns<'py> {
 
 /// Simulates → (channel names, columns, info JSON: static loads, mode, output rate, road).
 #[pyfunction]
-fn simulate<'py>(
-    py: Python<'py>,
-    json: &str,
-    path: &str,
-) -> PyResult<(Vec<String>, Columns<'py>, String)> {
+fn simulate<'py>(py: Python<'py>, json: &str, path: &str) -> PyResult<Table<'py>> {
     let sf = scenario_file(json, path)?;
     let (ch, info) = py
         .detach(|| -> Result<(Channels, serde_json::Value), frw_io::Error> {
@@ -141,11 +140,7 @@ fn simulate<'py>(
 
 /// The scenario's road profile → (x, z) (synthesised with its fade-in, or read).
 #[pyfunction]
-fn scenario_road<'py>(
-    py: Python<'py>,
-    json: &str,
-    path: &str,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+fn scenario_road<'py>(py: Python<'py>, json: &str, path: &str) -> PyResult<Pair<'py>> {
     let sf = scenario_file(json, path)?;
     let sim = py.detach(|| sf.simulation()).map_err(io_err)?;
     let r = &sim.road;
@@ -157,7 +152,7 @@ fn scenario_road<'py>(
 
 /// Reads an frw log (.mcap or .csv) → (names, columns, metadata JSON).
 #[pyfunction]
-fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Vec<String>, Columns<'py>, String)> {
+fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Table<'py>> {
     let log = py
         .detach(|| frw_io::mcap_log::read_log(&path))
         .map_err(io_err)?;
@@ -201,7 +196,7 @@ fn welch<'py>(
     x: PyReadonlyArray1<'py, f64>,
     fs: f64,
     nperseg: usize,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Pair<'py>> {
     let x = vec(&x);
     let s = py
         .detach(|| spectra::welch(&x, fs, nperseg))
@@ -210,6 +205,22 @@ fn welch<'py>(
 }
 
 type ComplexOut<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<Complex64>>);
+
+/// A two-signal complex estimate (csd, H1) with the GIL released.
+fn complex_estimate<'py>(
+    py: Python<'py>,
+    x: &PyReadonlyArray1<'py, f64>,
+    y: &PyReadonlyArray1<'py, f64>,
+    fs: f64,
+    nperseg: usize,
+    estimate: fn(&[f64], &[f64], f64, usize) -> frw_core::Result<spectra::ComplexSpectrum>,
+) -> PyResult<ComplexOut<'py>> {
+    let (x, y) = (vec(x), vec(y));
+    let s = py
+        .detach(|| estimate(&x, &y, fs, nperseg))
+        .map_err(core_err)?;
+    Ok((PyArray1::from_vec(py, s.f), PyArray1::from_vec(py, s.p)))
+}
 
 /// Cross-spectral density → (f, Pxy).
 #[pyfunction]
@@ -220,11 +231,7 @@ fn csd<'py>(
     fs: f64,
     nperseg: usize,
 ) -> PyResult<ComplexOut<'py>> {
-    let (x, y) = (vec(&x), vec(&y));
-    let s = py
-        .detach(|| spectra::csd(&x, &y, fs, nperseg))
-        .map_err(core_err)?;
-    Ok((PyArray1::from_vec(py, s.f), PyArray1::from_vec(py, s.p)))
+    complex_estimate(py, &x, &y, fs, nperseg, spectra::csd)
 }
 
 /// H1 frequency response → (f, H).
@@ -236,11 +243,7 @@ fn frf_h1<'py>(
     fs: f64,
     nperseg: usize,
 ) -> PyResult<ComplexOut<'py>> {
-    let (x, y) = (vec(&x), vec(&y));
-    let s = py
-        .detach(|| spectra::frf_h1(&x, &y, fs, nperseg))
-        .map_err(core_err)?;
-    Ok((PyArray1::from_vec(py, s.f), PyArray1::from_vec(py, s.p)))
+    complex_estimate(py, &x, &y, fs, nperseg, spectra::frf_h1)
 }
 
 /// Magnitude-squared coherence → (f, Cxy).
@@ -251,7 +254,7 @@ fn coherence<'py>(
     y: PyReadonlyArray1<'py, f64>,
     fs: f64,
     nperseg: usize,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Pair<'py>> {
     let (x, y) = (vec(&x), vec(&y));
     let s = py
         .detach(|| spectra::coherence(&x, &y, fs, nperseg))
@@ -301,7 +304,7 @@ fn road_synthesize<'py>(
     method_name: &str,
     seed: u64,
     dx: f64,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Pair<'py>> {
     let spec = RoadSpec::class(
         RoadClass::parse(class).map_err(core_err)?,
         method(method_name)?,
@@ -361,7 +364,7 @@ fn frf<'py>(
     json: &str,
     path: &str,
     f: PyReadonlyArray1<'py, f64>,
-) -> PyResult<(Vec<String>, Vec<Bound<'py, PyArray1<Complex64>>>)> {
+) -> PyResult<ComplexColumns<'py>> {
     let lm = linear(json, path, None)?;
     let speed = serde_json::from_str::<Scenario>(json)
         .map_err(json_err)?
