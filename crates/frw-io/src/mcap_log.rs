@@ -163,7 +163,10 @@ impl McapSink {
             .compression(Some(mcap::Compression::Zstd))
             .profile("")
             .library(format!("frw {}", frw_core::VERSION))
-            .chunk_size(Some(1 << 20));
+            .chunk_size(Some(1 << 20))
+            // Level 1: the float digits are incompressible, so higher levels cost time, not size
+            // (measured: level 3 → 12.3 MB in 0.45 s, level 1 → 11.5 MB in 0.27 s per 100 s run).
+            .compression_level(1);
         let m = |e: mcap::McapError| Error::mcap(path, e);
         let mut w = opts.create(file).map_err(m)?;
         let none = BTreeMap::new();
