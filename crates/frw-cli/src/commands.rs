@@ -51,6 +51,12 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
             output,
         } => spectra(&log, &channel, nperseg, output, json_out),
         Command::Check { scenario } => check(&scenario, json_out),
+        Command::Sweep {
+            sweep,
+            output,
+            report,
+            threads,
+        } => crate::sweep::run(&sweep, output, report, threads, json_out),
     }
 }
 

@@ -4,6 +4,7 @@ mod commands;
 mod plot;
 mod progress;
 mod report;
+mod sweep;
 mod tables;
 
 use std::path::PathBuf;
@@ -107,6 +108,20 @@ enum Command {
         /// CSV file for the PSD (f, psd).
         #[arg(short, long)]
         output: Option<PathBuf>,
+    },
+    /// Run a grid of scenarios in parallel: results table, plots, ride-limited speed.
+    Sweep {
+        /// Sweep TOML file (base scenario and axes).
+        sweep: PathBuf,
+        /// CSV file for the results (one row per run).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Write the a_w-against-speed plot and an index page into this directory.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Validate a scenario without running it.
     Check {

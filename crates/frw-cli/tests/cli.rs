@@ -347,3 +347,85 @@ fn a_killed_run_leaves_no_partial_log() {
     child.wait().unwrap();
     assert!(!out.exists(), "a killed run left {}", out.display());
 }
+
+#[test]
+fn sweeps_are_identical_on_any_thread_count_and_bad_specs_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let base = root().join("configs/paper_nonlinear.toml");
+    let spec = d.path().join("s.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "base = {:?}\n[axes]\nspeed = {{ start = 5.0, stop = 15.0, num = 3 }}\nclass = [\"C\", \"D\"]\nduration = [5.0]\n[ride_limit]\na_w = [0.5]\nposition = \"cg\"\n",
+            base.display().to_string()
+        ),
+    )
+    .unwrap();
+    let s = spec.to_str().unwrap();
+    let one = json(&["sweep", s, "--threads", "1"], d.path());
+    let two = json(
+        &[
+            "sweep",
+            s,
+            "--threads",
+            "2",
+            "-o",
+            d.path().join("r.csv").to_str().unwrap(),
+        ],
+        d.path(),
+    );
+    assert_eq!(one["points"], 6);
+    assert_eq!(
+        one["rows"], two["rows"],
+        "results depend on the thread count"
+    );
+    assert_eq!(one["ride_limit"].as_array().unwrap().len(), 2);
+    let csv = std::fs::read_to_string(d.path().join("r.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 7);
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .starts_with("index,road.class,run.duration,run.speed,body_z.max")
+    );
+    let bad = |name: &str, axes: &str, needles: &[&str]| {
+        let p = d.path().join(name);
+        std::fs::write(
+            &p,
+            format!("base = {:?}\n{axes}", base.display().to_string()),
+        )
+        .unwrap();
+        fails(&["sweep", p.to_str().unwrap()], d.path(), needles);
+    };
+    bad(
+        "unknown.toml",
+        "[axes]\nsped = [1.0]\n",
+        &["unknown axis `sped`", "did you mean `speed`"],
+    );
+    bad(
+        "empty.toml",
+        "[axes]\nspeed = []\n",
+        &["axis `speed` has no values"],
+    );
+    bad(
+        "range.toml",
+        "[axes]\nspeed = { start = 1.0, stop = 2.0, num = 0 }\n",
+        &["no values"],
+    );
+    bad(
+        "conflict.toml",
+        "[axes]\nspeed = [5.0]\n\"run.speed\" = [6.0]\n",
+        &["both set run.speed"],
+    );
+    bad("noaxes.toml", "[axes]\n", &["[axes] is empty"]);
+    bad(
+        "value.toml",
+        "[axes]\nspeed = [-1.0]\n",
+        &["point 0", "run.speed"],
+    );
+    bad(
+        "limit.toml",
+        "[axes]\nclass = [\"C\"]\n[ride_limit]\na_w = [1.0]\n",
+        &["needs a speed axis"],
+    );
+}

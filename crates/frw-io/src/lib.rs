@@ -9,5 +9,6 @@ pub mod csv;
 pub mod error;
 pub mod mcap_log;
 pub mod scenario_file;
+pub mod sweep;
 
 pub use error::{Error, Result};

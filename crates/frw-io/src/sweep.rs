@@ -1,0 +1,404 @@
+//! Design sweeps: a base scenario and axes to vary, expanded into a grid of runs.
+//!
+//! A sweep file is TOML:
+//!
+//! ```toml
+//! base = "paper_nonlinear.toml"        # scenario, relative to this file
+//! [axes]                               # cartesian product of all axes
+//! speed = [5.0, 10.0, 15.0]            # shortcuts: speed, duration, class, seed, method, law, mode, contact
+//! "road.class" = ["B", "C", "D"]       # or any dotted scenario key
+//! "vehicle.suspension_damping" = { start = 15000.0, stop = 30000.0, num = 4 }
+//! [ride_limit]                         # optional: the speed where a_w reaches each limit
+//! a_w = [0.315, 0.63, 1.0]             # m/s², ISO 2631-1 Annex C thresholds
+//! position = "seat"                    # "cg" or "seat"
+//! ```
+//!
+//! Every point is validated like a scenario file; results do not depend on the order or
+//! the number of threads (each run is seeded by its own scenario).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use frw_core::comfort::{Comfort, evaluate, point_acceleration};
+use frw_core::metrics::{Accumulator, ChannelStats};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::scenario_file::ScenarioFile;
+
+/// Axis shortcuts: name → dotted scenario key.
+pub const SHORTCUTS: [(&str, &str); 8] = [
+    ("speed", "run.speed"),
+    ("duration", "run.duration"),
+    ("class", "road.class"),
+    ("seed", "road.seed"),
+    ("method", "road.method"),
+    ("law", "wheel.law"),
+    ("mode", "mode"),
+    ("contact", "wheel.contact"),
+];
+
+/// An axis's values: a list, or an evenly spaced range.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+enum AxisSpec {
+    List(Vec<toml::Value>),
+    Range { start: f64, stop: f64, num: usize },
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    base: String,
+    axes: BTreeMap<String, AxisSpec>,
+    #[serde(default)]
+    ride_limit: Option<RideLimit>,
+}
+
+/// The ride-limited speed request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RideLimit {
+    /// Limits on the weighted RMS a_w (m/s²).
+    pub a_w: Vec<f64>,
+    /// Where a_w is taken: `cg` or `seat` (default).
+    #[serde(default = "seat")]
+    pub position: String,
+}
+
+fn seat() -> String {
+    "seat".into()
+}
+
+/// One axis, resolved.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Axis {
+    /// Dotted scenario key.
+    pub key: String,
+    /// Its values.
+    pub values: Vec<toml::Value>,
+}
+
+/// A parsed sweep: the base scenario and its axes.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// The sweep file.
+    pub path: PathBuf,
+    /// The base scenario.
+    pub base: ScenarioFile,
+    /// Axes in file order (sorted by key).
+    pub axes: Vec<Axis>,
+    /// Ride-limited speed request, if any.
+    pub ride_limit: Option<RideLimit>,
+}
+
+/// Resolves an axis name (shortcut or dotted key) to a dotted scenario key that exists.
+pub fn resolve_key(name: &str, base: &toml::Table) -> std::result::Result<String, String> {
+    let key = SHORTCUTS
+        .iter()
+        .find(|(s, _)| *s == name)
+        .map_or(name, |(_, k)| *k)
+        .to_string();
+    let mut node = base;
+    let parts: Vec<&str> = key.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        match node.get(*part) {
+            Some(toml::Value::Table(t)) if !last => node = t,
+            Some(_) if last => return Ok(key),
+            None if last && known_optional(&key) => return Ok(key),
+            _ => {
+                let all = all_keys(base);
+                let near = frw_core::channels::nearest(
+                    &key,
+                    all.iter()
+                        .map(String::as_str)
+                        .chain(SHORTCUTS.iter().map(|s| s.0)),
+                );
+                return Err(format!(
+                    "unknown axis `{name}`{}",
+                    near.map(|n| format!(" (did you mean `{n}`?)"))
+                        .unwrap_or_default()
+                ));
+            }
+        }
+    }
+    Err(format!("axis `{name}` names a section, not a value"))
+}
+
+fn known_optional(key: &str) -> bool {
+    matches!(
+        key,
+        "wheel.k" | "wheel.k1" | "wheel.k2" | "wheel.contact" | "name"
+    )
+}
+
+fn all_keys(t: &toml::Table) -> Vec<String> {
+    let mut out = vec![];
+    for (k, v) in t {
+        match v {
+            toml::Value::Table(sub) => {
+                out.extend(all_keys(sub).into_iter().map(|s| format!("{k}.{s}")))
+            }
+            _ => out.push(k.clone()),
+        }
+    }
+    out
+}
+
+/// Sets a dotted key in a TOML table.
+fn set(table: &mut toml::Table, key: &str, value: toml::Value) {
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let leaf = parts.pop().unwrap_or(key);
+    let mut node = table;
+    for p in parts {
+        node = node
+            .entry(p)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .expect("checked by resolve_key");
+    }
+    node.insert(leaf.to_string(), value);
+}
+
+impl Sweep {
+    /// Reads a sweep file; errors name the file and the axis.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = String::from_utf8(crate::atomic::read_limited(path, 1 << 20)?)
+            .map_err(|_| sweep_err(path, "not UTF-8 text".into()))?;
+        let file: SweepFile =
+            toml::from_str(&text).map_err(|e| sweep_err(path, e.message().to_string()))?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&file.base);
+        let base = ScenarioFile::load(&base_path)?;
+        let table: toml::Table = toml::from_str(&crate::scenario_file::to_toml(&base.scenario))
+            .map_err(|e| sweep_err(path, e.to_string()))?;
+        if file.axes.is_empty() {
+            return Err(sweep_err(
+                path,
+                "[axes] is empty: give at least one axis, e.g. speed = [5.0, 10.0]".into(),
+            ));
+        }
+        let mut axes: Vec<Axis> = vec![];
+        for (name, spec) in file.axes {
+            let key = resolve_key(&name, &table).map_err(|m| sweep_err(path, m))?;
+            if let Some(other) = axes.iter().find(|a| a.key == key) {
+                return Err(sweep_err(
+                    path,
+                    format!("axes `{name}` and `{}` both set {key}: keep one", other.key),
+                ));
+            }
+            let values = match spec {
+                AxisSpec::List(v) => v,
+                AxisSpec::Range { start, stop, num } => {
+                    if num == 0 || !start.is_finite() || !stop.is_finite() {
+                        vec![]
+                    } else if num == 1 {
+                        vec![toml::Value::Float(start)]
+                    } else {
+                        (0..num)
+                            .map(|i| {
+                                toml::Value::Float(
+                                    start + (stop - start) * i as f64 / (num - 1) as f64,
+                                )
+                            })
+                            .collect()
+                    }
+                }
+            };
+            if values.is_empty() {
+                return Err(sweep_err(path, format!("axis `{name}` has no values")));
+            }
+            axes.push(Axis { key, values });
+        }
+        if let Some(rl) = &file.ride_limit {
+            if !axes.iter().any(|a| a.key == "run.speed") {
+                return Err(sweep_err(path, "[ride_limit] needs a speed axis".into()));
+            }
+            if rl.position != "cg" && rl.position != "seat" {
+                return Err(sweep_err(
+                    path,
+                    format!(
+                        "ride_limit.position = `{}`: use \"cg\" or \"seat\"",
+                        rl.position
+                    ),
+                ));
+            }
+            if rl.a_w.is_empty() || rl.a_w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(sweep_err(
+                    path,
+                    "ride_limit.a_w must be positive limits in m/s^2".into(),
+                ));
+            }
+        }
+        let sweep = Sweep {
+            path: path.to_path_buf(),
+            base,
+            axes,
+            ride_limit: file.ride_limit,
+        };
+        // Validate every point before any run starts.
+        for i in 0..sweep.len() {
+            sweep.point(i)?;
+        }
+        Ok(sweep)
+    }
+
+    /// Number of points in the grid.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product()
+    }
+
+    /// Whether the grid is empty (never, once loaded).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The axis values of point `i` (the last axis varies fastest).
+    pub fn coordinates(&self, mut i: usize) -> Vec<(String, toml::Value)> {
+        let mut out = vec![];
+        for a in self.axes.iter().rev() {
+            out.push((a.key.clone(), a.values[i % a.values.len()].clone()));
+            i /= a.values.len();
+        }
+        out.reverse();
+        out
+    }
+
+    /// The scenario of point `i`, validated.
+    pub fn point(&self, i: usize) -> Result<ScenarioFile> {
+        let mut table: toml::Table =
+            toml::from_str(&self.base.text).map_err(|e| sweep_err(&self.path, e.to_string()))?;
+        let coords = self.coordinates(i);
+        for (k, v) in &coords {
+            set(&mut table, k, v.clone());
+            if k == "wheel.law" {
+                // The other law's coefficients do not apply.
+                if let Some(w) = table.get_mut("wheel").and_then(toml::Value::as_table_mut) {
+                    for c in ["k", "k1", "k2"] {
+                        if !coords.iter().any(|(kk, _)| kk == &format!("wheel.{c}")) {
+                            w.remove(c);
+                        }
+                    }
+                }
+            }
+        }
+        let text = toml::to_string(&table).map_err(|e| sweep_err(&self.path, e.to_string()))?;
+        let at = |e: Error| {
+            sweep_err(
+                &self.path,
+                format!("point {i} ({}): {e}", describe(&coords)),
+            )
+        };
+        ScenarioFile::parse(&text, &self.base.path).map_err(at)
+    }
+}
+
+fn describe(coords: &[(String, toml::Value)]) -> String {
+    coords
+        .iter()
+        .map(|(k, v)| format!("{k} = {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn sweep_err(path: &Path, message: String) -> Error {
+    Error::Scenario {
+        path: path.to_path_buf(),
+        line: 0,
+        column: 0,
+        message,
+        hint: None,
+    }
+}
+
+/// What one sweep point yields.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PointResult {
+    /// Point index in the grid.
+    pub index: usize,
+    /// Axis values.
+    pub coordinates: BTreeMap<String, toml::Value>,
+    /// max/RMS of every channel.
+    pub stats: Vec<ChannelStats>,
+    /// ISO 2631-1 at the centre of mass.
+    pub comfort_cg: Comfort,
+    /// ISO 2631-1 at the seat.
+    pub comfort_seat: Comfort,
+}
+
+/// Simulates one scenario with streaming statistics (no arrays kept).
+pub fn run_metrics(sf: &ScenarioFile) -> Result<(Vec<ChannelStats>, Comfort, Comfort)> {
+    let sim = sf.simulation()?;
+    let mut acc = Accumulator::default();
+    sim.run(&mut acc)?;
+    let fs = sim.output_rate();
+    let cg = evaluate(&acc.body_acc, fs)?;
+    let seat = evaluate(
+        &point_acceleration(&acc.body_acc, &acc.pitch_acc, sf.scenario.comfort.seat_x),
+        fs,
+    )?;
+    Ok((acc.stats(), cg, seat))
+}
+
+impl Sweep {
+    /// Runs point `i`.
+    pub fn run_point(&self, i: usize) -> Result<PointResult> {
+        let sf = self.point(i)?;
+        let (stats, comfort_cg, comfort_seat) = run_metrics(&sf)?;
+        Ok(PointResult {
+            index: i,
+            coordinates: self.coordinates(i).into_iter().collect(),
+            stats,
+            comfort_cg,
+            comfort_seat,
+        })
+    }
+}
+
+/// Where a comfort limit is first reached along the swept speeds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Crossing {
+    /// Already reached at the slowest swept speed: the ride-limited speed is below the range.
+    BelowRange,
+    /// Reached at this speed (m/s), by linear interpolation between swept speeds.
+    At(f64),
+    /// Not reached at the fastest swept speed.
+    NotReached,
+}
+
+/// The speed (m/s) at which `a_w(speed)` first reaches `limit` (speeds ascending).
+pub fn crossing(speeds: &[f64], a_w: &[f64], limit: f64) -> Crossing {
+    if a_w.first().is_some_and(|&a| a >= limit) {
+        return Crossing::BelowRange;
+    }
+    speeds
+        .windows(2)
+        .zip(a_w.windows(2))
+        .find_map(|(s, a)| {
+            (a[0] < limit && a[1] >= limit)
+                .then(|| s[0] + (limit - a[0]) / (a[1] - a[0]) * (s[1] - s[0]))
+        })
+        .map_or(Crossing::NotReached, Crossing::At)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_interpolates() {
+        assert_eq!(
+            crossing(&[5.0, 10.0, 15.0], &[0.2, 0.4, 0.8], 0.6),
+            Crossing::At(12.5)
+        );
+        assert_eq!(
+            crossing(&[5.0, 10.0], &[0.2, 0.4], 1.0),
+            Crossing::NotReached
+        );
+        assert_eq!(
+            crossing(&[5.0, 10.0], &[1.2, 1.4], 1.0),
+            Crossing::BelowRange
+        );
+    }
+}
