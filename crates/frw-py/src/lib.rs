@@ -189,6 +189,16 @@ fn metrics(
     .map_err(core_err)
 }
 
+/// Simulates with streaming statistics only → JSON {metrics, comfort} (a sweep point).
+#[pyfunction]
+fn run_metrics(py: Python<'_>, json: &str, path: &str) -> PyResult<String> {
+    let sf = scenario_file(json, path)?;
+    let (stats, cg, seat) = py.detach(|| frw_io::sweep::run_metrics(&sf)).map_err(io_err)?;
+    let metrics: serde_json::Map<String, serde_json::Value> =
+        stats.iter().map(|s| (s.name.clone(), serde_json::json!({"max": s.max_abs, "rms": s.rms}))).collect();
+    Ok(serde_json::json!({"metrics": metrics, "comfort": {"cg": cg, "seat": seat}}).to_string())
+}
+
 /// Welch PSD → (f, Pxx).
 #[pyfunction]
 fn welch<'py>(
@@ -460,6 +470,7 @@ fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_road, m)?)?;
     m.add_function(wrap_pyfunction!(read_log, m)?)?;
     m.add_function(wrap_pyfunction!(metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(run_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(welch, m)?)?;
     m.add_function(wrap_pyfunction!(csd, m)?)?;
     m.add_function(wrap_pyfunction!(frf_h1, m)?)?;

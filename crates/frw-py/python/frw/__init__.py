@@ -11,6 +11,7 @@ from ._frw import CHANNELS, __version__
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
 from .scenario import Scenario
+from .sweep import sweep
 
 __all__ = [
     "CHANNELS",
@@ -26,5 +27,6 @@ __all__ = [
     "road",
     "simulate",
     "spectra",
+    "sweep",
     "wheel",
 ]
