@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use frw_core::channels::{Channels, NAMES};
-use frw_core::comfort::{Comfort, evaluate, point_acceleration};
-use frw_core::metrics::{Accumulator, ChannelStats, compare};
+use frw_core::comfort::Comfort;
+use frw_core::metrics::{ChannelStats, compare};
 use frw_core::modal::{LinearModel, damped_modes, undamped_modes};
 use frw_core::road::{Method, RoadClass, RoadSpec, psd_check};
 use frw_core::simulate::{Simulation, Sink, Tee};
@@ -90,34 +90,27 @@ pub fn execute(
     keep: bool,
 ) -> Result<RunOutput> {
     let start = Instant::now();
-    let mut acc = Accumulator::default();
     let mut log = Maybe(mcap.map(|p| McapSink::create(p, &sim)).transpose()?);
     let mut table = Maybe(csv.map(CsvSink::create).transpose()?);
     let mut all = Maybe(keep.then(Channels::default));
     let total = sim.steps / sim.decimation + 1;
-    {
+    let summary = {
         let mut files = Tee(&mut log, &mut table);
-        let mut mem = Tee(&mut acc, &mut all);
-        let mut tee = Tee(&mut files, &mut mem);
-        let mut bar = Progress::new(&mut tee, total, &sf.path.display().to_string());
-        let info = sim
-            .run(&mut bar)
+        let mut outputs = Tee(&mut files, &mut all);
+        let mut bar = Progress::new(&mut outputs, total, &sf.path.display().to_string());
+        let s = sim
+            .summarize(sf.scenario.comfort.seat_x, &mut bar)
             .with_context(|| format!("simulating {}", sf.path.display()))?;
         bar.finish();
-        // A sink that stopped the run keeps its error; `finish` below reports it.
-        let _ = info;
-    }
-    let fs = sim.output_rate();
-    let seat = sf.scenario.comfort.seat_x;
+        s
+    };
     let comfort = vec![
-        ("centre of mass".to_string(), evaluate(&acc.body_acc, fs)?),
-        (
-            format!("seat (x = {seat} m)"),
-            evaluate(&point_acceleration(&acc.body_acc, &acc.pitch_acc, seat), fs)?,
-        ),
+        ("centre of mass".to_string(), summary.cg),
+        (format!("seat (x = {} m)", summary.seat_x), summary.seat),
     ];
-    let stats = acc.stats();
+    let stats = summary.stats;
     let mut messages = 0;
+    // A sink that stopped the run early keeps its error; `finish` reports it.
     if let (Some(sink), Some(path)) = (log.0.take(), mcap) {
         let mut md = standard_metadata(&sf.text, &sim);
         md.insert("metrics".into(), metrics_metadata(&stats, &comfort));
@@ -322,8 +315,7 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
     let sa = ScenarioFile::load(a)?;
     let sb = ScenarioFile::load(b)?;
     let sim_a = sa.simulation()?;
-    let road = sim_a.road.clone();
-    let sim_b = Simulation::new(&sb.scenario, Some(road))
+    let sim_b = Simulation::on_road(&sb.scenario, std::sync::Arc::clone(&sim_a.road))
         .map_err(|e| frw_io::scenario_file::core_error(&sb.text, &sb.path, e))?;
     let keep = report_dir.is_some();
     let ra = execute(&sa, sim_a, None, None, keep)?;

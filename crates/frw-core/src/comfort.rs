@@ -4,9 +4,10 @@
 //! Wk is built from the standard's filter definition (Annex A, Table A.1): band limiting
 //! (2-pole Butterworth high pass f1 = 0.4 Hz and low pass f2 = 100 Hz), the
 //! acceleration–velocity transition (f3 = f4 = 12.5 Hz, Q4 = 0.63) and the upward step
-//! (f5 = 2.37 Hz, Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91). It is applied in the frequency
-//! domain (exact magnitude and phase of the analogue filter, no bilinear warping) over a
-//! zero-padded FFT, so the weighted signal is the linear, causal filter output.
+//! (f5 = 2.37 Hz, Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91). It is applied as a causal FIR: the
+//! analogue filter's impulse response sampled from its exact H(j2πf) (no bilinear
+//! warping, so the 100 Hz band limit is right even at fs = 200 Hz), 20 s long, by
+//! overlap-save FFT blocks, so a run of any length is weighted in bounded memory.
 
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
 
@@ -14,7 +15,6 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::spectra::rms;
 
 /// The Wk frequency weighting H(j2πf) (dimensionless).
 pub fn wk(f: f64) -> Complex64 {
@@ -30,8 +30,138 @@ pub fn wk(f: f64) -> Complex64 {
     hh * hl * ht * hs
 }
 
+/// Length of the Wk impulse response kept (s): the 0.4 Hz band limit decays with a time
+/// constant of 0.56 s, so after 20 s the truncated tail is below e^-35.
+pub const WK_MEMORY: f64 = 20.0;
+
+/// Streaming Wk weighting: a causal FIR of the standard's analogue filter (its impulse
+/// response sampled over [`WK_MEMORY`] seconds, from the exact H(j2πf)), applied by
+/// overlap-save FFT blocks. Memory is O(fs·20 s), whatever the record length.
+pub struct WkFilter {
+    taps: usize,
+    spectrum: Vec<Complex64>,
+    history: Vec<f64>,
+    block: Vec<f64>,
+    forward: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    inverse: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    buf: Vec<Complex64>,
+}
+
+impl std::fmt::Debug for WkFilter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WkFilter")
+            .field("taps", &self.taps)
+            .finish()
+    }
+}
+
+impl WkFilter {
+    /// A filter for sample rate `fs` (Hz).
+    pub fn new(fs: f64) -> Result<Self> {
+        if !(fs.is_finite() && fs > 0.0) {
+            return Err(Error::InvalidInput(format!(
+                "comfort needs a sample rate fs > 0, got {fs}"
+            )));
+        }
+        let taps = ((WK_MEMORY * fs).ceil() as usize)
+            .next_power_of_two()
+            .max(16);
+        let m = 2 * taps;
+        let mut planner = rustfft::FftPlanner::<f64>::new();
+        let forward = planner.plan_fft_forward(m);
+        let inverse = planner.plan_fft_inverse(m);
+        // Impulse response: inverse FFT of H on the m-point grid, truncated to `taps`.
+        let mut h: Vec<Complex64> = (0..m)
+            .map(|k| {
+                let kk = if k <= m / 2 {
+                    k as f64
+                } else {
+                    k as f64 - m as f64
+                };
+                let f = kk * fs / m as f64;
+                if kk >= 0.0 { wk(f) } else { wk(-f).conj() }
+            })
+            .collect();
+        inverse.process(&mut h);
+        let mut spectrum: Vec<Complex64> = h
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                if i < taps {
+                    Complex64::new(c.re / m as f64, 0.0)
+                } else {
+                    Complex64::new(0.0, 0.0)
+                }
+            })
+            .collect();
+        forward.process(&mut spectrum);
+        for c in &mut spectrum {
+            *c /= m as f64;
+        }
+        Ok(WkFilter {
+            taps,
+            spectrum,
+            history: vec![0.0; taps],
+            block: Vec::with_capacity(taps),
+            forward,
+            inverse,
+            buf: vec![Complex64::new(0.0, 0.0); m],
+        })
+    }
+
+    /// Feeds one sample; weighted samples come out in blocks through `out`, in order.
+    pub fn push(&mut self, x: f64, out: &mut impl FnMut(f64)) {
+        self.block.push(x);
+        if self.block.len() == self.taps {
+            self.flush_block(self.taps, out);
+        }
+    }
+
+    /// Emits the weighted samples still buffered (the record is taken as zero after its end
+    /// only for the filter's memory, never as extra output).
+    pub fn finish(&mut self, out: &mut impl FnMut(f64)) {
+        let n = self.block.len();
+        if n > 0 {
+            self.block.resize(self.taps, 0.0);
+            self.flush_block(n, out);
+        }
+    }
+
+    fn flush_block(&mut self, emit: usize, out: &mut impl FnMut(f64)) {
+        let taps = self.taps;
+        for (b, v) in self
+            .buf
+            .iter_mut()
+            .zip(self.history.iter().chain(&self.block))
+        {
+            *b = Complex64::new(*v, 0.0);
+        }
+        self.forward.process(&mut self.buf);
+        for (b, h) in self.buf.iter_mut().zip(&self.spectrum) {
+            *b *= h;
+        }
+        self.inverse.process(&mut self.buf);
+        for c in &self.buf[taps..taps + emit] {
+            out(c.re);
+        }
+        self.history.copy_from_slice(&self.block);
+        self.block.clear();
+    }
+}
+
 /// Applies Wk to an acceleration record `acc` (m/s²) sampled at `fs` (Hz).
 pub fn weight(acc: &[f64], fs: f64) -> Result<Vec<f64>> {
+    check_record(acc, fs)?;
+    let mut f = WkFilter::new(fs)?;
+    let mut out = Vec::with_capacity(acc.len());
+    for &a in acc {
+        f.push(a, &mut |y| out.push(y));
+    }
+    f.finish(&mut |y| out.push(y));
+    Ok(out)
+}
+
+fn check_record(acc: &[f64], fs: f64) -> Result<()> {
     if acc.len() < 2 || !(fs > 0.0) {
         return Err(Error::InvalidInput(format!(
             "comfort needs at least 2 samples and fs > 0 (got {} samples, fs = {fs})",
@@ -43,23 +173,115 @@ pub fn weight(acc: &[f64], fs: f64) -> Result<Vec<f64>> {
             "acceleration sample {i} is not finite"
         )));
     }
-    let n = (2 * acc.len()).next_power_of_two();
-    let mut buf: Vec<Complex64> = acc.iter().map(|&v| Complex64::new(v, 0.0)).collect();
-    buf.resize(n, Complex64::new(0.0, 0.0));
-    let mut planner = rustfft::FftPlanner::<f64>::new();
-    planner.plan_fft_forward(n).process(&mut buf);
-    for (k, b) in buf.iter_mut().enumerate() {
-        let kk = if k <= n / 2 {
-            k as f64
-        } else {
-            k as f64 - n as f64
-        };
-        let f = kk * fs / n as f64;
-        let h = if kk >= 0.0 { wk(f) } else { wk(-f).conj() };
-        *b *= h / n as f64;
+    Ok(())
+}
+
+/// Running ISO 2631-1 figures of a weighted record: Σa², Σa⁴, peak, and the 1 s running
+/// mean square (ring buffer) for MTVV.
+#[derive(Debug, Clone)]
+struct Dose {
+    fs: f64,
+    n: u64,
+    sum2: f64,
+    sum4: f64,
+    peak: f64,
+    ring: Vec<f64>,
+    window: f64,
+    best: f64,
+}
+
+impl Dose {
+    fn new(fs: f64) -> Self {
+        let win = (fs.round() as usize).max(1);
+        Dose {
+            fs,
+            n: 0,
+            sum2: 0.0,
+            sum4: 0.0,
+            peak: 0.0,
+            ring: vec![0.0; win],
+            window: 0.0,
+            best: 0.0,
+        }
     }
-    planner.plan_fft_inverse(n).process(&mut buf);
-    Ok(buf[..acc.len()].iter().map(|c| c.re).collect())
+
+    fn add(&mut self, a: f64) {
+        let a2 = a * a;
+        let slot = (self.n % self.ring.len() as u64) as usize;
+        self.window += a2 - self.ring[slot];
+        self.ring[slot] = a2;
+        self.n += 1;
+        self.sum2 += a2;
+        self.sum4 += a2 * a2;
+        self.peak = self.peak.max(a.abs());
+        if self.n >= self.ring.len() as u64 {
+            self.best = self.best.max(self.window);
+        }
+    }
+
+    fn comfort(&self) -> Comfort {
+        let n = self.n.max(1) as f64;
+        let dt = 1.0 / self.fs;
+        let a_w = (self.sum2 / n).sqrt();
+        let vdv = (self.sum4 * dt).powf(0.25);
+        let win = self.ring.len().min(self.n.max(1) as usize) as f64;
+        let best = if self.n >= self.ring.len() as u64 {
+            self.best
+        } else {
+            self.window
+        };
+        let mtvv = (best.max(0.0) / win).sqrt();
+        let ratio = |x: f64| if a_w > 0.0 { x / a_w } else { 0.0 };
+        Comfort {
+            a_w,
+            vdv,
+            mtvv,
+            crest_factor: ratio(self.peak),
+            mtvv_ratio: ratio(mtvv),
+            vdv_ratio: ratio(vdv / (n * dt).powf(0.25)),
+            reaction: reaction(a_w),
+        }
+    }
+}
+
+/// Streaming ISO 2631-1 evaluation of one acceleration signal: memory independent of the
+/// record's length.
+#[derive(Debug)]
+pub struct Meter {
+    filter: WkFilter,
+    dose: Dose,
+    samples: u64,
+}
+
+impl Meter {
+    /// A meter for sample rate `fs` (Hz).
+    pub fn new(fs: f64) -> Result<Self> {
+        Ok(Meter {
+            filter: WkFilter::new(fs)?,
+            dose: Dose::new(fs),
+            samples: 0,
+        })
+    }
+
+    /// Adds one acceleration sample (m/s²).
+    pub fn push(&mut self, a: f64) {
+        self.samples += 1;
+        let dose = &mut self.dose;
+        self.filter.push(a, &mut |y| dose.add(y));
+    }
+
+    /// The figures of everything pushed.
+    pub fn finish(mut self) -> Result<Comfort> {
+        if self.samples < 2 {
+            return Err(Error::InvalidInput(format!(
+                "comfort needs at least 2 samples, got {}",
+                self.samples
+            )));
+        }
+        let dose = &mut self.dose;
+        self.filter.finish(&mut |y| dose.add(y));
+        Ok(self.dose.comfort())
+    }
 }
 
 /// Vertical acceleration (m/s²) of the hull at `x` m ahead of the centre of mass:
@@ -110,37 +332,21 @@ pub fn reaction(a_w: f64) -> String {
         .join(" / ")
 }
 
-/// Evaluates a vertical acceleration record (m/s²) at `fs` Hz.
+/// Evaluates a vertical acceleration record (m/s²) at `fs` Hz (the same arithmetic as a
+/// [`Meter`] fed sample by sample).
 pub fn evaluate(acc: &[f64], fs: f64) -> Result<Comfort> {
-    let aw = weight(acc, fs)?;
-    let dt = 1.0 / fs;
-    let a_w = rms(&aw);
-    let vdv = (aw.iter().map(|v| v.powi(4)).sum::<f64>() * dt).powf(0.25);
-    let win = (fs.round() as usize).clamp(1, aw.len());
-    let mut sum: f64 = aw[..win].iter().map(|v| v * v).sum();
-    let mut best = sum;
-    for i in win..aw.len() {
-        sum += aw[i] * aw[i] - aw[i - win] * aw[i - win];
-        best = best.max(sum);
+    check_record(acc, fs)?;
+    let mut m = Meter::new(fs)?;
+    for &a in acc {
+        m.push(a);
     }
-    let mtvv = (best.max(0.0) / win as f64).sqrt();
-    let peak = aw.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
-    let duration = aw.len() as f64 * dt;
-    let ratio = |x: f64| if a_w > 0.0 { x / a_w } else { 0.0 };
-    Ok(Comfort {
-        a_w,
-        vdv,
-        mtvv,
-        crest_factor: ratio(peak),
-        mtvv_ratio: ratio(mtvv),
-        vdv_ratio: ratio(vdv / duration.powf(0.25)),
-        reaction: reaction(a_w),
-    })
+    m.finish()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::spectra::rms;
 
     /// ISO 2631-1:1997 Table 3, Wk factors (×1000) at the 1/3-octave centres.
     const TABLE3: [(f64, f64); 22] = [
@@ -209,6 +415,32 @@ mod tests {
         assert!((c.vdv / vdv - 1.0).abs() < 0.01, "{} vs {vdv}", c.vdv);
         assert!((c.crest_factor - 2f64.sqrt()).abs() < 0.05);
         assert!((c.mtvv / c.a_w - 1.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn streaming_meter_equals_the_batch_evaluation_and_block_boundaries_do_not_matter() {
+        let fs = 200.0;
+        let x: Vec<f64> = (0..30_011)
+            .map(|i| ((i as f64) * 0.37).sin() + 0.3 * ((i as f64) * 0.011).cos())
+            .collect();
+        let batch = evaluate(&x, fs).unwrap();
+        let mut m = Meter::new(fs).unwrap();
+        x.iter().for_each(|&a| m.push(a));
+        assert_eq!(m.finish().unwrap(), batch);
+        // The FIR equals direct convolution with its taps: compare a short record.
+        let y = weight(&x[..9000], fs).unwrap();
+        let f = WkFilter::new(fs).unwrap();
+        let mut h = f.spectrum.clone();
+        f.inverse.process(&mut h);
+        let taps: Vec<f64> = h[..f.taps].iter().map(|c| c.re).collect();
+        for n in [0, 1, 100, 4095, 4096, 4097, 8999] {
+            let direct: f64 = (0..=n.min(f.taps - 1)).map(|k| taps[k] * x[n - k]).sum();
+            assert!(
+                (direct - y[n]).abs() < 1e-9,
+                "n = {n}: {direct} vs {}",
+                y[n]
+            );
+        }
     }
 
     #[test]

@@ -6,6 +6,8 @@ use serde::Serialize;
 use std::ops::ControlFlow;
 
 use crate::channels::{Channels, N_CHANNELS, NAMES, Sample};
+use crate::comfort::{Comfort, Meter};
+use crate::error::Result;
 use crate::simulate::Sink;
 use crate::spectra::rms;
 
@@ -60,32 +62,44 @@ pub fn channel_stats(ch: &Channels) -> Vec<ChannelStats> {
         .collect()
 }
 
-/// Streaming max |x| and RMS of every channel, so a long run need not be kept in memory.
-/// It also keeps the hull's heave and pitch accelerations, which comfort needs whole.
-#[derive(Debug, Clone, PartialEq)]
+/// Streaming max |x| and RMS of every channel and ISO 2631-1 comfort at the centre of mass
+/// and at the seat, so a run of any length is summarised in bounded memory.
+#[derive(Debug)]
 pub struct Accumulator {
     max_abs: [f64; N_CHANNELS],
     sum_sq: [f64; N_CHANNELS],
     count: u64,
-    /// body_acc samples (m/s²).
-    pub body_acc: Vec<f64>,
-    /// pitch_acc samples (rad/s²).
-    pub pitch_acc: Vec<f64>,
+    cg: Meter,
+    seat: Meter,
+    seat_x: f64,
 }
 
-impl Default for Accumulator {
-    fn default() -> Self {
-        Accumulator {
-            max_abs: [0.0; N_CHANNELS],
-            sum_sq: [0.0; N_CHANNELS],
-            count: 0,
-            body_acc: vec![],
-            pitch_acc: vec![],
-        }
-    }
+/// What an [`Accumulator`] yields.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// max |x| and RMS of every channel but `t`.
+    pub stats: Vec<ChannelStats>,
+    /// ISO 2631-1 of body_acc (centre of mass).
+    pub cg: Comfort,
+    /// ISO 2631-1 of body_acc + seat_x·pitch_acc.
+    pub seat: Comfort,
+    /// Seat position (m ahead of the centre of mass).
+    pub seat_x: f64,
 }
 
 impl Accumulator {
+    /// For samples at `fs` Hz, with the seat `seat_x` m ahead of the centre of mass.
+    pub fn new(fs: f64, seat_x: f64) -> Result<Self> {
+        Ok(Accumulator {
+            max_abs: [0.0; N_CHANNELS],
+            sum_sq: [0.0; N_CHANNELS],
+            count: 0,
+            cg: Meter::new(fs)?,
+            seat: Meter::new(fs)?,
+            seat_x,
+        })
+    }
+
     /// Adds one sample.
     pub fn push(&mut self, s: &Sample) {
         for (i, v) in s.values().into_iter().enumerate() {
@@ -93,8 +107,8 @@ impl Accumulator {
             self.sum_sq[i] += v * v;
         }
         self.count += 1;
-        self.body_acc.push(s.body[2]);
-        self.pitch_acc.push(s.pitch[2]);
+        self.cg.push(s.body[2]);
+        self.seat.push(s.body[2] + self.seat_x * s.pitch[2]);
     }
 
     /// Statistics of every channel but `t` (same as [`channel_stats`] on the whole run).
@@ -107,6 +121,17 @@ impl Accumulator {
                 rms: (self.sum_sq[i] / n).sqrt(),
             })
             .collect()
+    }
+
+    /// Statistics and comfort of everything pushed.
+    pub fn finish(self) -> Result<Summary> {
+        let stats = self.stats();
+        Ok(Summary {
+            stats,
+            cg: self.cg.finish()?,
+            seat: self.seat.finish()?,
+            seat_x: self.seat_x,
+        })
     }
 }
 
@@ -188,19 +213,30 @@ mod tests {
         );
         assert_eq!(paper_label("defl_2").as_deref(), Some("DD of S 2"));
         assert_eq!(paper_label("pitch").as_deref(), Some("PA"));
-        let mut acc = Accumulator::default();
+        let mut acc = Accumulator::new(200.0, 0.5).unwrap();
         for (i, v) in [3.0, -4.0].into_iter().enumerate() {
             acc.push(&Sample {
                 t: i as f64,
                 body: [0.0, 0.0, v],
+                pitch: [0.0, 0.0, 2.0],
                 ..Default::default()
             });
         }
-        let streamed = acc.stats();
-        for (a, b) in streamed.iter().zip(&s) {
+        let summary = acc.finish().unwrap();
+        for (a, b) in summary.stats.iter().zip(&s) {
             assert_eq!(a.name, b.name);
-            assert!((a.max_abs - b.max_abs).abs() < 1e-15 && (a.rms - b.rms).abs() < 1e-15);
+            if a.name != "pitch_acc" {
+                assert!((a.max_abs - b.max_abs).abs() < 1e-15 && (a.rms - b.rms).abs() < 1e-15);
+            }
         }
-        assert_eq!(acc.body_acc, vec![3.0, -4.0]);
+        // Comfort is that of the same records evaluated whole (seat: 3 + 0.5·2, −4 + 0.5·2).
+        assert_eq!(
+            summary.cg,
+            crate::comfort::evaluate(&[3.0, -4.0], 200.0).unwrap()
+        );
+        assert_eq!(
+            summary.seat,
+            crate::comfort::evaluate(&[4.0, -3.0], 200.0).unwrap()
+        );
     }
 }

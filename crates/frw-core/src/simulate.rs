@@ -1,6 +1,7 @@
 //! Running a scenario: the model, the road under each station, RK4, and streaming output.
 
 use std::ops::ControlFlow;
+use std::sync::Arc;
 
 use crate::channels::{Channels, Sample};
 use crate::error::{Error, Result};
@@ -57,8 +58,8 @@ pub struct RunInfo {
 pub struct Simulation {
     /// The compiled model.
     pub model: Model,
-    /// The road profile every station reads.
-    pub road: Profile,
+    /// The road profile every station reads (shared, never copied).
+    pub road: Arc<Profile>,
     /// Speed (m/s).
     pub speed: f64,
     /// RK4 step (s).
@@ -77,13 +78,12 @@ impl Simulation {
     /// Prepares `sc`. `road` is a measured profile, or `None` to synthesise the scenario's
     /// road (with its fade-in). The rear station starts over the profile's first sample.
     pub fn new(sc: &Scenario, road: Option<Profile>) -> Result<Self> {
-        let model = sc.model()?;
-        let max_stable_dt = check_step(&model, sc.run.dt)?;
-        let l = model.params.stations;
+        let l = sc.vehicle.stations;
         let wheelbase = l[0] - l[STATIONS - 1];
         let road = match road {
             Some(p) => p,
             None => {
+                sc.validate()?;
                 let mut p = sc
                     .road
                     .spec()
@@ -94,6 +94,14 @@ impl Simulation {
                 p
             }
         };
+        Self::on_road(sc, Arc::new(road))
+    }
+
+    /// Prepares `sc` on a shared road (e.g. another run's, to compare on the same road).
+    pub fn on_road(sc: &Scenario, road: Arc<Profile>) -> Result<Self> {
+        let model = sc.model()?;
+        let max_stable_dt = check_step(&model, sc.run.dt)?;
+        let l = model.params.stations;
         let x0 = road.x_start() - l[STATIONS - 1];
         let need_to = x0 + l[0] + sc.run.speed * sc.run.duration;
         if need_to > road.x_end() + 1e-9 {
@@ -204,6 +212,14 @@ impl Simulation {
         let mut ch = Channels::with_capacity((self.steps / self.decimation + 1) as usize);
         self.run(&mut ch)?;
         Ok(ch)
+    }
+
+    /// Runs, streaming statistics and comfort (seat `seat_x` m ahead of the centre of
+    /// mass) besides `sink`; nothing of the run is kept in memory.
+    pub fn summarize(&self, seat_x: f64, sink: &mut impl Sink) -> Result<crate::metrics::Summary> {
+        let mut acc = crate::metrics::Accumulator::new(self.output_rate(), seat_x)?;
+        self.run(&mut Tee(&mut acc, sink))?;
+        acc.finish()
     }
 
     /// Output sample rate (Hz).

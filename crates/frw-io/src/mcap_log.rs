@@ -233,7 +233,7 @@ impl McapSink {
                 x0: sim.x0,
                 speed: sim.speed,
                 stations: sim.model.params.stations,
-                road: Arc::new(sim.road.clone()),
+                road: Arc::clone(&sim.road),
             },
             buf: String::with_capacity(4096),
             error: None,

@@ -19,8 +19,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use frw_core::comfort::{Comfort, evaluate, point_acceleration};
-use frw_core::metrics::{Accumulator, ChannelStats};
+use frw_core::comfort::Comfort;
+use frw_core::metrics::{ChannelStats, Summary};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -326,31 +326,25 @@ pub struct PointResult {
     pub comfort_seat: Comfort,
 }
 
-/// Simulates one scenario with streaming statistics (no arrays kept).
-pub fn run_metrics(sf: &ScenarioFile) -> Result<(Vec<ChannelStats>, Comfort, Comfort)> {
+/// Simulates one scenario with streaming statistics and comfort (no arrays kept).
+pub fn run_metrics(sf: &ScenarioFile) -> Result<Summary> {
     let sim = sf.simulation()?;
-    let mut acc = Accumulator::default();
-    sim.run(&mut acc)?;
-    let fs = sim.output_rate();
-    let cg = evaluate(&acc.body_acc, fs)?;
-    let seat = evaluate(
-        &point_acceleration(&acc.body_acc, &acc.pitch_acc, sf.scenario.comfort.seat_x),
-        fs,
-    )?;
-    Ok((acc.stats(), cg, seat))
+    Ok(sim.summarize(
+        sf.scenario.comfort.seat_x,
+        &mut |_: &frw_core::channels::Sample| std::ops::ControlFlow::Continue(()),
+    )?)
 }
 
 impl Sweep {
     /// Runs point `i`.
     pub fn run_point(&self, i: usize) -> Result<PointResult> {
-        let sf = self.point(i)?;
-        let (stats, comfort_cg, comfort_seat) = run_metrics(&sf)?;
+        let s = run_metrics(&self.point(i)?)?;
         Ok(PointResult {
             index: i,
             coordinates: self.coordinates(i).into_iter().collect(),
-            stats,
-            comfort_cg,
-            comfort_seat,
+            stats: s.stats,
+            comfort_cg: s.cg,
+            comfort_seat: s.seat,
         })
     }
 }

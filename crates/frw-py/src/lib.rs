@@ -193,9 +193,20 @@ fn metrics(
 #[pyfunction]
 fn run_metrics(py: Python<'_>, json: &str, path: &str) -> PyResult<String> {
     let sf = scenario_file(json, path)?;
-    let (stats, cg, seat) = py.detach(|| frw_io::sweep::run_metrics(&sf)).map_err(io_err)?;
-    let metrics: serde_json::Map<String, serde_json::Value> =
-        stats.iter().map(|s| (s.name.clone(), serde_json::json!({"max": s.max_abs, "rms": s.rms}))).collect();
+    let summary = py
+        .detach(|| frw_io::sweep::run_metrics(&sf))
+        .map_err(io_err)?;
+    let (cg, seat) = (summary.cg, summary.seat);
+    let metrics: serde_json::Map<String, serde_json::Value> = summary
+        .stats
+        .iter()
+        .map(|s| {
+            (
+                s.name.clone(),
+                serde_json::json!({"max": s.max_abs, "rms": s.rms}),
+            )
+        })
+        .collect();
     Ok(serde_json::json!({"metrics": metrics, "comfort": {"cg": cg, "seat": seat}}).to_string())
 }
 

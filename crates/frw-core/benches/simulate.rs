@@ -1,0 +1,71 @@
+//! One RK4 step of the model, and 100 s runs (200 000 steps at 0.5 ms) of the linear and
+//! quadratic wheel in paper and physical mode, with statistics streamed (no log).
+//! `cargo bench -p frw-core`.
+
+use std::hint::black_box;
+use std::ops::ControlFlow;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use frw_core::channels::Sample;
+use frw_core::integrate::rk4_step;
+use frw_core::metrics::Accumulator;
+use frw_core::scenario::{LawKind, Scenario};
+use frw_core::simulate::Simulation;
+use frw_core::vehicle::{Mode, STATE_LEN};
+
+fn scenario(mode: Mode, law: LawKind) -> Scenario {
+    let mut sc = Scenario {
+        mode,
+        ..Default::default()
+    };
+    sc.wheel.law = law;
+    sc.run.duration = 100.0;
+    sc
+}
+
+fn bench(c: &mut Criterion) {
+    let sim = Simulation::new(&scenario(Mode::Physical, LawKind::Quadratic), None).unwrap();
+    let model = sim.model.clone();
+    c.bench_function("rk4_step (physical, quadratic)", |b| {
+        let mut y = [1e-3; STATE_LEN];
+        let zr = [1e-3; 5];
+        let vr = [0.0; 5];
+        let mut f = |_t: f64, y: &[f64; STATE_LEN], dy: &mut [f64; STATE_LEN]| {
+            model.derivatives(y, &zr, &vr, dy);
+        };
+        b.iter(|| rk4_step(&mut f, 0.0, black_box(&mut y), 5e-4));
+    });
+    let mut g = c.benchmark_group("100 s run");
+    g.sample_size(20);
+    for (mode, mname) in [(Mode::Paper, "paper"), (Mode::Physical, "physical")] {
+        for (law, lname) in [
+            (LawKind::Linear, "linear"),
+            (LawKind::Quadratic, "quadratic"),
+        ] {
+            let sim = Simulation::new(&scenario(mode, law), None).unwrap();
+            g.bench_function(format!("{mname} {lname}, no sink work"), |b| {
+                b.iter(|| {
+                    let mut sink = |s: &Sample| {
+                        black_box(s);
+                        ControlFlow::Continue(())
+                    };
+                    sim.run(&mut sink).unwrap()
+                })
+            });
+            g.bench_function(
+                format!("{mname} {lname}, streaming statistics and comfort"),
+                |b| {
+                    b.iter(|| {
+                        let mut acc = Accumulator::new(sim.output_rate(), 0.5).unwrap();
+                        sim.run(&mut acc).unwrap();
+                        acc.finish().unwrap()
+                    })
+                },
+            );
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
