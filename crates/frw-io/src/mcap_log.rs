@@ -466,8 +466,13 @@ pub const MAX_MCAP_BYTES: u64 = 4 << 30;
 pub fn read_mcap(path: &Path) -> Result<Log> {
     let bytes = crate::atomic::read_limited(path, MAX_MCAP_BYTES)?;
     let m = |e: mcap::McapError| Error::mcap(path, format!("not a complete MCAP file: {e}"));
+    verify_data_crc(&bytes).map_err(|e| Error::mcap(path, e))?;
     let mut cols: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    let stream = mcap::MessageStream::new(&bytes).map_err(m)?;
+    let stream = mcap::MessageStream::new_with_options(
+        &bytes,
+        mcap::read::Options::ValidateChunkCrcs.into(),
+    )
+    .map_err(m)?;
     for msg in stream {
         let msg = msg.map_err(m)?;
         let topic = msg.channel.topic.as_str();
@@ -528,6 +533,43 @@ pub fn read_mcap(path: &Path) -> Result<Log> {
         ));
     }
     Ok(log)
+}
+
+/// Checks the data-section CRC that frw's writer stores in the Data End record (CRC-32 of
+/// every byte before that record; 0 means none was written). The Data End record (opcode
+/// 0x0F, 13 bytes) sits just before the summary section, or before the footer without one.
+fn verify_data_crc(bytes: &[u8]) -> std::result::Result<(), String> {
+    const FOOTER: usize = 1 + 8 + 20 + 8; // opcode, length, body, closing magic
+    let short = || "not a complete MCAP file (too short for its footer)".to_string();
+    let footer_at = bytes.len().checked_sub(FOOTER).ok_or_else(short)?;
+    if bytes[footer_at] != 0x02 {
+        return Err("not a complete MCAP file: no footer record at the end".into());
+    }
+    let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap_or([0; 8]));
+    let summary_start = u64_at(footer_at + 9) as usize;
+    let end = if summary_start == 0 {
+        footer_at
+    } else {
+        summary_start
+    };
+    let data_end = end
+        .checked_sub(13)
+        .filter(|&o| o < bytes.len() && bytes[o] == 0x0F)
+        .ok_or_else(|| {
+            "not a complete MCAP file: no Data End record where the footer says".to_string()
+        })?;
+    let saved = u32::from_le_bytes(
+        bytes[data_end + 9..data_end + 13]
+            .try_into()
+            .unwrap_or([0; 4]),
+    );
+    let computed = crc32fast::hash(&bytes[..data_end]);
+    if saved != 0 && saved != computed {
+        return Err(format!(
+            "data section CRC mismatch (stored {saved:#010x}, computed {computed:#010x}): the file is corrupt"
+        ));
+    }
+    Ok(())
 }
 
 /// Reads a run log: `.mcap` by [`read_mcap`], anything else as CSV whose header names must
