@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import json
 import subprocess
-from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import pytest
 from distributed import Client, LocalCluster
 
 import frw
 
-AXES: dict[str, Sequence[Any]] = {"speed": [5.0, 10.0], "road_class": ["C", "D"]}
+AXES = {"speed": [5.0, 10.0], "road_class": ["C", "D"]}
 
 
 def _base() -> frw.Scenario:
@@ -58,3 +56,5 @@ def test_bad_sweeps() -> None:
         frw.sweep(_base(), {"sped": [5.0]})
     with pytest.raises(frw.InputError, match="run.speed"):
         frw.sweep(_base(), {"speed": [5.0, -1.0]})
+    with pytest.raises(frw.InputError, match="must be a list"):
+        frw.sweep(_base(), {"road_class": "D"})

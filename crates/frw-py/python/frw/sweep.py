@@ -22,7 +22,7 @@ def _point(payload: tuple[str, str]) -> dict[str, Any]:
     return out
 
 
-def sweep(base: Scenario, axes: Mapping[str, Sequence[Any]], executor: Executor | None = None) -> list[dict[str, Any]]:
+def sweep(base: Scenario, axes: Mapping[str, Any], executor: Executor | None = None) -> list[dict[str, Any]]:
     """Runs ``base`` at every combination of ``axes`` (name -> values; names as for
     :meth:`Scenario.with_`, the last axis varying fastest) and returns one row per run,
     ``{"index", "coordinates", "metrics": {channel: {"max", "rms"}}, "comfort": {"cg", "seat"}}``,
@@ -39,6 +39,9 @@ def sweep(base: Scenario, axes: Mapping[str, Sequence[Any]], executor: Executor 
     for i, k in enumerate(resolved):
         if k in resolved[:i]:
             raise InputError(f"axes `{keys[resolved.index(k)]}` and `{keys[i]}` both set {k}: keep one")
+    for k in keys:
+        if isinstance(axes[k], str | bytes) or not isinstance(axes[k], Sequence):
+            raise InputError(f"axis `{k}` must be a list of values, got {type(axes[k]).__name__}")
     values = [list(axes[k]) for k in keys]
     for k, v in zip(keys, values, strict=True):
         if not v:
