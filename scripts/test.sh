@@ -20,3 +20,8 @@ echo "== Python: mypy --strict"
 
 echo "== Python: pytest"
 FRW_BIN="$PWD/target/release/frw" .venv/bin/python -m pytest tests/python -q
+
+echo "== Fuzz: each reader briefly on its corpus (FRW_FUZZ_SECONDS, default 15; 0 skips)"
+if [ "${FRW_FUZZ_SECONDS:-15}" != 0 ]; then
+  bash scripts/fuzz.sh "${FRW_FUZZ_SECONDS:-15}"
+fi

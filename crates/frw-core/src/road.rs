@@ -21,6 +21,10 @@ pub const N0: f64 = 0.1;
 pub const WAVINESS: f64 = 2.0;
 /// Lower cut-off n_c of the filtered white noise (cycles/m).
 pub const DEFAULT_CUTOFF: f64 = 0.011;
+/// Finest sample spacing accepted (m): beyond any profilometer.
+pub const MIN_DX: f64 = 1e-3;
+/// Most samples a synthetic profile may have (1.6 GB of f64).
+pub const MAX_SAMPLES: f64 = 2e8;
 
 /// Road roughness class A–H (Table 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, PartialOrd, Ord, Hash)]
@@ -126,6 +130,9 @@ impl RoadSpec {
         require_positive("road.dx", self.dx)?;
         require_positive("road.cutoff", self.cutoff)?;
         require_positive("road.gd_n0", self.gd_n0)?;
+        if self.dx < MIN_DX {
+            return Err(Error::param("road.dx", self.dx, "finer than 1 mm", "use road.dx between 0.001 and 0.1 m (0.025 m is the default)"));
+        }
         if self.dx > 0.1 {
             return Err(Error::param(
                 "road.dx",
@@ -149,7 +156,16 @@ impl RoadSpec {
     pub fn synthesize(&self, length: f64) -> Result<Profile> {
         self.validate()?;
         require_positive("road length", length)?;
-        let n = (length / self.dx).ceil() as usize + 1;
+        let samples = (length / self.dx).ceil() + 1.0;
+        if samples > MAX_SAMPLES {
+            return Err(Error::param(
+                "road length",
+                length,
+                &format!("{samples:.3e} samples at dx = {} m exceed the limit of {MAX_SAMPLES:.0e}", self.dx),
+                "shorten run.duration or lower run.speed, or use a coarser road.dx",
+            ));
+        }
+        let n = samples as usize;
         let mut rng = ChaCha20Rng::seed_from_u64(self.seed);
         let z = match self.method {
             Method::Fwn => fwn(self.gd_n0, self.cutoff, self.dx, n, &mut rng),

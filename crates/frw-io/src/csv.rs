@@ -53,7 +53,11 @@ pub fn read_table(path: &Path) -> Result<Table> {
             format!("file is {len} bytes, over the {MAX_CSV_BYTES}-byte limit; split it"),
         ));
     }
-    let mut reader = BufReader::new(f);
+    parse_table(BufReader::new(f), path)
+}
+
+/// Parses a numeric CSV table from any buffered reader; `path` names it in errors.
+pub fn parse_table(mut reader: impl BufRead, path: &Path) -> Result<Table> {
     let mut raw = Vec::new();
     let mut table = Table::default();
     let mut lineno = 0;
