@@ -20,6 +20,14 @@ fn cell(v: &toml::Value) -> String {
     }
 }
 
+/// "key=value key=value" of the non-speed coordinates of a group.
+fn group_label(g: &BTreeMap<String, toml::Value>) -> String {
+    g.iter()
+        .map(|(k, v)| format!("{k}={}", cell(v)))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 fn as_f64(v: &toml::Value) -> Option<f64> {
     v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
 }
@@ -137,11 +145,7 @@ fn write_report(
         let Some(speed) = g.remove("run.speed").as_ref().and_then(as_f64) else {
             continue;
         };
-        let label = g
-            .iter()
-            .map(|(k, v)| format!("{k}={}", cell(v)))
-            .collect::<Vec<_>>()
-            .join(" ");
+        let label = group_label(&g);
         let e = groups
             .entry(if label.is_empty() {
                 "a_w".into()
@@ -198,12 +202,7 @@ fn write_report(
             "## Ride-limited speed\n\n| group | a_w limit (m/s²) | speed (m/s) |\n|---|---|---|\n",
         );
         for l in limits {
-            let g = l
-                .group
-                .iter()
-                .map(|(k, v)| format!("{k}={}", cell(v)))
-                .collect::<Vec<_>>()
-                .join(" ");
+            let g = group_label(&l.group);
             md.push_str(&format!(
                 "| {g} | {} | {} |\n",
                 l.limit,
@@ -315,12 +314,7 @@ pub fn run(
                     .map_or("seat", |r| r.position.as_str())
             );
             for l in &limits {
-                let g = l
-                    .group
-                    .iter()
-                    .map(|(k, v)| format!("{k}={}", cell(v)))
-                    .collect::<Vec<_>>()
-                    .join(" ");
+                let g = group_label(&l.group);
                 println!(
                     "  {g:<30} a_w = {:<6} m/s^2: {}",
                     l.limit,

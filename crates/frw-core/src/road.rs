@@ -131,7 +131,12 @@ impl RoadSpec {
         require_positive("road.cutoff", self.cutoff)?;
         require_positive("road.gd_n0", self.gd_n0)?;
         if self.dx < MIN_DX {
-            return Err(Error::param("road.dx", self.dx, "finer than 1 mm", "use road.dx between 0.001 and 0.1 m (0.025 m is the default)"));
+            return Err(Error::param(
+                "road.dx",
+                self.dx,
+                "finer than 1 mm",
+                "use road.dx between 0.001 and 0.1 m (0.025 m is the default)",
+            ));
         }
         if self.dx > 0.1 {
             return Err(Error::param(
@@ -161,7 +166,10 @@ impl RoadSpec {
             return Err(Error::param(
                 "road length",
                 length,
-                &format!("{samples:.3e} samples at dx = {} m exceed the limit of {MAX_SAMPLES:.0e}", self.dx),
+                &format!(
+                    "{samples:.3e} samples at dx = {} m exceed the limit of {MAX_SAMPLES:.0e}",
+                    self.dx
+                ),
                 "shorten run.duration or lower run.speed, or use a coarser road.dx",
             ));
         }

@@ -235,7 +235,12 @@ fn a_vehicle_that_tips_at_rest_is_refused() {
 fn roads_too_fine_or_too_long_are_refused_before_allocating() {
     let mut sc = paper(LawKind::Linear);
     sc.road.dx = 1e-9;
-    assert!(Simulation::new(&sc, None).unwrap_err().to_string().contains("road.dx"));
+    assert!(
+        Simulation::new(&sc, None)
+            .unwrap_err()
+            .to_string()
+            .contains("road.dx")
+    );
     let spec = RoadSpec::class(RoadClass::D, Method::Fwn, 1, 0.001);
     let e = spec.synthesize(1e9).unwrap_err().to_string();
     assert!(e.contains("exceed the limit"), "{e}");

@@ -489,15 +489,28 @@ pub fn parse_mcap(bytes: &[u8], path: &Path) -> Result<Log> {
                 metadata.insert(md.name.clone(), md.metadata.clone());
             }
             mcap::records::Record::Message { header, data } => {
-                let topic = topics.get(&header.channel_id).ok_or_else(|| format!("a message on channel {} with no channel record", header.channel_id))?;
+                let topic = topics.get(&header.channel_id).ok_or_else(|| {
+                    format!(
+                        "a message on channel {} with no channel record",
+                        header.channel_id
+                    )
+                })?;
                 if topic != "/hull" && !topic.starts_with("/station_") {
                     return Ok(());
                 }
-                let v: serde_json::Value = serde_json::from_slice(&data)
-                    .map_err(|e| format!("message on {topic} at log time {} ns is not JSON: {e}", header.log_time))?;
-                let obj = v.as_object().ok_or_else(|| format!("message on {topic} is not a JSON object"))?;
+                let v: serde_json::Value = serde_json::from_slice(&data).map_err(|e| {
+                    format!(
+                        "message on {topic} at log time {} ns is not JSON: {e}",
+                        header.log_time
+                    )
+                })?;
+                let obj = v
+                    .as_object()
+                    .ok_or_else(|| format!("message on {topic} is not a JSON object"))?;
                 for (k, val) in obj {
-                    let x = val.as_f64().ok_or_else(|| format!("field {k} on {topic} is not a number"))?;
+                    let x = val
+                        .as_f64()
+                        .ok_or_else(|| format!("field {k} on {topic} is not a number"))?;
                     cols.entry(k.clone()).or_default().push(x);
                 }
             }
@@ -555,7 +568,8 @@ fn verify_framing(bytes: &[u8]) -> std::result::Result<(), String> {
             .checked_add(usize::try_from(len).unwrap_or(usize::MAX))
             .filter(|&e| e <= bytes.len())
             .ok_or_else(|| format!("record at byte {pos}: its length runs past the end of the file; the file is corrupt"))?;
-        check_fields(op, &bytes[start..end]).map_err(|what| format!("record at byte {pos}: {what}"))?;
+        check_fields(op, &bytes[start..end])
+            .map_err(|what| format!("record at byte {pos}: {what}"))?;
         if op == 0x02 {
             break; // Footer: the closing magic follows.
         }
@@ -568,7 +582,10 @@ fn verify_framing(bytes: &[u8]) -> std::result::Result<(), String> {
 /// `body`) fit inside it, for the record kinds that get parsed.
 fn check_fields(op: u8, body: &[u8]) -> std::result::Result<(), String> {
     let bad = |what: &str| format!("{what} runs past the end of its record; the file is corrupt");
-    let u32_at = |o: usize| body.get(o..o + 4).map(|s| u32::from_le_bytes(s.try_into().unwrap_or([0; 4])) as usize);
+    let u32_at = |o: usize| {
+        body.get(o..o + 4)
+            .map(|s| u32::from_le_bytes(s.try_into().unwrap_or([0; 4])) as usize)
+    };
     // (offset of the first string, number of strings, whether a string map follows), per
     // the MCAP spec.
     let (mut o, strings, map) = match op {
@@ -582,16 +599,25 @@ fn check_fields(op: u8, body: &[u8]) -> std::result::Result<(), String> {
     };
     for _ in 0..strings {
         let n = u32_at(o).ok_or_else(|| bad("a string length"))?;
-        o = o.checked_add(4 + n).filter(|&e| e <= body.len()).ok_or_else(|| bad("a string"))?;
+        o = o
+            .checked_add(4 + n)
+            .filter(|&e| e <= body.len())
+            .ok_or_else(|| bad("a string"))?;
     }
     if map {
         let n = u32_at(o).ok_or_else(|| bad("a map length"))?;
-        let map_end = o.checked_add(4 + n).filter(|&e| e <= body.len()).ok_or_else(|| bad("a map"))?;
+        let map_end = o
+            .checked_add(4 + n)
+            .filter(|&e| e <= body.len())
+            .ok_or_else(|| bad("a map"))?;
         o += 4;
         while o < map_end {
             for _ in 0..2 {
                 let k = u32_at(o).ok_or_else(|| bad("a map entry"))?;
-                o = o.checked_add(4 + k).filter(|&e| e <= map_end).ok_or_else(|| bad("a map entry"))?;
+                o = o
+                    .checked_add(4 + k)
+                    .filter(|&e| e <= map_end)
+                    .ok_or_else(|| bad("a map entry"))?;
             }
         }
     }
@@ -602,7 +628,10 @@ fn check_fields(op: u8, body: &[u8]) -> std::result::Result<(), String> {
 /// crate's sans-io reader with chunk and data-section CRCs validated and every record's
 /// length bounded (the crate's `MessageStream` sets no bound, so a corrupt length inside a
 /// chunk made it reserve terabytes; found by fuzzing).
-fn for_each_record(bytes: &[u8], mut f: impl FnMut(u8, &[u8]) -> std::result::Result<(), String>) -> std::result::Result<(), String> {
+fn for_each_record(
+    bytes: &[u8],
+    mut f: impl FnMut(u8, &[u8]) -> std::result::Result<(), String>,
+) -> std::result::Result<(), String> {
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     let opts = LinearReaderOptions::default()
         .with_validate_chunk_crcs(true)
@@ -615,7 +644,9 @@ fn for_each_record(bytes: &[u8], mut f: impl FnMut(u8, &[u8]) -> std::result::Re
             LinearReadEvent::ReadRequest(n) => {
                 let take = n.min(bytes.len() - pos);
                 if take == 0 {
-                    return Err("not a complete MCAP file: it ends in the middle of a record".into());
+                    return Err(
+                        "not a complete MCAP file: it ends in the middle of a record".into(),
+                    );
                 }
                 reader.insert(take).copy_from_slice(&bytes[pos..pos + take]);
                 reader.notify_read(take);
