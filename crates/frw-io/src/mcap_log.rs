@@ -137,7 +137,6 @@ pub struct McapSink {
     scene: u16,
     seq: u32,
     dt_ns: u64,
-    dt: f64,
     tf_every: u64,
     scene_every: u64,
     view: View,
@@ -226,7 +225,6 @@ impl McapSink {
             scene,
             seq: 0,
             dt_ns: (sim.dt * 1e9).round() as u64,
-            dt: sim.dt,
             tf_every: ((1.0 / (TF_RATE * out_dt)).ceil() as u64).max(1) * sim.decimation,
             scene_every: ((SCENE_PERIOD / out_dt).round() as u64).max(1) * sim.decimation,
             view: View {
@@ -414,11 +412,6 @@ impl McapSink {
         let file = w.into_inner();
         Pending::from_parts(file, path).commit()?;
         Ok(self.messages)
-    }
-
-    /// Output time step (s) of the underlying run.
-    pub fn dt(&self) -> f64 {
-        self.dt
     }
 }
 
