@@ -43,7 +43,7 @@ impl<'a, S: Sink> Progress<'a, S> {
 impl<S: Sink> Sink for Progress<'_, S> {
     fn record(&mut self, s: &Sample) -> ControlFlow<()> {
         self.done += 1;
-        if self.done % 512 == 0 {
+        if self.done.is_multiple_of(512) {
             if self.bar.is_none()
                 && self.start.elapsed() > Duration::from_secs(1)
                 && std::io::stderr().is_terminal()

@@ -43,8 +43,9 @@ fn ride_limits(sweep: &Sweep, rows: &[PointResult]) -> Vec<Limit> {
     let Some(rl) = &sweep.ride_limit else {
         return vec![];
     };
-    let mut groups: BTreeMap<String, (BTreeMap<String, toml::Value>, Vec<(f64, f64)>)> =
-        BTreeMap::new();
+    // group key -> (its coordinates, (speed, a_w) points)
+    type Group = (BTreeMap<String, toml::Value>, Vec<(f64, f64)>);
+    let mut groups: BTreeMap<String, Group> = BTreeMap::new();
     for r in rows {
         let mut g = r.coordinates.clone();
         let speed = g

@@ -177,7 +177,7 @@ impl Simulation {
         let mut samples = 0;
         for step in 0..=self.steps {
             let t = step as f64 * self.dt;
-            if step % self.decimation == 0 {
+            if step.is_multiple_of(self.decimation) {
                 samples += 1;
                 if sink.record(&self.sample(step, t, &y)).is_break() {
                     return Ok(RunInfo {

@@ -110,7 +110,11 @@ fn cross_spectral(
             }
         }
     }
-    let last_doubled = if nperseg % 2 == 0 { nf - 1 } else { nf };
+    let last_doubled = if nperseg.is_multiple_of(2) {
+        nf - 1
+    } else {
+        nf
+    };
     for (k, a) in acc.iter_mut().enumerate() {
         *a *= scale / nseg as f64;
         if k >= 1 && k < last_doubled {

@@ -280,10 +280,10 @@ impl McapSink {
             self.buf.push('}');
             self.write(self.stations[i], time)?;
         }
-        if s.step % self.tf_every == 0 {
+        if s.step.is_multiple_of(self.tf_every) {
             self.transforms(s, time)?;
         }
-        if s.step % self.scene_every == 0 {
+        if s.step.is_multiple_of(self.scene_every) {
             self.scene_update(s, time)?;
         }
         Ok(())
