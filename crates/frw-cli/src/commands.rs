@@ -150,12 +150,7 @@ fn metrics_metadata(
 }
 
 fn stats_json(stats: &[ChannelStats]) -> Value {
-    Value::Object(
-        stats
-            .iter()
-            .map(|s| (s.name.clone(), json!({"max": s.max_abs, "rms": s.rms})))
-            .collect(),
-    )
+    json!(frw_core::metrics::by_name(stats))
 }
 
 fn comfort_json(c: &[(String, Comfort)], seat_x: f64) -> Value {

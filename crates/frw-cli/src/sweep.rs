@@ -258,12 +258,14 @@ pub fn run(
     if json_out {
         let rows_json: Vec<Value> = rows
             .iter()
-            .map(|r| json!({
-                "index": r.index,
-                "coordinates": r.coordinates,
-                "metrics": r.stats.iter().map(|s| (s.name.clone(), json!({"max": s.max_abs, "rms": s.rms}))).collect::<serde_json::Map<_, _>>(),
-                "comfort": {"cg": r.comfort_cg, "seat": r.comfort_seat},
-            }))
+            .map(|r| {
+                json!({
+                    "index": r.index,
+                    "coordinates": r.coordinates,
+                    "metrics": frw_core::metrics::by_name(&r.stats),
+                    "comfort": {"cg": r.comfort_cg, "seat": r.comfort_seat},
+                })
+            })
             .collect();
         let limits_json: Vec<Value> = limits
             .iter()

@@ -49,6 +49,31 @@ pub struct ChannelStats {
     pub rms: f64,
 }
 
+/// max |x| and RMS of one channel, as the JSON outputs show them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MaxRms {
+    /// max |x| (channel unit).
+    pub max: f64,
+    /// RMS (channel unit).
+    pub rms: f64,
+}
+
+/// Statistics keyed by channel name: `{channel: {"max", "rms"}}`.
+pub fn by_name(stats: &[ChannelStats]) -> std::collections::BTreeMap<String, MaxRms> {
+    stats
+        .iter()
+        .map(|s| {
+            (
+                s.name.clone(),
+                MaxRms {
+                    max: s.max_abs,
+                    rms: s.rms,
+                },
+            )
+        })
+        .collect()
+}
+
 /// Statistics of every channel but `t`.
 pub fn channel_stats(ch: &Channels) -> Vec<ChannelStats> {
     NAMES[1..]

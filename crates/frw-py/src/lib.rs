@@ -171,15 +171,23 @@ fn metrics(
 ) -> PyResult<String> {
     let data: Vec<Vec<f64>> = cols.iter().map(vec).collect();
     py.detach(|| -> Result<String, frw_core::Error> {
-        let mut ch = Channels { columns: vec![Vec::new(); NAMES.len()] };
+        let mut ch = Channels {
+            columns: vec![Vec::new(); NAMES.len()],
+        };
         for (n, c) in names.iter().zip(data) {
             if let Some(i) = frw_core::channels::index(n) {
                 ch.columns[i] = c;
             }
         }
-        let stats: Vec<ChannelStats> = channel_stats(&ch).into_iter().filter(|s| names.contains(&s.name)).collect();
-        let mut out = serde_json::json!({"channels": stats.iter().map(|s| (s.name.clone(), serde_json::json!({"max": s.max_abs, "rms": s.rms}))).collect::<serde_json::Map<_, _>>()});
-        if let (Some(a), Some(p)) = (ch.get("body_acc").filter(|c| !c.is_empty()), ch.get("pitch_acc").filter(|c| !c.is_empty())) {
+        let stats: Vec<ChannelStats> = channel_stats(&ch)
+            .into_iter()
+            .filter(|s| names.contains(&s.name))
+            .collect();
+        let mut out = serde_json::json!({"channels": frw_core::metrics::by_name(&stats)});
+        if let (Some(a), Some(p)) = (
+            ch.get("body_acc").filter(|c| !c.is_empty()),
+            ch.get("pitch_acc").filter(|c| !c.is_empty()),
+        ) {
             let cg = comfort::evaluate(a, fs)?;
             let seat = comfort::evaluate(&comfort::point_acceleration(a, p, seat_x), fs)?;
             out["comfort"] = serde_json::json!({"cg": cg, "seat": seat, "seat_x": seat_x});
@@ -197,16 +205,7 @@ fn run_metrics(py: Python<'_>, json: &str, path: &str) -> PyResult<String> {
         .detach(|| frw_io::sweep::run_metrics(&sf))
         .map_err(io_err)?;
     let (cg, seat) = (summary.cg, summary.seat);
-    let metrics: serde_json::Map<String, serde_json::Value> = summary
-        .stats
-        .iter()
-        .map(|s| {
-            (
-                s.name.clone(),
-                serde_json::json!({"max": s.max_abs, "rms": s.rms}),
-            )
-        })
-        .collect();
+    let metrics = frw_core::metrics::by_name(&summary.stats);
     Ok(serde_json::json!({"metrics": metrics, "comfort": {"cg": cg, "seat": seat}}).to_string())
 }
 
