@@ -16,6 +16,7 @@
 
 pub mod channels;
 pub mod comfort;
+pub mod effects;
 pub mod error;
 pub mod integrate;
 pub mod metrics;

@@ -33,7 +33,9 @@ pub struct LinearModel {
 }
 
 impl LinearModel {
-    /// Linearises `model` about its operating point.
+    /// Linearises `model` about its operating point, with the slope at rest of any
+    /// mechanism in [`crate::effects`] that acts there (track coupling, rubber damping,
+    /// friction).
     pub fn new(model: &Model) -> Self {
         Self::with_wheel_stiffness(model, model.tangent_wheel_stiffness())
     }
@@ -57,7 +59,19 @@ impl LinearModel {
             k += p.suspension_stiffness.0[i] * g * g.transpose();
             c += p.suspension_damping.0[i] * g * g.transpose();
             k[(2 + i, 2 + i)] += kt[i];
-            c[(2 + i, 2 + i)] += p.wheel_damping.0[i];
+            c[(2 + i, 2 + i)] += p.wheel_damping.0[i] + model.wheels[i].loss_time * kt[i];
+            // Friction's slope at rest; stops and damper asymmetry do not act at rest.
+            if let Some(f) = model.effects.friction {
+                c += f.force / f.velocity_scale * g * g.transpose();
+            }
+            if let Some(t) = model.effects.track
+                && i + 1 < STATIONS
+            {
+                let mut d = SVector::<f64, DOF>::zeros();
+                d[2 + i] = 1.0;
+                d[3 + i] = -1.0;
+                k += t.stiffness * d * d.transpose();
+            }
         }
         LinearModel {
             m,

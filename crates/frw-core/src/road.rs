@@ -354,6 +354,51 @@ impl Profile {
         (a + f * (b - a), (b - a) / self.dx)
     }
 
+    /// ∫ z dx (m²) from the first sample to x, of the linear interpolant held constant
+    /// beyond the ends.
+    fn integral(&self, cum: &[f64], x: f64) -> f64 {
+        let u = (x - self.x0) / self.dx;
+        let last = self.z.len() - 1;
+        if u <= 0.0 {
+            return u * self.dx * self.z[0];
+        }
+        let k = (u as usize).min(last);
+        let f = u - k as f64;
+        if k == last {
+            return cum[last] + f * self.dx * self.z[last];
+        }
+        let (a, b) = (self.z[k], self.z[k + 1]);
+        cum[k] + self.dx * f * (a + 0.5 * f * (b - a))
+    }
+
+    /// The profile averaged over a window of `length` (m) centred on each sample (the
+    /// contact patch, [`crate::effects::Patch`]); exact for the linear interpolant, so
+    /// it varies smoothly with `length`. A zero length returns the profile unchanged.
+    pub fn averaged(&self, length: f64) -> Profile {
+        if !(length > 0.0) {
+            return self.clone();
+        }
+        let mut cum = Vec::with_capacity(self.z.len());
+        let mut acc = 0.0;
+        cum.push(0.0);
+        for w in self.z.windows(2) {
+            acc += 0.5 * self.dx * (w[0] + w[1]);
+            cum.push(acc);
+        }
+        let h = 0.5 * length;
+        let z = (0..self.z.len())
+            .map(|k| {
+                let x = self.x0 + k as f64 * self.dx;
+                (self.integral(&cum, x + h) - self.integral(&cum, x - h)) / length
+            })
+            .collect();
+        Profile {
+            x0: self.x0,
+            dx: self.dx,
+            z,
+        }
+    }
+
     /// Multiplies the profile by a raised-cosine ramp: zero for x < `start`, rising to one at
     /// `start + length`, so a run can begin at rest on level ground.
     pub fn fade_in(&mut self, start: f64, length: f64) {
@@ -443,6 +488,21 @@ pub fn psd_check(profile: &Profile, gd_n0: f64) -> Result<PsdCheck> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn patch_average_attenuates_a_sinusoid_by_its_sinc() {
+        let (dx, n, len) = (0.01, 1.3, 0.3);
+        let z: Vec<f64> = (0..4000)
+            .map(|k| (2.0 * PI * n * k as f64 * dx).sin())
+            .collect();
+        let p = Profile::new(0.0, dx, z).unwrap();
+        let a = p.averaged(len);
+        let expect = (PI * n * len).sin() / (PI * n * len);
+        // interior samples only (the ends are held constant)
+        let amp = a.z()[500..3500].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!((amp - expect).abs() < 2e-3, "{amp} vs {expect}");
+        assert_eq!(p.averaged(0.0), p);
+    }
 
     #[test]
     fn class_values_follow_table_4() {

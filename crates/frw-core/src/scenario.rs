@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::effects::Effects;
 use crate::error::{Error, Result, require_positive};
 use crate::road::{DEFAULT_CUTOFF, Method, RoadClass, RoadSpec};
 use crate::vehicle::{Mode, Model, VehicleParams};
@@ -186,6 +187,9 @@ pub struct Scenario {
     pub run: RunSection,
     /// Comfort evaluation.
     pub comfort: ComfortSection,
+    /// Mechanisms beyond the paper's model, all off by default.
+    #[serde(skip_serializing_if = "Effects::is_none")]
+    pub effects: Effects,
 }
 
 impl Scenario {
@@ -234,6 +238,7 @@ impl Scenario {
             ));
         }
         self.decimation()?;
+        self.effects.validate()?;
         if self.steps() > 2_000_000_000 {
             return Err(Error::param(
                 "run.duration",
@@ -280,7 +285,8 @@ impl Scenario {
             self.wheel.law()?,
             self.contact(),
             self.mode,
-        )
+        )?
+        .with_effects(self.effects)
     }
 }
 

@@ -100,6 +100,10 @@ impl Simulation {
     /// Prepares `sc` on a shared road (e.g. another run's, to compare on the same road).
     pub fn on_road(sc: &Scenario, road: Arc<Profile>) -> Result<Self> {
         let model = sc.model()?;
+        let road = match model.effects.patch {
+            Some(p) if p.length > 0.0 => Arc::new(road.averaged(p.length)),
+            _ => road,
+        };
         let max_stable_dt = check_step(&model, sc.run.dt)?;
         let l = model.params.stations;
         let x0 = road.x_start() - l[STATIONS - 1];

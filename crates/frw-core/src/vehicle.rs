@@ -16,6 +16,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
+use crate::effects::Effects;
 use crate::error::{Error, Result, require_non_negative, require_positive};
 use crate::wheel::{Contact, Wheel, WheelLaw};
 
@@ -336,6 +337,8 @@ pub struct StationForces {
     pub load: [f64; STATIONS],
     /// Whether each wheel touches the track.
     pub contact: [bool; STATIONS],
+    /// Suspension force on the hull (N, upward), every mechanism included.
+    pub suspension: [f64; STATIONS],
 }
 
 /// The compiled model: what the integrator calls.
@@ -349,6 +352,10 @@ pub struct Model {
     pub mode: Mode,
     /// Static equilibrium (all zero in paper mode).
     pub op: OperatingPoint,
+    /// Mechanisms beyond the paper's model (none by default). The static equilibrium
+    /// does not depend on them: stops, friction, damping and the track coupling carry no
+    /// force at rest on a flat road.
+    pub effects: Effects,
 }
 
 impl Model {
@@ -364,6 +371,7 @@ impl Model {
         let wheels = std::array::from_fn(|i| Wheel {
             law,
             damping: params.wheel_damping.0[i],
+            loss_time: 0.0,
             contact,
         });
         Ok(Model {
@@ -371,7 +379,19 @@ impl Model {
             wheels,
             mode,
             op,
+            effects: Effects::default(),
         })
+    }
+
+    /// The same model with `effects` switched on (validated).
+    pub fn with_effects(mut self, effects: Effects) -> Result<Self> {
+        effects.validate()?;
+        let beta = effects.rubber.map_or(0.0, |r| r.loss_time);
+        for w in &mut self.wheels {
+            w.loss_time = beta;
+        }
+        self.effects = effects;
+        Ok(self)
     }
 
     /// Tangent wheel stiffness at the operating point (N/m), per station.
@@ -389,26 +409,67 @@ impl Model {
         vr: &[f64; STATIONS],
         dy: &mut State,
     ) -> StationForces {
+        self.eval(y, zr, vr, None, dy)
+    }
+
+    /// As [`Model::derivatives`], with the hull surface above station i displaced by
+    /// `hull[0][i]` (m) moving at `hull[1][i]` (m/s) beyond its rigid-body motion: a
+    /// flexible hull's deformation, which the rigid model does not have.
+    pub fn derivatives_deformed(
+        &self,
+        y: &State,
+        zr: &[f64; STATIONS],
+        vr: &[f64; STATIONS],
+        hull: &[[f64; STATIONS]; 2],
+        dy: &mut State,
+    ) -> StationForces {
+        self.eval(y, zr, vr, Some(hull), dy)
+    }
+
+    #[inline(always)]
+    fn eval(
+        &self,
+        y: &State,
+        zr: &[f64; STATIONS],
+        vr: &[f64; STATIONS],
+        hull: Option<&[[f64; STATIONS]; 2]>,
+        dy: &mut State,
+    ) -> StationForces {
         let p = &self.params;
         let (zb, th, vb, om) = (y[0], y[1], y[DOF], y[DOF + 1]);
+        let extra = self.effects.in_equations();
+        let track = if extra {
+            self.effects
+                .track_forces(&std::array::from_fn(|i| y[2 + i]))
+        } else {
+            [0.0; STATIONS]
+        };
         let mut fb = 0.0;
         let mut mb = 0.0;
         let mut out = StationForces::default();
         for i in 0..STATIONS {
             let l = p.stations[i];
             let (zw, vw) = (y[2 + i], y[DOF + 2 + i]);
-            let defl = zw - zb - l * th;
-            let fs =
-                p.suspension_stiffness.0[i] * defl + p.suspension_damping.0[i] * (vw - vb - l * om);
+            let (mut defl, mut rate) = (zw - zb - l * th, vw - vb - l * om);
+            if let Some(h) = hull {
+                defl -= h[0][i];
+                rate -= h[1][i];
+            }
+            let c_s = p.suspension_damping.0[i];
+            let mut fs = p.suspension_stiffness.0[i] * defl + c_s * rate;
+            if extra {
+                fs += self.effects.suspension_force(defl, rate, c_s);
+            }
             let delta = self.op.delta0[i] + zr[i] - zw;
             let (fc, touching) = self.wheels[i].contact_force(delta, vr[i] - vw);
             fb += fs;
             mb += l * fs;
             dy[2 + i] = vw;
-            dy[DOF + 2 + i] = (fc - self.op.static_load[i] - fs) / p.wheel_mass.0[i];
+            dy[DOF + 2 + i] = (fc - self.op.static_load[i] - fs + track[i]) / p.wheel_mass.0[i];
             out.defl[i] = defl;
             out.load[i] = fc;
             out.contact[i] = touching;
+            out.suspension[i] = fs;
         }
         dy[0] = vb;
         dy[1] = om;

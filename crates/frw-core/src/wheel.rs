@@ -109,6 +109,9 @@ pub struct Wheel {
     pub law: WheelLaw,
     /// Radial damping c_w (N·s/m).
     pub damping: f64,
+    /// Rubber loss time β (s): extra damping β·dF/dδ, 0 for none
+    /// ([`crate::effects::Rubber`]).
+    pub loss_time: f64,
     /// Contact model.
     pub contact: Contact,
 }
@@ -118,7 +121,11 @@ impl Wheel {
     /// for compression `delta` (m) and compression rate `delta_rate` (m/s).
     #[inline]
     pub fn contact_force(&self, delta: f64, delta_rate: f64) -> (f64, bool) {
-        let f = self.law.force(delta) + self.damping * delta_rate;
+        let mut c = self.damping;
+        if self.loss_time > 0.0 {
+            c += self.loss_time * self.law.tangent(delta);
+        }
+        let f = self.law.force(delta) + c * delta_rate;
         match self.contact {
             Contact::Bilateral => (f, true),
             Contact::Unilateral => {
@@ -289,6 +296,7 @@ mod tests {
         let w = Wheel {
             law: WheelLaw::default(),
             damping: 300.0,
+            loss_time: 0.0,
             contact: Contact::Unilateral,
         };
         assert_eq!(w.contact_force(-0.01, 5.0), (0.0, false));

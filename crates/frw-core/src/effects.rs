@@ -1,0 +1,292 @@
+//! Mechanisms beyond the paper's model, each off unless a scenario switches it on.
+//!
+//! They are the physical candidates the sim-to-real diagnosis ([`crate::diagnose`]) tries,
+//! and a user can run any of them with `frw run` (scenario section `[effects.*]`). Sign
+//! conventions are those of `MODEL.md`: suspension deflection `defl` and its rate `v_s`
+//! are compression positive, and every suspension force below adds to the upward force
+//! `F_si` on the hull (so it pushes the wheel down). Deflections are measured from static
+//! equilibrium, like every state.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result, require_non_negative, require_positive};
+
+/// Suspension end stops: a spring of `stiffness` engages when the deflection passes
+/// `compression` (bump) or `-rebound` (rebound). Piecewise linear.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BumpStop {
+    /// Free travel in compression from static equilibrium (m).
+    pub compression: f64,
+    /// Free travel in rebound from static equilibrium (m).
+    pub rebound: f64,
+    /// Stop stiffness (N/m).
+    pub stiffness: f64,
+}
+
+impl BumpStop {
+    /// Stop force (N, upward on the hull) at deflection `defl` (m).
+    #[inline]
+    pub fn force(&self, defl: f64) -> f64 {
+        if defl > self.compression {
+            self.stiffness * (defl - self.compression)
+        } else if defl < -self.rebound {
+            self.stiffness * (defl + self.rebound)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A damper whose rebound coefficient differs from its compression one: the damping force
+/// is `c_s·v_s` in compression (`v_s > 0`) and `rebound_ratio·c_s·v_s` in rebound.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Damper {
+    /// Rebound over compression damping (dimensionless, 1 = symmetric).
+    pub rebound_ratio: f64,
+}
+
+/// Dry (Coulomb) friction in each suspension, regularised as
+/// `force·tanh(v_s / velocity_scale)` so RK4 sees a smooth law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Friction {
+    /// Breakaway friction force (N).
+    pub force: f64,
+    /// Velocity (m/s) over which the force builds up; 0.02 m/s by default.
+    #[serde(default = "Friction::default_velocity_scale")]
+    pub velocity_scale: f64,
+}
+
+impl Friction {
+    fn default_velocity_scale() -> f64 {
+        0.02
+    }
+}
+
+/// The track belt between adjacent wheels, as a shear spring: wheel i feels
+/// `stiffness·Σ_j (z_wj − z_wi)` over its neighbours j = i ± 1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Track {
+    /// Coupling stiffness between adjacent wheels (N/m).
+    pub stiffness: f64,
+}
+
+/// The contact patch: each wheel feels the road averaged over `length` centred under it,
+/// a moving average that attenuates short wavelengths (a sinc in wavenumber).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Patch {
+    /// Patch length along the road (m).
+    pub length: f64,
+}
+
+/// Rate-dependent rubber damping of the road wheel, proportional to its tangent
+/// stiffness: an extra radial damping force `loss_time·k_t(δ)·dδ/dt`, so it grows with
+/// the load on a stiffening (quadratic) wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rubber {
+    /// Loss time constant (s): damping over tangent stiffness.
+    pub loss_time: f64,
+}
+
+/// The optional mechanisms of a model; all `None` is the paper's model.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Effects {
+    /// Suspension bump and rebound stops.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bump_stop: Option<BumpStop>,
+    /// Compression/rebound damper asymmetry.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damper: Option<Damper>,
+    /// Suspension Coulomb friction.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction: Option<Friction>,
+    /// Track-belt coupling of adjacent wheels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track: Option<Track>,
+    /// Contact-patch filtering of the road.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub patch: Option<Patch>,
+    /// Stiffness-proportional rubber damping of the wheel.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rubber: Option<Rubber>,
+}
+
+impl Effects {
+    /// Whether every mechanism is off.
+    pub fn is_none(&self) -> bool {
+        *self == Effects::default()
+    }
+
+    /// Whether any mechanism acts inside the equations of motion (the patch acts on the
+    /// road instead).
+    pub fn in_equations(&self) -> bool {
+        self.bump_stop.is_some()
+            || self.damper.is_some()
+            || self.friction.is_some()
+            || self.track.is_some()
+            || self.rubber.is_some()
+    }
+
+    /// Rejects non-physical values, naming the scenario key (`effects.*`).
+    pub fn validate(&self) -> Result<()> {
+        if let Some(b) = self.bump_stop {
+            require_non_negative("effects.bump_stop.compression", b.compression)?;
+            require_non_negative("effects.bump_stop.rebound", b.rebound)?;
+            require_non_negative("effects.bump_stop.stiffness", b.stiffness)?;
+        }
+        if let Some(d) = self.damper {
+            require_positive("effects.damper.rebound_ratio", d.rebound_ratio)?;
+            if d.rebound_ratio > 20.0 {
+                return Err(Error::param(
+                    "effects.damper.rebound_ratio",
+                    d.rebound_ratio,
+                    "more than 20 times the compression damping",
+                    "give a ratio between 0.2 and 5",
+                ));
+            }
+        }
+        if let Some(f) = self.friction {
+            require_non_negative("effects.friction.force", f.force)?;
+            require_positive("effects.friction.velocity_scale", f.velocity_scale)?;
+        }
+        if let Some(t) = self.track {
+            require_non_negative("effects.track.stiffness", t.stiffness)?;
+        }
+        if let Some(p) = self.patch {
+            require_non_negative("effects.patch.length", p.length)?;
+            if p.length > 2.0 {
+                return Err(Error::param(
+                    "effects.patch.length",
+                    p.length,
+                    "longer than 2 m, more than a road wheel's contact",
+                    "give the contact length in m, typically 0.1-0.5",
+                ));
+            }
+        }
+        if let Some(r) = self.rubber {
+            require_non_negative("effects.rubber.loss_time", r.loss_time)?;
+            if r.loss_time > 0.05 {
+                return Err(Error::param(
+                    "effects.rubber.loss_time",
+                    r.loss_time,
+                    "a loss time above 50 ms would overdamp the wheel",
+                    "give a value in s, typically 1e-4 to 3e-3",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Extra suspension force (N, upward on the hull) for deflection `defl` (m), its
+    /// rate `v` (m/s, compression positive) and the nominal damping `c_s` (N·s/m); the
+    /// nominal `k_s·defl + c_s·v` is not included.
+    #[inline]
+    pub fn suspension_force(&self, defl: f64, v: f64, c_s: f64) -> f64 {
+        let mut f = 0.0;
+        if let Some(b) = &self.bump_stop {
+            f += b.force(defl);
+        }
+        if let Some(d) = &self.damper
+            && v < 0.0
+        {
+            f += (d.rebound_ratio - 1.0) * c_s * v;
+        }
+        if let Some(fr) = &self.friction {
+            f += fr.force * (v / fr.velocity_scale).tanh();
+        }
+        f
+    }
+
+    /// Track-coupling force on each wheel (N, upward) for wheel heights `zw` (m).
+    #[inline]
+    pub fn track_forces<const N: usize>(&self, zw: &[f64; N]) -> [f64; N] {
+        let mut out = [0.0; N];
+        if let Some(t) = &self.track {
+            for i in 0..N {
+                if i > 0 {
+                    out[i] += t.stiffness * (zw[i - 1] - zw[i]);
+                }
+                if i + 1 < N {
+                    out[i] += t.stiffness * (zw[i + 1] - zw[i]);
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stops_engage_only_beyond_their_travel() {
+        let b = BumpStop {
+            compression: 0.02,
+            rebound: 0.03,
+            stiffness: 1e6,
+        };
+        assert_eq!(b.force(0.019), 0.0);
+        assert_eq!(b.force(-0.029), 0.0);
+        assert!((b.force(0.025) - 5000.0).abs() < 1e-9);
+        assert!((b.force(-0.04) + 10_000.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn damper_asymmetry_acts_in_rebound_only() {
+        let e = Effects {
+            damper: Some(Damper { rebound_ratio: 3.0 }),
+            ..Default::default()
+        };
+        assert_eq!(e.suspension_force(0.0, 0.1, 1000.0), 0.0);
+        // rebound: total damping 3·c_s·v, of which c_s·v is nominal
+        assert!((e.suspension_force(0.0, -0.1, 1000.0) + 200.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn friction_saturates_and_opposes_motion() {
+        let e = Effects {
+            friction: Some(Friction {
+                force: 500.0,
+                velocity_scale: 0.02,
+            }),
+            ..Default::default()
+        };
+        assert!((e.suspension_force(0.0, 1.0, 0.0) - 500.0).abs() < 1e-6);
+        assert!((e.suspension_force(0.0, -1.0, 0.0) + 500.0).abs() < 1e-6);
+        assert_eq!(e.suspension_force(0.0, 0.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn track_forces_are_internal() {
+        let e = Effects {
+            track: Some(Track { stiffness: 2e5 }),
+            ..Default::default()
+        };
+        let f = e.track_forces(&[0.01, -0.02, 0.005, 0.0, 0.03]);
+        assert!(f.iter().sum::<f64>().abs() < 1e-9, "{f:?}");
+        assert!((f[0] - 2e5 * (-0.03)).abs() < 1e-9);
+        // equal heights: no force
+        assert_eq!(e.track_forces(&[0.01; 5]), [0.0; 5]);
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let e = Effects {
+            patch: Some(Patch { length: -0.1 }),
+            ..Default::default()
+        };
+        assert!(
+            e.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("effects.patch.length")
+        );
+    }
+}
