@@ -187,6 +187,116 @@ pub fn svg(frame: &Frame, series: &[Series]) -> String {
     s
 }
 
+/// A heat map: `values[r][c]` for row labels `rows` and column labels `cols`, white (0)
+/// to dark red (the largest value), each cell printed in percent of the total.
+pub fn heatmap(title: &str, rows: &[String], cols: &[String], values: &[Vec<f64>]) -> String {
+    let (cw, ch, left, top) = (34.0, 20.0, 110.0, 60.0);
+    let w = left + cw * cols.len() as f64 + 20.0;
+    let h = top + ch * rows.len() as f64 + 40.0;
+    let vmax = values.iter().flatten().fold(0.0f64, |m, v| m.max(*v)).max(1e-300);
+    let total: f64 = values.iter().flatten().sum::<f64>().max(1e-300);
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="10"><rect width="100%" height="100%" fill="white"/><text x="{}" y="20" text-anchor="middle" font-size="14">{}</text>"#,
+        w / 2.0,
+        esc(title)
+    );
+    for (j, c) in cols.iter().enumerate() {
+        let x = left + cw * (j as f64 + 0.5);
+        let _ = write!(
+            s,
+            r#"<text transform="translate({x:.1},{}) rotate(-45)" text-anchor="start">{}</text>"#,
+            top - 6.0,
+            esc(c)
+        );
+    }
+    for (i, row) in rows.iter().enumerate() {
+        let y = top + ch * i as f64;
+        let _ = write!(
+            s,
+            r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#,
+            left - 6.0,
+            y + ch * 0.7,
+            esc(row)
+        );
+        for (j, v) in values[i].iter().enumerate() {
+            let a = (v / vmax).clamp(0.0, 1.0);
+            let (r, gb) = ((255.0 - 75.0 * a) as u8, (255.0 * (1.0 - a)) as u8);
+            let x = left + cw * j as f64;
+            let pct = 100.0 * v / total;
+            let _ = write!(
+                s,
+                r##"<rect x="{x:.1}" y="{y:.1}" width="{cw}" height="{ch}" fill="rgb({r},{gb},{gb})" stroke="#eee"><title>{}: {} — {pct:.1} %</title></rect>"##,
+                esc(row),
+                esc(&cols[j])
+            );
+            if pct >= 1.0 {
+                let _ = write!(
+                    s,
+                    r#"<text x="{:.1}" y="{:.1}" text-anchor="middle" fill="{}">{pct:.0}</text>"#,
+                    x + cw / 2.0,
+                    y + ch * 0.7,
+                    if a > 0.6 { "white" } else { "black" }
+                );
+            }
+        }
+    }
+    let _ = write!(
+        s,
+        r#"<text x="{left}" y="{}">cell: % of the total gap (residual power over measured variance, summed over channels)</text></svg>"#,
+        h - 12.0
+    );
+    s.push('\n');
+    s
+}
+
+/// A horizontal bar chart of `values` (labels beside), for candidate gains.
+pub fn bars(title: &str, xlabel: &str, labels: &[String], values: &[f64]) -> String {
+    let (left, top, bh, width) = (200.0, 40.0, 22.0, 420.0);
+    let h = top + bh * labels.len() as f64 + 50.0;
+    let w = left + width + 80.0;
+    let lo = values.iter().fold(0.0f64, |m, v| m.min(*v)).max(-1.0);
+    let hi = values.iter().fold(0.0f64, |m, v| m.max(*v)).max(1e-9);
+    let px = |v: f64| left + (v.clamp(lo, hi) - lo) / (hi - lo) * width;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
+        w / 2.0,
+        esc(title)
+    );
+    for (i, (l, v)) in labels.iter().zip(values).enumerate() {
+        let y = top + bh * i as f64;
+        let (a, b) = (px(0.0).min(px(*v)), px(0.0).max(px(*v)));
+        let _ = write!(
+            s,
+            r##"<text x="{}" y="{:.1}" text-anchor="end">{}</text><rect x="{a:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{}"/><text x="{:.1}" y="{:.1}">{:.1} %</text>"##,
+            left - 6.0,
+            y + bh * 0.7,
+            esc(l),
+            y + 3.0,
+            (b - a).max(0.5),
+            bh - 6.0,
+            if *v >= 0.0 { "#2ca02c" } else { "#d62728" },
+            b + 4.0,
+            y + bh * 0.7,
+            100.0 * v
+        );
+    }
+    let _ = write!(
+        s,
+        r#"<line x1="{0:.1}" y1="{top}" x2="{0:.1}" y2="{1:.1}" stroke="black"/><text x="{2:.1}" y="{3:.1}" text-anchor="middle">{4}</text></svg>"#,
+        px(0.0),
+        top + bh * labels.len() as f64,
+        left + width / 2.0,
+        h - 14.0,
+        esc(xlabel)
+    );
+    s.push('\n');
+    s
+}
+
 fn esc(t: &str) -> String {
     t.replace('&', "&amp;")
         .replace('<', "&lt;")

@@ -64,3 +64,14 @@ impl<S: Sink> Sink for Progress<'_, S> {
         self.inner.record(s)
     }
 }
+
+/// A spinner on stderr for work without a sample count (only on a terminal).
+pub fn spinner(label: &str) -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let b = ProgressBar::new_spinner();
+    b.set_message(label.to_string());
+    b.enable_steady_tick(Duration::from_millis(120));
+    Some(b)
+}

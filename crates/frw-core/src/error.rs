@@ -73,6 +73,16 @@ pub enum Error {
     /// An argument of an analysis function is unusable (signal too short, …).
     #[error("{0}")]
     InvalidInput(String),
+    /// A measured run given to the diagnosis is unusable.
+    #[error("measured run `{run}`: {reason}; {hint}")]
+    MeasuredData {
+        /// Which run (its file name).
+        run: String,
+        /// What is wrong, and where (column, row).
+        reason: String,
+        /// How to fix it.
+        hint: String,
+    },
 }
 
 /// `Result` with [`Error`].

@@ -16,6 +16,7 @@
 
 pub mod channels;
 pub mod comfort;
+pub mod diagnose;
 pub mod effects;
 pub mod error;
 pub mod integrate;
@@ -25,6 +26,7 @@ pub mod road;
 pub mod scenario;
 pub mod simulate;
 pub mod spectra;
+pub mod twin;
 pub mod vehicle;
 pub mod wheel;
 

@@ -58,8 +58,11 @@ pub struct RunInfo {
 pub struct Simulation {
     /// The compiled model.
     pub model: Model,
-    /// The road profile every station reads (shared, never copied).
+    /// The road profile (shared, never copied): what the `road_i` channels record.
     pub road: Arc<Profile>,
+    /// The road the wheels feel: `road` itself, or averaged over the contact patch
+    /// ([`crate::effects::Patch`]).
+    pub felt_road: Arc<Profile>,
     /// Speed (m/s).
     pub speed: f64,
     /// RK4 step (s).
@@ -100,9 +103,9 @@ impl Simulation {
     /// Prepares `sc` on a shared road (e.g. another run's, to compare on the same road).
     pub fn on_road(sc: &Scenario, road: Arc<Profile>) -> Result<Self> {
         let model = sc.model()?;
-        let road = match model.effects.patch {
+        let felt_road = match model.effects.patch {
             Some(p) if p.length > 0.0 => Arc::new(road.averaged(p.length)),
-            _ => road,
+            _ => road.clone(),
         };
         let max_stable_dt = check_step(&model, sc.run.dt)?;
         let l = model.params.stations;
@@ -119,6 +122,7 @@ impl Simulation {
         Ok(Simulation {
             model,
             road,
+            felt_road,
             speed: sc.run.speed,
             dt: sc.run.dt,
             steps: sc.steps(),
@@ -128,14 +132,24 @@ impl Simulation {
         })
     }
 
-    /// Road elevation (m) and rate (m/s) under each station at time t.
+    /// Road elevation (m) and rate (m/s) the wheel at each station feels at time t.
     #[inline]
-    fn road_at(&self, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
+    pub fn road_at(&self, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
+        self.under_stations(&self.felt_road, t)
+    }
+
+    /// Road elevation (m) under each station at time t, as recorded.
+    pub fn road_under(&self, t: f64) -> [f64; STATIONS] {
+        self.under_stations(&self.road, t).0
+    }
+
+    #[inline]
+    fn under_stations(&self, road: &Profile, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
         let mut z = [0.0; STATIONS];
         let mut v = [0.0; STATIONS];
         let x = self.x0 + self.speed * t;
         for i in 0..STATIONS {
-            let (zi, slope) = self.road.eval(x + self.model.params.stations[i]);
+            let (zi, slope) = road.eval(x + self.model.params.stations[i]);
             z[i] = zi;
             v[i] = self.speed * slope;
         }
@@ -146,6 +160,7 @@ impl Simulation {
         let (zr, vr) = self.road_at(t);
         let mut dy = [0.0; STATE_LEN];
         let f = self.model.derivatives(y, &zr, &vr, &mut dy);
+        let recorded = self.road_under(t);
         let mut s = Sample {
             step,
             t,
@@ -161,7 +176,7 @@ impl Simulation {
             s.load[i] = f.load[i];
             s.dyn_load[i] = f.load[i] - self.model.op.static_load[i];
             s.contact[i] = f64::from(u8::from(f.contact[i]));
-            s.road[i] = zr[i];
+            s.road[i] = recorded[i];
         }
         s
     }

@@ -227,6 +227,15 @@ pub fn band_levels(f: &[f64], p: &[f64], fmin: f64, fmax: f64) -> Vec<Band> {
         .collect()
 }
 
+/// The nominal (preferred-number) label of a 1/3-octave band centre, as IEC 61260 and
+/// ISO 266 print it: 0.5, 0.63, 0.8, 1, 1.25, 1.6, 2, 2.5, 3.15, 4, 5, 6.3, 8, 10, …
+pub fn nominal_center(center: f64) -> f64 {
+    const M: [f64; 10] = [1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0];
+    let k = (10.0 * center.log10()).round() as i32;
+    let (dec, idx) = (k.div_euclid(10), k.rem_euclid(10) as usize);
+    M[idx] * 10f64.powi(dec)
+}
+
 /// A spectral peak.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Peak {
@@ -304,6 +313,18 @@ mod tests {
         let total: f64 = w.p.iter().sum::<f64>() * df;
         let var = rms(&x).powi(2);
         assert!((total / var - 1.0).abs() < 0.02, "{total} vs {var}");
+    }
+
+    #[test]
+    fn nominal_centres_are_the_preferred_numbers() {
+        let c: Vec<f64> = (-3..=17).map(|k| nominal_center(10f64.powf(k as f64 / 10.0))).collect();
+        let expect = [
+            0.5, 0.63, 0.8, 1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0, 10.0, 12.5, 16.0,
+            20.0, 25.0, 31.5, 40.0, 50.0,
+        ];
+        for (a, b) in c.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-9 * b, "{a} vs {b}");
+        }
     }
 
     #[test]

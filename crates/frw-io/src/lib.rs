@@ -8,6 +8,7 @@ pub mod atomic;
 pub mod csv;
 pub mod error;
 pub mod mcap_log;
+pub mod measured;
 pub mod scenario_file;
 pub mod sweep;
 

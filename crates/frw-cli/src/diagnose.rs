@@ -1,0 +1,372 @@
+//! `frw diagnose` and `frw twin`: the sim-to-real gap, and blind test cases for it.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use frw_core::diagnose::candidates::Effect;
+use frw_core::diagnose::{Diagnosis, Options, diagnose};
+use frw_core::road::RoadClass;
+use frw_core::twin::{Hidden, TwinOptions, make_case};
+use frw_io::measured::{read_measured, write_twin_case};
+use frw_io::scenario_file::{ScenarioFile, to_toml};
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::plot::{Frame, Series, bars, heatmap, svg};
+
+/// What `frw diagnose` was asked.
+#[derive(Debug)]
+pub struct DiagnoseArgs {
+    pub model: PathBuf,
+    pub fit: PathBuf,
+    pub holdout: Option<PathBuf>,
+    pub report: Option<PathBuf>,
+    pub corrected: PathBuf,
+    pub only: Vec<String>,
+    pub f_low: f64,
+    pub f_high: f64,
+    pub threshold: f64,
+}
+
+fn effects_from(names: &[String]) -> Result<Vec<Effect>> {
+    names
+        .iter()
+        .map(|n| {
+            Effect::parse(n).with_context(|| {
+                let all: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
+                let near = frw_core::channels::nearest(n, all.iter().copied()).unwrap_or("bump_stop");
+                format!(
+                    "unknown effect `{n}` (did you mean `{near}`?); candidates are {}",
+                    all.join(", ")
+                )
+            })
+        })
+        .collect()
+}
+
+/// Runs `frw diagnose`.
+pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
+    let sf = ScenarioFile::load(&a.model)?;
+    if !(a.threshold > 0.0 && a.threshold < 1.0) {
+        bail!("--threshold {} must be a fraction between 0 and 1 (0.1 = 10 %)", a.threshold);
+    }
+    if !(a.f_low > 0.0 && a.f_high > a.f_low) {
+        bail!("--f-low {} and --f-high {} must satisfy 0 < f-low < f-high (Hz)", a.f_low, a.f_high);
+    }
+    let opt = Options {
+        f_low: a.f_low,
+        f_high: a.f_high,
+        threshold: a.threshold,
+        only: effects_from(&a.only)?,
+        ..Options::default()
+    };
+    let speed = Some(sf.scenario.run.speed);
+    let fit = read_measured(&a.fit, speed)?;
+    let holdout = a.holdout.as_deref().map(|p| read_measured(p, speed)).transpose()?;
+    let start = Instant::now();
+    let spinner = crate::progress::spinner("diagnosing (fitting every candidate)");
+    let d = diagnose(&sf.scenario, fit, holdout, &opt).with_context(|| format!("diagnosing {}", a.fit.display()))?;
+    if let Some(s) = spinner {
+        s.finish_and_clear();
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let header = format!(
+        "# frw diagnose: {} corrected ({}), fitted on {}, held out {}\n",
+        a.model.display(),
+        if d.verdict.effects.is_empty() { "recalibration".to_string() } else { d.verdict.effects.join(" + ") },
+        d.fit_run,
+        d.holdout_run
+    );
+    let text = header + &to_toml(&d.corrected);
+    frw_io::atomic::write_atomic(&a.corrected, |w| w.write_all(text.as_bytes()))?;
+    let index = a.report.as_deref().map(|dir| write_report(dir, &d)).transpose()?;
+    if json_out {
+        let mut v = serde_json::to_value(&d)?;
+        v["corrected_path"] = json!(a.corrected.display().to_string());
+        v["report"] = json!(index.as_ref().map(|p| p.display().to_string()));
+        v["seconds"] = json!(seconds);
+        println!("{v}");
+    } else {
+        print!("{}", summary(&d));
+        println!("corrected scenario: {}", a.corrected.display());
+        if let Some(p) = index {
+            println!("report: {}", p.display());
+        }
+        println!("{} simulations in {seconds:.1} s", d.simulations);
+    }
+    Ok(())
+}
+
+/// The readable summary of the three answers.
+pub fn summary(d: &Diagnosis) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "fit run   {} (scored {:.1}–{:.1} s)\nheld out  {} (scored {:.1}–{:.1} s){}\n",
+        d.fit_run,
+        d.windows[0][0],
+        d.windows[0][1],
+        d.holdout_run,
+        d.windows[1][0],
+        d.windows[1][1],
+        if d.split { "  [one run split in time]" } else { "" }
+    );
+    let g = &d.gap_holdout;
+    let _ = writeln!(s, "1. Where the gap lies (nominal model, held-out run; cost = mean NMSE {:.4})", g.cost);
+    let _ = writeln!(
+        s,
+        "  {:<12} {:>7} {:>7} {:>7} {:>7} {:>7} {:>15} {:>7} {:>6}",
+        "channel", "NRMSE", "fit %", "SG M", "SG P", "U1", "bias/var/cov", "LSD dB", "share"
+    );
+    for c in &g.channels {
+        let _ = writeln!(
+            s,
+            "  {:<12} {:>7.3} {:>7.1} {:>+7.3} {:>7.3} {:>7.3}  {:>4.2}/{:>4.2}/{:>4.2} {:>7.2} {:>5.1}%",
+            c.channel,
+            c.nrmse,
+            c.fit_percent,
+            c.sg_magnitude,
+            c.sg_phase,
+            c.theil_u1,
+            c.theil_bias,
+            c.theil_variance,
+            c.theil_covariance,
+            c.log_spectral_distance_db,
+            100.0 * c.share
+        );
+    }
+    let _ = writeln!(s, "  cells carrying most of the gap (channel @ 1/3-octave band):");
+    for b in g.top_cells.iter().take(5) {
+        let _ = writeln!(
+            s,
+            "    {:<12} @ {:>5} Hz  {:>5.1} % of the gap, measured − model {:+.1} dB{}",
+            b.channel,
+            frw_core::spectra::nominal_center(b.center),
+            100.0 * b.share,
+            b.diff_db,
+            if b.significant { ", road-coherent" } else { "" }
+        );
+    }
+    let st = &g.stations;
+    let _ = writeln!(
+        s,
+        "  by station: hull {:.0} %, 1: {:.0} %, 2: {:.0} %, 3: {:.0} %, 4: {:.0} %, 5: {:.0} %",
+        100.0 * st[0],
+        100.0 * st[1],
+        100.0 * st[2],
+        100.0 * st[3],
+        100.0 * st[4],
+        100.0 * st[5]
+    );
+    for c in &g.conditions {
+        let _ = writeln!(
+            s,
+            "  while {:<42} {:>5.1} % of the time, {:>5.1} % of the gap (×{:.2})",
+            c.name,
+            100.0 * c.time_share,
+            100.0 * c.gap_share,
+            c.lift
+        );
+    }
+    if g.windows.is_empty() {
+        let _ = writeln!(s, "  no 2-s window carries over twice the mean residual energy");
+    }
+    for w in g.windows.iter().take(3) {
+        let _ = writeln!(s, "  window {:.1}–{:.1} s: ×{:.1} the mean residual energy ({:.1} % of it)", w.start, w.end, w.ratio, 100.0 * w.share);
+    }
+    let _ = writeln!(s, "\n2. Which unmodelled effect (fitted on the fit run, judged on the held-out run)");
+    let _ = writeln!(s, "  {:<34} {:>6} {:>10} {:>10} {:>8}", "candidate", "params", "fit cost", "held-out", "gain");
+    for c in &d.candidates {
+        let _ = writeln!(
+            s,
+            "  {:<34} {:>6} {:>10.5} {:>10.5} {:>+7.1}%",
+            c.name,
+            c.extra_params,
+            c.fit_cost,
+            c.holdout_cost,
+            100.0 * c.gain
+        );
+    }
+    let v = &d.verdict;
+    let _ = writeln!(
+        s,
+        "  verdict: {}{} — {} (confidence {:.2}, margin over the runner-up {:.1} %{})",
+        v.kind.to_uppercase(),
+        if v.effects.is_empty() { String::new() } else { format!(" {}", v.effects.join(" + ")) },
+        v.message,
+        v.confidence,
+        100.0 * v.margin,
+        if v.low_confidence { ", LOW CONFIDENCE" } else { "" }
+    );
+    let _ = writeln!(s, "  sensors (kept apart from the physics):");
+    for x in &d.sensors {
+        let _ = writeln!(s, "    {:<12} delay {:>6.2} ms  gain {:.3}", x.channel, 1e3 * x.delay, x.gain);
+    }
+    let sh = &d.shrink;
+    let _ = writeln!(
+        s,
+        "\n3. How far it shrinks (held-out): nominal {:.5} → recalibrated {:.5} → chosen {:.5} ({:+.1} %)",
+        sh.nominal_cost,
+        sh.null_cost,
+        sh.chosen_cost,
+        -100.0 * sh.total_fraction
+    );
+    for c in &sh.channels {
+        let _ = writeln!(s, "  {:<12} NRMSE {:.3} → {:.3} ({:+.1} %)", c.channel, c.before, c.after, c.change_percent);
+    }
+    let _ = writeln!(s, "  parameters of the chosen model (recalibration as factors):");
+    for p in &d.params {
+        let _ = writeln!(
+            s,
+            "    {:<34} {:>12.5e} ± {:<10.2e} {}{}",
+            p.key,
+            p.value,
+            p.sigma,
+            p.unit,
+            if p.at_bound { "  [at a bound]" } else { "" }
+        );
+    }
+    for x in d.drift.iter().filter(|x| x.drifted) {
+        let _ = writeln!(s, "    drift: {} is {:.4e} on the fit run, {:.4e} held out ({:.1} σ)", x.key, x.fit, x.holdout, x.z);
+    }
+    s
+}
+
+fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating report directory {}", dir.display()))?;
+    let put = |name: &str, text: &str| -> Result<()> {
+        frw_io::atomic::write_atomic(&dir.join(name), |w| w.write_all(text.as_bytes()))?;
+        Ok(())
+    };
+    let g = &d.gap_holdout;
+    let rows: Vec<String> = g.channels.iter().map(|c| c.channel.clone()).collect();
+    let cols: Vec<String> = g
+        .band_centers
+        .iter()
+        .map(|c| frw_core::spectra::nominal_center(*c).to_string())
+        .collect();
+    let nb = cols.len();
+    let values: Vec<Vec<f64>> = g.bands.chunks(nb.max(1)).map(|r| r.iter().map(|b| b.residual).collect()).collect();
+    put("gap_map.svg", &heatmap("Gap map: nominal model, held-out run (channel × 1/3-octave band, Hz)", &rows, &cols, &values))?;
+    let mut md = String::from("# frw diagnose\n\n![gap map](gap_map.svg)\n\n```text\n");
+    md.push_str(&summary(d));
+    md.push_str("```\n\n## PSDs: measured, nominal, corrected (held-out run)\n\n");
+    for sp in &d.spectra {
+        let unit = frw_core::channels::unit(&sp.channel);
+        let name = format!("psd_{}.svg", sp.channel);
+        put(
+            &name,
+            &svg(
+                &Frame {
+                    title: format!("{} PSD, held-out run", sp.channel),
+                    xlabel: "f (Hz)".into(),
+                    ylabel: format!("PSD ({unit}²/Hz)"),
+                    logx: true,
+                    logy: true,
+                },
+                &[
+                    Series { label: "measured".into(), x: &sp.f, y: &sp.measured },
+                    Series { label: "nominal".into(), x: &sp.f, y: &sp.nominal },
+                    Series { label: "corrected".into(), x: &sp.f, y: &sp.corrected },
+                ],
+            ),
+        )?;
+        let _ = writeln!(md, "![{0}]({name})\n", sp.channel);
+    }
+    let t: Vec<f64> = (0..g.energy_per_second.len()).map(|k| g.energy_start + k as f64 + 0.5).collect();
+    put(
+        "windows.svg",
+        &svg(
+            &Frame {
+                title: "Residual energy per second over its mean (nominal, held-out); flagged windows exceed 2".into(),
+                xlabel: "t (s)".into(),
+                ylabel: "energy / mean".into(),
+                logx: false,
+                logy: false,
+            },
+            &[Series { label: "nominal".into(), x: &t, y: &g.energy_per_second }],
+        ),
+    )?;
+    md.push_str("## Time: where the residual concentrates\n\n![windows](windows.svg)\n\n");
+    let labels: Vec<String> = d.candidates.iter().map(|c| c.name.clone()).collect();
+    let gains: Vec<f64> = d.candidates.iter().map(|c| c.gain).collect();
+    put("candidates.svg", &bars("Held-out gain of each candidate over the structure it extends", "gain (1 − score / base score)", &labels, &gains))?;
+    md.push_str("## Candidates\n\n![candidates](candidates.svg)\n\n## Fingerprint of the chosen model\n\n");
+    md.push_str("Gap concentration (×) under each state condition, recalibration only → chosen model:\n\n| condition | before | after |\n|---|---|---|\n");
+    for (n, a, b) in &d.fingerprint.conditions {
+        let _ = writeln!(md, "| {n} | {a:.2} | {b:.2} |");
+    }
+    let before: Vec<Vec<f64>> = d.fingerprint.bands.chunks(nb.max(1)).map(|r| r.iter().map(|b| b.2).collect()).collect();
+    let after: Vec<Vec<f64>> = d.fingerprint.bands.chunks(nb.max(1)).map(|r| r.iter().map(|b| b.3).collect()).collect();
+    put("fingerprint_before.svg", &heatmap("Residual, recalibration only (held-out)", &rows, &cols, &before))?;
+    put("fingerprint_after.svg", &heatmap("Residual, chosen model (held-out)", &rows, &cols, &after))?;
+    md.push_str("\n![before](fingerprint_before.svg)\n\n![after](fingerprint_after.svg)\n");
+    let index = dir.join("index.md");
+    put("index.md", &md)?;
+    Ok(index)
+}
+
+/// What `frw twin` was asked.
+#[derive(Debug)]
+pub struct TwinArgs {
+    pub model: PathBuf,
+    pub out: PathBuf,
+    pub effects: Vec<String>,
+    pub per_effect: usize,
+    pub seed: u64,
+    pub duration: f64,
+    pub class: String,
+}
+
+/// Runs `frw twin`.
+pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
+    let sf = ScenarioFile::load(&a.model)?;
+    let nominal = &sf.scenario;
+    let hidden: Vec<Hidden> = if a.effects.is_empty() {
+        std::iter::once(Hidden::None)
+            .chain(Effect::ALL.into_iter().filter(|e| e.applies(nominal, &[])).map(Hidden::Effect))
+            .chain(std::iter::once(Hidden::HullBending))
+            .collect()
+    } else {
+        a.effects
+            .iter()
+            .map(|n| Hidden::parse(n).with_context(|| format!("unknown hidden effect `{n}`: give none, hull_bending or a candidate name")))
+            .collect::<Result<_>>()?
+    };
+    if !(a.duration >= 20.0) {
+        bail!("--duration {} s is too short: the diagnosis needs at least 20 s after a 3 s warm-up", a.duration);
+    }
+    let opt = TwinOptions {
+        duration: a.duration,
+        class: RoadClass::parse(&a.class)?,
+        ..TwinOptions::default()
+    };
+    let jobs: Vec<(String, Hidden, u64)> = hidden
+        .iter()
+        .flat_map(|h| (0..a.per_effect).map(move |k| (*h, k)))
+        .enumerate()
+        .map(|(i, (h, _))| (format!("case_{i:03}"), h, a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64)))
+        .collect();
+    let written: Vec<(String, [PathBuf; 3])> = jobs
+        .par_iter()
+        .map(|(id, h, seed)| -> Result<(String, [PathBuf; 3])> {
+            let (answer, runs) = make_case(nominal, *h, *seed, &opt).with_context(|| format!("making {id} ({})", h.name()))?;
+            Ok((id.clone(), write_twin_case(&a.out, id, &answer, &runs)?))
+        })
+        .collect::<Result<_>>()?;
+    if json_out {
+        let cases: Vec<_> = written
+            .iter()
+            .map(|(id, p)| json!({"id": id, "fit": p[0], "holdout": p[1], "answer": p[2]}))
+            .collect();
+        println!("{}", json!({"model": a.model, "out": a.out, "cases": cases, "options": opt}));
+    } else {
+        println!("{} cases in {} (runs in runs/, answers kept apart in answers/)", written.len(), a.out.display());
+        for (id, p) in &written {
+            println!("  {id}: {} {}", p[0].display(), p[1].display());
+        }
+    }
+    Ok(())
+}

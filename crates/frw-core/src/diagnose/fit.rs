@@ -1,0 +1,182 @@
+//! Fitting a structure's parameters by simulation error: Levenberg–Marquardt on the free
+//! run's residuals (not one-step prediction), bounded by working in coordinates u ∈ [0, 1]
+//! per parameter, with forward-difference Jacobians whose simulations run in parallel.
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::diagnose::candidates::Structure;
+use crate::diagnose::compare::{Case, Comparison, Sensor, compare};
+use crate::scenario::Scenario;
+
+/// Forward-difference step in the unit coordinates.
+const FD_STEP: f64 = 1e-3;
+/// Most Levenberg–Marquardt iterations.
+const MAX_ITERATIONS: usize = 12;
+/// A coordinate this close to 0 or 1 counts as at its bound.
+const AT_BOUND: f64 = 0.005;
+
+/// A fitted structure.
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    /// Parameter values (physical; recalibration as factors).
+    pub values: Vec<f64>,
+    /// Their 1-σ uncertainty (same units), from the Gauss–Newton covariance with the
+    /// residuals' correlation accounted for by an effective sample count.
+    pub sigma: Vec<f64>,
+    /// Whether each ended at a bound.
+    pub at_bound: Vec<bool>,
+    /// Cost on the fit run (mean NMSE).
+    pub cost: f64,
+    /// Sensor delays and gains fitted with it on the fit run.
+    pub sensors: Vec<Sensor>,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Simulations run.
+    pub simulations: usize,
+}
+
+struct Eval {
+    cost: f64,
+    residuals: Vec<f64>,
+    cmp: Comparison,
+}
+
+fn evaluate(st: &Structure, sc: &Scenario, case: &Case, u: &[f64]) -> Option<Eval> {
+    let v: Vec<f64> = st.params.iter().zip(u).map(|(p, &u)| p.from_unit(u)).collect();
+    let sim = case.simulate(&st.scenario(sc, &v)).ok()?;
+    let cmp = compare(case, &sim, None, None);
+    let cost = cmp.cost();
+    cost.is_finite().then(|| Eval {
+        cost,
+        residuals: cmp.scaled_residuals(case),
+        cmp,
+    })
+}
+
+/// Fits `st` on `case` from nominal scenario `sc`, the sensors' delays and gains with it
+/// (re-estimated at every evaluation: they are nuisance parameters, never physics).
+/// `recal` are starting recalibration factors (the null fit's), `bandwidth` (Hz) the
+/// analysed band, for the effective sample count.
+pub fn fit(
+    st: &Structure,
+    sc: &Scenario,
+    case: &Case,
+    recal: &[f64],
+    bandwidth: f64,
+) -> Option<Fitted> {
+    let n = st.params.len();
+    // starting points: the recalibration given and the nominal one (factors of 1: the
+    // given one may already lean on the very mechanism the effect models), each with
+    // every combination of the effect parameters' starts
+    let given: Vec<f64> = recal.iter().zip(&st.params).map(|(&v, p)| p.to_unit(v)).collect();
+    let unit: Vec<f64> = st.params[..st.n_recal].iter().map(|p| p.to_unit(1.0)).collect();
+    let mut starts: Vec<Vec<f64>> = if st.n_recal == st.params.len() || given == unit {
+        vec![given]
+    } else {
+        vec![given, unit]
+    };
+    for p in &st.params[st.n_recal..] {
+        starts = starts
+            .into_iter()
+            .flat_map(|s| {
+                p.starts.iter().map(move |&v| {
+                    let mut s = s.clone();
+                    s.push(p.to_unit(v));
+                    s
+                })
+            })
+            .collect();
+    }
+    let mut sims = starts.len();
+    let (mut u, mut cur) = starts
+        .into_par_iter()
+        .filter_map(|u| evaluate(st, sc, case, &u).map(|e| (u, e)))
+        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))?;
+    let mut lambda = 1e-2;
+    let mut iterations = 0;
+    let mut jac = DMatrix::<f64>::zeros(0, 0);
+    for _ in 0..MAX_ITERATIONS {
+        iterations += 1;
+        let cols: Vec<Vec<f64>> = (0..n)
+            .into_par_iter()
+            .map(|j| {
+                let h = if u[j] + FD_STEP > 1.0 { -FD_STEP } else { FD_STEP };
+                let mut uj = u.clone();
+                uj[j] += h;
+                match evaluate(st, sc, case, &uj) {
+                    Some(e) => e.residuals.iter().zip(&cur.residuals).map(|(a, b)| (a - b) / h).collect(),
+                    None => vec![0.0; cur.residuals.len()],
+                }
+            })
+            .collect();
+        sims += n;
+        jac = DMatrix::from_fn(cur.residuals.len(), n, |i, j| cols[j][i]);
+        let a = jac.transpose() * &jac;
+        let g = jac.transpose() * DVector::from_column_slice(&cur.residuals);
+        let trials: Vec<(f64, Vec<f64>, Option<Eval>)> = [lambda / 10.0, lambda, lambda * 10.0]
+            .into_par_iter()
+            .map(|lam| {
+                let mut m = a.clone();
+                for k in 0..n {
+                    m[(k, k)] += lam * a[(k, k)].max(1e-12) + 1e-15;
+                }
+                let step = m.lu().solve(&(-&g)).unwrap_or_else(|| DVector::zeros(n));
+                let ut: Vec<f64> = (0..n).map(|k| (u[k] + step[k]).clamp(0.0, 1.0)).collect();
+                let e = evaluate(st, sc, case, &ut);
+                (lam, ut, e)
+            })
+            .collect();
+        sims += 3;
+        let best = trials
+            .into_iter()
+            .filter_map(|(l, ut, e)| e.map(|e| (l, ut, e)))
+            .min_by(|a, b| a.2.cost.total_cmp(&b.2.cost));
+        match best {
+            Some((lam, ut, e)) if e.cost < cur.cost => {
+                let gain = (cur.cost - e.cost) / cur.cost;
+                u = ut;
+                cur = e;
+                lambda = (lam / 3.0).max(1e-7);
+                if gain < 1e-4 {
+                    break;
+                }
+            }
+            _ => {
+                lambda *= 100.0;
+                if lambda > 1e4 {
+                    break;
+                }
+            }
+        }
+    }
+    // covariance in unit coordinates, inflated for correlated residuals
+    let nres = cur.residuals.len() as f64;
+    let fs = case.run.fs;
+    let n_eff = (nres * (2.0 * bandwidth / fs).min(1.0)).max(n as f64 + 1.0);
+    let s2 = cur.cost / (n_eff - n as f64);
+    let mut a = jac.transpose() * &jac;
+    for k in 0..n {
+        a[(k, k)] += 1e-12;
+    }
+    let cov = a.try_inverse().unwrap_or_else(|| DMatrix::from_element(n, n, f64::INFINITY));
+    let values: Vec<f64> = st.params.iter().zip(&u).map(|(p, &u)| p.from_unit(u)).collect();
+    let sigma = (0..n)
+        .map(|k| {
+            let p = &st.params[k];
+            let dvdu = (p.from_unit((u[k] + 1e-6).min(1.0)) - p.from_unit((u[k] - 1e-6).max(0.0)))
+                / ((u[k] + 1e-6).min(1.0) - (u[k] - 1e-6).max(0.0));
+            (s2 * cov[(k, k)]).max(0.0).sqrt() * dvdu.abs()
+        })
+        .collect();
+    Some(Fitted {
+        values,
+        sigma,
+        at_bound: u.iter().map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u)).collect(),
+        cost: cur.cost,
+        sensors: cur.cmp.sensors,
+        iterations,
+        simulations: sims,
+    })
+}

@@ -1,0 +1,309 @@
+//! A measured run (`MODEL.md`, "Measured runs"), checked and turned into the road the
+//! model drives over.
+//!
+//! Columns: `t` first (s, constant sample rate), the road under the front station
+//! `road_1` (m) or all five `road_i`, an optional constant `speed` (m/s), and any subset
+//! of the response channels of the dictionary, in SI units.
+
+use std::sync::Arc;
+
+use crate::channels::{NAMES, nearest};
+use crate::error::{Error, Result};
+use crate::road::Profile;
+use crate::vehicle::STATIONS;
+
+/// Response channels the diagnosis compares (the dictionary less `t`, the roads and the
+/// 0/1 contact flags).
+pub fn is_response(name: &str) -> bool {
+    name != "t" && !name.starts_with("road_") && !name.starts_with("contact_")
+}
+
+/// A measured run, validated.
+#[derive(Debug, Clone)]
+pub struct MeasuredRun {
+    /// Where it came from (file name), for messages.
+    pub label: String,
+    /// Sample rate (Hz).
+    pub fs: f64,
+    /// Time of the first sample (s).
+    pub t0: f64,
+    /// Number of samples.
+    pub len: usize,
+    /// Vehicle speed (m/s).
+    pub speed: f64,
+    /// Measured response channels, dictionary order.
+    pub channels: Vec<(String, Vec<f64>)>,
+    /// Road under the front station, one value per sample (m).
+    pub road_front: Vec<f64>,
+    /// Road under the rear station, if it was measured (m).
+    pub road_rear: Option<Vec<f64>>,
+}
+
+impl MeasuredRun {
+    /// Checks `names`/`columns` (as read from a CSV or MCAP file): time regular and
+    /// increasing, every value finite, every name known, a road present, a speed given
+    /// by a `speed` column or by `speed` (the scenario's).
+    pub fn new(label: &str, names: &[String], columns: &[Vec<f64>], speed: Option<f64>) -> Result<Self> {
+        let bad = |reason: String, hint: &str| Error::MeasuredData {
+            run: label.to_string(),
+            reason,
+            hint: hint.to_string(),
+        };
+        let unknown: Vec<String> = names
+            .iter()
+            .filter(|n| n.as_str() != "speed" && !NAMES.contains(&n.as_str()))
+            .map(|n| match nearest(n, NAMES.iter().copied().chain(["speed"])) {
+                Some(s) => format!("`{n}` (did you mean `{s}`?)"),
+                None => format!("`{n}`"),
+            })
+            .collect();
+        if !unknown.is_empty() {
+            return Err(bad(
+                format!("unknown column(s) {}", unknown.join(", ")),
+                "name columns as in the channel dictionary of MODEL.md (t, body_acc, defl_1, road_1, speed, ...)",
+            ));
+        }
+        let col = |name: &str| names.iter().position(|n| n == name).map(|i| &columns[i]);
+        let t = col("t").ok_or_else(|| bad("no `t` column".into(), "put the time (s) in a column named t"))?;
+        let n = t.len();
+        if n < 3 {
+            return Err(bad(format!("only {n} rows"), "give at least a few seconds of data"));
+        }
+        for (name, c) in names.iter().zip(columns) {
+            if c.len() != n {
+                return Err(bad(
+                    format!("column `{name}` has {} rows, `t` has {n}", c.len()),
+                    "every column needs one value per row",
+                ));
+            }
+            if let Some(k) = c.iter().position(|v| !v.is_finite()) {
+                return Err(bad(
+                    format!("column `{name}` is not finite at data row {} (t = {} s)", k + 1, t[k]),
+                    "remove or interpolate missing samples before the diagnosis; it does not guess",
+                ));
+            }
+        }
+        let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+        if !(dt > 0.0) {
+            return Err(bad("time does not increase".into(), "t must be increasing, in s"));
+        }
+        for k in 1..n {
+            let d = t[k] - t[k - 1];
+            if !(d > 0.0) {
+                return Err(bad(
+                    format!("time is not increasing at data row {} (t = {} s after {} s)", k + 1, t[k], t[k - 1]),
+                    "sort the rows by t and drop duplicates",
+                ));
+            }
+            if (d - dt).abs() > 1e-3 * dt {
+                return Err(bad(
+                    format!(
+                        "time step is irregular at data row {}: {d} s, the mean step is {dt} s",
+                        k + 1
+                    ),
+                    "resample the run to a constant rate",
+                ));
+            }
+        }
+        let speed = match col("speed") {
+            Some(v) => {
+                let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                if hi - lo > 1e-3 * hi.abs().max(1e-9) {
+                    return Err(bad(
+                        format!("speed varies from {lo} to {hi} m/s"),
+                        "the model needs a constant speed: split the run where it is steady",
+                    ));
+                }
+                lo
+            }
+            None => speed.ok_or_else(|| {
+                bad("no `speed` column".into(), "add a speed column (m/s) or set run.speed in the scenario")
+            })?,
+        };
+        if !(speed > 0.0 && speed < 100.0) {
+            return Err(bad(format!("speed {speed} m/s"), "give the speed in m/s, > 0"));
+        }
+        let road_front = col("road_1")
+            .ok_or_else(|| {
+                bad(
+                    "no road column".into(),
+                    "add road_1, the road elevation (m) under the front station, or all five road_i",
+                )
+            })?
+            .clone();
+        let road_rear = col(&format!("road_{STATIONS}")).cloned();
+        let channels: Vec<(String, Vec<f64>)> = NAMES
+            .iter()
+            .filter(|n| is_response(n))
+            .filter_map(|n| col(n).map(|c| (n.to_string(), c.clone())))
+            .collect();
+        if channels.is_empty() {
+            return Err(bad(
+                "no response channel".into(),
+                "add at least one measured response, e.g. body_acc or defl_1",
+            ));
+        }
+        Ok(MeasuredRun {
+            label: label.to_string(),
+            fs: 1.0 / dt,
+            t0: t[0],
+            len: n,
+            speed,
+            channels,
+            road_front,
+            road_rear,
+        })
+    }
+
+    /// Duration (s).
+    pub fn duration(&self) -> f64 {
+        (self.len - 1) as f64 / self.fs
+    }
+
+    /// The measured column of a channel.
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.channels.iter().find(|(n, _)| n == name).map(|(_, c)| c.as_slice())
+    }
+
+    /// The road as a profile in x, for a vehicle with station positions `stations` (m).
+    ///
+    /// The rear station is at x = 0 at the first sample and the front one at
+    /// x = W (the wheelbase); sample k of `road_1` lies at x = W + k·v/fs. Ahead of the
+    /// front station's first sample the road is the rear station's record when there is
+    /// one, else the first front value held: a run's first W/v seconds then see an
+    /// invented road, which the diagnosis's warm-up leaves out. The samples are
+    /// interpolated band-limited (FFT zero padding, [`UPSAMPLE`] points per sample, the
+    /// line between the end values taken out first so the ends do not ring), so the
+    /// wheels see the measured road's content up to its Nyquist wavenumber unattenuated.
+    pub fn profile(&self, stations: &[f64; STATIONS]) -> Result<Arc<Profile>> {
+        let w = stations[0] - stations[STATIONS - 1];
+        let dx = self.speed / self.fs;
+        let before = (w / dx).ceil() as usize;
+        let mut z = Vec::with_capacity(before + self.len);
+        for j in (1..=before).rev() {
+            let x = w - j as f64 * dx;
+            let v = match &self.road_rear {
+                // the rear station was at x at time x / v
+                Some(r) => {
+                    let u = (x.max(0.0) / dx).min((self.len - 1) as f64);
+                    let k = (u as usize).min(self.len - 2);
+                    let f = u - k as f64;
+                    r[k] + f * (r[k + 1] - r[k])
+                }
+                None => self.road_front[0],
+            };
+            z.push(v);
+        }
+        z.extend_from_slice(&self.road_front);
+        Ok(Arc::new(Profile::new(
+            w - before as f64 * dx,
+            dx / UPSAMPLE as f64,
+            upsample(&z, UPSAMPLE),
+        )?))
+    }
+}
+
+/// Points per measured road sample in the profile the model reads.
+pub const UPSAMPLE: usize = 4;
+
+/// Band-limited interpolation of `z` by `factor` (the last sample kept as the end).
+fn upsample(z: &[f64], factor: usize) -> Vec<f64> {
+    use num_complex::Complex64;
+    let n = z.len();
+    let (a, b) = (z[0], z[n - 1]);
+    let line = |k: f64| a + (b - a) * k / (n - 1) as f64;
+    let mut planner = rustfft::FftPlanner::<f64>::new();
+    let mut buf: Vec<Complex64> = z
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| Complex64::new(v - line(k as f64), 0.0))
+        .collect();
+    planner.plan_fft_forward(n).process(&mut buf);
+    let m = n * factor;
+    let mut big = vec![Complex64::new(0.0, 0.0); m];
+    let half = n / 2;
+    for k in 0..n {
+        let kk = if k <= half { k } else { m - (n - k) };
+        big[kk] = buf[k];
+    }
+    if n.is_multiple_of(2) {
+        // split the Nyquist bin between +/- frequencies
+        let v = buf[half] * 0.5;
+        big[half] = v;
+        big[m - half] = v;
+    }
+    planner.plan_fft_inverse(m).process(&mut big);
+    let out_len = (n - 1) * factor + 1;
+    (0..out_len)
+        .map(|j| big[j].re / n as f64 + line(j as f64 / factor as f64))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cols(n: usize, dt: f64) -> (Vec<String>, Vec<Vec<f64>>) {
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let road: Vec<f64> = t.iter().map(|t| 0.01 * t.sin()).collect();
+        let acc: Vec<f64> = t.iter().map(|t| t.cos()).collect();
+        (
+            vec!["t".into(), "road_1".into(), "body_acc".into()],
+            vec![t, road, acc],
+        )
+    }
+
+    #[test]
+    fn a_good_run_is_read() {
+        let (n, c) = cols(100, 0.005);
+        let r = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap();
+        assert!((r.fs - 200.0).abs() < 1e-9);
+        assert_eq!(r.channels.len(), 1);
+        let p = r.profile(&[1.35, 0.69, 0.02, -0.66, -1.32]).unwrap();
+        // the front station's first sample sits at x = W
+        assert!((p.eval(2.67).0 - c[1][0]).abs() < 1e-12);
+        assert!((p.eval(2.67 + 0.05 * 10.0).0 - c[1][10]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn upsampling_keeps_samples_and_interpolates_a_band_limited_signal() {
+        let n = 400;
+        let f = |k: f64| (2.0 * std::f64::consts::PI * 7.0 * k / n as f64).sin() + 0.01 * k;
+        let z: Vec<f64> = (0..n).map(|k| f(k as f64)).collect();
+        let u = upsample(&z, 4);
+        assert_eq!(u.len(), (n - 1) * 4 + 1);
+        for j in 40..u.len() - 40 {
+            let x = j as f64 / 4.0;
+            assert!((u[j] - f(x)).abs() < 2e-2, "{j}: {} vs {}", u[j], f(x));
+        }
+        for k in 0..n {
+            assert!((u[4 * k] - z[k]).abs() < 2e-2);
+        }
+    }
+
+    #[test]
+    fn bad_runs_are_refused_with_the_place() {
+        let (mut n, mut c) = cols(100, 0.005);
+        c[2][40] = f64::NAN;
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        assert!(e.contains("body_acc") && e.contains("row 41"), "{e}");
+        c[2][40] = 0.0;
+        c[0][50] = c[0][49];
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        assert!(e.contains("row 51"), "{e}");
+        c[0][50] = 50.0 * 0.005 + 0.002;
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        assert!(e.contains("irregular"), "{e}");
+        let (_, c) = cols(100, 0.005);
+        n[2] = "body_ac".into();
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        assert!(e.contains("did you mean `body_acc`"), "{e}");
+        n[2] = "body_acc".into();
+        n[1] = "pitch".into();
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        assert!(e.contains("road_1"), "{e}");
+        n[1] = "road_1".into();
+        let e = MeasuredRun::new("a.csv", &n, &c, None).unwrap_err().to_string();
+        assert!(e.contains("speed"), "{e}");
+    }
+}

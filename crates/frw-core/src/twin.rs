@@ -1,0 +1,400 @@
+//! `frw twin`: measured-like runs from a hidden truth, to check the diagnosis blind.
+//!
+//! A truth model is the nominal scenario with
+//! - every base parameter (m_b, I, k_s, c_s, the wheel law's coefficients, c_w) off by a
+//!   factor drawn uniformly in [0.95, 1.05];
+//! - one hidden effect at a random magnitude within the documented default range
+//!   ([`Hidden::ranges`]), or none, or one outside the diagnosis library: a first
+//!   free–free bending mode of the hull;
+//!
+//! and the measurement records at ten times the file rate, low-passes at 0.4 of the file
+//! rate and decimates (an anti-alias filter), then adds, per channel, a sensor delay uniform in [0, 4] ms, a gain in
+//! [0.98, 1.02], an offset, and coloured noise (white noise through a first-order
+//! low-pass at 20 Hz) of 2 % of the channel's RMS. A case is a fit run and a held-out
+//! run on different roads (seeds) and speeds. The answer is kept apart from the runs.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha20Rng;
+use serde::Serialize;
+
+use crate::diagnose::candidates::{Effect, apply_recal, recal_params};
+use crate::diagnose::compare::delayed;
+use crate::error::{Error, Result};
+use crate::integrate::rk4_step;
+use crate::road::RoadClass;
+use crate::scenario::Scenario;
+use crate::simulate::Simulation;
+use crate::vehicle::{DOF, STATE_LEN, STATIONS};
+
+/// Channels a twin run records, besides `t`, `speed` and `road_1`: hull accelerometer
+/// and gyro, five suspension displacement sensors, five wheel accelerometers.
+pub const MEASURED: [&str; 12] = [
+    "body_acc",
+    "pitch_rate",
+    "defl_1",
+    "defl_2",
+    "defl_3",
+    "defl_4",
+    "defl_5",
+    "wheel_acc_1",
+    "wheel_acc_2",
+    "wheel_acc_3",
+    "wheel_acc_4",
+    "wheel_acc_5",
+];
+
+/// The hidden truth of a case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hidden {
+    /// No effect: only parameter errors and sensor artefacts.
+    None,
+    /// One of the diagnosis library's effects.
+    Effect(Effect),
+    /// A hull bending mode, outside the library.
+    HullBending,
+}
+
+impl Hidden {
+    /// Its name in answer files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Hidden::None => "none",
+            Hidden::Effect(e) => e.name(),
+            Hidden::HullBending => "hull_bending",
+        }
+    }
+
+    /// The hidden effect named `s`.
+    pub fn parse(s: &str) -> Option<Hidden> {
+        match s {
+            "none" => Some(Hidden::None),
+            "hull_bending" => Some(Hidden::HullBending),
+            _ => Effect::parse(s).map(Hidden::Effect),
+        }
+    }
+
+    /// Default magnitude ranges: (parameter, low, high, unit). Stop travels are in
+    /// multiples of the truth model's RMS suspension deflection without stops.
+    pub fn ranges(self) -> Vec<(&'static str, f64, f64, &'static str)> {
+        match self {
+            Hidden::None | Hidden::Effect(Effect::Preload) | Hidden::Effect(Effect::ContactLoss) => vec![],
+            Hidden::Effect(Effect::BumpStop) => vec![
+                ("compression", 1.0, 1.6, "× RMS deflection"),
+                ("rebound", 1.2, 2.0, "× RMS deflection"),
+                ("stiffness", 4e5, 1.2e6, "N/m"),
+            ],
+            Hidden::Effect(Effect::DamperAsymmetry) => vec![("rebound_ratio", 2.0, 3.0, "")],
+            Hidden::Effect(Effect::Friction) => vec![("force", 400.0, 900.0, "N")],
+            Hidden::Effect(Effect::TrackCoupling) => vec![("stiffness", 1.5e5, 4e5, "N/m")],
+            Hidden::Effect(Effect::ContactPatch) => vec![("length", 0.25, 0.45, "m")],
+            Hidden::Effect(Effect::RubberDamping) => vec![("loss_time", 2e-3, 4e-3, "s")],
+            Hidden::HullBending => vec![
+                ("frequency", 8.0, 14.0, "Hz"),
+                ("damping_ratio", 0.03, 0.06, ""),
+            ],
+        }
+    }
+}
+
+/// How the twin makes its runs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TwinOptions {
+    /// Duration of each run (s).
+    pub duration: f64,
+    /// Sample rate of the files (Hz).
+    pub rate: f64,
+    /// Road class of both runs.
+    pub class: RoadClass,
+    /// Speed range of the fit run (m/s).
+    pub fit_speed: (f64, f64),
+    /// Speed range of the held-out run (m/s).
+    pub holdout_speed: (f64, f64),
+    /// Relative RMS of the sensor noise.
+    pub noise: f64,
+    /// Largest base-parameter error (fraction).
+    pub param_error: f64,
+}
+
+impl Default for TwinOptions {
+    fn default() -> Self {
+        TwinOptions {
+            duration: 60.0,
+            rate: 200.0,
+            class: RoadClass::E,
+            fit_speed: (8.0, 11.0),
+            holdout_speed: (12.0, 15.0),
+            noise: 0.02,
+            param_error: 0.05,
+        }
+    }
+}
+
+/// One run of a case, ready to write.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TwinRun {
+    /// Column names (`t`, `speed`, `road_1`, then [`MEASURED`]).
+    pub names: Vec<String>,
+    /// Columns.
+    pub columns: Vec<Vec<f64>>,
+}
+
+/// What a case hides, for scoring.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Answer {
+    /// The hidden effect's name.
+    pub effect: String,
+    /// Its magnitude, parameter by parameter.
+    pub magnitude: Vec<(String, f64)>,
+    /// Base-parameter factors (recalibration keys).
+    pub base_factors: Vec<(String, f64)>,
+    /// Sensor (channel, delay s, gain) of each measured channel.
+    pub sensors: Vec<(String, f64, f64)>,
+    /// Seeds and speeds of the fit and held-out runs.
+    pub runs: Vec<(u64, f64)>,
+    /// The truth scenario (without the hull bending, which scenarios cannot express).
+    pub truth: Scenario,
+}
+
+/// The free–free first bending mode shape of a uniform beam of length `len` centred on
+/// the centre of mass, at `x` ahead of it, scaled to 1 at the ends.
+pub fn bending_shape(x: f64, len: f64) -> f64 {
+    let (b, s) = (4.730_040_745, 0.982_502_215);
+    let u = b * (x / len + 0.5);
+    0.5 * (u.cosh() + u.cos() - s * (u.sinh() + u.sin()))
+}
+
+/// Hull length for the bending mode (m): an M113-class hull.
+pub const HULL_LENGTH: f64 = 4.9;
+
+/// Builds case `seed`: the truth, then its two runs.
+pub fn make_case(
+    nominal: &Scenario,
+    hidden: Hidden,
+    seed: u64,
+    opt: &TwinOptions,
+) -> Result<(Answer, [TwinRun; 2])> {
+    nominal.validate()?;
+    if let Hidden::Effect(e) = hidden
+        && !e.applies(nominal, &[])
+    {
+        return Err(Error::InvalidInput(format!(
+            "effect `{}` does not apply to this nominal model (preload needs mode = \"paper\", contact_loss bilateral contact in physical mode, and no effect may already be on)",
+            e.name()
+        )));
+    }
+    let mut rng = ChaCha20Rng::seed_from_u64(seed);
+    let mut truth = nominal.clone();
+    let base = recal_params(nominal);
+    let factors: Vec<f64> = base
+        .iter()
+        .map(|_| 1.0 + opt.param_error * (2.0 * rng.random::<f64>() - 1.0))
+        .collect();
+    apply_recal(&mut truth, &factors);
+    let ranges = hidden.ranges();
+    let draws: Vec<f64> = ranges.iter().map(|r| r.1 + (r.2 - r.1) * rng.random::<f64>()).collect();
+    let runs_spec = [
+        (rng.random::<u64>() % 1_000_000, opt.fit_speed),
+        (rng.random::<u64>() % 1_000_000, opt.holdout_speed),
+    ]
+    .map(|(s, (lo, hi))| (s, lo + (hi - lo) * rng.random::<f64>()));
+    let mut magnitude: Vec<(String, f64)> = ranges.iter().zip(&draws).map(|(r, v)| (r.0.to_string(), *v)).collect();
+    if let Hidden::Effect(e) = hidden {
+        let values = match e {
+            Effect::BumpStop => {
+                // travel in multiples of the RMS deflection on the fit run's road
+                let mut probe = truth.clone();
+                configure(&mut probe, runs_spec[0], opt);
+                let ch = Simulation::new(&probe, None)?.run_collect()?;
+                let rms = (1..=STATIONS)
+                    .map(|i| crate::spectra::rms(ch.get(&format!("defl_{i}")).expect("dictionary")))
+                    .sum::<f64>()
+                    / STATIONS as f64;
+                magnitude[0].1 = draws[0] * rms;
+                magnitude[1].1 = draws[1] * rms;
+                vec![draws[0] * rms, draws[1] * rms, draws[2]]
+            }
+            _ => draws.clone(),
+        };
+        e.apply(&mut truth, &values);
+    }
+    truth.validate()?;
+    let channels: Vec<(f64, f64)> = MEASURED
+        .iter()
+        .map(|_| (0.004 * rng.random::<f64>(), 1.0 + 0.02 * (2.0 * rng.random::<f64>() - 1.0)))
+        .collect();
+    let mut out = Vec::new();
+    for &(road_seed, speed) in &runs_spec {
+        let mut sc = truth.clone();
+        configure(&mut sc, (road_seed, speed), opt);
+        let bending = match hidden {
+            Hidden::HullBending => Some((draws[0], draws[1])),
+            _ => None,
+        };
+        let clean = simulate_truth(&sc, bending)?;
+        out.push(measure(clean, &channels, opt, speed, &mut rng));
+    }
+    let answer = Answer {
+        effect: hidden.name().to_string(),
+        magnitude,
+        base_factors: base.iter().zip(&factors).map(|(p, f)| (p.key.to_string(), *f)).collect(),
+        sensors: MEASURED
+            .iter()
+            .zip(&channels)
+            .map(|(n, (d, g))| (n.to_string(), *d, *g))
+            .collect(),
+        runs: runs_spec.to_vec(),
+        truth,
+    };
+    let [a, b]: [TwinRun; 2] = out.try_into().expect("two runs");
+    Ok((answer, [a, b]))
+}
+
+fn configure(sc: &mut Scenario, (seed, speed): (u64, f64), opt: &TwinOptions) {
+    sc.road.class = opt.class;
+    sc.road.seed = seed;
+    sc.road.profile = None;
+    sc.run.speed = speed;
+    sc.run.duration = opt.duration;
+    sc.run.dt = 1.0 / (OVERSAMPLE as f64 * opt.rate);
+    sc.run.output_rate = OVERSAMPLE as f64 * opt.rate;
+}
+
+/// The truth is integrated and recorded at this multiple of the file rate (a 0.5 ms
+/// step at 200 Hz), then low-passed at 0.4 of the file rate and decimated, as a
+/// data-acquisition system's anti-alias filter does.
+pub const OVERSAMPLE: usize = 10;
+
+/// Low-passes `x` (at the oversampled rate) and decimates it. The record is mirrored
+/// first, so the spectral filter sees a continuous periodic signal and its ends do not
+/// wrap into each other.
+fn anti_alias(x: &[f64], fs_file: f64) -> Vec<f64> {
+    let fs = OVERSAMPLE as f64 * fs_file;
+    let mirrored: Vec<f64> = x.iter().chain(x.iter().rev()).copied().collect();
+    crate::diagnose::compare::shaped(&mirrored, 0.0, fs, Some((0.0, 0.4 * fs_file)))
+        .into_iter()
+        .take(x.len())
+        .step_by(OVERSAMPLE)
+        .collect()
+}
+
+/// The truth's clean channels at every RK4 step: `(t, road_1, [MEASURED])`.
+///
+/// Accelerations are central differences of the velocity states over two steps: the
+/// mean acceleration over 2·dt, as a sensor with an analog prefilter sees it, rather than
+/// point samples of a force that jumps with the piecewise-linear road's slope (which
+/// would alias into every band). With `bending` = (frequency Hz, damping ratio), a hull
+/// bending mode q of modal mass m_b/4 (the shape above, unit at the ends) is driven by
+/// the suspension forces; it deforms the hull above each station (so the suspension
+/// deflections) and moves the hull accelerometer at the centre of mass by φ(0)·q.
+fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<(Vec<f64>, Vec<f64>, Vec<Vec<f64>>)> {
+    let sim = Simulation::new(sc, None)?;
+    let (f, zeta) = bending.unwrap_or((1.0, 0.0));
+    let on = bending.is_some();
+    let model = &sim.model;
+    let l = model.params.stations;
+    let phi: [f64; STATIONS] = std::array::from_fn(|i| bending_shape(l[i], HULL_LENGTH));
+    let phi0 = bending_shape(0.0, HULL_LENGTH);
+    let mq = model.params.hull_mass / 4.0;
+    let w = 2.0 * std::f64::consts::PI * f;
+    const N: usize = STATE_LEN + 2;
+    let deriv = |t: f64, y: &[f64; N], dy: &mut [f64; N]| -> crate::vehicle::StationForces {
+        let (zr, vr) = sim.road_at(t);
+        let rigid: [f64; STATE_LEN] = std::array::from_fn(|k| y[k]);
+        let (q, qd) = (y[STATE_LEN], y[STATE_LEN + 1]);
+        let hull = [phi.map(|p| p * q), phi.map(|p| p * qd)];
+        let mut d = [0.0; STATE_LEN];
+        let sf = model.derivatives_deformed(&rigid, &zr, &vr, &hull, &mut d);
+        dy[..STATE_LEN].copy_from_slice(&d);
+        dy[STATE_LEN] = qd;
+        dy[STATE_LEN + 1] = if on {
+            let modal_force: f64 = (0..STATIONS).map(|i| phi[i] * sf.suspension[i]).sum();
+            modal_force / mq - 2.0 * zeta * w * qd - w * w * q
+        } else {
+            0.0
+        };
+        sf
+    };
+    let n = sim.steps as usize + 1;
+    let mut y = [0.0; N];
+    let mut t_out = Vec::with_capacity(n);
+    let mut road = Vec::with_capacity(n);
+    // velocities whose differences are the accelerations: hull at the sensor, wheels
+    let mut vel = vec![Vec::with_capacity(n); 1 + STATIONS];
+    let mut cols = vec![Vec::with_capacity(n); MEASURED.len()];
+    for step in 0..n {
+        let t = step as f64 * sim.dt;
+        let mut dy = [0.0; N];
+        let sf = deriv(t, &y, &mut dy);
+        t_out.push(t);
+        road.push(sim.road_under(t)[0]);
+        vel[0].push(y[DOF] + phi0 * y[STATE_LEN + 1]);
+        cols[1].push(y[DOF + 1]);
+        for i in 0..STATIONS {
+            cols[2 + i].push(sf.defl[i]);
+            vel[1 + i].push(y[DOF + 2 + i]);
+        }
+        if step + 1 == n {
+            break;
+        }
+        rk4_step(
+            &mut |t, y: &[f64; N], dy: &mut [f64; N]| {
+                deriv(t, y, dy);
+            },
+            t,
+            &mut y,
+            sim.dt,
+        );
+        if y.iter().any(|v| !v.is_finite()) {
+            return Err(Error::InvalidInput(format!("the twin's truth diverged at t = {t} s")));
+        }
+    }
+    let diff = |v: &[f64]| -> Vec<f64> {
+        (0..v.len())
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(1), (k + 1).min(v.len() - 1));
+                (v[b] - v[a]) / ((b - a) as f64 * sim.dt)
+            })
+            .collect()
+    };
+    cols[0] = diff(&vel[0]);
+    for i in 0..STATIONS {
+        cols[2 + STATIONS + i] = diff(&vel[1 + i]);
+    }
+    Ok((t_out, road, cols))
+}
+
+fn measure(
+    (t, road, clean): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>),
+    sensors: &[(f64, f64)],
+    opt: &TwinOptions,
+    speed: f64,
+    rng: &mut ChaCha20Rng,
+) -> TwinRun {
+    let fs = opt.rate;
+    let a = (-2.0 * std::f64::consts::PI * 20.0 / fs).exp();
+    let t: Vec<f64> = t.into_iter().step_by(OVERSAMPLE).collect();
+    let mut names = vec!["t".to_string(), "speed".into(), "road_1".into()];
+    let mut columns = vec![t.clone(), vec![speed; t.len()], anti_alias(&road, fs)];
+    for ((name, x), &(delay, gain)) in MEASURED.iter().zip(clean).zip(sensors) {
+        let x = anti_alias(&x, fs);
+        let rms = crate::spectra::rms(&x);
+        let mut noise: Vec<f64> = Vec::with_capacity(x.len());
+        let mut s = 0.0;
+        for _ in 0..x.len() {
+            s = a * s + (1.0 - a) * rng.sample::<f64, _>(rand_distr::StandardNormal);
+            noise.push(s);
+        }
+        let nr = crate::spectra::rms(&noise).max(1e-300);
+        let offset = 0.01 * rms * rng.sample::<f64, _>(rand_distr::StandardNormal);
+        let xd = delayed(&x, delay, fs);
+        columns.push(
+            xd.iter()
+                .zip(&noise)
+                .map(|(v, n)| gain * v + opt.noise * rms * n / nr + offset)
+                .collect(),
+        );
+        names.push(name.to_string());
+    }
+    TwinRun { names, columns }
+}
