@@ -332,7 +332,7 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
     } else {
         a.effects
             .iter()
-            .map(|n| Hidden::parse(n).with_context(|| format!("unknown hidden effect `{n}`: give none, hull_bending or a candidate name")))
+            .map(|n| Hidden::parse(n).with_context(|| format!("unknown hidden effect `{n}`: give none, hull_bending, a candidate name or two joined by +")))
             .collect::<Result<_>>()?
     };
     if !(a.duration >= 20.0) {

@@ -51,26 +51,41 @@ pub enum Hidden {
     None,
     /// One of the diagnosis library's effects.
     Effect(Effect),
+    /// Two of them together (e.g. the paper's worked example, preload + contact loss).
+    Pair(Effect, Effect),
     /// A hull bending mode, outside the library.
     HullBending,
 }
 
 impl Hidden {
-    /// Its name in answer files.
-    pub fn name(self) -> &'static str {
+    /// Its name in answer files (a pair joined by `+`).
+    pub fn name(self) -> String {
         match self {
-            Hidden::None => "none",
-            Hidden::Effect(e) => e.name(),
-            Hidden::HullBending => "hull_bending",
+            Hidden::None => "none".into(),
+            Hidden::Effect(e) => e.name().into(),
+            Hidden::Pair(a, b) => format!("{}+{}", a.name(), b.name()),
+            Hidden::HullBending => "hull_bending".into(),
         }
     }
 
-    /// The hidden effect named `s`.
+    /// The hidden effect named `s` (`a+b` for a pair).
     pub fn parse(s: &str) -> Option<Hidden> {
         match s {
             "none" => Some(Hidden::None),
             "hull_bending" => Some(Hidden::HullBending),
-            _ => Effect::parse(s).map(Hidden::Effect),
+            _ => match s.split_once('+') {
+                Some((a, b)) => Some(Hidden::Pair(Effect::parse(a)?, Effect::parse(b)?)),
+                None => Effect::parse(s).map(Hidden::Effect),
+            },
+        }
+    }
+
+    /// The library effects it holds.
+    pub fn effects(self) -> Vec<Effect> {
+        match self {
+            Hidden::Effect(e) => vec![e],
+            Hidden::Pair(a, b) => vec![a, b],
+            Hidden::None | Hidden::HullBending => vec![],
         }
     }
 
@@ -78,6 +93,7 @@ impl Hidden {
     /// multiples of the truth model's RMS suspension deflection without stops.
     pub fn ranges(self) -> Vec<(&'static str, f64, f64, &'static str)> {
         match self {
+            Hidden::Pair(a, b) => [Hidden::Effect(a).ranges(), Hidden::Effect(b).ranges()].concat(),
             Hidden::None | Hidden::Effect(Effect::Preload) | Hidden::Effect(Effect::ContactLoss) => vec![],
             Hidden::Effect(Effect::BumpStop) => vec![
                 ("compression", 1.0, 1.6, "× RMS deflection"),
@@ -175,13 +191,14 @@ pub fn make_case(
     opt: &TwinOptions,
 ) -> Result<(Answer, [TwinRun; 2])> {
     nominal.validate()?;
-    if let Hidden::Effect(e) = hidden
-        && !e.applies(nominal, &[])
-    {
-        return Err(Error::InvalidInput(format!(
-            "effect `{}` does not apply to this nominal model (preload needs mode = \"paper\", contact_loss bilateral contact in physical mode, and no effect may already be on)",
-            e.name()
-        )));
+    let effects = hidden.effects();
+    for (k, e) in effects.iter().enumerate() {
+        if !e.applies(nominal, &effects[..k]) {
+            return Err(Error::InvalidInput(format!(
+                "effect `{}` does not apply to this nominal model (preload needs mode = \"paper\", contact_loss bilateral contact in physical mode or after preload, and no effect may already be on)",
+                e.name()
+            )));
+        }
     }
     let mut rng = ChaCha20Rng::seed_from_u64(seed);
     let mut truth = nominal.clone();
@@ -199,7 +216,10 @@ pub fn make_case(
     ]
     .map(|(s, (lo, hi))| (s, lo + (hi - lo) * rng.random::<f64>()));
     let mut magnitude: Vec<(String, f64)> = ranges.iter().zip(&draws).map(|(r, v)| (r.0.to_string(), *v)).collect();
-    if let Hidden::Effect(e) = hidden {
+    let mut at = 0;
+    for e in effects {
+        let n = Hidden::Effect(e).ranges().len();
+        let d = &draws[at..at + n];
         let values = match e {
             Effect::BumpStop => {
                 // travel in multiples of the RMS deflection on the fit run's road
@@ -210,13 +230,14 @@ pub fn make_case(
                     .map(|i| crate::spectra::rms(ch.get(&format!("defl_{i}")).expect("dictionary")))
                     .sum::<f64>()
                     / STATIONS as f64;
-                magnitude[0].1 = draws[0] * rms;
-                magnitude[1].1 = draws[1] * rms;
-                vec![draws[0] * rms, draws[1] * rms, draws[2]]
+                magnitude[at].1 = d[0] * rms;
+                magnitude[at + 1].1 = d[1] * rms;
+                vec![d[0] * rms, d[1] * rms, d[2]]
             }
-            _ => draws.clone(),
+            _ => d.to_vec(),
         };
         e.apply(&mut truth, &values);
+        at += n;
     }
     truth.validate()?;
     let channels: Vec<(f64, f64)> = MEASURED
@@ -235,7 +256,7 @@ pub fn make_case(
         out.push(measure(clean, &channels, opt, speed, &mut rng));
     }
     let answer = Answer {
-        effect: hidden.name().to_string(),
+        effect: hidden.name(),
         magnitude,
         base_factors: base.iter().zip(&factors).map(|(p, f)| (p.key.to_string(), *f)).collect(),
         sensors: MEASURED
