@@ -36,7 +36,8 @@ fn effects_from(names: &[String]) -> Result<Vec<Effect>> {
         .map(|n| {
             Effect::parse(n).with_context(|| {
                 let all: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
-                let near = frw_core::channels::nearest(n, all.iter().copied()).unwrap_or("bump_stop");
+                let near =
+                    frw_core::channels::nearest(n, all.iter().copied()).unwrap_or("bump_stop");
                 format!(
                     "unknown effect `{n}` (did you mean `{near}`?); candidates are {}",
                     all.join(", ")
@@ -50,10 +51,17 @@ fn effects_from(names: &[String]) -> Result<Vec<Effect>> {
 pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(&a.model)?;
     if !(a.threshold > 0.0 && a.threshold < 1.0) {
-        bail!("--threshold {} must be a fraction between 0 and 1 (0.1 = 10 %)", a.threshold);
+        bail!(
+            "--threshold {} must be a fraction between 0 and 1 (0.1 = 10 %)",
+            a.threshold
+        );
     }
     if !(a.f_low > 0.0 && a.f_high > a.f_low) {
-        bail!("--f-low {} and --f-high {} must satisfy 0 < f-low < f-high (Hz)", a.f_low, a.f_high);
+        bail!(
+            "--f-low {} and --f-high {} must satisfy 0 < f-low < f-high (Hz)",
+            a.f_low,
+            a.f_high
+        );
     }
     let opt = Options {
         f_low: a.f_low,
@@ -64,10 +72,15 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
     };
     let speed = Some(sf.scenario.run.speed);
     let fit = read_measured(&a.fit, speed)?;
-    let holdout = a.holdout.as_deref().map(|p| read_measured(p, speed)).transpose()?;
+    let holdout = a
+        .holdout
+        .as_deref()
+        .map(|p| read_measured(p, speed))
+        .transpose()?;
     let start = Instant::now();
     let spinner = crate::progress::spinner("diagnosing (fitting every candidate)");
-    let d = diagnose(&sf.scenario, fit, holdout, &opt).with_context(|| format!("diagnosing {}", a.fit.display()))?;
+    let d = diagnose(&sf.scenario, fit, holdout, &opt)
+        .with_context(|| format!("diagnosing {}", a.fit.display()))?;
     if let Some(s) = spinner {
         s.finish_and_clear();
     }
@@ -75,13 +88,21 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
     let header = format!(
         "# frw diagnose: {} corrected ({}), fitted on {}, held out {}\n",
         a.model.display(),
-        if d.verdict.effects.is_empty() { "recalibration".to_string() } else { d.verdict.effects.join(" + ") },
+        if d.verdict.effects.is_empty() {
+            "recalibration".to_string()
+        } else {
+            d.verdict.effects.join(" + ")
+        },
         d.fit_run,
         d.holdout_run
     );
     let text = header + &to_toml(&d.corrected);
     frw_io::atomic::write_atomic(&a.corrected, |w| w.write_all(text.as_bytes()))?;
-    let index = a.report.as_deref().map(|dir| write_report(dir, &d)).transpose()?;
+    let index = a
+        .report
+        .as_deref()
+        .map(|dir| write_report(dir, &d))
+        .transpose()?;
     if json_out {
         let mut v = serde_json::to_value(&d)?;
         v["corrected_path"] = json!(a.corrected.display().to_string());
@@ -111,10 +132,18 @@ pub fn summary(d: &Diagnosis) -> String {
         d.holdout_run,
         d.windows[1][0],
         d.windows[1][1],
-        if d.split { "  [one run split in time]" } else { "" }
+        if d.split {
+            "  [one run split in time]"
+        } else {
+            ""
+        }
     );
     let g = &d.gap_holdout;
-    let _ = writeln!(s, "1. Where the gap lies (nominal model, held-out run; cost = mean NMSE {:.4})", g.cost);
+    let _ = writeln!(
+        s,
+        "1. Where the gap lies (nominal model, held-out run; cost = mean NMSE {:.4})",
+        g.cost
+    );
     let _ = writeln!(
         s,
         "  {:<12} {:>7} {:>7} {:>7} {:>7} {:>7} {:>15} {:>7} {:>6}",
@@ -137,7 +166,10 @@ pub fn summary(d: &Diagnosis) -> String {
             100.0 * c.share
         );
     }
-    let _ = writeln!(s, "  cells carrying most of the gap (channel @ 1/3-octave band):");
+    let _ = writeln!(
+        s,
+        "  cells carrying most of the gap (channel @ 1/3-octave band):"
+    );
     for b in g.top_cells.iter().take(5) {
         let _ = writeln!(
             s,
@@ -171,13 +203,30 @@ pub fn summary(d: &Diagnosis) -> String {
         );
     }
     if g.windows.is_empty() {
-        let _ = writeln!(s, "  no 2-s window carries over twice the mean residual energy");
+        let _ = writeln!(
+            s,
+            "  no 2-s window carries over twice the mean residual energy"
+        );
     }
     for w in g.windows.iter().take(3) {
-        let _ = writeln!(s, "  window {:.1}–{:.1} s: ×{:.1} the mean residual energy ({:.1} % of it)", w.start, w.end, w.ratio, 100.0 * w.share);
+        let _ = writeln!(
+            s,
+            "  window {:.1}–{:.1} s: ×{:.1} the mean residual energy ({:.1} % of it)",
+            w.start,
+            w.end,
+            w.ratio,
+            100.0 * w.share
+        );
     }
-    let _ = writeln!(s, "\n2. Which unmodelled effect (fitted on the fit run, judged on the held-out run)");
-    let _ = writeln!(s, "  {:<34} {:>6} {:>10} {:>10} {:>8}", "candidate", "params", "fit cost", "held-out", "gain");
+    let _ = writeln!(
+        s,
+        "\n2. Which unmodelled effect (fitted on the fit run, judged on the held-out run)"
+    );
+    let _ = writeln!(
+        s,
+        "  {:<34} {:>6} {:>10} {:>10} {:>8}",
+        "candidate", "params", "fit cost", "held-out", "gain"
+    );
     for c in &d.candidates {
         let _ = writeln!(
             s,
@@ -194,15 +243,29 @@ pub fn summary(d: &Diagnosis) -> String {
         s,
         "  verdict: {}{} — {} (confidence {:.2}, margin over the runner-up {:.1} %{})",
         v.kind.to_uppercase(),
-        if v.effects.is_empty() { String::new() } else { format!(" {}", v.effects.join(" + ")) },
+        if v.effects.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", v.effects.join(" + "))
+        },
         v.message,
         v.confidence,
         100.0 * v.margin,
-        if v.low_confidence { ", LOW CONFIDENCE" } else { "" }
+        if v.low_confidence {
+            ", LOW CONFIDENCE"
+        } else {
+            ""
+        }
     );
     let _ = writeln!(s, "  sensors (kept apart from the physics):");
     for x in &d.sensors {
-        let _ = writeln!(s, "    {:<12} delay {:>6.2} ms  gain {:.3}", x.channel, 1e3 * x.delay, x.gain);
+        let _ = writeln!(
+            s,
+            "    {:<12} delay {:>6.2} ms  gain {:.3}",
+            x.channel,
+            1e3 * x.delay,
+            x.gain
+        );
     }
     let sh = &d.shrink;
     let _ = writeln!(
@@ -214,9 +277,16 @@ pub fn summary(d: &Diagnosis) -> String {
         -100.0 * sh.total_fraction
     );
     for c in &sh.channels {
-        let _ = writeln!(s, "  {:<12} NRMSE {:.3} → {:.3} ({:+.1} %)", c.channel, c.before, c.after, c.change_percent);
+        let _ = writeln!(
+            s,
+            "  {:<12} NRMSE {:.3} → {:.3} ({:+.1} %)",
+            c.channel, c.before, c.after, c.change_percent
+        );
     }
-    let _ = writeln!(s, "  parameters of the chosen model (recalibration as factors):");
+    let _ = writeln!(
+        s,
+        "  parameters of the chosen model (recalibration as factors):"
+    );
     for p in &d.params {
         let _ = writeln!(
             s,
@@ -229,13 +299,18 @@ pub fn summary(d: &Diagnosis) -> String {
         );
     }
     for x in d.drift.iter().filter(|x| x.drifted) {
-        let _ = writeln!(s, "    drift: {} is {:.4e} on the fit run, {:.4e} held out ({:.1} σ)", x.key, x.fit, x.holdout, x.z);
+        let _ = writeln!(
+            s,
+            "    drift: {} is {:.4e} on the fit run, {:.4e} held out ({:.1} σ)",
+            x.key, x.fit, x.holdout, x.z
+        );
     }
     s
 }
 
 fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating report directory {}", dir.display()))?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating report directory {}", dir.display()))?;
     let put = |name: &str, text: &str| -> Result<()> {
         frw_io::atomic::write_atomic(&dir.join(name), |w| w.write_all(text.as_bytes()))?;
         Ok(())
@@ -248,8 +323,20 @@ fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
         .map(|c| frw_core::spectra::nominal_center(*c).to_string())
         .collect();
     let nb = cols.len();
-    let values: Vec<Vec<f64>> = g.bands.chunks(nb.max(1)).map(|r| r.iter().map(|b| b.residual).collect()).collect();
-    put("gap_map.svg", &heatmap("Gap map: nominal model, held-out run (channel × 1/3-octave band, Hz)", &rows, &cols, &values))?;
+    let values: Vec<Vec<f64>> = g
+        .bands
+        .chunks(nb.max(1))
+        .map(|r| r.iter().map(|b| b.residual).collect())
+        .collect();
+    put(
+        "gap_map.svg",
+        &heatmap(
+            "Gap map: nominal model, held-out run (channel × 1/3-octave band, Hz)",
+            &rows,
+            &cols,
+            &values,
+        ),
+    )?;
     let mut md = String::from("# frw diagnose\n\n![gap map](gap_map.svg)\n\n```text\n");
     md.push_str(&summary(d));
     md.push_str("```\n\n## PSDs: measured, nominal, corrected (held-out run)\n\n");
@@ -267,15 +354,29 @@ fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
                     logy: true,
                 },
                 &[
-                    Series { label: "measured".into(), x: &sp.f, y: &sp.measured },
-                    Series { label: "nominal".into(), x: &sp.f, y: &sp.nominal },
-                    Series { label: "corrected".into(), x: &sp.f, y: &sp.corrected },
+                    Series {
+                        label: "measured".into(),
+                        x: &sp.f,
+                        y: &sp.measured,
+                    },
+                    Series {
+                        label: "nominal".into(),
+                        x: &sp.f,
+                        y: &sp.nominal,
+                    },
+                    Series {
+                        label: "corrected".into(),
+                        x: &sp.f,
+                        y: &sp.corrected,
+                    },
                 ],
             ),
         )?;
         let _ = writeln!(md, "![{0}]({name})\n", sp.channel);
     }
-    let t: Vec<f64> = (0..g.energy_per_second.len()).map(|k| g.energy_start + k as f64 + 0.5).collect();
+    let t: Vec<f64> = (0..g.energy_per_second.len())
+        .map(|k| g.energy_start + k as f64 + 0.5)
+        .collect();
     put(
         "windows.svg",
         &svg(
@@ -292,16 +393,47 @@ fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
     md.push_str("## Time: where the residual concentrates\n\n![windows](windows.svg)\n\n");
     let labels: Vec<String> = d.candidates.iter().map(|c| c.name.clone()).collect();
     let gains: Vec<f64> = d.candidates.iter().map(|c| c.gain).collect();
-    put("candidates.svg", &bars("Held-out gain of each candidate over the structure it extends", "gain (1 − score / base score)", &labels, &gains))?;
-    md.push_str("## Candidates\n\n![candidates](candidates.svg)\n\n## Fingerprint of the chosen model\n\n");
+    put(
+        "candidates.svg",
+        &bars(
+            "Held-out gain of each candidate over the structure it extends",
+            "gain (1 − score / base score)",
+            &labels,
+            &gains,
+        ),
+    )?;
+    md.push_str(
+        "## Candidates\n\n![candidates](candidates.svg)\n\n## Fingerprint of the chosen model\n\n",
+    );
     md.push_str("Gap concentration (×) under each state condition, recalibration only → chosen model:\n\n| condition | before | after |\n|---|---|---|\n");
     for (n, a, b) in &d.fingerprint.conditions {
         let _ = writeln!(md, "| {n} | {a:.2} | {b:.2} |");
     }
-    let before: Vec<Vec<f64>> = d.fingerprint.bands.chunks(nb.max(1)).map(|r| r.iter().map(|b| b.2).collect()).collect();
-    let after: Vec<Vec<f64>> = d.fingerprint.bands.chunks(nb.max(1)).map(|r| r.iter().map(|b| b.3).collect()).collect();
-    put("fingerprint_before.svg", &heatmap("Residual, recalibration only (held-out)", &rows, &cols, &before))?;
-    put("fingerprint_after.svg", &heatmap("Residual, chosen model (held-out)", &rows, &cols, &after))?;
+    let before: Vec<Vec<f64>> = d
+        .fingerprint
+        .bands
+        .chunks(nb.max(1))
+        .map(|r| r.iter().map(|b| b.2).collect())
+        .collect();
+    let after: Vec<Vec<f64>> = d
+        .fingerprint
+        .bands
+        .chunks(nb.max(1))
+        .map(|r| r.iter().map(|b| b.3).collect())
+        .collect();
+    put(
+        "fingerprint_before.svg",
+        &heatmap(
+            "Residual, recalibration only (held-out)",
+            &rows,
+            &cols,
+            &before,
+        ),
+    )?;
+    put(
+        "fingerprint_after.svg",
+        &heatmap("Residual, chosen model (held-out)", &rows, &cols, &after),
+    )?;
     md.push_str("\n![before](fingerprint_before.svg)\n\n![after](fingerprint_after.svg)\n");
     let index = dir.join("index.md");
     put("index.md", &md)?;
@@ -326,7 +458,12 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
     let nominal = &sf.scenario;
     let hidden: Vec<Hidden> = if a.effects.is_empty() {
         std::iter::once(Hidden::None)
-            .chain(Effect::ALL.into_iter().filter(|e| e.applies(nominal, &[])).map(Hidden::Effect))
+            .chain(
+                Effect::ALL
+                    .into_iter()
+                    .filter(|e| e.applies(nominal, &[]))
+                    .map(Hidden::Effect),
+            )
             .chain(std::iter::once(Hidden::HullBending))
             .collect()
     } else {
@@ -336,7 +473,10 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
             .collect::<Result<_>>()?
     };
     if !(a.duration >= 20.0) {
-        bail!("--duration {} s is too short: the diagnosis needs at least 20 s after a 3 s warm-up", a.duration);
+        bail!(
+            "--duration {} s is too short: the diagnosis needs at least 20 s after a 3 s warm-up",
+            a.duration
+        );
     }
     let opt = TwinOptions {
         duration: a.duration,
@@ -347,12 +487,19 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
         .iter()
         .flat_map(|h| (0..a.per_effect).map(move |k| (*h, k)))
         .enumerate()
-        .map(|(i, (h, _))| (format!("case_{i:03}"), h, a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64)))
+        .map(|(i, (h, _))| {
+            (
+                format!("case_{i:03}"),
+                h,
+                a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
+            )
+        })
         .collect();
     let written: Vec<(String, [PathBuf; 3])> = jobs
         .par_iter()
         .map(|(id, h, seed)| -> Result<(String, [PathBuf; 3])> {
-            let (answer, runs) = make_case(nominal, *h, *seed, &opt).with_context(|| format!("making {id} ({})", h.name()))?;
+            let (answer, runs) = make_case(nominal, *h, *seed, &opt)
+                .with_context(|| format!("making {id} ({})", h.name()))?;
             Ok((id.clone(), write_twin_case(&a.out, id, &answer, &runs)?))
         })
         .collect::<Result<_>>()?;
@@ -361,9 +508,16 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
             .iter()
             .map(|(id, p)| json!({"id": id, "fit": p[0], "holdout": p[1], "answer": p[2]}))
             .collect();
-        println!("{}", json!({"model": a.model, "out": a.out, "cases": cases, "options": opt}));
+        println!(
+            "{}",
+            json!({"model": a.model, "out": a.out, "cases": cases, "options": opt})
+        );
     } else {
-        println!("{} cases in {} (runs in runs/, answers kept apart in answers/)", written.len(), a.out.display());
+        println!(
+            "{} cases in {} (runs in runs/, answers kept apart in answers/)",
+            written.len(),
+            a.out.display()
+        );
         for (id, p) in &written {
             println!("  {id}: {} {}", p[0].display(), p[1].display());
         }

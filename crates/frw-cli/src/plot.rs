@@ -193,7 +193,11 @@ pub fn heatmap(title: &str, rows: &[String], cols: &[String], values: &[Vec<f64>
     let (cw, ch, left, top) = (34.0, 20.0, 110.0, 60.0);
     let w = left + cw * cols.len() as f64 + 20.0;
     let h = top + ch * rows.len() as f64 + 40.0;
-    let vmax = values.iter().flatten().fold(0.0f64, |m, v| m.max(*v)).max(1e-300);
+    let vmax = values
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(*v))
+        .max(1e-300);
     let total: f64 = values.iter().flatten().sum::<f64>().max(1e-300);
     let mut s = String::new();
     let _ = write!(

@@ -429,3 +429,133 @@ fn sweeps_are_identical_on_any_thread_count_and_bad_specs_are_refused() {
         &["needs a speed axis"],
     );
 }
+
+#[test]
+fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let model = config("diagnose_nominal.toml");
+    let t = json(
+        &[
+            "twin",
+            "--model",
+            &model,
+            "--out",
+            "twin",
+            "--effects",
+            "damper_asymmetry",
+            "--duration",
+            "30",
+            "--seed",
+            "5",
+        ],
+        d,
+    );
+    let case = &t["cases"][0];
+    let (fit, hold) = (
+        case["fit"].as_str().unwrap(),
+        case["holdout"].as_str().unwrap(),
+    );
+    // the runs hold no answer: only dictionary channels and the speed
+    let header = std::fs::read_to_string(d.join(fit)).unwrap();
+    let header = header.lines().next().unwrap();
+    assert!(!header.contains("damper"), "{header}");
+    let v = json(
+        &[
+            "diagnose",
+            "--model",
+            &model,
+            "--fit",
+            fit,
+            "--holdout",
+            hold,
+            "--report",
+            "rep",
+            "--corrected",
+            "fixed.toml",
+        ],
+        d,
+    );
+    for key in [
+        "gap_fit",
+        "gap_holdout",
+        "candidates",
+        "verdict",
+        "sensors",
+        "shrink",
+        "params",
+        "drift",
+        "corrected",
+        "spectra",
+        "fingerprint",
+    ] {
+        assert!(v.get(key).is_some(), "no `{key}` in the diagnosis");
+    }
+    assert_eq!(v["verdict"]["kind"], "effect", "{}", v["verdict"]);
+    assert_eq!(
+        v["verdict"]["effects"][0], "damper_asymmetry",
+        "{}",
+        v["verdict"]
+    );
+    let answer: Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join(case["answer"].as_str().unwrap())).unwrap(),
+    )
+    .unwrap();
+    let truth = answer["magnitude"][0][1].as_f64().unwrap();
+    let fitted = v["params"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["key"] == "effects.damper.rebound_ratio")
+        .unwrap()["value"]
+        .as_f64()
+        .unwrap();
+    assert!((fitted / truth - 1.0).abs() < 0.1, "{fitted} vs {truth}");
+    // the corrected scenario is a valid scenario with the effect on
+    let c = json(&["check", "fixed.toml"], d);
+    assert_eq!(c["valid"], true, "{c}");
+    let text = std::fs::read_to_string(d.join("fixed.toml")).unwrap();
+    assert!(text.contains("[effects.damper]"), "{text}");
+    for f in [
+        "index.md",
+        "gap_map.svg",
+        "candidates.svg",
+        "windows.svg",
+        "psd_body_acc.svg",
+    ] {
+        assert!(d.join("rep").join(f).exists(), "report lacks {f}");
+    }
+}
+
+#[test]
+fn diagnose_refuses_bad_runs_with_the_place_and_a_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let model = config("diagnose_nominal.toml");
+    let mut csv = String::from("t,road_1,body_accel\n");
+    for k in 0..100 {
+        csv.push_str(&format!("{},0,0\n", k as f64 * 0.005));
+    }
+    std::fs::write(d.join("bad.csv"), &csv).unwrap();
+    fails(
+        &["diagnose", "--model", &model, "--fit", "bad.csv"],
+        d,
+        &["bad.csv", "body_accel", "did you mean `body_acc`"],
+    );
+    fails(
+        &["diagnose", "--model", &model, "--fit", "missing.csv"],
+        d,
+        &["missing.csv"],
+    );
+    fails(
+        &[
+            "diagnose", "--model", &model, "--fit", "bad.csv", "--only", "bumpstop",
+        ],
+        d,
+        &["unknown effect `bumpstop`", "bump_stop"],
+    );
+    assert!(
+        !d.join("corrected.toml").exists(),
+        "a failed diagnosis wrote a corrected scenario"
+    );
+}

@@ -317,7 +317,9 @@ mod tests {
 
     #[test]
     fn nominal_centres_are_the_preferred_numbers() {
-        let c: Vec<f64> = (-3..=17).map(|k| nominal_center(10f64.powf(k as f64 / 10.0))).collect();
+        let c: Vec<f64> = (-3..=17)
+            .map(|k| nominal_center(10f64.powf(k as f64 / 10.0)))
+            .collect();
         let expect = [
             0.5, 0.63, 0.8, 1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0, 10.0, 12.5, 16.0,
             20.0, 25.0, 31.5, 40.0, 50.0,

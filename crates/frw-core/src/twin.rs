@@ -94,7 +94,9 @@ impl Hidden {
     pub fn ranges(self) -> Vec<(&'static str, f64, f64, &'static str)> {
         match self {
             Hidden::Pair(a, b) => [Hidden::Effect(a).ranges(), Hidden::Effect(b).ranges()].concat(),
-            Hidden::None | Hidden::Effect(Effect::Preload) | Hidden::Effect(Effect::ContactLoss) => vec![],
+            Hidden::None
+            | Hidden::Effect(Effect::Preload)
+            | Hidden::Effect(Effect::ContactLoss) => vec![],
             Hidden::Effect(Effect::BumpStop) => vec![
                 ("compression", 1.0, 1.6, "× RMS deflection"),
                 ("rebound", 1.2, 2.0, "× RMS deflection"),
@@ -209,13 +211,20 @@ pub fn make_case(
         .collect();
     apply_recal(&mut truth, &factors);
     let ranges = hidden.ranges();
-    let draws: Vec<f64> = ranges.iter().map(|r| r.1 + (r.2 - r.1) * rng.random::<f64>()).collect();
+    let draws: Vec<f64> = ranges
+        .iter()
+        .map(|r| r.1 + (r.2 - r.1) * rng.random::<f64>())
+        .collect();
     let runs_spec = [
         (rng.random::<u64>() % 1_000_000, opt.fit_speed),
         (rng.random::<u64>() % 1_000_000, opt.holdout_speed),
     ]
     .map(|(s, (lo, hi))| (s, lo + (hi - lo) * rng.random::<f64>()));
-    let mut magnitude: Vec<(String, f64)> = ranges.iter().zip(&draws).map(|(r, v)| (r.0.to_string(), *v)).collect();
+    let mut magnitude: Vec<(String, f64)> = ranges
+        .iter()
+        .zip(&draws)
+        .map(|(r, v)| (r.0.to_string(), *v))
+        .collect();
     let mut at = 0;
     for e in effects {
         let n = Hidden::Effect(e).ranges().len();
@@ -242,7 +251,12 @@ pub fn make_case(
     truth.validate()?;
     let channels: Vec<(f64, f64)> = MEASURED
         .iter()
-        .map(|_| (0.004 * rng.random::<f64>(), 1.0 + 0.02 * (2.0 * rng.random::<f64>() - 1.0)))
+        .map(|_| {
+            (
+                0.004 * rng.random::<f64>(),
+                1.0 + 0.02 * (2.0 * rng.random::<f64>() - 1.0),
+            )
+        })
         .collect();
     let mut out = Vec::new();
     for &(road_seed, speed) in &runs_spec {
@@ -258,7 +272,11 @@ pub fn make_case(
     let answer = Answer {
         effect: hidden.name(),
         magnitude,
-        base_factors: base.iter().zip(&factors).map(|(p, f)| (p.key.to_string(), *f)).collect(),
+        base_factors: base
+            .iter()
+            .zip(&factors)
+            .map(|(p, f)| (p.key.to_string(), *f))
+            .collect(),
         sensors: MEASURED
             .iter()
             .zip(&channels)
@@ -299,6 +317,10 @@ fn anti_alias(x: &[f64], fs_file: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Clean truth channels at every step: times (s), road under the front station (m),
+/// [`MEASURED`] columns.
+type Clean = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
+
 /// The truth's clean channels at every RK4 step: `(t, road_1, [MEASURED])`.
 ///
 /// Accelerations are central differences of the velocity states over two steps: the
@@ -308,7 +330,7 @@ fn anti_alias(x: &[f64], fs_file: f64) -> Vec<f64> {
 /// bending mode q of modal mass m_b/4 (the shape above, unit at the ends) is driven by
 /// the suspension forces; it deforms the hull above each station (so the suspension
 /// deflections) and moves the hull accelerometer at the centre of mass by φ(0)·q.
-fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<(Vec<f64>, Vec<f64>, Vec<Vec<f64>>)> {
+fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<Clean> {
     let sim = Simulation::new(sc, None)?;
     let (f, zeta) = bending.unwrap_or((1.0, 0.0));
     let on = bending.is_some();
@@ -341,8 +363,8 @@ fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<(Vec<f64
     let mut t_out = Vec::with_capacity(n);
     let mut road = Vec::with_capacity(n);
     // velocities whose differences are the accelerations: hull at the sensor, wheels
-    let mut vel = vec![Vec::with_capacity(n); 1 + STATIONS];
-    let mut cols = vec![Vec::with_capacity(n); MEASURED.len()];
+    let mut vel: Vec<Vec<f64>> = (0..=STATIONS).map(|_| Vec::with_capacity(n)).collect();
+    let mut cols: Vec<Vec<f64>> = (0..MEASURED.len()).map(|_| Vec::with_capacity(n)).collect();
     for step in 0..n {
         let t = step as f64 * sim.dt;
         let mut dy = [0.0; N];
@@ -367,7 +389,9 @@ fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<(Vec<f64
             sim.dt,
         );
         if y.iter().any(|v| !v.is_finite()) {
-            return Err(Error::InvalidInput(format!("the twin's truth diverged at t = {t} s")));
+            return Err(Error::InvalidInput(format!(
+                "the twin's truth diverged at t = {t} s"
+            )));
         }
     }
     let diff = |v: &[f64]| -> Vec<f64> {
@@ -386,7 +410,7 @@ fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<(Vec<f64
 }
 
 fn measure(
-    (t, road, clean): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>),
+    (t, road, clean): Clean,
     sensors: &[(f64, f64)],
     opt: &TwinOptions,
     speed: f64,

@@ -240,7 +240,7 @@ proptest! {
     #[test]
     fn unilateral_contact_never_pulls_and_a_lifted_wheel_flies_free(delta in -0.05f64..0.05, rate in -2.0f64..2.0,
                                                                      zw in 0.0f64..0.1, vw in -1.0f64..1.0) {
-        let w = Wheel { law: WheelLaw::Quadratic { k1: 2.01e5, k2: 3.47e7 }, damping: 300.0, contact: Contact::Unilateral };
+        let w = Wheel { law: WheelLaw::Quadratic { k1: 2.01e5, k2: 3.47e7 }, damping: 300.0, loss_time: 0.0, contact: Contact::Unilateral };
         let (f, touching) = w.contact_force(delta, rate);
         prop_assert!(f >= 0.0);
         prop_assert!(touching || f == 0.0);

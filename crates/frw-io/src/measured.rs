@@ -29,7 +29,12 @@ pub fn read_measured(path: &Path, speed: Option<f64>) -> Result<MeasuredRun> {
 
 /// Writes one twin case: `runs/<id>_fit.csv`, `runs/<id>_holdout.csv` and, apart from
 /// them, `answers/<id>.json`. Returns the three paths.
-pub fn write_twin_case(dir: &Path, id: &str, answer: &Answer, runs: &[TwinRun; 2]) -> Result<[PathBuf; 3]> {
+pub fn write_twin_case(
+    dir: &Path,
+    id: &str,
+    answer: &Answer,
+    runs: &[TwinRun; 2],
+) -> Result<[PathBuf; 3]> {
     let run_dir = dir.join("runs");
     let ans_dir = dir.join("answers");
     for d in [&run_dir, &ans_dir] {

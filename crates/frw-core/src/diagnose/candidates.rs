@@ -108,9 +108,30 @@ impl Effect {
         match self {
             Effect::Preload | Effect::ContactLoss => vec![],
             Effect::BumpStop => vec![
-                p("effects.bump_stop.compression", "m", 0.2 * s, 6.0 * s, vec![1.0 * s, 2.0 * s], false),
-                p("effects.bump_stop.rebound", "m", 0.2 * s, 6.0 * s, vec![1.5 * s, 3.0 * s], false),
-                p("effects.bump_stop.stiffness", "N/m", 2e4, 5e6, vec![5e5], true),
+                p(
+                    "effects.bump_stop.compression",
+                    "m",
+                    0.2 * s,
+                    6.0 * s,
+                    vec![1.0 * s, 2.0 * s],
+                    false,
+                ),
+                p(
+                    "effects.bump_stop.rebound",
+                    "m",
+                    0.2 * s,
+                    6.0 * s,
+                    vec![1.5 * s, 3.0 * s],
+                    false,
+                ),
+                p(
+                    "effects.bump_stop.stiffness",
+                    "N/m",
+                    2e4,
+                    5e6,
+                    vec![5e5],
+                    true,
+                ),
             ],
             Effect::DamperAsymmetry => vec![p(
                 "effects.damper.rebound_ratio",
@@ -120,7 +141,14 @@ impl Effect {
                 vec![0.6, 1.7],
                 true,
             )],
-            Effect::Friction => vec![p("effects.friction.force", "N", 0.0, 3000.0, vec![150.0, 700.0], false)],
+            Effect::Friction => vec![p(
+                "effects.friction.force",
+                "N",
+                0.0,
+                3000.0,
+                vec![150.0, 700.0],
+                false,
+            )],
             Effect::TrackCoupling => vec![p(
                 "effects.track.stiffness",
                 "N/m",
@@ -129,7 +157,14 @@ impl Effect {
                 vec![3e4, 2e5],
                 false,
             )],
-            Effect::ContactPatch => vec![p("effects.patch.length", "m", 0.0, 0.8, vec![0.08, 0.3], false)],
+            Effect::ContactPatch => vec![p(
+                "effects.patch.length",
+                "m",
+                0.0,
+                0.8,
+                vec![0.08, 0.3],
+                false,
+            )],
             Effect::RubberDamping => vec![p(
                 "effects.rubber.loss_time",
                 "s",
@@ -157,7 +192,11 @@ impl Effect {
                     stiffness: v[2],
                 })
             }
-            Effect::DamperAsymmetry => e.damper = Some(Damper { rebound_ratio: v[0] }),
+            Effect::DamperAsymmetry => {
+                e.damper = Some(Damper {
+                    rebound_ratio: v[0],
+                })
+            }
             Effect::Friction => {
                 e.friction = Some(Friction {
                     force: v[0],
@@ -201,7 +240,12 @@ impl Param {
 
     /// Fit coordinate → value.
     pub fn from_unit(&self, u: f64) -> f64 {
-        let u = u.clamp(0.0, 1.0);
+        if u <= 0.0 {
+            return self.lo;
+        }
+        if u >= 1.0 {
+            return self.hi;
+        }
         if self.log {
             (self.lo.ln() + u * (self.hi.ln() - self.lo.ln())).exp()
         } else {
@@ -319,7 +363,11 @@ mod tests {
 
     #[test]
     fn unit_coordinates_round_trip_within_bounds() {
-        for p in Effect::BumpStop.params(0.01).iter().chain(&recal_params(&Scenario::default())) {
+        for p in Effect::BumpStop
+            .params(0.01)
+            .iter()
+            .chain(&recal_params(&Scenario::default()))
+        {
             for &v in &p.starts {
                 assert!((p.from_unit(p.to_unit(v)) - v).abs() < 1e-9 * v.abs().max(1.0));
             }

@@ -145,7 +145,11 @@ pub fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> Vec<f64
     planner.plan_fft_forward(n).process(&mut buf);
     for (k, b) in buf.iter_mut().enumerate() {
         // signed frequency index; the Nyquist bin of an even length gets a real factor
-        let kk = if k <= n / 2 { k as f64 } else { k as f64 - n as f64 };
+        let kk = if k <= n / 2 {
+            k as f64
+        } else {
+            k as f64 - n as f64
+        };
         let f = kk * fs / n as f64;
         if let Some((lo, hi)) = band
             && !(f.abs() >= lo && f.abs() <= hi)
@@ -192,7 +196,11 @@ pub fn estimate_delay(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> f64 {
     });
     let (a, b, d) = (c[best - 1], c[best], c[best + 1]);
     let denom = a - 2.0 * b + d;
-    let frac = if denom < 0.0 { 0.5 * (a - d) / denom } else { 0.0 };
+    let frac = if denom < 0.0 {
+        0.5 * (a - d) / denom
+    } else {
+        0.0
+    };
     ((best as isize - lmax - 1) as f64 + frac.clamp(-0.5, 0.5)) / fs
 }
 
@@ -229,7 +237,11 @@ impl Comparison {
         let mut out = Vec::with_capacity(case.window.len() * self.nmse.len());
         for (c, m) in case.measured.iter().enumerate() {
             let s = 1.0 / (case.energy[c] * nc).sqrt();
-            out.extend(case.window.clone().map(|k| (m[k] - self.predicted[c][k]) * s));
+            out.extend(
+                case.window
+                    .clone()
+                    .map(|k| (m[k] - self.predicted[c][k]) * s),
+            );
         }
         out
     }
@@ -253,7 +265,9 @@ pub fn compare(
     };
     for (c, (name, _)) in run.channels.iter().enumerate() {
         let m = &case.measured[c];
-        let s = sim.get(name).expect("measured channels are dictionary channels");
+        let s = sim
+            .get(name)
+            .expect("measured channels are dictionary channels");
         let delay = match (sensors, delays) {
             (Some(sn), _) => sn[c].delay,
             (None, Some(d)) => d[c],

@@ -44,7 +44,12 @@ struct Eval {
 }
 
 fn evaluate(st: &Structure, sc: &Scenario, case: &Case, u: &[f64]) -> Option<Eval> {
-    let v: Vec<f64> = st.params.iter().zip(u).map(|(p, &u)| p.from_unit(u)).collect();
+    let v: Vec<f64> = st
+        .params
+        .iter()
+        .zip(u)
+        .map(|(p, &u)| p.from_unit(u))
+        .collect();
     let sim = case.simulate(&st.scenario(sc, &v)).ok()?;
     let cmp = compare(case, &sim, None, None);
     let cost = cmp.cost();
@@ -70,8 +75,15 @@ pub fn fit(
     // starting points: the recalibration given and the nominal one (factors of 1: the
     // given one may already lean on the very mechanism the effect models), each with
     // every combination of the effect parameters' starts
-    let given: Vec<f64> = recal.iter().zip(&st.params).map(|(&v, p)| p.to_unit(v)).collect();
-    let unit: Vec<f64> = st.params[..st.n_recal].iter().map(|p| p.to_unit(1.0)).collect();
+    let given: Vec<f64> = recal
+        .iter()
+        .zip(&st.params)
+        .map(|(&v, p)| p.to_unit(v))
+        .collect();
+    let unit: Vec<f64> = st.params[..st.n_recal]
+        .iter()
+        .map(|p| p.to_unit(1.0))
+        .collect();
     let mut starts: Vec<Vec<f64>> = if st.n_recal == st.params.len() || given == unit {
         vec![given]
     } else {
@@ -102,11 +114,20 @@ pub fn fit(
         let cols: Vec<Vec<f64>> = (0..n)
             .into_par_iter()
             .map(|j| {
-                let h = if u[j] + FD_STEP > 1.0 { -FD_STEP } else { FD_STEP };
+                let h = if u[j] + FD_STEP > 1.0 {
+                    -FD_STEP
+                } else {
+                    FD_STEP
+                };
                 let mut uj = u.clone();
                 uj[j] += h;
                 match evaluate(st, sc, case, &uj) {
-                    Some(e) => e.residuals.iter().zip(&cur.residuals).map(|(a, b)| (a - b) / h).collect(),
+                    Some(e) => e
+                        .residuals
+                        .iter()
+                        .zip(&cur.residuals)
+                        .map(|(a, b)| (a - b) / h)
+                        .collect(),
                     None => vec![0.0; cur.residuals.len()],
                 }
             })
@@ -160,8 +181,15 @@ pub fn fit(
     for k in 0..n {
         a[(k, k)] += 1e-12;
     }
-    let cov = a.try_inverse().unwrap_or_else(|| DMatrix::from_element(n, n, f64::INFINITY));
-    let values: Vec<f64> = st.params.iter().zip(&u).map(|(p, &u)| p.from_unit(u)).collect();
+    let cov = a
+        .try_inverse()
+        .unwrap_or_else(|| DMatrix::from_element(n, n, f64::INFINITY));
+    let values: Vec<f64> = st
+        .params
+        .iter()
+        .zip(&u)
+        .map(|(p, &u)| p.from_unit(u))
+        .collect();
     let sigma = (0..n)
         .map(|k| {
             let p = &st.params[k];
@@ -173,7 +201,10 @@ pub fn fit(
     Some(Fitted {
         values,
         sigma,
-        at_bound: u.iter().map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u)).collect(),
+        at_bound: u
+            .iter()
+            .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
+            .collect(),
         cost: cur.cost,
         sensors: cur.cmp.sensors,
         iterations,

@@ -212,7 +212,10 @@ pub fn locate(
         let coh = coherence(&r, road, fs, nperseg)?;
         let (mut lsd, mut nlsd, mut coherent) = (0.0, 0, 0.0);
         let df = pm_.f[1] - pm_.f[0];
-        let (flo, fhi) = (bands.f_low * 10f64.powf(-0.05), bands.f_high * 10f64.powf(0.05));
+        let (flo, fhi) = (
+            bands.f_low * 10f64.powf(-0.05),
+            bands.f_high * 10f64.powf(0.05),
+        );
         for k in 0..pm_.f.len() {
             if pm_.f[k] >= flo && pm_.f[k] <= fhi {
                 if pm_.p[k] > 0.0 && pp_.p[k] > 0.0 {
@@ -259,14 +262,26 @@ pub fn locate(
             theil_bias: (pm - mm).powi(2) / mse,
             theil_variance: (sp - sm).powi(2) / mse,
             theil_covariance: 2.0 * (1.0 - rho) * sp * sm / mse,
-            log_spectral_distance_db: if nlsd > 0 { (lsd / nlsd as f64).sqrt() } else { 0.0 },
-            share: if total > 0.0 { cmp.nmse[c] / total } else { 0.0 },
+            log_spectral_distance_db: if nlsd > 0 {
+                (lsd / nlsd as f64).sqrt()
+            } else {
+                0.0
+            },
+            share: if total > 0.0 {
+                cmp.nmse[c] / total
+            } else {
+                0.0
+            },
             coherent_nmse: coherent / var,
         });
     }
     let cell_total: f64 = cells.iter().map(|b| b.residual).sum();
     for b in &mut cells {
-        b.share = if cell_total > 0.0 { b.residual / cell_total } else { 0.0 };
+        b.share = if cell_total > 0.0 {
+            b.residual / cell_total
+        } else {
+            0.0
+        };
     }
     let mut top = cells.clone();
     top.sort_by(|a, b| b.share.total_cmp(&a.share));
@@ -303,7 +318,11 @@ pub fn locate(
     let conditions = conditions(sim, static_load, &w, fs, &energy_t);
     let mut stations = [0.0; STATIONS + 1];
     for (c, (name, _)) in run.channels.iter().enumerate() {
-        stations[station_of(name)] += if total > 0.0 { cmp.nmse[c] / total } else { 0.0 };
+        stations[station_of(name)] += if total > 0.0 {
+            cmp.nmse[c] / total
+        } else {
+            0.0
+        };
     }
     let coherent_nmse =
         channels.iter().map(|c| c.coherent_nmse).sum::<f64>() / channels.len() as f64;
@@ -347,7 +366,10 @@ fn conditions(
     let mut masks: Vec<(String, Vec<bool>)> = vec![
         ("wheel load below 10 % of static".into(), vec![false; nw]),
         ("suspension deflection beyond 2 σ".into(), vec![false; nw]),
-        ("suspension velocity within 0.1 σ of zero".into(), vec![false; nw]),
+        (
+            "suspension velocity within 0.1 σ of zero".into(),
+            vec![false; nw],
+        ),
         ("wheel velocity beyond 2 σ".into(), vec![false; nw]),
     ];
     for i in 1..=STATIONS {
@@ -368,15 +390,98 @@ fn conditions(
         .into_iter()
         .map(|(name, m)| {
             let n_in = m.iter().filter(|&&b| b).count();
-            let e_in: f64 = m.iter().zip(energy).filter(|(b, _)| **b).map(|(_, e)| e).sum();
+            let e_in: f64 = m
+                .iter()
+                .zip(energy)
+                .filter(|(b, _)| **b)
+                .map(|(_, e)| e)
+                .sum();
             let time_share = n_in as f64 / nw as f64;
             let gap_share = if total > 0.0 { e_in / total } else { 0.0 };
             Condition {
                 name,
                 time_share,
                 gap_share,
-                lift: if time_share > 0.0 { gap_share / time_share } else { 0.0 },
+                lift: if time_share > 0.0 {
+                    gap_share / time_share
+                } else {
+                    0.0
+                },
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::channels::{Channels, Sample};
+    use crate::diagnose::compare::Sensor;
+    use crate::diagnose::measured::MeasuredRun;
+
+    #[test]
+    fn metrics_follow_their_definitions() {
+        let (fs, n) = (200.0, 8000);
+        let w = 2.0 * std::f64::consts::PI * 2.0;
+        let phi = 0.3;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 / fs).collect();
+        let m: Vec<f64> = t.iter().map(|t| (w * t).sin()).collect();
+        let p: Vec<f64> = t.iter().map(|t| 0.8 * (w * t - phi).sin()).collect();
+        let names = vec!["t".to_string(), "road_1".into(), "body_acc".into()];
+        let road: Vec<f64> = t.iter().map(|t| 1e-3 * (0.7 * t).sin()).collect();
+        let run = MeasuredRun::new("x", &names, &[t.clone(), road, m.clone()], Some(10.0)).unwrap();
+        let st = [1.35, 0.69, 0.02, -0.66, -1.32];
+        let case = Case::new(Arc::new(run), &st, 0..n, 1e-3, (0.45, 56.0)).unwrap();
+        let rss: f64 = m.iter().zip(&p).map(|(a, b)| (a - b).powi(2)).sum();
+        let cmp = Comparison {
+            sensors: vec![Sensor::default()],
+            predicted: vec![p.clone()],
+            nmse: vec![rss / case.energy[0]],
+        };
+        let mut sim = Channels::default();
+        for _ in 0..n {
+            sim.push(&Sample::default());
+        }
+        let g = locate(
+            &case,
+            &cmp,
+            &sim,
+            &[1e4; 5],
+            Bands {
+                f_low: 0.5,
+                f_high: 50.0,
+            },
+        )
+        .unwrap();
+        let c = &g.channels[0];
+        // whole periods: the integrals are exact
+        let nrmse = (1.0 + 0.64 - 1.6 * phi.cos()).sqrt();
+        assert!((c.nrmse - nrmse).abs() < 1e-6, "{} vs {nrmse}", c.nrmse);
+        assert!((c.sg_magnitude + 0.2).abs() < 1e-6, "{}", c.sg_magnitude);
+        assert!(
+            (c.sg_phase - phi / std::f64::consts::PI).abs() < 1e-6,
+            "{}",
+            c.sg_phase
+        );
+        let u1 = (nrmse / 2f64.sqrt()) / ((0.5f64).sqrt() * 1.8);
+        assert!((c.theil_u1 - u1).abs() < 1e-6, "{} vs {u1}", c.theil_u1);
+        let total = c.theil_bias + c.theil_variance + c.theil_covariance;
+        assert!((total - 1.0).abs() < 1e-9, "{total}");
+        // all of the gap sits in the 2 Hz band
+        let top = &g.top_cells[0];
+        assert!(
+            (top.center - 10f64.powf(0.3)).abs() < 1e-9 && top.share > 0.9,
+            "{top:?}"
+        );
+        // measured minus predicted level there: 20·log10(1/0.8)
+        assert!(
+            (top.diff_db - 20.0 * 1.25f64.log10()).abs() < 0.05,
+            "{}",
+            top.diff_db
+        );
+        // a sine unrelated to the road is not road-coherent
+        assert!(!top.significant, "{top:?}");
+    }
 }

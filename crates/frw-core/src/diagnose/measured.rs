@@ -43,7 +43,12 @@ impl MeasuredRun {
     /// Checks `names`/`columns` (as read from a CSV or MCAP file): time regular and
     /// increasing, every value finite, every name known, a road present, a speed given
     /// by a `speed` column or by `speed` (the scenario's).
-    pub fn new(label: &str, names: &[String], columns: &[Vec<f64>], speed: Option<f64>) -> Result<Self> {
+    pub fn new(
+        label: &str,
+        names: &[String],
+        columns: &[Vec<f64>],
+        speed: Option<f64>,
+    ) -> Result<Self> {
         let bad = |reason: String, hint: &str| Error::MeasuredData {
             run: label.to_string(),
             reason,
@@ -52,10 +57,12 @@ impl MeasuredRun {
         let unknown: Vec<String> = names
             .iter()
             .filter(|n| n.as_str() != "speed" && !NAMES.contains(&n.as_str()))
-            .map(|n| match nearest(n, NAMES.iter().copied().chain(["speed"])) {
-                Some(s) => format!("`{n}` (did you mean `{s}`?)"),
-                None => format!("`{n}`"),
-            })
+            .map(
+                |n| match nearest(n, NAMES.iter().copied().chain(["speed"])) {
+                    Some(s) => format!("`{n}` (did you mean `{s}`?)"),
+                    None => format!("`{n}`"),
+                },
+            )
             .collect();
         if !unknown.is_empty() {
             return Err(bad(
@@ -64,10 +71,18 @@ impl MeasuredRun {
             ));
         }
         let col = |name: &str| names.iter().position(|n| n == name).map(|i| &columns[i]);
-        let t = col("t").ok_or_else(|| bad("no `t` column".into(), "put the time (s) in a column named t"))?;
+        let t = col("t").ok_or_else(|| {
+            bad(
+                "no `t` column".into(),
+                "put the time (s) in a column named t",
+            )
+        })?;
         let n = t.len();
         if n < 3 {
-            return Err(bad(format!("only {n} rows"), "give at least a few seconds of data"));
+            return Err(bad(
+                format!("only {n} rows"),
+                "give at least a few seconds of data",
+            ));
         }
         for (name, c) in names.iter().zip(columns) {
             if c.len() != n {
@@ -78,20 +93,32 @@ impl MeasuredRun {
             }
             if let Some(k) = c.iter().position(|v| !v.is_finite()) {
                 return Err(bad(
-                    format!("column `{name}` is not finite at data row {} (t = {} s)", k + 1, t[k]),
+                    format!(
+                        "column `{name}` is not finite at data row {} (t = {} s)",
+                        k + 1,
+                        t[k]
+                    ),
                     "remove or interpolate missing samples before the diagnosis; it does not guess",
                 ));
             }
         }
         let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
         if !(dt > 0.0) {
-            return Err(bad("time does not increase".into(), "t must be increasing, in s"));
+            return Err(bad(
+                "time does not increase".into(),
+                "t must be increasing, in s",
+            ));
         }
         for k in 1..n {
             let d = t[k] - t[k - 1];
             if !(d > 0.0) {
                 return Err(bad(
-                    format!("time is not increasing at data row {} (t = {} s after {} s)", k + 1, t[k], t[k - 1]),
+                    format!(
+                        "time is not increasing at data row {} (t = {} s after {} s)",
+                        k + 1,
+                        t[k],
+                        t[k - 1]
+                    ),
                     "sort the rows by t and drop duplicates",
                 ));
             }
@@ -107,7 +134,11 @@ impl MeasuredRun {
         }
         let speed = match col("speed") {
             Some(v) => {
-                let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                let (lo, hi) = v
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                        (a.min(x), b.max(x))
+                    });
                 if hi - lo > 1e-3 * hi.abs().max(1e-9) {
                     return Err(bad(
                         format!("speed varies from {lo} to {hi} m/s"),
@@ -117,11 +148,17 @@ impl MeasuredRun {
                 lo
             }
             None => speed.ok_or_else(|| {
-                bad("no `speed` column".into(), "add a speed column (m/s) or set run.speed in the scenario")
+                bad(
+                    "no `speed` column".into(),
+                    "add a speed column (m/s) or set run.speed in the scenario",
+                )
             })?,
         };
         if !(speed > 0.0 && speed < 100.0) {
-            return Err(bad(format!("speed {speed} m/s"), "give the speed in m/s, > 0"));
+            return Err(bad(
+                format!("speed {speed} m/s"),
+                "give the speed in m/s, > 0",
+            ));
         }
         let road_front = col("road_1")
             .ok_or_else(|| {
@@ -162,7 +199,10 @@ impl MeasuredRun {
 
     /// The measured column of a channel.
     pub fn get(&self, name: &str) -> Option<&[f64]> {
-        self.channels.iter().find(|(n, _)| n == name).map(|(_, c)| c.as_slice())
+        self.channels
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, c)| c.as_slice())
     }
 
     /// The road as a profile in x, for a vehicle with station positions `stations` (m).
@@ -285,25 +325,37 @@ mod tests {
     fn bad_runs_are_refused_with_the_place() {
         let (mut n, mut c) = cols(100, 0.005);
         c[2][40] = f64::NAN;
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("body_acc") && e.contains("row 41"), "{e}");
         c[2][40] = 0.0;
         c[0][50] = c[0][49];
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("row 51"), "{e}");
         c[0][50] = 50.0 * 0.005 + 0.002;
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("irregular"), "{e}");
         let (_, c) = cols(100, 0.005);
         n[2] = "body_ac".into();
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("did you mean `body_acc`"), "{e}");
         n[2] = "body_acc".into();
         n[1] = "pitch".into();
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap_err().to_string();
+        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("road_1"), "{e}");
         n[1] = "road_1".into();
-        let e = MeasuredRun::new("a.csv", &n, &c, None).unwrap_err().to_string();
+        let e = MeasuredRun::new("a.csv", &n, &c, None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("speed"), "{e}");
     }
 }

@@ -299,7 +299,10 @@ fn seg_costs(case: &Case, cmp: &Comparison, k: usize) -> Vec<Vec<(f64, f64)>> {
             (0..k)
                 .map(|s| {
                     let r = w.start + s * len..w.start + (s + 1) * len;
-                    let rss: f64 = r.clone().map(|i| (m[i] - cmp.predicted[c][i]).powi(2)).sum();
+                    let rss: f64 = r
+                        .clone()
+                        .map(|i| (m[i] - cmp.predicted[c][i]).powi(2))
+                        .sum();
                     let e: f64 = r.map(|i| (m[i] - case.mean[c]).powi(2)).sum();
                     (rss, e)
                 })
@@ -311,7 +314,9 @@ fn seg_costs(case: &Case, cmp: &Comparison, k: usize) -> Vec<Vec<(f64, f64)>> {
 fn boot_cost(seg: &[Vec<(f64, f64)>], pick: &[usize]) -> f64 {
     seg.iter()
         .map(|ch| {
-            let (r, e) = pick.iter().fold((0.0, 0.0), |(r, e), &s| (r + ch[s].0, e + ch[s].1));
+            let (r, e) = pick
+                .iter()
+                .fold((0.0, 0.0), |(r, e), &s| (r + ch[s].0, e + ch[s].1));
             r / e
         })
         .sum::<f64>()
@@ -355,7 +360,10 @@ pub fn diagnose(
                     "sampled at {:.1} Hz, too slow for bands up to {} Hz",
                     r.fs, opt.f_high
                 ),
-                hint: format!("lower --f-high below {:.1} Hz", r.fs / 2.0 / 10f64.powf(0.05)),
+                hint: format!(
+                    "lower --f-high below {:.1} Hz",
+                    r.fs / 2.0 / 10f64.powf(0.05)
+                ),
             });
         }
         let need = 2.0 * 5.0 / opt.f_low;
@@ -379,7 +387,10 @@ pub fn diagnose(
     let (fit_case, hold_case, split) = match holdout {
         Some(h) => {
             let h = Arc::new(h);
-            let (fw, hw) = (warm(&fit_run)..fit_run.len - tail(&fit_run), warm(&h)..h.len - tail(&h));
+            let (fw, hw) = (
+                warm(&fit_run)..fit_run.len - tail(&fit_run),
+                warm(&h)..h.len - tail(&h),
+            );
             check_run(&fit_run, fw.start, fw.end)?;
             check_run(&h, hw.start, hw.end)?;
             (
@@ -455,7 +466,10 @@ pub fn diagnose(
         .into_par_iter()
         .filter_map(|e| judge(&[e], &recal0))
         .collect();
-    sims += singles.iter().map(|j| j.fitted.simulations + 1).sum::<usize>();
+    sims += singles
+        .iter()
+        .map(|j| j.fitted.simulations + 1)
+        .sum::<usize>();
     let mut ranked: Vec<&Judged> = singles.iter().collect();
     ranked.sort_by(|a, b| a.score.total_cmp(&b.score));
     for j in &ranked {
@@ -507,7 +521,10 @@ pub fn diagnose(
     // confidence by bootstrap over held-out segments
     let k = opt.segments.max(2);
     let null_seg = seg_costs(&hold_case, &null.holdout, k);
-    let segs: Vec<_> = ranked.iter().map(|j| seg_costs(&hold_case, &j.holdout, k)).collect();
+    let segs: Vec<_> = ranked
+        .iter()
+        .map(|j| seg_costs(&hold_case, &j.holdout, k))
+        .collect();
     let pens: Vec<f64> = ranked
         .iter()
         .map(|j| 1.0 + PENALTY * (j.st.params.len() - j.st.n_recal) as f64)
@@ -517,7 +534,11 @@ pub fn diagnose(
     for _ in 0..opt.bootstrap {
         let pick: Vec<usize> = (0..k).map(|_| rng.random_range(0..k)).collect();
         let n0 = boot_cost(&null_seg, &pick);
-        let scores: Vec<f64> = segs.iter().zip(&pens).map(|(s, p)| boot_cost(s, &pick) * p).collect();
+        let scores: Vec<f64> = segs
+            .iter()
+            .zip(&pens)
+            .map(|(s, p)| boot_cost(s, &pick) * p)
+            .collect();
         let arg = scores
             .iter()
             .enumerate()
@@ -546,7 +567,12 @@ pub fn diagnose(
         (Some(a), None) => gain(a.score, null.score),
         _ => 0.0,
     };
-    let effects: Vec<String> = chosen.st.effects.iter().map(|e| e.name().to_string()).collect();
+    let effects: Vec<String> = chosen
+        .st
+        .effects
+        .iter()
+        .map(|e| e.name().to_string())
+        .collect();
     let (kind, message) = if claimed.is_some() {
         (
             "effect",
@@ -589,7 +615,13 @@ pub fn diagnose(
     let drift = if split {
         vec![]
     } else {
-        let f2 = fit(&chosen.st, nominal, &hold_case, &chosen.fitted.values[..n_recal], bandwidth);
+        let f2 = fit(
+            &chosen.st,
+            nominal,
+            &hold_case,
+            &chosen.fitted.values[..n_recal],
+            bandwidth,
+        );
         sims += f2.as_ref().map_or(0, |f| f.simulations);
         match f2 {
             Some(f2) => chosen
@@ -647,7 +679,16 @@ pub fn diagnose(
             .bands
             .iter()
             .zip(&gap_after.bands)
-            .map(|(a, b)| (a.channel.clone(), a.center, a.residual, b.residual, a.coherence, b.coherence))
+            .map(|(a, b)| {
+                (
+                    a.channel.clone(),
+                    a.center,
+                    a.residual,
+                    b.residual,
+                    a.coherence,
+                    b.coherence,
+                )
+            })
             .collect(),
     };
     let nperseg = bands.nperseg(hold_case.run.fs).min(hold_case.window.len());
@@ -693,8 +734,14 @@ pub fn diagnose(
         holdout_run: hold_case.run.label.clone(),
         split,
         windows: [
-            [t_of(&fit_case, fit_case.window.start), t_of(&fit_case, fit_case.window.end)],
-            [t_of(&hold_case, hold_case.window.start), t_of(&hold_case, hold_case.window.end)],
+            [
+                t_of(&fit_case, fit_case.window.start),
+                t_of(&fit_case, fit_case.window.end),
+            ],
+            [
+                t_of(&hold_case, hold_case.window.start),
+                t_of(&hold_case, hold_case.window.end),
+            ],
         ],
         options: opt.clone(),
         gap_fit,
@@ -731,7 +778,12 @@ fn estimate_delays(case: &Case, sim: &crate::channels::Channels) -> Vec<f64> {
         .iter()
         .zip(&case.measured)
         .map(|((n, _), m)| {
-            let s = compare::shaped(sim.get(n).expect("dictionary"), 0.0, case.run.fs, Some(case.band));
+            let s = compare::shaped(
+                sim.get(n).expect("dictionary"),
+                0.0,
+                case.run.fs,
+                Some(case.band),
+            );
             estimate_delay(m, &s, &case.window, case.run.fs)
         })
         .collect()
@@ -761,9 +813,16 @@ fn check_units(case: &Case, sim: &crate::channels::Channels) -> Result<()> {
                 (0.001, "in km or kN rather than m or N"),
             ]
             .iter()
-            .min_by(|a, b| (ratio / a.0).ln().abs().total_cmp(&(ratio / b.0).ln().abs()))
+            .min_by(|a, b| {
+                (ratio / a.0)
+                    .ln()
+                    .abs()
+                    .total_cmp(&(ratio / b.0).ln().abs())
+            })
             .filter(|g| (ratio / g.0).ln().abs() < 0.7)
-            .map_or("in another unit or from another channel".to_string(), |g| g.1.to_string());
+            .map_or("in another unit or from another channel".to_string(), |g| {
+                g.1.to_string()
+            });
             return Err(Error::MeasuredData {
                 run: case.run.label.clone(),
                 reason: format!(
