@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use frw_core::channels::{Channels, NAMES};
 use frw_core::comfort;
+use frw_core::diagnose::measured::MeasuredRun;
 use frw_core::metrics::{ChannelStats, channel_stats};
 use frw_core::modal::{
     LinearModel, damped_modes, frf as model_frf, response_psd as model_psd, undamped_modes,
@@ -158,6 +159,82 @@ fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Table<'py>> {
         .map_err(io_err)?;
     let md = serde_json::to_string(&log.metadata).map_err(json_err)?;
     Ok((log.names, columns(py, log.columns), md))
+}
+
+/// A measured run from Python: a file path, or (names, columns).
+#[derive(FromPyObject)]
+enum RunArg<'py> {
+    Columns(Vec<String>, Vec<PyReadonlyArray1<'py, f64>>),
+    Path(PathBuf),
+}
+
+fn measured(arg: RunArg<'_>, label: &str, speed: f64) -> PyResult<MeasuredRun> {
+    match arg {
+        RunArg::Path(p) => frw_io::measured::read_measured(&p, Some(speed)).map_err(io_err),
+        RunArg::Columns(names, cols) => {
+            let cols: Vec<Vec<f64>> = cols.iter().map(vec).collect();
+            MeasuredRun::new(label, &names, &cols, Some(speed)).map_err(core_err)
+        }
+    }
+}
+
+/// The sim-to-real diagnosis (`frw diagnose`) → the diagnosis as JSON.
+#[pyfunction]
+#[pyo3(signature = (json, path, fit, holdout, options))]
+fn diagnose(
+    py: Python<'_>,
+    json: &str,
+    path: &str,
+    fit: RunArg<'_>,
+    holdout: Option<RunArg<'_>>,
+    options: &str,
+) -> PyResult<String> {
+    let sf = scenario_file(json, path)?;
+    let opt: frw_core::diagnose::Options = serde_json::from_str(options)
+        .map_err(|e| raise(Kind::Input, format!("diagnose options: {e}")))?;
+    let speed = sf.scenario.run.speed;
+    let fit = measured(fit, "fit", speed)?;
+    let holdout = holdout.map(|h| measured(h, "holdout", speed)).transpose()?;
+    let d = py
+        .detach(|| frw_core::diagnose::diagnose(&sf.scenario, fit, holdout, &opt))
+        .map_err(core_err)?;
+    serde_json::to_string(&d).map_err(json_err)
+}
+
+/// One `frw twin` case → (answer JSON, fit (names, columns), held-out (names, columns)).
+#[pyfunction]
+fn twin_case<'py>(
+    py: Python<'py>,
+    json: &str,
+    path: &str,
+    hidden: &str,
+    seed: u64,
+    duration: f64,
+) -> PyResult<(
+    String,
+    (Vec<String>, Columns<'py>),
+    (Vec<String>, Columns<'py>),
+)> {
+    let sf = scenario_file(json, path)?;
+    let h = frw_core::twin::Hidden::parse(hidden).ok_or_else(|| {
+        raise(
+            Kind::Input,
+            format!("unknown hidden effect `{hidden}`: give none, hull_bending, a candidate name or two joined by +"),
+        )
+    })?;
+    let opt = frw_core::twin::TwinOptions {
+        duration,
+        ..Default::default()
+    };
+    let (answer, [a, b]) = py
+        .detach(|| frw_core::twin::make_case(&sf.scenario, h, seed, &opt))
+        .map_err(core_err)?;
+    let answer = serde_json::to_string(&answer).map_err(json_err)?;
+    Ok((
+        answer,
+        (a.names, columns(py, a.columns)),
+        (b.names, columns(py, b.columns)),
+    ))
 }
 
 /// Tables 5–7 statistics and ISO 2631-1 comfort of named columns → JSON.
@@ -496,5 +573,7 @@ fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(comfort_weight, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_wk, m)?)?;
     m.add_function(wrap_pyfunction!(wheel_fit, m)?)?;
+    m.add_function(wrap_pyfunction!(diagnose, m)?)?;
+    m.add_function(wrap_pyfunction!(twin_case, m)?)?;
     Ok(())
 }

@@ -17,7 +17,9 @@ use crate::wheel::{Contact, PAPER_K, PAPER_K1, PAPER_K2};
 pub const RECAL_RANGE: (f64, f64) = (0.8, 1.25);
 
 /// A structural candidate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Effect {
     /// Gravity preload: the physical operating point instead of the paper's.

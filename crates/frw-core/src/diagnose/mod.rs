@@ -47,8 +47,9 @@ use crate::vehicle::{OperatingPoint, STATIONS};
 /// Parsimony penalty per effect parameter (see the module docs).
 pub const PENALTY: f64 = 0.01;
 
-/// How the diagnosis runs.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// How the diagnosis runs (every field optional when read, over [`Options::default`]).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Options {
     /// Lowest 1/3-octave band centre (Hz).
     pub f_low: f64,
@@ -375,7 +376,7 @@ pub fn diagnose(
                     "{have:.1} s left to score after the {} s warm-up; the {} Hz band needs {need:.0} s",
                     opt.warmup, opt.f_low
                 ),
-                hint: "give a longer run, or raise --f-low".into(),
+                hint: "give a longer run, or raise the lowest band (--f-low, f_low)".into(),
             });
         }
         Ok(())

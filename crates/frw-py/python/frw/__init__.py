@@ -8,6 +8,7 @@
 
 from . import comfort, modal, road, spectra, wheel
 from ._frw import CHANNELS, __version__
+from .diagnose import Diagnosis, diagnose, twin
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
 from .scenario import Scenario
@@ -15,6 +16,7 @@ from .sweep import sweep
 
 __all__ = [
     "CHANNELS",
+    "Diagnosis",
     "FileError",
     "FrwError",
     "InputError",
@@ -22,11 +24,13 @@ __all__ = [
     "Scenario",
     "__version__",
     "comfort",
+    "diagnose",
     "modal",
     "read_log",
     "road",
     "simulate",
     "spectra",
     "sweep",
+    "twin",
     "wheel",
 ]

@@ -1,0 +1,116 @@
+"""The sim-to-real gap: where it lies, which unmodelled effect causes it, how far it
+shrinks — judged on a held-out run (``frw diagnose`` in Python).
+
+>>> import frw
+>>> model = frw.Scenario(contact="bilateral")
+>>> answer, fit, holdout = frw.twin(model, "bump_stop", seed=3, duration=30.0)
+>>> d = frw.diagnose(model, fit=fit, holdout=holdout)
+>>> d.verdict["effects"]
+['bump_stop']
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from typing import Any, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _frw
+from .run import Run
+from .scenario import Scenario
+
+Array = npt.NDArray[np.float64]
+#: A measured run: a CSV or MCAP path, a :class:`Run`, or a mapping of channel name to
+#: array (``t`` first, ``road_1``, optional ``speed``, any response channels, SI units).
+MeasuredLike = Union[str, "os.PathLike[str]", Run, Mapping[str, npt.ArrayLike]]
+
+
+def _run_arg(run: MeasuredLike) -> str | tuple[list[str], list[Array]]:
+    if isinstance(run, (str, os.PathLike)):
+        return os.fspath(run)
+    channels = run.channels if isinstance(run, Run) else run
+    names = list(channels)
+    return names, [np.ascontiguousarray(channels[n], dtype=np.float64) for n in names]
+
+
+class Diagnosis:
+    """The three answers of a diagnosis, as plain data and numpy arrays.
+
+    - ``gap_fit``, ``gap_holdout``: where the nominal model's gap lies (per channel,
+      band, window, state condition, station);
+    - ``candidates``, ``verdict``, ``sensors``, ``fingerprint``: which effect, how sure;
+    - ``shrink``, ``params``, ``drift``, ``corrected``: how far the held-out gap shrinks,
+      the fitted parameters, and the corrected model as a :class:`Scenario`;
+    - ``spectra``: channel -> {"f", "measured", "nominal", "corrected"} PSD arrays.
+    """
+
+    def __init__(self, data: dict[str, Any]) -> None:
+        self._data = data
+        self.verdict: dict[str, Any] = data["verdict"]
+        self.candidates: list[dict[str, Any]] = data["candidates"]
+        self.gap_fit: dict[str, Any] = data["gap_fit"]
+        self.gap_holdout: dict[str, Any] = data["gap_holdout"]
+        self.sensors: list[dict[str, Any]] = data["sensors"]
+        self.fingerprint: dict[str, Any] = data["fingerprint"]
+        self.shrink: dict[str, Any] = data["shrink"]
+        self.params: list[dict[str, Any]] = data["params"]
+        self.drift: list[dict[str, Any]] = data["drift"]
+        self.split: bool = data["split"]
+        self.corrected = Scenario._from(data["corrected"], "<corrected>")
+        self.spectra: dict[str, dict[str, Array]] = {
+            s["channel"]: {k: np.asarray(s[k], dtype=np.float64) for k in ("f", "measured", "nominal", "corrected")}
+            for s in data["spectra"]
+        }
+
+    def gap_map(self, run: str = "holdout") -> tuple[list[str], Array, Array]:
+        """(channels, band centres in Hz, residual[channel, band]) of the nominal model:
+        each cell's residual power over the channel's measured variance."""
+        g = self.gap_holdout if run == "holdout" else self.gap_fit
+        centers = np.asarray(g["band_centers"], dtype=np.float64)
+        channels = [c["channel"] for c in g["channels"]]
+        cells = np.asarray([b["residual"] for b in g["bands"]], dtype=np.float64)
+        return channels, centers, cells.reshape(len(channels), len(centers))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Everything, as ``frw diagnose --json`` prints it."""
+        return self._data
+
+    def __repr__(self) -> str:
+        v = self.verdict
+        effects = " + ".join(v["effects"]) or "-"
+        return f"Diagnosis({v['kind']}: {effects}, confidence {v['confidence']:.2f})"
+
+
+def diagnose(
+    model: Scenario,
+    fit: MeasuredLike,
+    holdout: MeasuredLike | None = None,
+    **options: Any,
+) -> Diagnosis:
+    """Diagnoses ``model`` against a measured ``fit`` run and a ``holdout`` run (or the
+    fit run split in time when ``holdout`` is None). ``options`` are those of the Rust
+    ``Options``: ``f_low``, ``f_high`` (Hz), ``threshold``, ``only`` (candidate names),
+    ``warmup`` (s), ``bootstrap``, ``seed``, ``max_effects``, ``split``, ``dt_max``,
+    ``unexplained``, ``segments``. The GIL is released while it runs."""
+    out = _frw.diagnose(
+        json.dumps(model.to_dict()),
+        model.path,
+        _run_arg(fit),
+        None if holdout is None else _run_arg(holdout),
+        json.dumps(options),
+    )
+    return Diagnosis(json.loads(out))
+
+
+def twin(
+    model: Scenario, hidden: str, seed: int = 1, duration: float = 60.0
+) -> tuple[dict[str, Any], dict[str, Array], dict[str, Array]]:
+    """One ``frw twin`` case in memory: (answer, fit run, held-out run); the runs map
+    channel names to arrays, as measured files would hold them. ``hidden`` is ``none``,
+    ``hull_bending``, a candidate name, or two joined by ``+``."""
+    answer, (fn, fc), (hn, hc) = _frw.twin_case(json.dumps(model.to_dict()), model.path, hidden, seed, duration)
+    return json.loads(answer), dict(zip(fn, fc, strict=True)), dict(zip(hn, hc, strict=True))

@@ -1,0 +1,75 @@
+"""The diagnosis from Python: blind on an in-memory twin, its spectra against scipy, a
+simulated run as its own measurement, and bad data refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.signal
+
+import frw
+
+MODEL = frw.Scenario(contact="bilateral")
+
+
+@pytest.fixture(scope="module")
+def stop_case() -> tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]:
+    answer, fit, holdout = frw.twin(MODEL, "bump_stop", seed=21, duration=30.0)
+    return answer, holdout, frw.diagnose(MODEL, fit=fit, holdout=holdout)
+
+
+def test_a_hidden_stop_is_found_blind(stop_case: tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]) -> None:
+    answer, _, d = stop_case
+    assert answer["effect"] == "bump_stop"
+    assert d.verdict["kind"] == "effect" and d.verdict["effects"] == ["bump_stop"], d.verdict
+    assert d.corrected.to_dict()["effects"]["bump_stop"]["stiffness"] > 0
+    assert d.shrink["chosen_cost"] < 0.2 * d.shrink["nominal_cost"]
+    channels, centers, cells = d.gap_map()
+    assert cells.shape == (len(channels), len(centers)) and np.all(cells >= 0)
+    assert centers[0] == pytest.approx(0.5, rel=0.01) and centers[-1] == pytest.approx(50.0, rel=0.01)
+
+
+def test_measured_psd_equals_scipy_welch_in_band(stop_case: tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]) -> None:
+    _, holdout, d = stop_case
+    t = holdout["t"]
+    start, end = d.to_dict()["windows"][1]
+    w = (t >= start - 1e-9) & (t < end - 1e-9)
+    fs = 1.0 / (t[1] - t[0])
+    for ch in ("body_acc", "defl_3", "wheel_acc_1"):
+        f, p = scipy.signal.welch(holdout[ch][w], fs=fs, nperseg=int(round(10 * fs)))
+        s = d.spectra[ch]
+        band = (s["f"] >= 1.0) & (s["f"] <= 40.0)
+        ref = np.interp(s["f"][band], f, p)
+        # frw limits the record to 0.45-56 Hz before Welch; inside the band the two agree
+        np.testing.assert_allclose(s["measured"][band], ref, rtol=0.02)
+
+
+def test_a_run_is_its_own_perfect_measurement() -> None:
+    # simulated at 1 kHz, then anti-alias filtered and decimated to 200 Hz by scipy, as a
+    # data-acquisition system would (point samples of the road would alias its texture)
+    sc = MODEL.with_(duration=60.0, output_rate=1000.0)
+    run = frw.simulate(sc)
+    keep = ["road_1", "body_acc", "pitch_rate", "defl_1", "defl_5", "wheel_acc_2"]
+    measured = {"t": run.t[::5]}
+    for k in keep:
+        measured[k] = scipy.signal.decimate(run[k], 5, ftype="fir", zero_phase=True)
+    d = frw.diagnose(sc, fit=measured, only=["friction"])
+    assert d.split
+    nrmse = {c["channel"]: c["nrmse"] for c in d.gap_holdout["channels"]}
+    # the model matches its own run to under a per cent on the hull and suspensions and
+    # to a few on the wheels (RK4 at 2.5 ms against 0.5 ms, the road rebuilt from 200 Hz
+    # samples, the decimation filter's passband ripple)
+    for ch in ("body_acc", "pitch_rate", "defl_1", "defl_5"):
+        assert nrmse[ch] < 0.01, nrmse
+    assert nrmse["wheel_acc_2"] < 0.03, nrmse
+    assert d.verdict["kind"] == "none", d.verdict
+
+
+def test_bad_runs_are_refused_with_the_nearest_name() -> None:
+    t = np.arange(0, 30, 0.005)
+    with pytest.raises(frw.InputError, match="did you mean `body_acc`"):
+        frw.diagnose(MODEL, fit={"t": t, "road_1": 0 * t, "body_accel": np.sin(t)})
+    with pytest.raises(frw.InputError, match="not finite"):
+        frw.diagnose(MODEL, fit={"t": t, "road_1": 0 * t, "body_acc": np.where(t > 3, np.nan, 1.0)})
+    with pytest.raises(frw.InputError, match="diagnose options"):
+        frw.diagnose(MODEL, fit={"t": t, "road_1": 0 * t, "body_acc": np.sin(t)}, thresold=0.2)
