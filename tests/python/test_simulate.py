@@ -30,8 +30,10 @@ def test_simulate_equals_the_cli_log_read_with_the_mcap_package(frw_bin: Path, r
             for k, v in json.loads(message.data).items():
                 cols.setdefault(k, []).append(v)
     assert set(cols) == set(frw.CHANNELS)
+    # The log carries single precision (t double): equal to the simulation rounded to f32.
+    np.testing.assert_array_equal(np.array(cols["t"]), run["t"])
     for name in frw.CHANNELS:
-        np.testing.assert_array_equal(np.array(cols[name]), run[name], err_msg=name)
+        np.testing.assert_array_equal(np.array(cols[name], dtype=np.float32), run[name].astype(np.float32), err_msg=name)
     # Metrics agree with the CLI's.
     m = run.metrics()
     for name, v in cli["metrics"].items():
@@ -40,7 +42,7 @@ def test_simulate_equals_the_cli_log_read_with_the_mcap_package(frw_bin: Path, r
     np.testing.assert_allclose(run.static_load, cli["static_loads"]["W"], rtol=1e-15)
     back = frw.read_log(log)
     for name in frw.CHANNELS:
-        np.testing.assert_array_equal(back[name], run[name])
+        np.testing.assert_array_equal(back[name].astype(np.float32), run[name].astype(np.float32), err_msg=name)
     assert back.scenario == run.scenario
     np.testing.assert_array_equal(back.static_load, run.static_load)
 

@@ -11,6 +11,11 @@
 //! - `/scene` (`foxglove.SceneUpdate`): the hull as a box, the wheels as cylinders (frame
 //!   locked), and the road around the vehicle as a line strip, every second.
 //!
+//! Channel values are written in single precision (the shortest decimal that reads back
+//! as the same `f32`: about 7 significant digits, 1 µm on a metre, 1 mN on 10 kN, far
+//! finer than any sensor), which keeps a 100 s log at 200 Hz to a few MB; `t` keeps
+//! double precision. CSV output and the Python arrays keep full double precision.
+//!
 //! Log time of every message = step counter × dt (ns, integer). Metadata records:
 //! `frw` (version, mode), `scenario` (the TOML as run), `static_loads`, `metrics`.
 
@@ -28,7 +33,7 @@ use frw_core::vehicle::STATIONS;
 use tempfile::NamedTempFile;
 
 use crate::atomic::Pending;
-use crate::csv::push_f64;
+use crate::csv::{push_f32, push_f64};
 use crate::error::{Error, Result};
 
 /// Hull channel names (the dictionary's `body_z` … `pitch_acc`, after `t`).
@@ -262,7 +267,7 @@ impl McapSink {
         push_f64(&mut self.buf, s.t);
         for (k, name) in HULL_FIELDS.iter().enumerate() {
             let _ = write!(self.buf, ",\"{name}\":");
-            push_f64(&mut self.buf, v[1 + k]);
+            push_f32(&mut self.buf, v[1 + k]);
         }
         self.buf.push('}');
         self.write(self.hull, time)?;
@@ -275,7 +280,7 @@ impl McapSink {
                     if g == 0 { '{' } else { ',' },
                     i + 1
                 );
-                push_f64(&mut self.buf, v[7 + g * STATIONS + i]);
+                push_f32(&mut self.buf, v[7 + g * STATIONS + i]);
             }
             self.buf.push('}');
             self.write(self.stations[i], time)?;
