@@ -16,17 +16,35 @@ use serde_json::json;
 
 use crate::plot::{Frame, Series, bars, heatmap, svg};
 
-/// What `frw diagnose` was asked.
-#[derive(Debug)]
+/// The arguments of `frw diagnose`.
+#[derive(Debug, clap::Args)]
 pub struct DiagnoseArgs {
+    /// The nominal model (scenario TOML).
+    #[arg(long)]
     pub model: PathBuf,
+    /// Measured run to fit on (CSV or MCAP, MODEL.md "Measured runs").
+    #[arg(long)]
     pub fit: PathBuf,
+    /// Held-out measured run [default: the fit run's last 40 %].
+    #[arg(long)]
     pub holdout: Option<PathBuf>,
+    /// Write the gap map, PSD overlays, windows, candidates and fingerprint here.
+    #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Where to write the corrected scenario.
+    #[arg(long, default_value = "corrected.toml")]
     pub corrected: PathBuf,
+    /// Try only these candidates (comma-separated names).
+    #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
+    /// Lowest 1/3-octave band centre (Hz).
+    #[arg(long, default_value_t = 0.5)]
     pub f_low: f64,
+    /// Highest 1/3-octave band centre (Hz).
+    #[arg(long, default_value_t = 50.0)]
     pub f_high: f64,
+    /// Least relative held-out improvement that counts as evidence.
+    #[arg(long, default_value_t = 0.1)]
     pub threshold: f64,
 }
 
@@ -440,15 +458,30 @@ fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
     Ok(index)
 }
 
-/// What `frw twin` was asked.
-#[derive(Debug)]
+/// The arguments of `frw twin`.
+#[derive(Debug, clap::Args)]
 pub struct TwinArgs {
+    /// The nominal model (scenario TOML).
+    #[arg(long)]
     pub model: PathBuf,
+    /// Output directory (runs/ and answers/ are created in it).
+    #[arg(long)]
     pub out: PathBuf,
+    /// Hidden effects to make (comma-separated: none, hull_bending, candidate names, or
+    /// two joined by +) [default: none, every candidate that applies, hull_bending].
+    #[arg(long, value_delimiter = ',')]
     pub effects: Vec<String>,
+    /// Cases per hidden effect.
+    #[arg(long, default_value_t = 1)]
     pub per_effect: usize,
+    /// Seed of the first case.
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Duration of each run (s).
+    #[arg(long, default_value_t = 60.0)]
     pub duration: f64,
+    /// Road class of the runs.
+    #[arg(long, default_value = "E")]
     pub class: String,
 }
 

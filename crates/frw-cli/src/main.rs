@@ -126,61 +126,10 @@ enum Command {
     },
     /// Where a measured run departs from the model, which unmodelled effect causes it, and
     /// how far the gap shrinks once it is added (judged on a held-out run).
-    Diagnose {
-        /// The nominal model (scenario TOML).
-        #[arg(long)]
-        model: PathBuf,
-        /// Measured run to fit on (CSV or MCAP, MODEL.md "Measured runs").
-        #[arg(long)]
-        fit: PathBuf,
-        /// Held-out measured run [default: the fit run's last 40 %].
-        #[arg(long)]
-        holdout: Option<PathBuf>,
-        /// Write the gap map, PSD overlays, windows, candidates and fingerprint here.
-        #[arg(long)]
-        report: Option<PathBuf>,
-        /// Where to write the corrected scenario.
-        #[arg(long, default_value = "corrected.toml")]
-        corrected: PathBuf,
-        /// Try only these candidates (comma-separated names).
-        #[arg(long, value_delimiter = ',')]
-        only: Vec<String>,
-        /// Lowest 1/3-octave band centre (Hz).
-        #[arg(long, default_value_t = 0.5)]
-        f_low: f64,
-        /// Highest 1/3-octave band centre (Hz).
-        #[arg(long, default_value_t = 50.0)]
-        f_high: f64,
-        /// Least relative held-out improvement that counts as evidence.
-        #[arg(long, default_value_t = 0.1)]
-        threshold: f64,
-    },
+    Diagnose(diagnose::DiagnoseArgs),
     /// Make measured-like runs from a hidden truth (nominal model + one effect), with the
     /// answers kept apart, to check `frw diagnose` blind.
-    Twin {
-        /// The nominal model (scenario TOML).
-        #[arg(long)]
-        model: PathBuf,
-        /// Output directory (runs/ and answers/ are created in it).
-        #[arg(long)]
-        out: PathBuf,
-        /// Hidden effects to make (comma-separated: none, hull_bending, or candidate
-        /// names) [default: none, every candidate that applies, hull_bending].
-        #[arg(long, value_delimiter = ',')]
-        effects: Vec<String>,
-        /// Cases per hidden effect.
-        #[arg(long, default_value_t = 1)]
-        per_effect: usize,
-        /// Seed of the first case.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Duration of each run (s).
-        #[arg(long, default_value_t = 60.0)]
-        duration: f64,
-        /// Road class of the runs.
-        #[arg(long, default_value = "E")]
-        class: String,
-    },
+    Twin(diagnose::TwinArgs),
     /// Validate a scenario without running it.
     Check {
         /// Scenario TOML file.

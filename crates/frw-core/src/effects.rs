@@ -141,15 +141,14 @@ impl Effects {
             require_non_negative("effects.bump_stop.stiffness", b.stiffness)?;
         }
         if let Some(d) = self.damper {
+            at_most(
+                "effects.damper.rebound_ratio",
+                d.rebound_ratio,
+                20.0,
+                "more than 20 times the compression damping",
+                "give a ratio between 0.2 and 5",
+            )?;
             require_positive("effects.damper.rebound_ratio", d.rebound_ratio)?;
-            if d.rebound_ratio > 20.0 {
-                return Err(Error::param(
-                    "effects.damper.rebound_ratio",
-                    d.rebound_ratio,
-                    "more than 20 times the compression damping",
-                    "give a ratio between 0.2 and 5",
-                ));
-            }
         }
         if let Some(f) = self.friction {
             require_non_negative("effects.friction.force", f.force)?;
@@ -159,26 +158,22 @@ impl Effects {
             require_non_negative("effects.track.stiffness", t.stiffness)?;
         }
         if let Some(p) = self.patch {
-            require_non_negative("effects.patch.length", p.length)?;
-            if p.length > 2.0 {
-                return Err(Error::param(
-                    "effects.patch.length",
-                    p.length,
-                    "longer than 2 m, more than a road wheel's contact",
-                    "give the contact length in m, typically 0.1-0.5",
-                ));
-            }
+            at_most(
+                "effects.patch.length",
+                p.length,
+                2.0,
+                "longer than 2 m, more than a road wheel's contact",
+                "give the contact length in m, typically 0.1-0.5",
+            )?;
         }
         if let Some(r) = self.rubber {
-            require_non_negative("effects.rubber.loss_time", r.loss_time)?;
-            if r.loss_time > 0.05 {
-                return Err(Error::param(
-                    "effects.rubber.loss_time",
-                    r.loss_time,
-                    "a loss time above 50 ms would overdamp the wheel",
-                    "give a value in s, typically 1e-4 to 3e-3",
-                ));
-            }
+            at_most(
+                "effects.rubber.loss_time",
+                r.loss_time,
+                0.05,
+                "a loss time above 50 ms would overdamp the wheel",
+                "give a value in s, typically 1e-3 to 4e-3",
+            )?;
         }
         Ok(())
     }
@@ -219,6 +214,15 @@ impl Effects {
         }
         out
     }
+}
+
+/// Requires 0 ≤ `value` ≤ `max`.
+fn at_most(key: &str, value: f64, max: f64, reason: &str, hint: &str) -> Result<()> {
+    require_non_negative(key, value)?;
+    if value > max {
+        return Err(Error::param(key, value, reason, hint));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

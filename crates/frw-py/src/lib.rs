@@ -201,6 +201,13 @@ fn diagnose(
     serde_json::to_string(&d).map_err(json_err)
 }
 
+/// A twin case for Python: answer JSON, then the fit and held-out runs as (names, columns).
+type TwinCase<'py> = (
+    String,
+    (Vec<String>, Columns<'py>),
+    (Vec<String>, Columns<'py>),
+);
+
 /// One `frw twin` case → (answer JSON, fit (names, columns), held-out (names, columns)).
 #[pyfunction]
 fn twin_case<'py>(
@@ -210,11 +217,7 @@ fn twin_case<'py>(
     hidden: &str,
     seed: u64,
     duration: f64,
-) -> PyResult<(
-    String,
-    (Vec<String>, Columns<'py>),
-    (Vec<String>, Columns<'py>),
-)> {
+) -> PyResult<TwinCase<'py>> {
     let sf = scenario_file(json, path)?;
     let h = frw_core::twin::Hidden::parse(hidden).ok_or_else(|| {
         raise(
