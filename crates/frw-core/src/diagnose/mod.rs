@@ -796,12 +796,19 @@ fn diverged(what: &str) -> Error {
     ))
 }
 
-/// Refuses a channel whose RMS is far from the nominal model's: most likely a unit
+/// Refuses a channel whose RMS in the compared band is far from the nominal model's
+/// (outside ×0.25–4): most likely a unit
 /// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
 /// physics.
 fn check_units(case: &Case, sim: &crate::channels::Channels) -> Result<()> {
     for (c, (name, _)) in case.run.channels.iter().enumerate() {
-        let s = &sim.get(name).expect("dictionary")[case.window.clone()];
+        let full = compare::shaped(
+            sim.get(name).expect("dictionary"),
+            0.0,
+            case.run.fs,
+            Some(case.band),
+        );
+        let s = &full[case.window.clone()];
         let sm = s.iter().sum::<f64>() / s.len() as f64;
         let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();
         let ms = (case.energy[c] / case.window.len() as f64).sqrt();
