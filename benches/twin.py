@@ -1,6 +1,6 @@
 """The blind twin benchmark of `frw diagnose`.
 
-    .venv/bin/python benches/twin.py [--per-effect 4] [--seed 1] [--duration 60]
+    .venv/bin/python benches/twin.py [--per-effect 4] [--seed 1] [--duration 60] [--class E]
 
 `frw twin` makes the cases from configs/diagnose_nominal.toml (one hidden effect each: none,
 every library effect that applies, and a hull bending mode outside the library) and keeps
@@ -37,7 +37,12 @@ TARGETS = {"top1": 0.90, "null": 0.90, "outside": 0.80, "shrink": 0.80, "seconds
 
 
 def frw(*args: str) -> dict[str, Any]:
-    out = subprocess.run([str(FRW), *args, "--json"], check=True, capture_output=True, text=True)
+    """Runs frw with --json; a refusal comes back as a verdict of kind `error`."""
+    out = subprocess.run([str(FRW), *args, "--json"], capture_output=True, text=True)
+    if out.returncode != 0:
+        message = out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "no message"
+        verdict = {"kind": "error", "effects": [], "confidence": 0.0, "low_confidence": True, "message": message}
+        return {"verdict": verdict, "shrink": {}, "candidates": []}
     result: dict[str, Any] = json.loads(out.stdout)
     return result
 
@@ -47,6 +52,7 @@ def main() -> int:
     ap.add_argument("--per-effect", type=int, default=4)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--class", dest="road_class", default="E", help="road class of the runs")
     ap.add_argument("--keep", type=Path, help="keep the cases and diagnoses in this directory")
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
@@ -56,6 +62,7 @@ def main() -> int:
         made = frw(
             "twin", "--model", str(MODEL), "--out", str(work / "twin"),
             "--per-effect", str(a.per_effect), "--seed", str(a.seed), "--duration", str(a.duration),
+            "--class", a.road_class,
         )
         rows = []
         for case in made["cases"]:
@@ -68,6 +75,9 @@ def main() -> int:
             truth = json.loads(Path(case["answer"]).read_text())["effect"]
             rows.append((case["id"], truth, d, seconds))
             v = d["verdict"]
+            if v["kind"] == "error":
+                print(f"{case['id']}  truth {truth:<17} REFUSED: {v['message']}", flush=True)
+                continue
             print(
                 f"{case['id']}  truth {truth:<17} verdict {v['kind']:<11} {'+'.join(v['effects']) or '-':<22}"
                 f" conf {v['confidence']:.2f}{' LOW' if v['low_confidence'] else '    '}  {seconds:5.1f} s",
@@ -95,6 +105,9 @@ def report(rows: list[tuple[str, str, dict[str, Any], float]]) -> int:
     )
     shrinks = []
     for _, truth, d, _ in inside:
+        if d["verdict"]["kind"] == "error":
+            shrinks.append(0.0)  # a refused case achieves nothing
+            continue
         sh = d["shrink"]
         oracle = next(c["holdout_cost"] for c in d["candidates"] if c["name"] == truth)
         span = sh["nominal_cost"] - oracle

@@ -797,7 +797,8 @@ fn diverged(what: &str) -> Error {
 }
 
 /// Refuses a channel whose RMS in the compared band is far from the nominal model's
-/// (outside ×0.25–4): most likely a unit
+/// (outside ×1/8–8, beyond any model error worth fitting; a hull bending mode makes the
+/// hull accelerometer read up to about 4.5× the rigid model): most likely a unit
 /// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
 /// physics.
 fn check_units(case: &Case, sim: &crate::channels::Channels) -> Result<()> {
@@ -813,7 +814,7 @@ fn check_units(case: &Case, sim: &crate::channels::Channels) -> Result<()> {
         let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();
         let ms = (case.energy[c] / case.window.len() as f64).sqrt();
         let ratio = ms / ss;
-        if !(0.25..=4.0).contains(&ratio) {
+        if !(0.125..=8.0).contains(&ratio) {
             let guess = [
                 (1.0 / 9.81, "in g rather than m/s² (multiply by 9.81)"),
                 (1000.0, "in mm rather than m (divide by 1000)"),
