@@ -30,6 +30,7 @@ from scipy.integrate import solve_ivp
 
 import frw
 from frw import _frw
+from numpy_model import linear_road, paper_rhs
 
 ROOT = Path(__file__).resolve().parents[1]
 FRW_BIN = Path(os.environ.get("FRW_BIN", ROOT / "target" / "release" / "frw"))
@@ -40,39 +41,18 @@ def model_rhs(sc: frw.Scenario) -> tuple[Callable[[float, Vec], Vec], Callable[[
     """The paper-mode equations of MODEL.md in NumPy, on frw's own road samples."""
     v = sc.to_dict()["vehicle"]
     w = sc.to_dict()["wheel"]
-    mb, inertia = v["hull_mass"], v["pitch_inertia"]
-    per = lambda k: np.broadcast_to(np.asarray(v[k], dtype=float), (5,)).copy()  # noqa: E731
-    mw, ks, cs, cw = per("wheel_mass"), per("suspension_stiffness"), per("suspension_damping"), per("wheel_damping")
+
+    def per(k: str) -> Vec:
+        return np.broadcast_to(np.asarray(v[k], dtype=float), (5,)).copy()
+
+    p = {
+        "mb": v["hull_mass"], "inertia": v["pitch_inertia"], "mw": per("wheel_mass"), "ks": per("suspension_stiffness"),
+        "cs": per("suspension_damping"), "cw": per("wheel_damping"), "k1": w.get("k1", 2.01e5), "k2": w.get("k2", 3.47e7),
+    }
     l = np.asarray(v["stations"], dtype=float)
-    k1, k2 = w.get("k1", 2.01e5), w.get("k2", 3.47e7)
-    speed = sc["run.speed"]
     x, z = _frw.scenario_road(json.dumps(sc.to_dict()), sc.path)
-    x0, dx = x[0], x[1] - x[0]
-    slope = np.diff(z) / dx
-    cm0 = x0 - l[-1]
-
-    def road(t: float) -> tuple[Vec, Vec]:
-        xs = cm0 + speed * t + l
-        u = (xs - x0) / dx
-        k = np.clip(u.astype(int), 0, len(z) - 2)
-        f = u - k
-        return z[k] + f * (z[k + 1] - z[k]), speed * slope[k]
-
-    def rhs(t: float, y: Vec) -> Vec:
-        zb, th, zw = y[0], y[1], y[2:7]
-        vb, om, vw = y[7], y[8], y[9:14]
-        zr, vr = road(t)
-        fs = ks * (zw - zb - l * th) + cs * (vw - vb - l * om)
-        d = zr - zw
-        fc = k1 * d + k2 * d * np.abs(d) + cw * (vr - vw)
-        out = np.empty(14)
-        out[:7] = y[7:]
-        out[7] = fs.sum() / mb
-        out[8] = (l * fs).sum() / inertia
-        out[9:] = (fc - fs) / mw
-        return out
-
-    return rhs, road
+    road = linear_road(x, z, sc["run.speed"], l)
+    return paper_rhs(p, l, road), road
 
 
 def numpy_rk4(rhs: Callable[[float, Vec], Vec], t_end: float, dt: float, every: int) -> tuple[Vec, Vec]:
@@ -126,7 +106,10 @@ def main() -> None:
     t_eval = run.t
     t_ivp, sol = timed(lambda: solve_ivp(rhs, (0.0, T), np.zeros(14), method="RK45", t_eval=t_eval, rtol=1e-8, atol=1e-10, max_step=5e-3))
     a_ivp = np.array([rhs(t, sol.y[:, k])[7] for k, t in enumerate(sol.t)])
-    rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
+
+    def rms(a: Vec) -> float:
+        return float(np.sqrt(np.mean(a**2)))
+
     rows = [("frw (Rust RK4, dt 0.5 ms)", t_frw, rms(a_frw)), ("NumPy RK4 (dt 0.5 ms)", t_np, rms(a_np)), ("solve_ivp RK45 (rtol 1e-8)", t_ivp, rms(a_ivp))]
     print(f"{'engine':<30} {'s per sim s':>12} {'x frw':>10} {'body_acc RMS':>14} {'vs frw':>8}")
     for name, t, r in rows:

@@ -25,54 +25,37 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 import scipy.signal
 
 import frw
+from numpy_model import Vec, linear_road, paper_rhs
 
 ROOT = Path(__file__).resolve().parent.parent
 FRW = ROOT / "target" / "release" / "frw"
 MODEL = ROOT / "configs" / "paper_nonlinear.toml"
-Vec = npt.NDArray[np.float64]
 CHANNELS = ["body_acc", "pitch_rate"] + [f"defl_{i}" for i in range(1, 6)] + [f"wheel_acc_{i}" for i in range(1, 6)]
 
 
 def truth_run(rng: np.random.Generator, factors: Vec, stop: tuple[float, float] | None, speed: float, seed: int, duration: float) -> dict[str, Vec]:
-    mb, inertia, mw, ks, cs, cw = 5109.0, 12856.0, 113.5, 104000.0, 22520.0, 300.0
-    k1, k2 = 2.01e5, 3.47e7
-    mb, inertia, ks, cs, k1, k2, cw = (p * f for p, f in zip((mb, inertia, ks, cs, k1, k2, cw), factors, strict=True))
+    names = ("mb", "inertia", "ks", "cs", "k1", "k2", "cw")
+    nominal = (5109.0, 12856.0, 104000.0, 22520.0, 2.01e5, 3.47e7, 300.0)
+    p = {k: v * f for k, v, f in zip(names, nominal, factors, strict=True)}
+    p["mw"] = 113.5
     l = np.array([1.35, 0.69, 0.02, -0.66, -1.32])
     dt = 5e-4
     lead = 10.0
     x, z = frw.road.synthesize("D", speed * duration + 20.0 + lead, "fwn", seed, 0.025)
     z = z * np.clip((x - x[0] - (l[0] - l[-1])) / lead, 0.0, 1.0) ** 2  # start at rest
-    dx = x[1] - x[0]
-    slope = np.diff(z) / dx
-    cm0 = x[0] - l[-1]
+    road = linear_road(x, z, speed, l)
 
-    def road(t: float) -> tuple[Vec, Vec]:
-        u = (cm0 + speed * t + l - x[0]) / dx
-        k = np.clip(u.astype(int), 0, len(z) - 2)
-        f = u - k
-        return z[k] + f * (z[k + 1] - z[k]), speed * slope[k]
-
-    def rhs(t: float, y: Vec) -> Vec:
-        zb, th, zw, vb, om, vw = y[0], y[1], y[2:7], y[7], y[8], y[9:14]
-        zr, vr = road(t)
-        defl = zw - zb - l * th
-        fs = ks * defl + cs * (vw - vb - l * om)
-        if stop is not None:
-            c, kp = stop
-            over = np.maximum(np.abs(defl) - c, 0.0)
-            fs = fs + np.sign(defl) * kp * over * over
-        d = zr - zw
-        fc = k1 * d + k2 * d * np.abs(d) + cw * (vr - vw)
-        out = np.empty(14)
-        out[:7] = y[7:]
-        out[7] = fs.sum() / mb
-        out[8] = (l * fs).sum() / inertia
-        out[9:] = (fc - fs) / mw
+    def progressive(defl: Vec) -> Vec:
+        assert stop is not None
+        c, kp = stop
+        over = np.maximum(np.abs(defl) - c, 0.0)
+        out: Vec = np.sign(defl) * kp * over * over
         return out
+
+    rhs = paper_rhs(p, l, road, progressive if stop is not None else None)
 
     n = round(duration / dt)
     y = np.zeros(14)

@@ -18,7 +18,7 @@ echo "== Python: .venv with requirements-dev.txt and the frw wheel"
 .venv/bin/python -m pip install --quiet --force-reinstall --no-deps ./crates/frw-py
 
 echo "== Python: mypy --strict"
-.venv/bin/python -m mypy --strict crates/frw-py/python/frw tests/python examples
+.venv/bin/python -m mypy --strict crates/frw-py/python/frw tests/python examples benches
 
 echo "== Python: pytest"
 FRW_BIN="$PWD/target/release/frw" .venv/bin/python -m pytest tests/python -q 2>&1 | tee -a "$log"
