@@ -140,32 +140,51 @@ pub fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> Vec<f64
         return x.to_vec();
     }
     let n = x.len();
-    let mut planner = rustfft::FftPlanner::<f64>::new();
+    let (forward, inverse) = PLANNER.with(|p| {
+        let mut p = p.borrow_mut();
+        (p.plan_fft_forward(n), p.plan_fft_inverse(n))
+    });
     let mut buf: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
-    planner.plan_fft_forward(n).process(&mut buf);
+    forward.process(&mut buf);
+    // e^{−i·2π·f_k·τ} for k = 0..=n/2 by recurrence (one sincos, not one per bin)
+    let step = Complex64::from_polar(1.0, -2.0 * std::f64::consts::PI * fs / n as f64 * tau);
+    let mut rot = Vec::with_capacity(n / 2 + 1);
+    let mut r = Complex64::new(1.0, 0.0);
+    for _ in 0..=n / 2 {
+        rot.push(r);
+        r *= step;
+    }
     for (k, b) in buf.iter_mut().enumerate() {
-        // signed frequency index; the Nyquist bin of an even length gets a real factor
-        let kk = if k <= n / 2 {
-            k as f64
+        // signed frequency index; negative frequencies get the conjugate factor, and the
+        // Nyquist bin of an even length a real one
+        let (kk, neg) = if k <= n / 2 {
+            (k, false)
         } else {
-            k as f64 - n as f64
+            (n - k, true)
         };
-        let f = kk * fs / n as f64;
+        let f = kk as f64 * fs / n as f64;
         if let Some((lo, hi)) = band
-            && !(f.abs() >= lo && f.abs() <= hi)
+            && !(f >= lo && f <= hi)
         {
             *b = Complex64::new(0.0, 0.0);
             continue;
         }
-        let phase = -2.0 * std::f64::consts::PI * f * tau;
-        if n.is_multiple_of(2) && k == n / 2 {
-            *b *= phase.cos();
+        *b *= if n.is_multiple_of(2) && k == n / 2 {
+            Complex64::new(rot[kk].re, 0.0)
+        } else if neg {
+            rot[kk].conj()
         } else {
-            *b *= Complex64::from_polar(1.0, phase);
-        }
+            rot[kk]
+        };
     }
-    planner.plan_fft_inverse(n).process(&mut buf);
+    inverse.process(&mut buf);
     buf.iter().map(|c| c.re / n as f64).collect()
+}
+
+thread_local! {
+    /// FFT plans per thread: the fits shape signals of one length thousands of times.
+    static PLANNER: std::cell::RefCell<rustfft::FftPlanner<f64>> =
+        std::cell::RefCell::new(rustfft::FftPlanner::new());
 }
 
 /// `x` delayed by `tau` seconds (see [`shaped`]).
