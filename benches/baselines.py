@@ -30,7 +30,7 @@ from scipy.integrate import solve_ivp
 
 import frw
 from frw import _frw
-from numpy_model import linear_road, paper_rhs
+from numpy_model import linear_road, paper_rhs, rk4_step
 
 ROOT = Path(__file__).resolve().parents[1]
 FRW_BIN = Path(os.environ.get("FRW_BIN", ROOT / "target" / "release" / "frw"))
@@ -66,11 +66,7 @@ def numpy_rk4(rhs: Callable[[float, Vec], Vec], t_end: float, dt: float, every: 
             acc.append(rhs(t, y)[7])
         if s == n:
             break
-        k1 = rhs(t, y)
-        k2 = rhs(t + dt / 2, y + dt / 2 * k1)
-        k3 = rhs(t + dt / 2, y + dt / 2 * k2)
-        k4 = rhs(t + dt, y + dt * k3)
-        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y = rk4_step(rhs, t, y, dt)
     return np.array(ts), np.array(acc)
 
 

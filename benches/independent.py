@@ -28,7 +28,7 @@ import numpy as np
 import scipy.signal
 
 import frw
-from numpy_model import Vec, linear_road, paper_rhs
+from numpy_model import Vec, linear_road, paper_rhs, rk4_step
 
 ROOT = Path(__file__).resolve().parent.parent
 FRW = ROOT / "target" / "release" / "frw"
@@ -67,11 +67,7 @@ def truth_run(rng: np.random.Generator, factors: Vec, stop: tuple[float, float] 
         zr1[s] = road(t)[0][0]
         if s == n:
             break
-        a = rhs(t, y)
-        b = rhs(t + dt / 2, y + dt / 2 * a)
-        c_ = rhs(t + dt / 2, y + dt / 2 * b)
-        d_ = rhs(t + dt, y + dt * c_)
-        y = y + dt / 6 * (a + 2 * b + 2 * c_ + d_)
+        y = rk4_step(rhs, t, y, dt)
     acc = np.gradient(rec[:, 7:], dt, axis=0)
     clean = {
         "body_acc": acc[:, 0],

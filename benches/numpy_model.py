@@ -59,3 +59,13 @@ def paper_rhs(
         return out
 
     return rhs
+
+
+def rk4_step(rhs: Callable[[float, Vec], Vec], t: float, y: Vec, dt: float) -> Vec:
+    """One classical RK4 step of dy/dt = rhs(t, y)."""
+    k1 = rhs(t, y)
+    k2 = rhs(t + dt / 2, y + dt / 2 * k1)
+    k3 = rhs(t + dt / 2, y + dt / 2 * k2)
+    k4 = rhs(t + dt, y + dt * k3)
+    out: Vec = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return out
