@@ -23,7 +23,7 @@ def test_a_hidden_stop_is_found_blind(stop_case: tuple[dict[str, object], dict[s
     assert answer["effect"] == "bump_stop"
     assert d.verdict["kind"] == "effect" and d.verdict["effects"] == ["bump_stop"], d.verdict
     assert d.corrected.to_dict()["effects"]["bump_stop"]["stiffness"] > 0
-    assert d.shrink["chosen_cost"] < 0.2 * d.shrink["nominal_cost"]
+    assert d.shrink["chosen_cost"] < 0.05 * d.shrink["nominal_cost"]
     channels, centers, cells = d.gap_map()
     assert cells.shape == (len(channels), len(centers)) and np.all(cells >= 0)
     assert centers[0] == pytest.approx(0.5, rel=0.01) and centers[-1] == pytest.approx(50.0, rel=0.01)
@@ -40,8 +40,9 @@ def test_measured_psd_equals_scipy_welch_in_band(stop_case: tuple[dict[str, obje
         s = d.spectra[ch]
         band = (s["f"] >= 1.0) & (s["f"] <= 40.0)
         ref = np.interp(s["f"][band], f, p)
-        # frw limits the record to 0.45-56 Hz before Welch; inside the band the two agree
-        np.testing.assert_allclose(s["measured"][band], ref, rtol=0.02)
+        # frw limits the record to 0.45-56 Hz before Welch; inside the band only the
+        # removed content's leakage through the Hann window differs (< 5e-4 measured)
+        np.testing.assert_allclose(s["measured"][band], ref, rtol=2e-3)
 
 
 def test_a_run_is_its_own_perfect_measurement() -> None:

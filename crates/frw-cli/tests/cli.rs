@@ -510,7 +510,7 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
         .unwrap()["value"]
         .as_f64()
         .unwrap();
-    assert!((fitted / truth - 1.0).abs() < 0.1, "{fitted} vs {truth}");
+    assert!((fitted / truth - 1.0).abs() < 0.03, "{fitted} vs {truth}");
     // the corrected scenario is a valid scenario with the effect on
     let c = json(&["check", "fixed.toml"], d);
     assert_eq!(c["valid"], true, "{c}");

@@ -37,14 +37,15 @@ fn a_hidden_bump_stop_is_named_its_travel_recovered_and_the_gap_closed() {
     assert!(d.verdict.confidence >= 0.9, "{:?}", d.verdict);
     let travel = ans.magnitude[0].1;
     let fitted = param(&d, "effects.bump_stop.compression");
-    assert!((fitted / travel - 1.0).abs() < 0.1, "{fitted} vs {travel}");
-    // held-out gap shrinks by most of the way
-    assert!(d.shrink.total_fraction > 0.8, "{:?}", d.shrink);
-    // sensor delays are found apart from the physics (within 0.5 ms)
+    // the exact structure is fitted: only the ±5 % base errors and 2 % noise blur it
+    assert!((fitted / travel - 1.0).abs() < 0.02, "{fitted} vs {travel}");
+    // held-out gap shrinks nearly all the way
+    assert!(d.shrink.total_fraction > 0.95, "{:?}", d.shrink);
+    // sensor delays are found apart from the physics (within 5 % of a 5 ms sample)
     for s in &d.sensors {
         let truth = ans.sensors.iter().find(|t| t.0 == s.channel).unwrap();
         assert!(
-            (s.delay - truth.1).abs() < 5e-4,
+            (s.delay - truth.1).abs() < 2.5e-4,
             "{}: {} vs {}",
             s.channel,
             s.delay,
