@@ -240,15 +240,6 @@ impl Comparison {
         self.nmse.iter().sum::<f64>() / self.nmse.len() as f64
     }
 
-    /// Residual `m − p` of channel `c` (full run length).
-    pub fn residual(&self, case: &Case, c: usize) -> Vec<f64> {
-        case.measured[c]
-            .iter()
-            .zip(&self.predicted[c])
-            .map(|(m, p)| m - p)
-            .collect()
-    }
-
     /// Residuals over the window scaled so that their sum of squares is the cost: what
     /// the least-squares fit minimises.
     pub fn scaled_residuals(&self, case: &Case) -> Vec<f64> {

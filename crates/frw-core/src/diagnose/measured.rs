@@ -197,14 +197,6 @@ impl MeasuredRun {
         (self.len - 1) as f64 / self.fs
     }
 
-    /// The measured column of a channel.
-    pub fn get(&self, name: &str) -> Option<&[f64]> {
-        self.channels
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, c)| c.as_slice())
-    }
-
     /// The road as a profile in x, for a vehicle with station positions `stations` (m).
     ///
     /// The rear station is at x = 0 at the first sample and the front one at

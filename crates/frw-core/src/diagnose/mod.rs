@@ -284,6 +284,8 @@ struct Judged {
     st: Structure,
     fitted: Fitted,
     scenario: Scenario,
+    /// The fitted model's simulation of the held-out run, and its comparison.
+    holdout_sim: crate::channels::Channels,
     holdout: Comparison,
     score: f64,
 }
@@ -440,19 +442,20 @@ pub fn diagnose(
         let st = Structure::new(nominal, effects, defl_rms);
         let fitted = fit(&st, nominal, &fit_case, recal, bandwidth)?;
         let scenario = st.scenario(nominal, &fitted.values);
-        let sim = hold_case.simulate(&scenario).ok()?;
-        let holdout = compare(&hold_case, &sim, Some(&fitted.sensors), None);
+        let holdout_sim = hold_case.simulate(&scenario).ok()?;
+        let holdout = compare(&hold_case, &holdout_sim, Some(&fitted.sensors), None);
         let k = st.params.len() - st.n_recal;
         let score = holdout.cost() * (1.0 + PENALTY * k as f64);
         Some(Judged {
             st,
             fitted,
             scenario,
+            holdout_sim,
             holdout,
             score,
         })
     };
-    let n_recal = Structure::new(nominal, &[], defl_rms).n_recal;
+    let n_recal = candidates::recal_params(nominal).len();
     let ones = vec![1.0; n_recal];
     let null = judge(&[], &ones).ok_or_else(|| diverged("recalibration"))?;
     sims += null.fitted.simulations + 1;
@@ -556,11 +559,20 @@ pub fn diagnose(
     let confidence = agree as f64 / opt.bootstrap.max(1) as f64;
 
     // 3. how far it shrinks
-    let hold_sim = hold_case.simulate(&chosen.scenario)?;
-    let gap_after = locate(&hold_case, &chosen.holdout, &hold_sim, &static_load, bands)?;
-    let null_sim_h = hold_case.simulate(&null.scenario)?;
-    let gap_null = locate(&hold_case, &null.holdout, &null_sim_h, &static_load, bands)?;
-    sims += 3;
+    let gap_after = locate(
+        &hold_case,
+        &chosen.holdout,
+        &chosen.holdout_sim,
+        &static_load,
+        bands,
+    )?;
+    let gap_null = locate(
+        &hold_case,
+        &null.holdout,
+        &null.holdout_sim,
+        &static_load,
+        bands,
+    )?;
     let residual_left = gap_after.coherent_nmse;
     let best_gain = best.map_or(0.0, |b| gain(b.score, null.score));
     let margin = match (ranked.first(), ranked.get(1)) {
