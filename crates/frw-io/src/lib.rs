@@ -6,6 +6,7 @@
 
 pub mod atomic;
 pub mod csv;
+pub mod decimal;
 pub mod error;
 pub mod mcap_log;
 pub mod measured;
