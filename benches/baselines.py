@@ -7,7 +7,7 @@ fixed-step NumPy RK4 (dt = 0.5 ms, the state vectorised), both on the exact road
 (read from frw, linearly interpolated, the same station delays). The model is paper mode
 with the quadratic wheel (bilateral). Results must agree (RMS of body_acc within 1 %)
 before the times are compared. Also printed: peak memory of 100 s and 1000 s CLI runs
-streaming to MCAP, the 1- vs 2-thread sweep speed-up, 1 vs 2 Dask workers, and four
+streaming to MCAP and what the log adds to their wall time, the 1- vs 2-thread sweep speed-up, 1 vs 2 Dask workers, and four
 Python threads against four calls in a row.
 """
 
@@ -117,9 +117,13 @@ def main() -> None:
         for dur in (100.0, 1000.0):
             p = Path(d) / f"s{int(dur)}.toml"
             p.write_text(f"[run]\nduration = {dur}\n")
-            mb = peak_rss_mb([str(FRW_BIN), "run", str(p), "-o", str(Path(d) / "log.mcap")])
-            size = (Path(d) / "log.mcap").stat().st_size / 1e6
+            log = Path(d) / "log.mcap"
+            mb = peak_rss_mb([str(FRW_BIN), "run", str(p), "-o", str(log)])
+            size = log.stat().st_size / 1e6
             print(f"peak memory, {dur:>6.0f} s run streaming to MCAP: {mb:7.1f} MB (log {size:.1f} MB)")
+            runs = {"without log": ["--no-log"], "with MCAP log": ["-o", str(log)]}
+            cli_t = {k: timed(lambda a=a: subprocess.run([str(FRW_BIN), "run", str(p), *a], check=True, capture_output=True), repeat=5)[0] for k, a in runs.items()}
+            print(f"frw run, {dur:>6.0f} s: {cli_t['without log']:.3f} s without log, {cli_t['with MCAP log']:.3f} s with it: logging adds {100 * (cli_t['with MCAP log'] / cli_t['without log'] - 1):.0f} % (target < 50 %)")
         spec = Path(d) / "sweep.toml"
         spec.write_text(f'base = "{ROOT / "configs" / "m113_frw.toml"}"\n[axes]\nspeed = [5.0, 7.5, 10.0, 12.5]\nclass = ["B", "C", "D", "E"]\nseed = [1, 2]\n')
         times = {}

@@ -26,14 +26,17 @@ def test_simulate_equals_the_cli_log_read_with_the_mcap_package(frw_bin: Path, r
     cols: dict[str, list[float]] = {}
     with open(log, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
-        for _, channel, message in reader.iter_messages(topics=["/hull"] + [f"/station_{i}" for i in range(1, 6)]):
+        for _, channel, message in reader.iter_messages(topics=["/state"]):
             for k, v in json.loads(message.data).items():
                 cols.setdefault(k, []).append(v)
     assert set(cols) == set(frw.CHANNELS)
-    # The log carries single precision (t double): equal to the simulation rounded to f32.
-    np.testing.assert_array_equal(np.array(cols["t"]), run["t"])
+    # The log carries 7 significant digits (t: 12; the contact flags as integers): each value
+    # is the simulation's, correctly rounded, as Python's own formatting rounds it.
     for name in frw.CHANNELS:
-        np.testing.assert_array_equal(np.array(cols[name], dtype=np.float32), run[name].astype(np.float32), err_msg=name)
+        digits = 12 if name == "t" else 7
+        want = [float(f"{v:.{digits - 1}e}") for v in run[name]]
+        assert cols[name] == want, name
+    assert all(type(v) is int for i in range(1, 6) for v in cols[f"contact_{i}"])
     # Metrics agree with the CLI's.
     m = run.metrics()
     for name, v in cli["metrics"].items():
@@ -42,7 +45,7 @@ def test_simulate_equals_the_cli_log_read_with_the_mcap_package(frw_bin: Path, r
     np.testing.assert_allclose(run.static_load, cli["static_loads"]["W"], rtol=1e-15)
     back = frw.read_log(log)
     for name in frw.CHANNELS:
-        np.testing.assert_array_equal(back[name].astype(np.float32), run[name].astype(np.float32), err_msg=name)
+        np.testing.assert_array_equal(back[name], np.array(cols[name], dtype=float), err_msg=name)
     assert back.scenario == run.scenario
     np.testing.assert_array_equal(back.static_load, run.static_load)
 

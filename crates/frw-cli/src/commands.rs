@@ -289,7 +289,7 @@ fn run(
         println!("{}", tables::comfort_table(&out.comfort));
         if let Some(p) = &log {
             println!(
-                "log: {} ({} messages; open it in Foxglove: Plot /hull.body_acc, 3D panel)",
+                "log: {} ({} messages; open it in Foxglove: Plot /state.body_acc, 3D panel)",
                 p.display(),
                 out.messages
             );

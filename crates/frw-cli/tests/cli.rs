@@ -116,10 +116,7 @@ fn check_log(path: &Path, samples: u64) {
             );
         }
     }
-    assert_eq!(counts["/hull"], samples);
-    for i in 1..=5 {
-        assert_eq!(counts[&format!("/station_{i}")], samples);
-    }
+    assert_eq!(counts["/state"], samples);
     assert!(counts["/tf"] > 0 && counts["/scene"] > 0);
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     assert!(
@@ -346,6 +343,33 @@ fn a_killed_run_leaves_no_partial_log() {
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(!out.exists(), "a killed run left {}", out.display());
+}
+
+#[test]
+fn a_run_that_diverges_midway_leaves_no_log_and_no_temporary() {
+    // A wheel that stiffens steeply with compression: stable where linearised, so the
+    // scenario passes its checks, but it blows up once class H (faded in over 200 m)
+    // compresses it, near t = 8 s: some 800 samples into the log, three batches of which
+    // the writer thread has already written.
+    let d = tempfile::tempdir().unwrap();
+    let s = d.path().join("blowup.toml");
+    std::fs::write(
+        &s,
+        "mode = \"paper\"\n[wheel]\nlaw = \"quadratic\"\nk1 = 2.0e5\nk2 = 1.0e8\n\
+         [road]\nclass = \"H\"\nlead_in = 200.0\n[run]\ndt = 0.01\noutput_rate = 100.0\nduration = 20.0\n",
+    )
+    .unwrap();
+    let out = d.path().join("blowup.mcap");
+    fails(
+        &["run", s.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        d.path(),
+        &["diverged at t = 7."],
+    );
+    let left: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["blowup.toml"], "files left behind: {left:?}");
 }
 
 #[test]

@@ -1,30 +1,34 @@
 //! MCAP logs that open in Foxglove.
 //!
 //! Layout (JSON messages, `jsonschema` schemas, zstd chunks):
-//! - `/hull` (`frw.Hull`): t, body_z, body_vz, body_acc, pitch, pitch_rate, pitch_acc;
-//! - `/station_i` (`frw.Station_i`, i = 1..5): wheel_z_i, wheel_acc_i, defl_i, load_i,
-//!   dyn_load_i, contact_i, road_i — field names from the channel dictionary, so the Plot
-//!   panel path is e.g. `/station_1.defl_1` (time is the message's log time, as for `t`);
+//! - `/state` (`frw.State`): one message per output sample holding every channel of the
+//!   dictionary under its own name (`t`, `body_z` … `road_5`, as the CSV columns), so the
+//!   Plot panel path is e.g. `/state.body_acc` or `/state.defl_1` (time is the message's
+//!   log time, which equals `t`);
 //! - `/tf` (`foxglove.FrameTransforms`, a list of `foxglove.FrameTransform`): frames `hull`
 //!   and `wheel_i` in `world` (x along the road, z up; nose-up pitch is a negative rotation
 //!   about +y), at most 25 Hz;
 //! - `/scene` (`foxglove.SceneUpdate`): the hull as a box, the wheels as cylinders (frame
 //!   locked), and the road around the vehicle as a line strip, every second.
 //!
-//! Channel values are written in single precision (the shortest decimal that reads back
-//! as the same `f32`: about 7 significant digits, 1 µm on a metre, 1 mN on 10 kN, far
-//! finer than any sensor), which keeps a 100 s log at 200 Hz to a few MB; `t` keeps
-//! double precision. CSV output and the Python arrays keep full double precision.
+//! Channel values carry 7 significant digits (single precision's: 1 µm on a metre, 1 mN
+//! on 10 kN, far finer than any sensor), `t` 12, and the `contact_i` flags are written as
+//! the integers 0 and 1. Numbers have a fixed width ([`crate::decimal`]), so every key sits
+//! at the same distance as in the message before, which zstd codes cheaply: a 100 s run at
+//! 200 Hz is 5.3 MB (6.0 MB with shortest single-precision numbers). CSV output and the
+//! Python arrays keep full double precision.
 //!
 //! Log time of every message = step counter × dt (ns, integer). Metadata records:
 //! `frw` (version, mode), `scenario` (the TOML as run), `static_loads`, `metrics`.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::io::BufWriter;
+use std::io::Write as _;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, channel, sync_channel};
+use std::thread::JoinHandle;
 
 use frw_core::channels::{NAMES, Sample};
 use frw_core::road::Profile;
@@ -33,7 +37,7 @@ use frw_core::vehicle::STATIONS;
 use tempfile::NamedTempFile;
 
 use crate::atomic::Pending;
-use crate::csv::{push_f32, push_f64};
+use crate::decimal::push_sci;
 use crate::error::{Error, Result};
 
 /// Hull channel names (the dictionary's `body_z` … `pitch_acc`, after `t`).
@@ -48,6 +52,9 @@ pub const STATION_STEMS: [&str; 7] = [
     "contact",
     "road",
 ];
+
+/// Topic of the dictionary channels.
+pub const STATE_TOPIC: &str = "/state";
 
 /// Wheel radius drawn in the 3-D view (m); the model has no wheel radius of its own.
 pub const VIEW_WHEEL_RADIUS: f64 = 0.32;
@@ -123,6 +130,244 @@ pub fn scene_update_schema() -> String {
 
 type McapWriter = mcap::Writer<BufWriter<NamedTempFile>>;
 
+/// Significant digits of the channel values in the log: single precision's (1 µm on a
+/// metre, 1 mN on 10 kN, finer than any sensor).
+pub const DIGITS: u32 = 7;
+
+/// Significant digits of positions along the road in the 3-D view (0.1 mm at 10 km).
+pub const VIEW_DIGITS: u32 = 9;
+
+/// Significant digits of `t` in the log (10 ns at 10⁴ s).
+pub const TIME_DIGITS: u32 = 12;
+
+/// Output samples per batch handed to the writer thread.
+const BATCH: usize = 256;
+/// Batches in flight between the simulation and the writer thread (bounds the memory).
+const IN_FLIGHT: usize = 4;
+
+/// Streams a run into an MCAP file, atomically (renamed into place by [`McapSink::finish`]).
+///
+/// The work is split over two threads so that a machine with a spare core hides most of
+/// it: the caller's thread formats each sample's JSON into a batch, and a writer thread
+/// compresses and writes the batches (zstd is the larger half). The bounded queue between
+/// them keeps memory flat, and spent batches come back for reuse. Dropping the sink
+/// without [`McapSink::finish`] waits for the writer and removes the temporary file.
+pub struct McapSink {
+    path: PathBuf,
+    messages: Messages,
+    batch: Batch,
+    queue: Option<SyncSender<Batch>>,
+    spent: Receiver<Batch>,
+    worker: Option<JoinHandle<Result<LogWriter>>>,
+}
+
+impl std::fmt::Debug for McapSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink")
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
+}
+
+impl McapSink {
+    /// Opens a log for `sim` at `path` (a temporary beside it until [`McapSink::finish`]).
+    pub fn create(path: &Path, sim: &Simulation) -> Result<Self> {
+        let (mut writer, channels) = LogWriter::create(path)?;
+        let (queue, batches) = sync_channel::<Batch>(IN_FLIGHT);
+        let (give_back, spent) = channel::<Batch>();
+        let worker = std::thread::Builder::new()
+            .name("frw-mcap".into())
+            .spawn(move || {
+                for mut batch in batches {
+                    writer.write(&batch)?;
+                    batch.clear();
+                    // The sink may be gone already; then the batch is simply freed.
+                    let _ = give_back.send(batch);
+                }
+                Ok(writer)
+            })
+            .map_err(|e| Error::io("start the log writer for", path, e))?;
+        Ok(McapSink {
+            path: path.to_path_buf(),
+            messages: Messages::new(sim, channels),
+            batch: Batch::default(),
+            queue: Some(queue),
+            spent,
+            worker: Some(worker),
+        })
+    }
+
+    /// Sends the pending batch; false if the writer thread has stopped (on an error).
+    fn send(&mut self) -> bool {
+        let next = self.spent.try_recv().unwrap_or_default();
+        let batch = std::mem::replace(&mut self.batch, next);
+        self.queue.as_ref().is_some_and(|q| q.send(batch).is_ok())
+    }
+
+    /// Closes the queue and waits for the writer thread.
+    fn join(&mut self) -> Result<LogWriter> {
+        self.queue = None;
+        let worker = self
+            .worker
+            .take()
+            .ok_or_else(|| Error::mcap(&self.path, "log already finished"))?;
+        worker
+            .join()
+            .map_err(|_| Error::mcap(&self.path, "the log writer thread panicked"))?
+    }
+
+    /// Writes the metadata records, finishes the MCAP (summary, CRCs) and renames the file
+    /// into place. Returns the number of messages written.
+    pub fn finish(mut self, metadata: &BTreeMap<String, BTreeMap<String, String>>) -> Result<u64> {
+        self.send();
+        self.join()?.finish(metadata)
+    }
+}
+
+impl Drop for McapSink {
+    fn drop(&mut self) {
+        if self.worker.is_some() {
+            // The writer, and with it the temporary file, is dropped before this returns.
+            let _ = self.join();
+        }
+    }
+}
+
+impl Sink for McapSink {
+    fn record(&mut self, s: &Sample) -> ControlFlow<()> {
+        self.messages.sample(s, &mut self.batch);
+        if self.batch.samples == BATCH && !self.send() {
+            // The writer stopped on an error; `finish` reports it.
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// Formatted messages on their way to the writer: JSON bodies back to back in `bytes`.
+#[derive(Debug, Default)]
+struct Batch {
+    bytes: Vec<u8>,
+    /// (channel id, log time in ns, end of the body in `bytes`)
+    index: Vec<(u16, u64, usize)>,
+    /// Output samples in the batch.
+    samples: usize,
+}
+
+impl Batch {
+    fn clear(&mut self) {
+        self.bytes.clear();
+        self.index.clear();
+        self.samples = 0;
+    }
+
+    /// Closes the message begun at the previous end.
+    fn seal(&mut self, channel: u16, log_time: u64) {
+        self.index.push((channel, log_time, self.bytes.len()));
+    }
+}
+
+/// Channel ids of the log.
+#[derive(Debug, Clone, Copy)]
+struct Channels {
+    state: u16,
+    tf: u16,
+    scene: u16,
+}
+
+/// The MCAP writer (runs on the writer thread).
+struct LogWriter {
+    writer: McapWriter,
+    path: PathBuf,
+    seq: u32,
+    messages: u64,
+}
+
+impl LogWriter {
+    /// Starts the temporary file with its schemas and channels.
+    fn create(path: &Path) -> Result<(Self, Channels)> {
+        let (file, _) = Pending::create(path)?.into_parts();
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .library(format!("frw {}", frw_core::VERSION))
+            .chunk_size(Some(1 << 20))
+            // Level 1: the digits are incompressible, so higher levels cost time, not size
+            // (measured on a 100 s run: level 3 is 7 % larger and twice as slow).
+            .compression_level(1)
+            // Compression stays on the writer thread: the simulation has the other core.
+            .compression_threads(0);
+        let m = |e: mcap::McapError| Error::mcap(path, e);
+        let mut w = opts.create(file).map_err(m)?;
+        let none = BTreeMap::new();
+        let mut channel = |title: &str, topic: &str, schema: &str| -> Result<u16> {
+            let id = w
+                .add_schema(title, "jsonschema", schema.as_bytes())
+                .map_err(m)?;
+            w.add_channel(id, topic, "json", &none).map_err(m)
+        };
+        let fields: Vec<String> = NAMES.iter().map(|n| n.to_string()).collect();
+        let channels = Channels {
+            state: channel(
+                "frw.State",
+                STATE_TOPIC,
+                &number_schema("frw.State", &fields),
+            )?,
+            tf: channel(
+                "foxglove.FrameTransforms",
+                "/tf",
+                &frame_transforms_schema(),
+            )?,
+            scene: channel("foxglove.SceneUpdate", "/scene", &scene_update_schema())?,
+        };
+        let writer = LogWriter {
+            writer: w,
+            path: path.to_path_buf(),
+            seq: 0,
+            messages: 0,
+        };
+        Ok((writer, channels))
+    }
+
+    fn write(&mut self, batch: &Batch) -> Result<()> {
+        let mut start = 0;
+        for &(channel_id, log_time, end) in &batch.index {
+            self.seq = self.seq.wrapping_add(1);
+            let header = mcap::records::MessageHeader {
+                channel_id,
+                sequence: self.seq,
+                log_time,
+                publish_time: log_time,
+            };
+            self.writer
+                .write_to_known_channel(&header, &batch.bytes[start..end])
+                .map_err(|e| Error::mcap(&self.path, format!("write failed: {e}")))?;
+            start = end;
+        }
+        self.messages += batch.index.len() as u64;
+        Ok(())
+    }
+
+    /// Writes the metadata records, finishes the MCAP (summary, CRCs) and renames the file
+    /// into place. Returns the number of messages written.
+    fn finish(mut self, metadata: &BTreeMap<String, BTreeMap<String, String>>) -> Result<u64> {
+        let path = self.path.clone();
+        let m = |e: mcap::McapError| Error::mcap(&path, e);
+        for (name, map) in metadata {
+            self.writer
+                .write_metadata(&mcap::records::Metadata {
+                    name: name.clone(),
+                    metadata: map.clone(),
+                })
+                .map_err(m)?;
+        }
+        self.writer.finish().map_err(m)?;
+        let file = self.writer.into_inner();
+        Pending::from_parts(file, path).commit()?;
+        Ok(self.messages)
+    }
+}
+
 /// Geometry the 3-D view needs.
 #[derive(Debug, Clone)]
 struct View {
@@ -132,103 +377,38 @@ struct View {
     road: Arc<Profile>,
 }
 
-/// Streams a run into an MCAP file, atomically (renamed into place by [`McapSink::finish`]).
-pub struct McapSink {
-    writer: Option<McapWriter>,
-    path: PathBuf,
-    hull: u16,
-    stations: [u16; STATIONS],
-    tf: u16,
-    scene: u16,
-    seq: u32,
+/// Formats samples as JSON messages (runs on the simulation's thread).
+#[derive(Debug)]
+struct Messages {
+    channels: Channels,
+    /// `{"t":`, `,"body_z":`, … (each key with its punctuation).
+    keys: Vec<String>,
+    /// Significant digits of each field; 0 for the 0/1 `contact_i` flags, written `0` or `1`.
+    digits: Vec<u32>,
     dt_ns: u64,
     tf_every: u64,
     scene_every: u64,
     view: View,
-    buf: String,
-    error: Option<Error>,
-    messages: u64,
 }
 
-impl std::fmt::Debug for McapSink {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("McapSink")
-            .field("path", &self.path)
-            .field("messages", &self.messages)
-            .finish()
-    }
-}
-
-impl McapSink {
-    /// Opens a log for `sim` at `path` (a temporary beside it until [`McapSink::finish`]).
-    pub fn create(path: &Path, sim: &Simulation) -> Result<Self> {
-        let (file, _) = Pending::create(path)?.into_parts();
-        let opts = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .profile("")
-            .library(format!("frw {}", frw_core::VERSION))
-            .chunk_size(Some(1 << 20))
-            // Level 1: the float digits are incompressible, so higher levels cost time, not size
-            // (measured: level 3 → 12.3 MB in 0.45 s, level 1 → 11.5 MB in 0.27 s per 100 s run).
-            .compression_level(1);
-        let m = |e: mcap::McapError| Error::mcap(path, e);
-        let mut w = opts.create(file).map_err(m)?;
-        let none = BTreeMap::new();
-        let hull_fields: Vec<String> = std::iter::once("t")
-            .chain(HULL_FIELDS.iter().copied())
-            .map(String::from)
-            .collect();
-        let hs = w
-            .add_schema(
-                "frw.Hull",
-                "jsonschema",
-                number_schema("frw.Hull", &hull_fields).as_bytes(),
-            )
-            .map_err(m)?;
-        let hull = w.add_channel(hs, "/hull", "json", &none).map_err(m)?;
-        let mut stations = [0u16; STATIONS];
-        for (i, ch) in stations.iter_mut().enumerate() {
-            let fields: Vec<String> = STATION_STEMS
-                .iter()
-                .map(|s| format!("{s}_{}", i + 1))
-                .collect();
-            let title = format!("frw.Station_{}", i + 1);
-            let s = w
-                .add_schema(
-                    &title,
-                    "jsonschema",
-                    number_schema(&title, &fields).as_bytes(),
-                )
-                .map_err(m)?;
-            *ch = w
-                .add_channel(s, &format!("/station_{}", i + 1), "json", &none)
-                .map_err(m)?;
-        }
-        let ts = w
-            .add_schema(
-                "foxglove.FrameTransforms",
-                "jsonschema",
-                frame_transforms_schema().as_bytes(),
-            )
-            .map_err(m)?;
-        let tf = w.add_channel(ts, "/tf", "json", &none).map_err(m)?;
-        let ss = w
-            .add_schema(
-                "foxglove.SceneUpdate",
-                "jsonschema",
-                scene_update_schema().as_bytes(),
-            )
-            .map_err(m)?;
-        let scene = w.add_channel(ss, "/scene", "json", &none).map_err(m)?;
+impl Messages {
+    fn new(sim: &Simulation, channels: Channels) -> Self {
         let out_dt = sim.dt * sim.decimation as f64;
-        Ok(McapSink {
-            writer: Some(w),
-            path: path.to_path_buf(),
-            hull,
-            stations,
-            tf,
-            scene,
-            seq: 0,
+        Messages {
+            channels,
+            keys: NAMES
+                .iter()
+                .enumerate()
+                .map(|(k, f)| format!("{}\"{f}\":", if k == 0 { '{' } else { ',' }))
+                .collect(),
+            digits: NAMES
+                .iter()
+                .map(|&f| match f {
+                    "t" => TIME_DIGITS,
+                    _ if f.starts_with("contact_") => 0,
+                    _ => DIGITS,
+                })
+                .collect(),
             dt_ns: (sim.dt * 1e9).round() as u64,
             tf_every: ((1.0 / (TF_RATE * out_dt)).ceil() as u64).max(1) * sim.decimation,
             scene_every: ((SCENE_PERIOD / out_dt).round() as u64).max(1) * sim.decimation,
@@ -238,122 +418,99 @@ impl McapSink {
                 stations: sim.model.params.stations,
                 road: Arc::clone(&sim.road),
             },
-            buf: String::with_capacity(4096),
-            error: None,
-            messages: 0,
-        })
-    }
-
-    fn write(&mut self, channel: u16, log_time: u64) -> std::result::Result<(), mcap::McapError> {
-        self.seq = self.seq.wrapping_add(1);
-        self.messages += 1;
-        let header = mcap::records::MessageHeader {
-            channel_id: channel,
-            sequence: self.seq,
-            log_time,
-            publish_time: log_time,
-        };
-        match self.writer.as_mut() {
-            Some(w) => w.write_to_known_channel(&header, self.buf.as_bytes()),
-            None => Ok(()),
         }
     }
 
-    fn record_inner(&mut self, s: &Sample) -> std::result::Result<(), mcap::McapError> {
+    /// Appends the messages of one output sample to `batch`.
+    fn sample(&self, s: &Sample, batch: &mut Batch) {
         let time = s.step * self.dt_ns;
-        let v = s.values();
-        self.buf.clear();
-        self.buf.push_str("{\"t\":");
-        push_f64(&mut self.buf, s.t);
-        for (k, name) in HULL_FIELDS.iter().enumerate() {
-            let _ = write!(self.buf, ",\"{name}\":");
-            push_f32(&mut self.buf, v[1 + k]);
-        }
-        self.buf.push('}');
-        self.write(self.hull, time)?;
-        for i in 0..STATIONS {
-            self.buf.clear();
-            for (g, stem) in STATION_STEMS.iter().enumerate() {
-                let _ = write!(
-                    self.buf,
-                    "{}\"{stem}_{}\":",
-                    if g == 0 { '{' } else { ',' },
-                    i + 1
-                );
-                push_f32(&mut self.buf, v[7 + g * STATIONS + i]);
+        let out = &mut batch.bytes;
+        for ((key, &digits), &x) in self.keys.iter().zip(&self.digits).zip(&s.values()) {
+            out.extend_from_slice(key.as_bytes());
+            if digits == 0 {
+                out.push(if x == 0.0 { b'0' } else { b'1' });
+            } else {
+                push_sci(out, x, digits);
             }
-            self.buf.push('}');
-            self.write(self.stations[i], time)?;
         }
+        out.push(b'}');
+        batch.seal(self.channels.state, time);
         if s.step.is_multiple_of(self.tf_every) {
-            self.transforms(s, time)?;
+            self.transforms(s, time, &mut batch.bytes);
+            batch.seal(self.channels.tf, time);
         }
         if s.step.is_multiple_of(self.scene_every) {
-            self.scene_update(s, time)?;
+            self.scene_update(s, time, &mut batch.bytes);
+            batch.seal(self.channels.scene, time);
         }
-        Ok(())
+        batch.samples += 1;
     }
 
-    fn stamp(&mut self, time: u64) {
+    fn stamp(out: &mut Vec<u8>, time: u64) {
         let _ = write!(
-            self.buf,
+            out,
             "{{\"sec\":{},\"nsec\":{}}}",
             time / 1_000_000_000,
             time % 1_000_000_000
         );
     }
 
-    fn transforms(&mut self, s: &Sample, time: u64) -> std::result::Result<(), mcap::McapError> {
+    /// A `foxglove.FrameTransforms` message: the hull and wheel frames in `world`.
+    fn transforms(&self, s: &Sample, time: u64, out: &mut Vec<u8>) {
         let x = self.view.x0 + self.view.speed * s.t;
         let half = -0.5 * s.pitch[0];
-        let frames: Vec<(String, [f64; 3], [f64; 4])> = std::iter::once((
-            "hull".to_string(),
-            [x, 0.0, VIEW_WHEEL_RADIUS + VIEW_HULL_HEIGHT + s.body[0]],
-            [0.0, half.sin(), 0.0, half.cos()],
-        ))
-        .chain((0..STATIONS).map(|i| {
-            (
-                format!("wheel_{}", i + 1),
-                [
-                    x + self.view.stations[i],
-                    0.0,
-                    VIEW_WHEEL_RADIUS + s.wheel_z[i],
-                ],
-                [0.0, 0.0, 0.0, 1.0],
-            )
-        }))
-        .collect();
-        self.buf.clear();
-        self.buf.push_str("{\"transforms\":[");
-        for (k, (child, p, q)) in frames.into_iter().enumerate() {
-            self.buf.push_str(if k == 0 {
-                "{\"timestamp\":"
+        out.extend_from_slice(b"{\"transforms\":[");
+        for k in 0..=STATIONS {
+            // (child frame, x, z, rotation y, rotation w)
+            let (x, z, qy, qw) = if k == 0 {
+                let z = VIEW_WHEEL_RADIUS + VIEW_HULL_HEIGHT + s.body[0];
+                (x, z, half.sin(), half.cos())
             } else {
-                ",{\"timestamp\":"
-            });
-            self.stamp(time);
-            let _ = write!(
-                self.buf,
-                ",\"parent_frame_id\":\"world\",\"child_frame_id\":\"{child}\",\"translation\":{{\"x\":{:.5},\"y\":0,\"z\":{:.5}}},\"rotation\":{{\"x\":0,\"y\":{:.7},\"z\":0,\"w\":{:.7}}}}}",
-                p[0], p[2], q[1], q[3]
-            );
+                let z = VIEW_WHEEL_RADIUS + s.wheel_z[k - 1];
+                (x + self.view.stations[k - 1], z, 0.0, 1.0)
+            };
+            out.extend_from_slice(if k == 0 { b"{" } else { b",{" });
+            out.extend_from_slice(b"\"timestamp\":");
+            Self::stamp(out, time);
+            out.extend_from_slice(b",\"parent_frame_id\":\"world\",\"child_frame_id\":\"");
+            if k == 0 {
+                out.extend_from_slice(b"hull");
+            } else {
+                let _ = write!(out, "wheel_{k}");
+            }
+            out.extend_from_slice(b"\",\"translation\":{\"x\":");
+            push_sci(out, x, VIEW_DIGITS);
+            out.extend_from_slice(b",\"y\":0,\"z\":");
+            push_sci(out, z, DIGITS);
+            out.extend_from_slice(b"},\"rotation\":{\"x\":0,\"y\":");
+            push_sci(out, qy, DIGITS);
+            out.extend_from_slice(b",\"z\":0,\"w\":");
+            push_sci(out, qw, DIGITS);
+            out.extend_from_slice(b"}}");
         }
-        self.buf.push_str("]}");
-        self.write(self.tf, time)
+        out.extend_from_slice(b"]}");
     }
 
     /// One SceneEntity; `primitives` are the JSON bodies of its cubes, cylinders and lines.
-    fn entity(&mut self, time: u64, frame: &str, id: &str, locked: bool, primitives: [&str; 3]) {
+    fn entity(
+        out: &mut Vec<u8>,
+        time: u64,
+        frame: &str,
+        id: &str,
+        locked: bool,
+        primitives: [&str; 3],
+    ) {
         let [cubes, cylinders, lines] = primitives;
-        self.buf.push_str("{\"timestamp\":");
-        self.stamp(time);
+        out.extend_from_slice(b"{\"timestamp\":");
+        Self::stamp(out, time);
         let _ = write!(
-            self.buf,
+            out,
             ",\"frame_id\":\"{frame}\",\"id\":\"{id}\",\"lifetime\":{{\"sec\":0,\"nsec\":0}},\"frame_locked\":{locked},\"metadata\":[],\"arrows\":[],\"cubes\":[{cubes}],\"spheres\":[],\"cylinders\":[{cylinders}],\"lines\":[{lines}],\"triangles\":[],\"texts\":[],\"models\":[]}}"
         );
     }
 
-    fn scene_update(&mut self, s: &Sample, time: u64) -> std::result::Result<(), mcap::McapError> {
+    /// A `foxglove.SceneUpdate` message: the hull box, the wheel cylinders and the road.
+    fn scene_update(&self, s: &Sample, time: u64, out: &mut Vec<u8>) {
         const ID: &str =
             r#"{"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}}"#;
         let r = std::f64::consts::FRAC_1_SQRT_2;
@@ -367,71 +524,35 @@ impl McapSink {
             d = 2.0 * VIEW_WHEEL_RADIUS
         );
         let x = self.view.x0 + self.view.speed * s.t;
-        let mut pts = String::new();
+        let mut pts = Vec::new();
         let mut xi = x - 10.0;
         while xi <= x + 20.0 {
             let z = self.view.road.eval(xi).0;
-            if !pts.is_empty() {
-                pts.push(',');
-            }
-            let _ = write!(pts, "{{\"x\":{xi:.2},\"y\":0,\"z\":{z:.4}}}");
+            pts.extend_from_slice(if pts.is_empty() {
+                b"{\"x\":"
+            } else {
+                b",{\"x\":"
+            });
+            push_sci(&mut pts, xi, VIEW_DIGITS);
+            pts.extend_from_slice(b",\"y\":0,\"z\":");
+            push_sci(&mut pts, z, DIGITS);
+            pts.push(b'}');
             xi += 0.1;
         }
+        let pts = String::from_utf8_lossy(&pts);
         let road = format!(
             r#"{{"type":0,"pose":{ID},"thickness":0.04,"scale_invariant":false,"points":[{pts}],"color":{{"r":0.6,"g":0.4,"b":0.2,"a":1}},"colors":[],"indices":[]}}"#
         );
-        self.buf.clear();
-        self.buf.push_str("{\"deletions\":[],\"entities\":[");
-        self.entity(time, "hull", "hull", true, [&hull, "", ""]);
+        out.extend_from_slice(b"{\"deletions\":[],\"entities\":[");
+        Self::entity(out, time, "hull", "hull", true, [&hull, "", ""]);
         for i in 0..STATIONS {
-            self.buf.push(',');
+            out.push(b',');
             let frame = format!("wheel_{}", i + 1);
-            self.entity(time, &frame, &frame, true, ["", &wheel, ""]);
+            Self::entity(out, time, &frame, &frame, true, ["", &wheel, ""]);
         }
-        self.buf.push(',');
-        self.entity(time, "world", "road", false, ["", "", &road]);
-        self.buf.push_str("]}");
-        self.write(self.scene, time)
-    }
-
-    /// Writes the metadata records, finishes the MCAP (summary, CRCs) and renames the file
-    /// into place. Returns the number of messages written.
-    pub fn finish(mut self, metadata: &BTreeMap<String, BTreeMap<String, String>>) -> Result<u64> {
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        let path = self.path.clone();
-        let mut w = self
-            .writer
-            .take()
-            .ok_or_else(|| Error::mcap(&path, "log already finished"))?;
-        let m = |e: mcap::McapError| Error::mcap(&path, e);
-        for (name, map) in metadata {
-            w.write_metadata(&mcap::records::Metadata {
-                name: name.clone(),
-                metadata: map.clone(),
-            })
-            .map_err(m)?;
-        }
-        w.finish().map_err(m)?;
-        let file = w.into_inner();
-        Pending::from_parts(file, path).commit()?;
-        Ok(self.messages)
-    }
-}
-
-impl Sink for McapSink {
-    fn record(&mut self, s: &Sample) -> ControlFlow<()> {
-        if self.error.is_some() {
-            return ControlFlow::Break(());
-        }
-        match self.record_inner(s) {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(e) => {
-                self.error = Some(Error::mcap(&self.path, format!("write failed: {e}")));
-                ControlFlow::Break(())
-            }
-        }
+        out.push(b',');
+        Self::entity(out, time, "world", "road", false, ["", "", &road]);
+        out.extend_from_slice(b"]}");
     }
 }
 
@@ -462,8 +583,8 @@ pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
 /// Largest MCAP file read (bytes).
 pub const MAX_MCAP_BYTES: u64 = 4 << 30;
 
-/// Reads an frw MCAP log (CRCs checked): the dictionary channels from `/hull` and
-/// `/station_i`, and the metadata records.
+/// Reads an frw MCAP log (CRCs checked): the dictionary channels from `/state`, and the
+/// metadata records.
 pub fn read_mcap(path: &Path) -> Result<Log> {
     parse_mcap(&crate::atomic::read_limited(path, MAX_MCAP_BYTES)?, path)
 }
@@ -493,7 +614,7 @@ pub fn parse_mcap(bytes: &[u8], path: &Path) -> Result<Log> {
                         header.channel_id
                     )
                 })?;
-                if topic != "/hull" && !topic.starts_with("/station_") {
+                if topic != STATE_TOPIC {
                     return Ok(());
                 }
                 let v: serde_json::Value = serde_json::from_slice(&data).map_err(|e| {
@@ -530,7 +651,7 @@ pub fn parse_mcap(bytes: &[u8], path: &Path) -> Result<Log> {
     if log.names.first().map(String::as_str) != Some("t") {
         return Err(Error::mcap(
             path,
-            "no /hull messages: this is not an frw log",
+            "no /state messages: this is not an frw log",
         ));
     }
     let n = log.columns[0].len();
