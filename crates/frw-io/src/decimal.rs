@@ -64,7 +64,8 @@ pub fn push_sci(out: &mut Vec<u8>, v: f64, digits: u32) {
         } else {
             a / 10f64.powi(-scale)
         };
-        let mut m = (scaled + 0.5) as u64;
+        // Through i64: one instruction on x86-64 (m < 10^17 < 2^63).
+        let mut m = (scaled + 0.5) as i64 as u64;
         // Rounding carried to 10^digits (9.9999999 → 10.00000).
         if m >= TOP[digits as usize] {
             m /= 10;
