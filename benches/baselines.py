@@ -21,6 +21,7 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -121,9 +122,14 @@ def main() -> None:
             mb = peak_rss_mb([str(FRW_BIN), "run", str(p), "-o", str(log)])
             size = log.stat().st_size / 1e6
             print(f"peak memory, {dur:>6.0f} s run streaming to MCAP: {mb:7.1f} MB (log {size:.1f} MB)")
-            runs = {"without log": ["--no-log"], "with MCAP log": ["-o", str(log)]}
-            cli_t = {k: timed(lambda a=a: subprocess.run([str(FRW_BIN), "run", str(p), *a], check=True, capture_output=True), repeat=5)[0] for k, a in runs.items()}
-            print(f"frw run, {dur:>6.0f} s: {cli_t['without log']:.3f} s without log, {cli_t['with MCAP log']:.3f} s with it: logging adds {100 * (cli_t['with MCAP log'] / cli_t['without log'] - 1):.0f} % (target < 50 %)")
+            runs = {"none": ["--no-log"], "json": ["-o", str(log)], "protobuf": ["-o", str(log), "--encoding", "protobuf"]}
+            cli_t = {k: timed(partial(subprocess.run, [str(FRW_BIN), "run", str(p), *a], check=True, capture_output=True), repeat=5)[0] for k, a in runs.items()}
+            pb_size = log.stat().st_size / 1e6
+            for enc in ("json", "protobuf"):
+                print(
+                    f"frw run, {dur:>6.0f} s, {enc:>8} log: {cli_t[enc]:.3f} s against {cli_t['none']:.3f} s without: "
+                    f"logging adds {100 * (cli_t[enc] / cli_t['none'] - 1):.0f} % (target < 50 %)" + (f"; log {pb_size:.1f} MB" if enc == "protobuf" else "")
+                )
         spec = Path(d) / "sweep.toml"
         spec.write_text(f'base = "{ROOT / "configs" / "m113_frw.toml"}"\n[axes]\nspeed = [5.0, 7.5, 10.0, 12.5]\nclass = ["B", "C", "D", "E"]\nseed = [1, 2]\n')
         times = {}

@@ -50,6 +50,31 @@ def test_simulate_equals_the_cli_log_read_with_the_mcap_package(frw_bin: Path, r
     np.testing.assert_array_equal(back.static_load, run.static_load)
 
 
+def test_a_protobuf_log_decodes_with_the_mcap_protobuf_package(frw_bin: Path, root: Path, tmp_path: Path) -> None:
+    # An independent decoder: mcap-protobuf-support builds the message class from the
+    # FileDescriptorSet in the schema record, as Foxglove does.
+    from mcap_protobuf.decoder import DecoderFactory
+
+    cfg = root / "configs" / "m113_frw.toml"
+    log = tmp_path / "run.mcap"
+    cli = _cli(frw_bin, "run", str(cfg), "-o", str(log), "--encoding", "protobuf")
+    assert cli["outputs"]["encoding"] == "protobuf"
+    run = frw.simulate(frw.Scenario.from_file(cfg))
+    cols: dict[str, list[float]] = {}
+    with open(log, "rb") as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        for schema, _, _, proto in reader.iter_decoded_messages(topics=["/state"]):
+            assert schema is not None and schema.name == "frw.State" and schema.encoding == "protobuf"
+            for name in frw.CHANNELS:
+                cols.setdefault(name, []).append(getattr(proto, name))
+    np.testing.assert_array_equal(np.array(cols["t"]), run["t"])
+    for name in frw.CHANNELS[1:]:
+        np.testing.assert_array_equal(np.array(cols[name], dtype=np.float32), run[name].astype(np.float32), err_msg=name)
+    back = frw.read_log(log)
+    for name in frw.CHANNELS:
+        np.testing.assert_array_equal(back[name], np.array(cols[name], dtype=float), err_msg=name)
+
+
 def test_road_check_and_table_3_equal_the_cli(frw_bin: Path, root: Path, tmp_path: Path) -> None:
     x, z = frw.road.synthesize("C", 1000.0, "harmonic", 4, 0.025)
     py = frw.road.psd_check(z, 0.025, "C")

@@ -14,12 +14,12 @@ use frw_core::simulate::{Simulation, Sink, Tee};
 use frw_core::spectra::{band_levels, find_peaks, welch};
 use frw_core::vehicle::{Mode, STATIONS};
 use frw_io::csv::{CsvSink, read_load_deflection, write_table};
-use frw_io::mcap_log::{McapSink, read_log, standard_metadata};
+use frw_io::mcap_log::{Encoding, McapSink, read_log, standard_metadata};
 use frw_io::scenario_file::ScenarioFile;
 use serde_json::{Value, json};
 
 use crate::progress::Progress;
-use crate::{Command, MethodArg, report, tables};
+use crate::{Command, LogEncoding, MethodArg, report, tables};
 
 pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
     match cmd {
@@ -27,9 +27,17 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
             scenario,
             output,
             no_log,
+            encoding,
             csv,
             report,
-        } => run(&scenario, output, no_log, csv, report, json_out),
+        } => {
+            let encoding = match encoding {
+                LogEncoding::Json => Encoding::Json,
+                LogEncoding::Protobuf => Encoding::Protobuf,
+            };
+            let log = (!no_log).then_some((output, encoding));
+            run(&scenario, log, csv, report, json_out)
+        }
         Command::Compare { a, b, report } => compare_cmd(&a, &b, report, json_out),
         Command::Modes {
             scenario,
@@ -87,12 +95,15 @@ impl<S: Sink> Sink for Maybe<S> {
 pub fn execute(
     sf: &ScenarioFile,
     sim: Simulation,
-    mcap: Option<&Path>,
+    mcap: Option<(&Path, Encoding)>,
     csv: Option<&Path>,
     keep: bool,
 ) -> Result<RunOutput> {
     let start = Instant::now();
-    let mut log = Maybe(mcap.map(|p| McapSink::create(p, &sim)).transpose()?);
+    let mut log = Maybe(
+        mcap.map(|(p, encoding)| McapSink::create(p, &sim, encoding))
+            .transpose()?,
+    );
     let mut table = Maybe(csv.map(CsvSink::create).transpose()?);
     let mut all = Maybe(keep.then(Channels::default));
     let total = sim.steps / sim.decimation + 1;
@@ -113,7 +124,7 @@ pub fn execute(
     let stats = summary.stats;
     let mut messages = 0;
     // A sink that stopped the run early keeps its error; `finish` reports it.
-    if let (Some(sink), Some(path)) = (log.0.take(), mcap) {
+    if let (Some(sink), Some((path, _))) = (log.0.take(), mcap) {
         let mut md = standard_metadata(&sf.text, &sim);
         md.insert("metrics".into(), metrics_metadata(&stats, &comfort));
         messages = sink
@@ -231,25 +242,24 @@ fn default_log(scenario: &Path) -> Result<PathBuf> {
     Ok(PathBuf::from("out").join(format!("{stem}.mcap")))
 }
 
+/// `frw run`; `log` is the MCAP output (its path, or the default one) and encoding, if any.
 fn run(
     scenario: &Path,
-    output: Option<PathBuf>,
-    no_log: bool,
+    log: Option<(Option<PathBuf>, Encoding)>,
     csv: Option<PathBuf>,
     report_dir: Option<PathBuf>,
     json_out: bool,
 ) -> Result<()> {
     let sf = ScenarioFile::load(scenario)?;
     let sim = sf.simulation()?;
-    let log = if no_log {
-        None
-    } else {
-        Some(output.map_or_else(|| default_log(scenario), Ok)?)
+    let log = match log {
+        Some((path, encoding)) => Some((path.map_or_else(|| default_log(scenario), Ok)?, encoding)),
+        None => None,
     };
     let out = execute(
         &sf,
         sim,
-        log.as_deref(),
+        log.as_ref().map(|(p, e)| (p.as_path(), *e)),
         csv.as_deref(),
         report_dir.is_some(),
     )?;
@@ -277,7 +287,13 @@ fn run(
             "static_loads": static_json(&out.sim),
             "metrics": stats_json(&out.stats),
             "comfort": comfort_json(&out.comfort, sf.scenario.comfort.seat_x),
-            "outputs": {"mcap": log, "csv": csv, "report": index, "messages": out.messages},
+            "outputs": {
+                "mcap": log.as_ref().map(|(p, _)| p),
+                "encoding": log.as_ref().map(|(_, e)| e.name()),
+                "csv": csv,
+                "report": index,
+                "messages": out.messages,
+            },
             "samples": out.sim.steps / out.sim.decimation + 1,
             "elapsed_s": out.seconds,
         });
@@ -287,11 +303,12 @@ fn run(
         println!("{}", static_text(&out.sim));
         print!("{}", tables::run_tables(&out.stats));
         println!("{}", tables::comfort_table(&out.comfort));
-        if let Some(p) = &log {
+        if let Some((p, e)) = &log {
             println!(
-                "log: {} ({} messages; open it in Foxglove: Plot /state.body_acc, 3D panel)",
+                "log: {} ({} messages, {}; open it in Foxglove: Plot /state.body_acc, 3D panel)",
                 p.display(),
-                out.messages
+                out.messages,
+                e.name()
             );
         }
         if let Some(p) = &csv {

@@ -33,6 +33,16 @@ pub enum MethodArg {
     Harmonic,
 }
 
+/// Encoding of the `/state` channel of an MCAP log.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum LogEncoding {
+    /// JSON with a JSON Schema: readable as text, 5.3 MB per 100 s at 200 Hz.
+    Json,
+    /// Protobuf (`frw.State`, single precision): about 4 MB per 100 s and a quarter of
+    /// the compression work.
+    Protobuf,
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Simulate a scenario: writes an MCAP log and prints Tables 5–7 and ISO 2631-1 comfort.
@@ -45,6 +55,9 @@ enum Command {
         /// Do not write an MCAP log.
         #[arg(long, conflicts_with = "output")]
         no_log: bool,
+        /// Encoding of the log's `/state` messages.
+        #[arg(long, value_enum, default_value_t = LogEncoding::Json, conflicts_with = "no_log")]
+        encoding: LogEncoding,
         /// Also write every channel as CSV.
         #[arg(long)]
         csv: Option<PathBuf>,

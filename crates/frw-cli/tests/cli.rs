@@ -104,6 +104,16 @@ fn check_log(path: &Path, samples: u64) {
         );
         *counts.entry(topic).or_default() += 1;
         let schema = msg.channel.schema.as_ref().unwrap();
+        if schema.encoding == "protobuf" {
+            assert_eq!(
+                (msg.channel.topic.as_str(), schema.name.as_str()),
+                ("/state", "frw.State")
+            );
+            assert_eq!(msg.channel.message_encoding, "protobuf");
+            let fields = frw_io::proto::decode_state(&msg.data).unwrap();
+            assert_eq!(fields.len(), frw_core::channels::N_CHANNELS);
+            continue;
+        }
         assert_eq!(schema.encoding, "jsonschema");
         let s: Value = serde_json::from_slice(&schema.data).unwrap();
         assert_eq!(s["type"], "object");
@@ -125,6 +135,68 @@ fn check_log(path: &Path, samples: u64) {
             .iter()
             .all(|c| c.compression == "zstd")
     );
+}
+
+#[test]
+fn a_protobuf_log_holds_the_run_of_the_json_log_at_single_precision() {
+    let d = tempfile::tempdir().unwrap();
+    let (json_log, pb_log, csv) = (
+        d.path().join("j.mcap"),
+        d.path().join("p.mcap"),
+        d.path().join("run.csv"),
+    );
+    let cfg = config("m113_frw.toml");
+    let a = json(
+        &[
+            "run",
+            &cfg,
+            "-o",
+            json_log.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+        d.path(),
+    );
+    let b = json(
+        &[
+            "run",
+            &cfg,
+            "-o",
+            pb_log.to_str().unwrap(),
+            "--encoding",
+            "protobuf",
+        ],
+        d.path(),
+    );
+    assert_eq!(
+        (
+            a["outputs"]["encoding"].as_str(),
+            b["outputs"]["encoding"].as_str()
+        ),
+        (Some("json"), Some("protobuf"))
+    );
+    check_log(&pb_log, b["samples"].as_u64().unwrap());
+    let exact = frw_io::mcap_log::read_log(&csv).unwrap();
+    let (j, p) = (
+        frw_io::mcap_log::read_log(&json_log).unwrap(),
+        frw_io::mcap_log::read_log(&pb_log).unwrap(),
+    );
+    assert_eq!(j.names, exact.names);
+    assert_eq!(p.names, exact.names);
+    for (k, name) in exact.names.iter().enumerate() {
+        for (r, &x) in exact.columns[k].iter().enumerate() {
+            let (xj, xp) = (j.columns[k][r], p.columns[k][r]);
+            // JSON: 7 significant digits (t: 12); protobuf: f32 (t: f64), exactly.
+            let digits = if k == 0 { 12 } else { 7 };
+            let half_unit = 0.5 * 10f64.powi(1 - digits) * x.abs() * (1.0 + 1e-12);
+            assert!(
+                (xj - x).abs() <= half_unit,
+                "{name}[{r}]: JSON {xj} against {x}"
+            );
+            let want = if k == 0 { x } else { f64::from(x as f32) };
+            assert_eq!(xp, want, "{name}[{r}]: protobuf");
+        }
+    }
 }
 
 #[test]

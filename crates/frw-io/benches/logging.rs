@@ -1,4 +1,5 @@
-//! A 100 s run with and without the MCAP log: what logging costs. `cargo bench -p frw-io`.
+//! A 100 s run with and without the MCAP log (JSON and protobuf `/state`): what logging
+//! costs. `cargo bench -p frw-io`.
 
 use std::ops::ControlFlow;
 
@@ -6,7 +7,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use frw_core::channels::Sample;
 use frw_core::scenario::Scenario;
 use frw_core::simulate::Simulation;
-use frw_io::mcap_log::McapSink;
+use frw_io::mcap_log::{Encoding, McapSink};
 
 fn bench(c: &mut Criterion) {
     let mut sc = Scenario::default();
@@ -22,13 +23,18 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
         })
     });
-    g.bench_function("with MCAP log", |b| {
-        b.iter(|| {
-            let mut log = McapSink::create(&path, &sim).unwrap();
-            sim.run(&mut log).unwrap();
-            log.finish(&Default::default()).unwrap()
-        })
-    });
+    for (name, encoding) in [
+        ("with MCAP log (JSON)", Encoding::Json),
+        ("with MCAP log (protobuf)", Encoding::Protobuf),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut log = McapSink::create(&path, &sim, encoding).unwrap();
+                sim.run(&mut log).unwrap();
+                log.finish(&Default::default()).unwrap()
+            })
+        });
+    }
     g.finish();
 }
 

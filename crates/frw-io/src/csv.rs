@@ -202,17 +202,6 @@ pub fn push_f64(out: &mut String, v: f64) {
     }
 }
 
-/// Appends a float rounded to single precision, in shortest round-trip form for `f32`
-/// (at most 9 significant digits, usually 7–8): what MCAP messages carry.
-pub fn push_f32(out: &mut String, v: f64) {
-    let x = v as f32;
-    if x.is_finite() {
-        out.push_str(ryu::Buffer::new().format_finite(x));
-    } else {
-        out.push_str("null");
-    }
-}
-
 /// Streams a run to CSV (all channels, dictionary order), atomically.
 #[derive(Debug)]
 pub struct CsvSink {

@@ -10,6 +10,7 @@ pub mod decimal;
 pub mod error;
 pub mod mcap_log;
 pub mod measured;
+pub mod proto;
 pub mod scenario_file;
 pub mod sweep;
 

@@ -4,7 +4,8 @@
 //! - `/state` (`frw.State`): one message per output sample holding every channel of the
 //!   dictionary under its own name (`t`, `body_z` … `road_5`, as the CSV columns), so the
 //!   Plot panel path is e.g. `/state.body_acc` or `/state.defl_1` (time is the message's
-//!   log time, which equals `t`);
+//!   log time, which equals `t`); with [`Encoding::Protobuf`] the same message is
+//!   protobuf `frw.State` ([`crate::proto`]), single precision, the same Plot paths;
 //! - `/tf` (`foxglove.FrameTransforms`, a list of `foxglove.FrameTransform`): frames `hull`
 //!   and `wheel_i` in `world` (x along the road, z up; nose-up pitch is a negative rotation
 //!   about +y), at most 25 Hz;
@@ -39,6 +40,7 @@ use tempfile::NamedTempFile;
 use crate::atomic::Pending;
 use crate::decimal::push_sci;
 use crate::error::{Error, Result};
+use crate::proto;
 
 /// Hull channel names (the dictionary's `body_z` … `pitch_acc`, after `t`).
 pub const HULL_FIELDS: &[&str] = NAMES.split_at(7).0.split_at(1).1;
@@ -52,6 +54,27 @@ pub const STATION_STEMS: [&str; 7] = [
     "contact",
     "road",
 ];
+
+/// How `/state` messages are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Encoding {
+    /// JSON with a `jsonschema` schema (the default: any viewer reads it as text).
+    #[default]
+    Json,
+    /// Protobuf (`frw.State`, see [`crate::proto`]): a quarter of the bytes to compress,
+    /// single-precision values.
+    Protobuf,
+}
+
+impl Encoding {
+    /// The MCAP message encoding's name: `json` or `protobuf`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Encoding::Json => "json",
+            Encoding::Protobuf => "protobuf",
+        }
+    }
+}
 
 /// Topic of the dictionary channels.
 pub const STATE_TOPIC: &str = "/state";
@@ -171,8 +194,8 @@ impl std::fmt::Debug for McapSink {
 
 impl McapSink {
     /// Opens a log for `sim` at `path` (a temporary beside it until [`McapSink::finish`]).
-    pub fn create(path: &Path, sim: &Simulation) -> Result<Self> {
-        let (mut writer, channels) = LogWriter::create(path)?;
+    pub fn create(path: &Path, sim: &Simulation, encoding: Encoding) -> Result<Self> {
+        let (mut writer, channels) = LogWriter::create(path, encoding)?;
         let (queue, batches) = sync_channel::<Batch>(IN_FLIGHT);
         let (give_back, spent) = channel::<Batch>();
         let worker = std::thread::Builder::new()
@@ -189,7 +212,7 @@ impl McapSink {
             .map_err(|e| Error::io("start the log writer for", path, e))?;
         Ok(McapSink {
             path: path.to_path_buf(),
-            messages: Messages::new(sim, channels),
+            messages: Messages::new(sim, channels, encoding),
             batch: Batch::default(),
             queue: Some(queue),
             spent,
@@ -285,7 +308,7 @@ struct LogWriter {
 
 impl LogWriter {
     /// Starts the temporary file with its schemas and channels.
-    fn create(path: &Path) -> Result<(Self, Channels)> {
+    fn create(path: &Path, encoding: Encoding) -> Result<(Self, Channels)> {
         let (file, _) = Pending::create(path)?.into_parts();
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -300,25 +323,42 @@ impl LogWriter {
         let m = |e: mcap::McapError| Error::mcap(path, e);
         let mut w = opts.create(file).map_err(m)?;
         let none = BTreeMap::new();
-        let mut channel = |title: &str, topic: &str, schema: &str| -> Result<u16> {
-            let id = w
-                .add_schema(title, "jsonschema", schema.as_bytes())
-                .map_err(m)?;
-            w.add_channel(id, topic, "json", &none).map_err(m)
+        // (schema encoding, schema data, message encoding)
+        let mut add = |title: &str, topic: &str, schema: (&str, Vec<u8>, &str)| -> Result<u16> {
+            let (schema_encoding, data, message_encoding) = schema;
+            let id = w.add_schema(title, schema_encoding, &data).map_err(m)?;
+            w.add_channel(id, topic, message_encoding, &none).map_err(m)
         };
+        let json = |schema: &str| ("jsonschema", schema.as_bytes().to_vec(), "json");
         let fields: Vec<String> = NAMES.iter().map(|n| n.to_string()).collect();
-        let channels = Channels {
-            state: channel(
+        let state = match encoding {
+            Encoding::Json => add(
                 "frw.State",
                 STATE_TOPIC,
-                &number_schema("frw.State", &fields),
+                json(&number_schema("frw.State", &fields)),
             )?,
-            tf: channel(
+            Encoding::Protobuf => add(
+                proto::STATE_MESSAGE,
+                STATE_TOPIC,
+                (
+                    "protobuf",
+                    proto::state_descriptor(),
+                    Encoding::Protobuf.name(),
+                ),
+            )?,
+        };
+        let channels = Channels {
+            state,
+            tf: add(
                 "foxglove.FrameTransforms",
                 "/tf",
-                &frame_transforms_schema(),
+                json(&frame_transforms_schema()),
             )?,
-            scene: channel("foxglove.SceneUpdate", "/scene", &scene_update_schema())?,
+            scene: add(
+                "foxglove.SceneUpdate",
+                "/scene",
+                json(&scene_update_schema()),
+            )?,
         };
         let writer = LogWriter {
             writer: w,
@@ -381,6 +421,7 @@ struct View {
 #[derive(Debug)]
 struct Messages {
     channels: Channels,
+    encoding: Encoding,
     /// `{"t":`, `,"body_z":`, … (each key with its punctuation).
     keys: Vec<String>,
     /// Significant digits of each field; 0 for the 0/1 `contact_i` flags, written `0` or `1`.
@@ -392,10 +433,11 @@ struct Messages {
 }
 
 impl Messages {
-    fn new(sim: &Simulation, channels: Channels) -> Self {
+    fn new(sim: &Simulation, channels: Channels, encoding: Encoding) -> Self {
         let out_dt = sim.dt * sim.decimation as f64;
         Messages {
             channels,
+            encoding,
             keys: NAMES
                 .iter()
                 .enumerate()
@@ -425,15 +467,21 @@ impl Messages {
     fn sample(&self, s: &Sample, batch: &mut Batch) {
         let time = s.step * self.dt_ns;
         let out = &mut batch.bytes;
-        for ((key, &digits), &x) in self.keys.iter().zip(&self.digits).zip(&s.values()) {
-            out.extend_from_slice(key.as_bytes());
-            if digits == 0 {
-                out.push(if x == 0.0 { b'0' } else { b'1' });
-            } else {
-                push_sci(out, x, digits);
+        let values = s.values();
+        match self.encoding {
+            Encoding::Json => {
+                for ((key, &digits), &x) in self.keys.iter().zip(&self.digits).zip(&values) {
+                    out.extend_from_slice(key.as_bytes());
+                    if digits == 0 {
+                        out.push(if x == 0.0 { b'0' } else { b'1' });
+                    } else {
+                        push_sci(out, x, digits);
+                    }
+                }
+                out.push(b'}');
             }
+            Encoding::Protobuf => proto::encode_state(&values, out),
         }
-        out.push(b'}');
         batch.seal(self.channels.state, time);
         if s.step.is_multiple_of(self.tf_every) {
             self.transforms(s, time, &mut batch.bytes);
@@ -592,7 +640,8 @@ pub fn read_mcap(path: &Path) -> Result<Log> {
 /// Parses an frw MCAP log held in memory; `path` names it in errors.
 pub fn parse_mcap(bytes: &[u8], path: &Path) -> Result<Log> {
     verify_framing(bytes).map_err(|e| Error::mcap(path, e))?;
-    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    // Channel id → (topic, message encoding).
+    let mut topics: BTreeMap<u16, (String, String)> = BTreeMap::new();
     let mut cols: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut metadata = BTreeMap::new();
     for_each_record(bytes, |op, body| {
@@ -602,19 +651,31 @@ pub fn parse_mcap(bytes: &[u8], path: &Path) -> Result<Log> {
         check_fields(op, body)?;
         match mcap::parse_record(op, body).map_err(|e| format!("a damaged record: {e}"))? {
             mcap::records::Record::Channel(ch) => {
-                topics.insert(ch.id, ch.topic.to_string());
+                topics.insert(
+                    ch.id,
+                    (ch.topic.to_string(), ch.message_encoding.to_string()),
+                );
             }
             mcap::records::Record::Metadata(md) => {
                 metadata.insert(md.name.clone(), md.metadata.clone());
             }
             mcap::records::Record::Message { header, data } => {
-                let topic = topics.get(&header.channel_id).ok_or_else(|| {
+                let (topic, encoding) = topics.get(&header.channel_id).ok_or_else(|| {
                     format!(
                         "a message on channel {} with no channel record",
                         header.channel_id
                     )
                 })?;
                 if topic != STATE_TOPIC {
+                    return Ok(());
+                }
+                if encoding == Encoding::Protobuf.name() {
+                    let fields = proto::decode_state(&data).map_err(|e| {
+                        format!("message on {topic} at log time {} ns: {e}", header.log_time)
+                    })?;
+                    for (i, x) in fields {
+                        cols.entry(NAMES[i].to_string()).or_default().push(x);
+                    }
                     return Ok(());
                 }
                 let v: serde_json::Value = serde_json::from_slice(&data).map_err(|e| {
