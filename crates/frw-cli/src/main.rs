@@ -38,7 +38,7 @@ pub enum MethodArg {
 enum LogEncoding {
     /// JSON with a JSON Schema: readable as text, 5.3 MB per 100 s at 200 Hz.
     Json,
-    /// Protobuf (`frw.State`, single precision): about 4 MB per 100 s and a quarter of
+    /// Protobuf (`frw.State`, single precision): 4.9 MB per 100 s and a quarter of
     /// the compression work.
     Protobuf,
 }
