@@ -171,8 +171,8 @@ const IN_FLIGHT: usize = 4;
 /// Streams a run into an MCAP file, atomically (renamed into place by [`McapSink::finish`]).
 ///
 /// The work is split over two threads so that a machine with a spare core hides most of
-/// it: the caller's thread formats each sample's JSON into a batch, and a writer thread
-/// compresses and writes the batches (zstd is the larger half). The bounded queue between
+/// it: the caller's thread encodes each sample's messages into a batch, and a writer
+/// thread compresses and writes the batches (zstd is the larger half). The bounded queue between
 /// them keeps memory flat, and spent batches come back for reuse. Dropping the sink
 /// without [`McapSink::finish`] waits for the writer and removes the temporary file.
 pub struct McapSink {
