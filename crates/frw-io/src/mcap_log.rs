@@ -42,19 +42,6 @@ use crate::decimal::push_sci;
 use crate::error::{Error, Result};
 use crate::proto;
 
-/// Hull channel names (the dictionary's `body_z` … `pitch_acc`, after `t`).
-pub const HULL_FIELDS: &[&str] = NAMES.split_at(7).0.split_at(1).1;
-/// Per-station channel stems; the field is `STEM_i`.
-pub const STATION_STEMS: [&str; 7] = [
-    "wheel_z",
-    "wheel_acc",
-    "defl",
-    "load",
-    "dyn_load",
-    "contact",
-    "road",
-];
-
 /// How `/state` messages are encoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Encoding {
@@ -267,7 +254,7 @@ impl Sink for McapSink {
     }
 }
 
-/// Formatted messages on their way to the writer: JSON bodies back to back in `bytes`.
+/// Encoded messages on their way to the writer: bodies back to back in `bytes`.
 #[derive(Debug, Default)]
 struct Batch {
     bytes: Vec<u8>,
@@ -417,7 +404,7 @@ struct View {
     road: Arc<Profile>,
 }
 
-/// Formats samples as JSON messages (runs on the simulation's thread).
+/// Encodes samples as messages (runs on the simulation's thread).
 #[derive(Debug)]
 struct Messages {
     channels: Channels,
@@ -509,7 +496,7 @@ impl Messages {
         let half = -0.5 * s.pitch[0];
         out.extend_from_slice(b"{\"transforms\":[");
         for k in 0..=STATIONS {
-            // (child frame, x, z, rotation y, rotation w)
+            // Frame origin (x, z) and rotation about +y (qy, qw).
             let (x, z, qy, qw) = if k == 0 {
                 let z = VIEW_WHEEL_RADIUS + VIEW_HULL_HEIGHT + s.body[0];
                 (x, z, half.sin(), half.cos())
