@@ -40,9 +40,10 @@ pub struct DiagnoseArgs {
     /// Lowest 1/3-octave band centre (Hz).
     #[arg(long, default_value_t = 0.5)]
     pub f_low: f64,
-    /// Highest 1/3-octave band centre (Hz).
-    #[arg(long, default_value_t = 50.0)]
-    pub f_high: f64,
+    /// Highest 1/3-octave band centre (Hz) [default: 50, or the highest the data's
+    /// sample rate allows].
+    #[arg(long)]
+    pub f_high: Option<f64>,
     /// Least relative held-out improvement that counts as evidence.
     #[arg(long, default_value_t = 0.1)]
     pub threshold: f64,
@@ -68,19 +69,6 @@ fn effects_from(names: &[String]) -> Result<Vec<Effect>> {
 /// Runs `frw diagnose`.
 pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(&a.model)?;
-    if !(a.threshold > 0.0 && a.threshold < 1.0) {
-        bail!(
-            "--threshold {} must be a fraction between 0 and 1 (0.1 = 10 %)",
-            a.threshold
-        );
-    }
-    if !(a.f_low > 0.0 && a.f_high > a.f_low) {
-        bail!(
-            "--f-low {} and --f-high {} must satisfy 0 < f-low < f-high (Hz)",
-            a.f_low,
-            a.f_high
-        );
-    }
     let opt = Options {
         f_low: a.f_low,
         f_high: a.f_high,
@@ -88,6 +76,7 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         only: effects_from(&a.only)?,
         ..Options::default()
     };
+    opt.validate()?;
     let speed = Some(sf.scenario.run.speed);
     let fit = read_measured(&a.fit, speed)?;
     let holdout = a
@@ -260,7 +249,7 @@ pub fn summary(d: &Diagnosis) -> String {
     let _ = writeln!(
         s,
         "  verdict: {}{} — {} (confidence {:.2}, margin over the runner-up {:.1} %{})",
-        v.kind.to_uppercase(),
+        v.kind.name().to_uppercase(),
         if v.effects.is_empty() {
             String::new()
         } else {
@@ -275,14 +264,40 @@ pub fn summary(d: &Diagnosis) -> String {
             ""
         }
     );
+    for u in &v.unfit {
+        let _ = writeln!(
+            s,
+            "  not fitted: {:<12} NMSE {:.4} (noise floor {:.4}), {:.0} % of it at {} Hz — {}",
+            u.channel,
+            u.nmse,
+            u.floor,
+            100.0 * u.band_share,
+            u.band,
+            u.description
+        );
+    }
+    for f in &v.sensor_faults {
+        let _ = writeln!(
+            s,
+            "  sensor fault: {:<12} {} (held-out NMSE {:.4} with a normal sensor, {:.4} corrected)",
+            f.channel, f.correction, f.nmse_uncorrected, f.nmse_corrected
+        );
+    }
     let _ = writeln!(s, "  sensors (kept apart from the physics):");
     for x in &d.sensors {
         let _ = writeln!(
             s,
-            "    {:<12} delay {:>6.2} ms  gain {:.3}",
+            "    {:<12} delay {:>7.2} ms  gain {:+.3}{}  drift {:+.2e}/s{}",
             x.channel,
             1e3 * x.delay,
-            x.gain
+            x.gain,
+            if x.gain_at_bound { " [at a bound]" } else { "" },
+            x.drift,
+            if x.delay_at_bound {
+                "  [delay at the edge of its search]"
+            } else {
+                ""
+            }
         );
     }
     let sh = &d.shrink;
@@ -467,8 +482,9 @@ pub struct TwinArgs {
     /// Output directory (runs/ and answers/ are created in it).
     #[arg(long)]
     pub out: PathBuf,
-    /// Hidden effects to make (comma-separated: none, hull_bending, candidate names, or
-    /// two joined by +) [default: none, every candidate that applies, hull_bending].
+    /// Hidden effects to make (comma-separated: none, hull_bending,
+    /// quadratic_wheel_damper, sensor_delay, sensor_polarity, candidate names, or two
+    /// joined by +) [default: none, every candidate that applies, hull_bending].
     #[arg(long, value_delimiter = ',')]
     pub effects: Vec<String>,
     /// Cases per hidden effect.
@@ -483,6 +499,13 @@ pub struct TwinArgs {
     /// Road class of the runs.
     #[arg(long, default_value = "E")]
     pub class: String,
+    /// Sample rate of the run files (Hz).
+    #[arg(long, default_value_t = 200.0)]
+    pub rate: f64,
+    /// Channels to record (comma-separated) [default: body_acc, pitch_rate, defl_1..5,
+    /// wheel_acc_1..5]; load_1..5 may be added.
+    #[arg(long, value_delimiter = ',')]
+    pub channels: Vec<String>,
 }
 
 /// Runs `frw twin`.
@@ -502,7 +525,7 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
     } else {
         a.effects
             .iter()
-            .map(|n| Hidden::parse(n).with_context(|| format!("unknown hidden effect `{n}`: give none, hull_bending, a candidate name or two joined by +")))
+            .map(|n| Hidden::parse(n).with_context(|| format!("unknown hidden effect `{n}`: give none, hull_bending, quadratic_wheel_damper, sensor_delay, sensor_polarity, a candidate name or two joined by +")))
             .collect::<Result<_>>()?
     };
     if !(a.duration >= 20.0) {
@@ -511,11 +534,21 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
             a.duration
         );
     }
-    let opt = TwinOptions {
+    if !(a.rate >= 50.0 && a.rate <= 5000.0) {
+        bail!(
+            "--rate {} Hz: give a logger rate from 50 to 5000 Hz",
+            a.rate
+        );
+    }
+    let mut opt = TwinOptions {
         duration: a.duration,
         class: RoadClass::parse(&a.class)?,
+        rate: a.rate,
         ..TwinOptions::default()
     };
+    if !a.channels.is_empty() {
+        opt.channels = a.channels.clone();
+    }
     let jobs: Vec<(String, Hidden, u64)> = hidden
         .iter()
         .flat_map(|h| (0..a.per_effect).map(move |k| (*h, k)))

@@ -5,7 +5,9 @@
 //!   factor drawn uniformly in [0.95, 1.05];
 //! - one hidden effect at a random magnitude within the documented default range
 //!   ([`Hidden::ranges`]), or none, or one outside the diagnosis library: a first
-//!   free–free bending mode of the hull;
+//!   free–free bending mode of the hull, or a velocity-squared wheel damper; or a
+//!   sensor fault on one channel (a delay of 20–200 ms with a gain error, or a flipped
+//!   polarity);
 //!
 //! and the measurement records at ten times the file rate, low-passes at 0.4 of the file
 //! rate and decimates (an anti-alias filter), then adds, per channel, a sensor delay uniform in [0, 4] ms, a gain in
@@ -18,7 +20,7 @@ use rand_chacha::ChaCha20Rng;
 use serde::Serialize;
 
 use crate::diagnose::candidates::{Effect, apply_recal, recal_params};
-use crate::diagnose::compare::delayed;
+use crate::diagnose::compare::{decimate, delayed};
 use crate::error::{Error, Result};
 use crate::integrate::rk4_step;
 use crate::road::RoadClass;
@@ -26,8 +28,9 @@ use crate::scenario::Scenario;
 use crate::simulate::Simulation;
 use crate::vehicle::{DOF, STATE_LEN, STATIONS};
 
-/// Channels a twin run records, besides `t`, `speed` and `road_1`: hull accelerometer
-/// and gyro, five suspension displacement sensors, five wheel accelerometers.
+/// Channels a twin run records by default, besides `t`, `speed` and `road_1`: hull
+/// accelerometer and gyro, five suspension displacement sensors, five wheel
+/// accelerometers.
 pub const MEASURED: [&str; 12] = [
     "body_acc",
     "pitch_rate",
@@ -43,6 +46,27 @@ pub const MEASURED: [&str; 12] = [
     "wheel_acc_5",
 ];
 
+/// Every channel a twin can record: [`MEASURED`], then the five wheel loads (N).
+pub const RECORDABLE: [&str; 17] = [
+    "body_acc",
+    "pitch_rate",
+    "defl_1",
+    "defl_2",
+    "defl_3",
+    "defl_4",
+    "defl_5",
+    "wheel_acc_1",
+    "wheel_acc_2",
+    "wheel_acc_3",
+    "wheel_acc_4",
+    "wheel_acc_5",
+    "load_1",
+    "load_2",
+    "load_3",
+    "load_4",
+    "load_5",
+];
+
 /// The hidden truth of a case.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -55,6 +79,13 @@ pub enum Hidden {
     Pair(Effect, Effect),
     /// A hull bending mode, outside the library.
     HullBending,
+    /// A velocity-squared wheel damper, `c2·δ̇·|δ̇|` on top of the linear one, outside the
+    /// library.
+    QuadraticWheelDamper,
+    /// One channel's sensor delayed by 20–200 ms, with a gain error of up to ±8 %.
+    SensorDelay,
+    /// One channel's sensor with its polarity flipped.
+    SensorPolarity,
 }
 
 impl Hidden {
@@ -65,6 +96,9 @@ impl Hidden {
             Hidden::Effect(e) => e.name().into(),
             Hidden::Pair(a, b) => format!("{}+{}", a.name(), b.name()),
             Hidden::HullBending => "hull_bending".into(),
+            Hidden::QuadraticWheelDamper => "quadratic_wheel_damper".into(),
+            Hidden::SensorDelay => "sensor_delay".into(),
+            Hidden::SensorPolarity => "sensor_polarity".into(),
         }
     }
 
@@ -73,6 +107,9 @@ impl Hidden {
         match s {
             "none" => Some(Hidden::None),
             "hull_bending" => Some(Hidden::HullBending),
+            "quadratic_wheel_damper" => Some(Hidden::QuadraticWheelDamper),
+            "sensor_delay" => Some(Hidden::SensorDelay),
+            "sensor_polarity" => Some(Hidden::SensorPolarity),
             _ => match s.split_once('+') {
                 Some((a, b)) => Some(Hidden::Pair(Effect::parse(a)?, Effect::parse(b)?)),
                 None => Effect::parse(s).map(Hidden::Effect),
@@ -85,7 +122,11 @@ impl Hidden {
         match self {
             Hidden::Effect(e) => vec![e],
             Hidden::Pair(a, b) => vec![a, b],
-            Hidden::None | Hidden::HullBending => vec![],
+            Hidden::None
+            | Hidden::HullBending
+            | Hidden::QuadraticWheelDamper
+            | Hidden::SensorDelay
+            | Hidden::SensorPolarity => vec![],
         }
     }
 
@@ -96,7 +137,8 @@ impl Hidden {
             Hidden::Pair(a, b) => [Hidden::Effect(a).ranges(), Hidden::Effect(b).ranges()].concat(),
             Hidden::None
             | Hidden::Effect(Effect::Preload)
-            | Hidden::Effect(Effect::ContactLoss) => vec![],
+            | Hidden::Effect(Effect::ContactLoss)
+            | Hidden::SensorPolarity => vec![],
             Hidden::Effect(Effect::BumpStop) => vec![
                 ("compression", 1.0, 1.6, "× RMS deflection"),
                 ("rebound", 1.2, 2.0, "× RMS deflection"),
@@ -111,6 +153,8 @@ impl Hidden {
                 ("frequency", 8.0, 14.0, "Hz"),
                 ("damping_ratio", 0.03, 0.06, ""),
             ],
+            Hidden::QuadraticWheelDamper => vec![("c2", 5e3, 2e4, "N*s^2/m^2")],
+            Hidden::SensorDelay => vec![("delay", 0.02, 0.2, "s"), ("gain_error", -0.08, 0.08, "")],
         }
     }
 }
@@ -132,6 +176,8 @@ pub struct TwinOptions {
     pub noise: f64,
     /// Largest base-parameter error (fraction).
     pub param_error: f64,
+    /// Channels recorded (from [`RECORDABLE`]).
+    pub channels: Vec<String>,
 }
 
 impl Default for TwinOptions {
@@ -144,6 +190,7 @@ impl Default for TwinOptions {
             holdout_speed: (12.0, 15.0),
             noise: 0.02,
             param_error: 0.05,
+            channels: MEASURED.iter().map(|c| c.to_string()).collect(),
         }
     }
 }
@@ -151,7 +198,7 @@ impl Default for TwinOptions {
 /// One run of a case, ready to write.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwinRun {
-    /// Column names (`t`, `speed`, `road_1`, then [`MEASURED`]).
+    /// Column names (`t`, `speed`, `road_1`, then the recorded channels).
     pub names: Vec<String>,
     /// Columns.
     pub columns: Vec<Vec<f64>>,
@@ -168,9 +215,12 @@ pub struct Answer {
     pub base_factors: Vec<(String, f64)>,
     /// Sensor (channel, delay s, gain) of each measured channel.
     pub sensors: Vec<(String, f64, f64)>,
+    /// The channel with a sensor fault, for the sensor truths.
+    pub fault_channel: Option<String>,
     /// Seeds and speeds of the fit and held-out runs.
     pub runs: Vec<(u64, f64)>,
-    /// The truth scenario (without the hull bending, which scenarios cannot express).
+    /// The truth scenario (without the hull bending and the quadratic wheel damper, which
+    /// scenarios cannot express).
     pub truth: Scenario,
 }
 
@@ -249,7 +299,24 @@ pub fn make_case(
         at += n;
     }
     truth.validate()?;
-    let channels: Vec<(f64, f64)> = MEASURED
+    let picked: Vec<usize> = opt
+        .channels
+        .iter()
+        .map(|c| {
+            RECORDABLE.iter().position(|r| r == c).ok_or_else(|| {
+                Error::InvalidInput(format!(
+                    "the twin cannot record channel `{c}`; it records {}",
+                    RECORDABLE.join(", ")
+                ))
+            })
+        })
+        .collect::<Result<_>>()?;
+    if picked.is_empty() {
+        return Err(Error::InvalidInput(
+            "the twin needs at least one channel to record".into(),
+        ));
+    }
+    let mut channels: Vec<(f64, f64)> = picked
         .iter()
         .map(|_| {
             (
@@ -258,16 +325,31 @@ pub fn make_case(
             )
         })
         .collect();
+    let fault_channel = match hidden {
+        Hidden::SensorDelay | Hidden::SensorPolarity => {
+            let k = (rng.random::<u64>() % picked.len() as u64) as usize;
+            let (delay, gain) = &mut channels[k];
+            if hidden == Hidden::SensorDelay {
+                *delay += draws[0];
+                *gain *= 1.0 + draws[1];
+            } else {
+                *gain = -*gain;
+            }
+            Some(RECORDABLE[picked[k]].to_string())
+        }
+        _ => None,
+    };
+    let extra = match hidden {
+        Hidden::HullBending => Extra::Bending(draws[0], draws[1]),
+        Hidden::QuadraticWheelDamper => Extra::WheelDamper(draws[0]),
+        _ => Extra::None,
+    };
     let mut out = Vec::new();
     for &(road_seed, speed) in &runs_spec {
         let mut sc = truth.clone();
         configure(&mut sc, (road_seed, speed), opt);
-        let bending = match hidden {
-            Hidden::HullBending => Some((draws[0], draws[1])),
-            _ => None,
-        };
-        let clean = simulate_truth(&sc, bending)?;
-        out.push(measure(clean, &channels, opt, speed, &mut rng));
+        let clean = simulate_truth(&sc, extra)?;
+        out.push(measure(clean, &picked, &channels, opt, speed, &mut rng));
     }
     let answer = Answer {
         effect: hidden.name(),
@@ -277,11 +359,12 @@ pub fn make_case(
             .zip(&factors)
             .map(|(p, f)| (p.key.to_string(), *f))
             .collect(),
-        sensors: MEASURED
+        sensors: picked
             .iter()
             .zip(&channels)
-            .map(|(n, (d, g))| (n.to_string(), *d, *g))
+            .map(|(&k, (d, g))| (RECORDABLE[k].to_string(), *d, *g))
             .collect(),
+        fault_channel,
         runs: runs_spec.to_vec(),
         truth,
     };
@@ -304,36 +387,46 @@ fn configure(sc: &mut Scenario, (seed, speed): (u64, f64), opt: &TwinOptions) {
 /// data-acquisition system's anti-alias filter does.
 pub const OVERSAMPLE: usize = 10;
 
-/// Low-passes `x` (at the oversampled rate) and decimates it. The record is mirrored
-/// first, so the spectral filter sees a continuous periodic signal and its ends do not
-/// wrap into each other.
+/// Low-passes `x` (at the oversampled rate) at 0.4 of the file rate and decimates it.
 fn anti_alias(x: &[f64], fs_file: f64) -> Vec<f64> {
-    let fs = OVERSAMPLE as f64 * fs_file;
-    let mirrored: Vec<f64> = x.iter().chain(x.iter().rev()).copied().collect();
-    crate::diagnose::compare::shaped(&mirrored, 0.0, fs, Some((0.0, 0.4 * fs_file)))
-        .into_iter()
-        .take(x.len())
-        .step_by(OVERSAMPLE)
-        .collect()
+    decimate(x, OVERSAMPLE, OVERSAMPLE as f64 * fs_file, 0.4 * fs_file)
 }
 
 /// Clean truth channels at every step: times (s), road under the front station (m),
-/// [`MEASURED`] columns.
+/// [`RECORDABLE`] columns.
 type Clean = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
 
-/// The truth's clean channels at every RK4 step: `(t, road_1, [MEASURED])`.
+/// A mechanism of the truth outside the scenario's reach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Extra {
+    None,
+    /// A hull bending mode: (frequency Hz, damping ratio).
+    Bending(f64, f64),
+    /// A velocity-squared wheel damper: c2 (N·s²/m²).
+    WheelDamper(f64),
+}
+
+/// The truth's clean channels at every RK4 step: `(t, road_1, [RECORDABLE])`.
 ///
 /// Accelerations are central differences of the velocity states over two steps: the
 /// mean acceleration over 2·dt, as a sensor with an analog prefilter sees it, rather than
 /// point samples of a force that jumps with the piecewise-linear road's slope (which
-/// would alias into every band). With `bending` = (frequency Hz, damping ratio), a hull
-/// bending mode q of modal mass m_b/4 (the shape above, unit at the ends) is driven by
-/// the suspension forces; it deforms the hull above each station (so the suspension
-/// deflections) and moves the hull accelerometer at the centre of mass by φ(0)·q.
-fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<Clean> {
+/// would alias into every band). With [`Extra::Bending`], a hull bending mode q of modal
+/// mass m_b/4 (the shape above, unit at the ends) is driven by the suspension forces; it
+/// deforms the hull above each station (so the suspension deflections) and moves the
+/// hull accelerometer at the centre of mass by φ(0)·q. With [`Extra::WheelDamper`], each
+/// wheel also feels `c2·δ̇·|δ̇|` (upward, δ̇ the tyre compression rate), and its load
+/// includes it.
+fn simulate_truth(sc: &Scenario, extra: Extra) -> Result<Clean> {
     let sim = Simulation::new(sc, None)?;
-    let (f, zeta) = bending.unwrap_or((1.0, 0.0));
-    let on = bending.is_some();
+    let (f, zeta, on) = match extra {
+        Extra::Bending(f, z) => (f, z, true),
+        _ => (1.0, 0.0, false),
+    };
+    let c2 = match extra {
+        Extra::WheelDamper(c) => c,
+        _ => 0.0,
+    };
     let model = &sim.model;
     let l = model.params.stations;
     let phi: [f64; STATIONS] = std::array::from_fn(|i| bending_shape(l[i], HULL_LENGTH));
@@ -347,7 +440,15 @@ fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<Clean> {
         let (q, qd) = (y[STATE_LEN], y[STATE_LEN + 1]);
         let hull = [phi.map(|p| p * q), phi.map(|p| p * qd)];
         let mut d = [0.0; STATE_LEN];
-        let sf = model.derivatives_deformed(&rigid, &zr, &vr, &hull, &mut d);
+        let mut sf = model.derivatives_deformed(&rigid, &zr, &vr, &hull, &mut d);
+        if c2 != 0.0 {
+            for i in 0..STATIONS {
+                let rate = vr[i] - y[DOF + 2 + i];
+                let force = c2 * rate * rate.abs();
+                d[DOF + 2 + i] += force / model.params.wheel_mass.0[i];
+                sf.load[i] += force;
+            }
+        }
         dy[..STATE_LEN].copy_from_slice(&d);
         dy[STATE_LEN] = qd;
         dy[STATE_LEN + 1] = if on {
@@ -364,7 +465,9 @@ fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<Clean> {
     let mut road = Vec::with_capacity(n);
     // velocities whose differences are the accelerations: hull at the sensor, wheels
     let mut vel: Vec<Vec<f64>> = (0..=STATIONS).map(|_| Vec::with_capacity(n)).collect();
-    let mut cols: Vec<Vec<f64>> = (0..MEASURED.len()).map(|_| Vec::with_capacity(n)).collect();
+    let mut cols: Vec<Vec<f64>> = (0..RECORDABLE.len())
+        .map(|_| Vec::with_capacity(n))
+        .collect();
     for step in 0..n {
         let t = step as f64 * sim.dt;
         let mut dy = [0.0; N];
@@ -376,6 +479,7 @@ fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<Clean> {
         for i in 0..STATIONS {
             cols[2 + i].push(sf.defl[i]);
             vel[1 + i].push(y[DOF + 2 + i]);
+            cols[2 + 2 * STATIONS + i].push(sf.load[i]);
         }
         if step + 1 == n {
             break;
@@ -410,7 +514,8 @@ fn simulate_truth(sc: &Scenario, bending: Option<(f64, f64)>) -> Result<Clean> {
 }
 
 fn measure(
-    (t, road, clean): Clean,
+    (t, road, mut clean): Clean,
+    picked: &[usize],
     sensors: &[(f64, f64)],
     opt: &TwinOptions,
     speed: f64,
@@ -421,7 +526,8 @@ fn measure(
     let t: Vec<f64> = t.into_iter().step_by(OVERSAMPLE).collect();
     let mut names = vec!["t".to_string(), "speed".into(), "road_1".into()];
     let mut columns = vec![t.clone(), vec![speed; t.len()], anti_alias(&road, fs)];
-    for ((name, x), &(delay, gain)) in MEASURED.iter().zip(clean).zip(sensors) {
+    for (&k, &(delay, gain)) in picked.iter().zip(sensors) {
+        let (name, x) = (RECORDABLE[k], std::mem::take(&mut clean[k]));
         let x = anti_alias(&x, fs);
         let rms = crate::spectra::rms(&x);
         let mut noise: Vec<f64> = Vec::with_capacity(x.len());

@@ -222,7 +222,7 @@ fn twin_case<'py>(
     let h = frw_core::twin::Hidden::parse(hidden).ok_or_else(|| {
         raise(
             Kind::Input,
-            format!("unknown hidden effect `{hidden}`: give none, hull_bending, a candidate name or two joined by +"),
+            format!("unknown hidden effect `{hidden}`: give none, hull_bending, quadratic_wheel_damper, sensor_delay, sensor_polarity, a candidate name or two joined by +"),
         )
     })?;
     let opt = frw_core::twin::TwinOptions {

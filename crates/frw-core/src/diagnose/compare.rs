@@ -1,14 +1,26 @@
-//! Measured against simulated: the sensor model (delay, gain, offset per channel) and the
-//! cost every candidate is fitted and ranked by.
+//! Measured against simulated: the sensor model (polarity, delay, gain, offset and drift
+//! per channel) and the cost every candidate is fitted and ranked by.
 //!
 //! The prediction of a measured channel m from a simulated one s is
-//! `p(t) = gain·s(t − delay) + offset`: sensor artefacts are fitted here, apart from the
-//! physics, so that a sensor delay is never blamed on a damper. The offset is taken per
-//! run (the channel means are not compared: sensors are zeroed per run); delay and gain
-//! belong to the sensor and carry over from the fit run to the held-out one.
+//! `p(t) = gain·s(t − delay) + offset`, on both sides after a least-squares line over
+//! the whole record is taken out (a sensor's slow drift) and both are limited to the
+//! analysed band. Sensor artefacts are fitted here, apart from the physics, so that a
+//! sensor delay is never blamed on a damper:
+//! - **polarity and coarse delay** once per channel, from the nominal model: the peak of
+//!   the normalised cross-correlation over ±[`MAX_DELAY`] (FFT), kept near zero delay
+//!   and positive polarity unless the far peak explains clearly more of the channel
+//!   ([`coarse`]);
+//! - **fine delay** within ±[`FINE_DELAY`] of the coarse one, and the gain's magnitude
+//!   within [`GAIN_RANGE`] (its sign is the polarity), at every evaluation;
+//! - the **offset** per run (sensors are zeroed per run). Delay, gain and polarity belong
+//!   to the sensor and carry over from the fit run to the held-out one.
 //!
-//! The cost of a model on a run is the mean over channels of the normalised mean-square
-//! error `NMSE_c = Σ (m − p)² / Σ (m − m̄)²` over the run's scored window.
+//! The cost of a model on a run is a weighted mean of the channels' normalised
+//! mean-square errors `NMSE_c = Σ (m − p)² / Σ (m − m̄)²` over the scored window. Each
+//! physical group of channels (hull, suspension, wheel, load: [`Group`]) weighs the
+//! same, shared equally among the group's channels, so that five load cells do not
+//! outvote the one hull accelerometer and the answer does not depend on how many
+//! channels of one kind were measured.
 
 use std::ops::Range;
 use std::sync::Arc;
@@ -23,20 +35,73 @@ use crate::road::Profile;
 use crate::scenario::Scenario;
 use crate::simulate::Simulation;
 
-/// Largest sensor delay looked for (s).
-pub const MAX_DELAY: f64 = 0.01;
-/// Range the sensor gain is kept in.
+/// Widest sensor delay looked for, either way (s).
+pub const MAX_DELAY: f64 = 0.5;
+/// Fine delay search around the coarse delay, either way (s); also the spread of delays
+/// between channels of one data logger taken as normal.
+pub const FINE_DELAY: f64 = 0.01;
+/// Range the magnitude of the sensor gain is kept in.
 pub const GAIN_RANGE: (f64, f64) = (0.8, 1.25);
+
+/// Physical group of a channel, for the cost's weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Group {
+    /// Hull motion: bounce, pitch, and sensors on the hull.
+    Hull,
+    /// Suspension deflections.
+    Suspension,
+    /// Road-wheel motion.
+    Wheel,
+    /// Wheel loads.
+    Load,
+}
+
+impl Group {
+    /// Every group.
+    pub const ALL: [Group; 4] = [Group::Hull, Group::Suspension, Group::Wheel, Group::Load];
+
+    /// The group of channel `name`.
+    pub fn of(name: &str) -> Group {
+        if name.starts_with("defl_") {
+            Group::Suspension
+        } else if name.starts_with("wheel_") {
+            Group::Wheel
+        } else if name.starts_with("load_") || name.starts_with("dyn_load_") {
+            Group::Load
+        } else {
+            Group::Hull
+        }
+    }
+}
+
+/// Each channel's weight in the cost (they add up to one): groups weigh the same, and a
+/// group's weight is shared equally among its channels.
+pub fn weights(names: &[&str]) -> Vec<f64> {
+    let groups: Vec<Group> = names.iter().map(|n| Group::of(n)).collect();
+    let count = |g: Group| groups.iter().filter(|&&h| h == g).count();
+    let present = Group::ALL.iter().filter(|&&g| count(g) > 0).count();
+    groups
+        .iter()
+        .map(|&g| 1.0 / (present * count(g)) as f64)
+        .collect()
+}
 
 /// One sensor's artefacts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Sensor {
     /// Delay of the measurement behind the motion (s).
     pub delay: f64,
-    /// Gain (measured over true).
+    /// Gain (measured over true); negative for a sensor mounted or wired the wrong way
+    /// round.
     pub gain: f64,
     /// Offset (channel unit), per run.
     pub offset: f64,
+    /// Drift of the measured channel beyond the model's (channel unit per s), taken out
+    /// before comparing.
+    pub drift: f64,
+    /// Whether the fine delay ended at the edge of its search around the coarse one.
+    pub delay_at_bound: bool,
 }
 
 impl Default for Sensor {
@@ -45,6 +110,26 @@ impl Default for Sensor {
             delay: 0.0,
             gain: 1.0,
             offset: 0.0,
+            drift: 0.0,
+            delay_at_bound: false,
+        }
+    }
+}
+
+/// A channel's polarity and coarse delay, found once from the nominal model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Prior {
+    /// Coarse delay (s): the centre of the fine search; zero for a normal sensor.
+    pub delay: f64,
+    /// +1, or −1 for a flipped sensor.
+    pub polarity: f64,
+}
+
+impl Default for Prior {
+    fn default() -> Self {
+        Prior {
+            delay: 0.0,
+            polarity: 1.0,
         }
     }
 }
@@ -58,17 +143,23 @@ pub struct Case {
     pub road: Arc<Profile>,
     /// Samples that count (after the warm-up, before the tail).
     pub window: Range<usize>,
-    /// Measured mean of each channel over the window.
+    /// Measured mean of each channel over the window (after the band limit).
     pub mean: Vec<f64>,
     /// Σ (m − m̄)² of each channel over the window.
     pub energy: Vec<f64>,
+    /// Each channel's weight in the cost ([`weights`]).
+    pub weights: Vec<f64>,
+    /// Slope of each measured channel's least-squares line (unit/s), taken out.
+    pub slope: Vec<f64>,
+    /// Each channel's polarity and coarse delay (set once from the nominal model).
+    pub priors: Vec<Prior>,
     /// Largest RK4 step the fit simulations use (s).
     pub dt_max: f64,
     /// The compared band (Hz): both sides are limited to it before any comparison, so
     /// that content the model cannot resolve (road texture beyond the measured road's
     /// resolution, noise beyond the sensors' band) does not count as a gap.
     pub band: (f64, f64),
-    /// The measured channels limited to `band`.
+    /// The measured channels, drift taken out and limited to `band`.
     pub measured: Vec<Vec<f64>>,
 }
 
@@ -84,12 +175,11 @@ impl Case {
         let road = run.profile(stations)?;
         let mut mean = Vec::new();
         let mut energy = Vec::new();
-        let measured: Vec<Vec<f64>> = run
-            .channels
-            .iter()
-            .map(|(_, c)| shaped(c, 0.0, run.fs, Some(band)))
-            .collect();
-        for ((name, _), c) in run.channels.iter().zip(&measured) {
+        let mut slope = Vec::new();
+        let mut measured = Vec::new();
+        for (name, c) in &run.channels {
+            let (flat, b) = detrend(c, run.fs);
+            let c = shaped(&flat, 0.0, run.fs, Some(band));
             let w = &c[window.clone()];
             let m = w.iter().sum::<f64>() / w.len() as f64;
             let e: f64 = w.iter().map(|v| (v - m) * (v - m)).sum();
@@ -102,13 +192,19 @@ impl Case {
             }
             mean.push(m);
             energy.push(e);
+            slope.push(b);
+            measured.push(c);
         }
+        let names: Vec<&str> = run.channels.iter().map(|(n, _)| n.as_str()).collect();
         Ok(Case {
+            weights: weights(&names),
+            priors: vec![Prior::default(); names.len()],
             run,
             road,
             window,
             mean,
             energy,
+            slope,
             dt_max,
             band,
             measured,
@@ -129,6 +225,51 @@ impl Case {
         sim.x0 = -sc.vehicle.stations[4];
         sim.run_collect()
     }
+
+    /// Simulated channel `name` of `sim`, drift taken out and limited to the band as
+    /// the measured one is, with the slope taken out (unit/s).
+    pub fn simulated(&self, sim: &Channels, name: &str) -> (Vec<f64>, f64) {
+        let s = sim
+            .get(name)
+            .expect("measured channels are dictionary channels");
+        let (flat, b) = detrend(s, self.run.fs);
+        (shaped(&flat, 0.0, self.run.fs, Some(self.band)), b)
+    }
+
+    /// Sets each channel's polarity and coarse delay from simulation `sim` ([`coarse`]).
+    pub fn set_priors(&mut self, sim: &Channels) {
+        self.priors = (0..self.measured.len())
+            .map(|c| {
+                let (s, _) = self.simulated(sim, &self.run.channels[c].0);
+                coarse(&self.measured[c], &s, &self.window, self.run.fs)
+            })
+            .collect();
+    }
+
+    /// The weighted sum of per-channel values `v` (the cost's form).
+    pub fn weighted(&self, v: &[f64]) -> f64 {
+        v.iter().zip(&self.weights).map(|(a, w)| a * w).sum()
+    }
+}
+
+/// `x` less its least-squares line, and the line's slope (unit/s at rate `fs`).
+pub fn detrend(x: &[f64], fs: f64) -> (Vec<f64>, f64) {
+    let n = x.len() as f64;
+    let mid = (n - 1.0) / 2.0;
+    let mean = x.iter().sum::<f64>() / n;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let u = k as f64 - mid;
+        sxy += u * (v - mean);
+        sxx += u * u;
+    }
+    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let out = x
+        .iter()
+        .enumerate()
+        .map(|(k, v)| v - mean - b * (k as f64 - mid))
+        .collect();
+    (out, b * fs)
 }
 
 /// `x` delayed by `tau` seconds at sample rate `fs` and, with `band` = (f_lo, f_hi) in
@@ -140,10 +281,7 @@ pub fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> Vec<f64
         return x.to_vec();
     }
     let n = x.len();
-    let (forward, inverse) = PLANNER.with(|p| {
-        let mut p = p.borrow_mut();
-        (p.plan_fft_forward(n), p.plan_fft_inverse(n))
-    });
+    let (forward, inverse) = plans(n);
     let mut buf: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
     forward.process(&mut buf);
     // e^{−i·2π·f_k·τ} for k = 0..=n/2 by recurrence (one sincos, not one per bin)
@@ -181,10 +319,19 @@ pub fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> Vec<f64
     buf.iter().map(|c| c.re / n as f64).collect()
 }
 
-thread_local! {
-    /// FFT plans per thread: the fits shape signals of one length thousands of times.
-    static PLANNER: std::cell::RefCell<rustfft::FftPlanner<f64>> =
-        std::cell::RefCell::new(rustfft::FftPlanner::new());
+type Plan = Arc<dyn rustfft::Fft<f64>>;
+
+/// Forward and inverse FFT plans of length `n`, cached per thread: the fits shape
+/// signals of one length thousands of times.
+fn plans(n: usize) -> (Plan, Plan) {
+    thread_local! {
+        static PLANNER: std::cell::RefCell<rustfft::FftPlanner<f64>> =
+            std::cell::RefCell::new(rustfft::FftPlanner::new());
+    }
+    PLANNER.with(|p| {
+        let mut p = p.borrow_mut();
+        (p.plan_fft_forward(n), p.plan_fft_inverse(n))
+    })
 }
 
 /// `x` delayed by `tau` seconds (see [`shaped`]).
@@ -192,24 +339,118 @@ pub fn delayed(x: &[f64], tau: f64, fs: f64) -> Vec<f64> {
     shaped(x, tau, fs, None)
 }
 
-/// The delay (s, within ±[`MAX_DELAY`]) that best lines `s` up with `m` over `w`: the peak
-/// of their cross-correlation, refined by a parabola through the best lag and its
-/// neighbours.
-pub fn estimate_delay(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> f64 {
-    let lmax = (MAX_DELAY * fs).ceil() as isize;
-    let corr = |lag: isize| -> f64 {
-        w.clone()
-            .map(|k| {
-                let j = k as isize - lag;
-                if j < 0 || j as usize >= s.len() {
-                    0.0
-                } else {
-                    m[k] * s[j as usize]
-                }
-            })
-            .sum()
+/// `x` (sampled at `fs`) low-passed at `cutoff` Hz and decimated by `q`: an anti-alias
+/// filter and a data logger's lower rate. The record is mirrored first, so the spectral
+/// filter sees a continuous periodic signal and the ends do not wrap into each other.
+pub fn decimate(x: &[f64], q: usize, fs: f64, cutoff: f64) -> Vec<f64> {
+    let mirrored: Vec<f64> = x.iter().chain(x.iter().rev()).copied().collect();
+    shaped(&mirrored, 0.0, fs, Some((0.0, cutoff)))
+        .into_iter()
+        .take(x.len())
+        .step_by(q.max(1))
+        .collect()
+}
+
+/// Polarity and coarse delay of measured `m` against simulated `s` (both band-limited),
+/// over window `w` at rate `fs`: the normalised cross-correlation ρ(τ) over
+/// |τ| ≤ [`MAX_DELAY`] by FFT. The near answer is the best positive ρ within
+/// ±[`FINE_DELAY`]; the far one the largest |ρ| anywhere. The far one is taken only when
+/// it explains clearly more of the channel: ρ_far² − ρ_near² > max(0.05, (1 − ρ_near²)/4)
+/// (so a narrow-band channel's next peak, one period away, is never mistaken for a
+/// delay). Otherwise the sensor is a normal one: zero coarse delay, positive polarity.
+pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
+    let n = m.len();
+    let lmax = ((MAX_DELAY * fs).ceil() as usize).min(n / 2);
+    let len = (n + lmax + 1).next_power_of_two();
+    let (forward, inverse) = plans(len);
+    let mut a = vec![Complex64::new(0.0, 0.0); len];
+    for k in w.clone() {
+        a[k] = Complex64::new(m[k], 0.0);
+    }
+    let mut b: Vec<Complex64> = (0..len)
+        .map(|k| Complex64::new(if k < n { s[k] } else { 0.0 }, 0.0))
+        .collect();
+    forward.process(&mut a);
+    forward.process(&mut b);
+    for (x, y) in a.iter_mut().zip(&b) {
+        *x *= y.conj();
+    }
+    inverse.process(&mut a);
+    // a[lag] = Σ_k m[k]·s[k − lag] (negative lags wrap to the end)
+    let em: f64 = w.clone().map(|k| m[k] * m[k]).sum();
+    let es: f64 = w.clone().map(|k| s[k] * s[k]).sum();
+    let norm = (em * es).sqrt().max(1e-300) * len as f64;
+    let rho = |lag: isize| -> f64 {
+        let i = if lag >= 0 {
+            lag as usize
+        } else {
+            len - (-lag) as usize
+        };
+        a[i].re / norm
     };
-    let c: Vec<f64> = (-lmax - 1..=lmax + 1).map(corr).collect();
+    let fine = ((FINE_DELAY * fs).round() as isize).max(1);
+    let lm = lmax as isize;
+    let near = (-fine..=fine)
+        .max_by(|&x, &y| rho(x).total_cmp(&rho(y)))
+        .unwrap_or(0);
+    let far = (-lm..=lm)
+        .max_by(|&x, &y| rho(x).abs().total_cmp(&rho(y).abs()))
+        .unwrap_or(0);
+    let e_near = rho(near).max(0.0).powi(2);
+    let e_far = rho(far).powi(2);
+    let far_wins = e_far - e_near > 0.05f64.max(0.25 * (1.0 - e_near));
+    if !far_wins {
+        // a normal sensor: the fine search covers ±FINE_DELAY around zero
+        return Prior::default();
+    }
+    let lag = far;
+    let polarity = if rho(lag) < 0.0 { -1.0 } else { 1.0 };
+    // parabola through |ρ| at the best lag and its neighbours
+    let (y0, y1, y2) = (
+        polarity * rho(lag - 1),
+        polarity * rho(lag),
+        polarity * rho(lag + 1),
+    );
+    let denom = y0 - 2.0 * y1 + y2;
+    let frac = if denom < 0.0 {
+        (0.5 * (y0 - y2) / denom).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    Prior {
+        delay: (lag as f64 + frac) / fs,
+        polarity,
+    }
+}
+
+/// The delay (s) within ±[`FINE_DELAY`] of `prior`'s that best lines `s` up with `m`
+/// over `w` given the polarity: the peak of their cross-correlation, refined by a
+/// parabola through the best lag and its neighbours; and whether the peak sat at the
+/// edge of the search.
+pub fn estimate_delay(
+    m: &[f64],
+    s: &[f64],
+    w: &Range<usize>,
+    fs: f64,
+    prior: Prior,
+) -> (f64, bool) {
+    let center = (prior.delay * fs).round() as isize;
+    let lmax = (FINE_DELAY * fs).ceil() as isize;
+    let corr = |lag: isize| -> f64 {
+        prior.polarity
+            * w.clone()
+                .map(|k| {
+                    let j = k as isize - lag;
+                    if j < 0 || j as usize >= s.len() {
+                        0.0
+                    } else {
+                        m[k] * s[j as usize]
+                    }
+                })
+                .sum::<f64>()
+    };
+    let lags: Vec<isize> = (center - lmax - 1..=center + lmax + 1).collect();
+    let c: Vec<f64> = lags.iter().map(|&l| corr(l)).collect();
     let (best, _) = (1..c.len() - 1).fold((1, f64::NEG_INFINITY), |(b, v), i| {
         if c[i] > v { (i, c[i]) } else { (b, v) }
     });
@@ -220,7 +461,8 @@ pub fn estimate_delay(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> f64 {
     } else {
         0.0
     };
-    ((best as isize - lmax - 1) as f64 + frac.clamp(-0.5, 0.5)) / fs
+    let at_bound = best == 1 || best == c.len() - 2;
+    ((lags[best] as f64 + frac.clamp(-0.5, 0.5)) / fs, at_bound)
 }
 
 /// How a model's simulation compares with one run.
@@ -232,21 +474,26 @@ pub struct Comparison {
     pub predicted: Vec<Vec<f64>>,
     /// NMSE per channel over the window.
     pub nmse: Vec<f64>,
+    /// Each channel's weight in the cost.
+    pub weights: Vec<f64>,
 }
 
 impl Comparison {
-    /// The cost: mean NMSE over channels.
+    /// The cost: the weighted mean of the channels' NMSE ([`weights`]).
     pub fn cost(&self) -> f64 {
-        self.nmse.iter().sum::<f64>() / self.nmse.len() as f64
+        self.nmse
+            .iter()
+            .zip(&self.weights)
+            .map(|(a, w)| a * w)
+            .sum()
     }
 
     /// Residuals over the window scaled so that their sum of squares is the cost: what
     /// the least-squares fit minimises.
     pub fn scaled_residuals(&self, case: &Case) -> Vec<f64> {
-        let nc = self.nmse.len() as f64;
         let mut out = Vec::with_capacity(case.window.len() * self.nmse.len());
         for (c, m) in case.measured.iter().enumerate() {
-            let s = 1.0 / (case.energy[c] * nc).sqrt();
+            let s = (self.weights[c] / case.energy[c]).sqrt();
             out.extend(
                 case.window
                     .clone()
@@ -257,33 +504,32 @@ impl Comparison {
     }
 }
 
-/// Compares simulation `sim` with `case` in its band. With `sensors` given (from the fit run) their
-/// delays and gains are kept; without, delays are estimated unless `delays` says them,
-/// and gains fitted by least squares within [`GAIN_RANGE`].
-pub fn compare(
-    case: &Case,
-    sim: &Channels,
-    sensors: Option<&[Sensor]>,
-    delays: Option<&[f64]>,
-) -> Comparison {
+/// Compares simulation `sim` with `case` in its band. With `sensors` given (from the fit
+/// run) their delays and gains are kept; without, each channel's delay is fitted near its
+/// prior's and its gain by least squares, its magnitude within [`GAIN_RANGE`] and its
+/// sign the prior's polarity.
+pub fn compare(case: &Case, sim: &Channels, sensors: Option<&[Sensor]>) -> Comparison {
     let run = &case.run;
     let w = &case.window;
     let mut out = Comparison {
         sensors: vec![],
         predicted: vec![],
         nmse: vec![],
+        weights: case.weights.clone(),
     };
     for (c, (name, _)) in run.channels.iter().enumerate() {
         let m = &case.measured[c];
-        let s = sim
+        let raw = sim
             .get(name)
             .expect("measured channels are dictionary channels");
-        let delay = match (sensors, delays) {
-            (Some(sn), _) => sn[c].delay,
-            (None, Some(d)) => d[c],
-            (None, None) => estimate_delay(m, s, w, run.fs),
+        let (s, slope) = detrend(raw, run.fs);
+        let prior = case.priors[c];
+        // m is band-limited, so its correlation with s is that with s's in-band part
+        let (delay, delay_at_bound) = match sensors {
+            Some(sn) => (sn[c].delay, sn[c].delay_at_bound),
+            None => estimate_delay(m, &s, w, run.fs, prior),
         };
-        let sd = shaped(s, delay, run.fs, Some(case.band));
+        let sd = shaped(&s, delay, run.fs, Some(case.band));
         let nw = w.len() as f64;
         let sm = sd[w.clone()].iter().sum::<f64>() / nw;
         let gain = match sensors {
@@ -294,11 +540,8 @@ pub fn compare(
                     sxy += (sd[k] - sm) * (m[k] - case.mean[c]);
                     sxx += (sd[k] - sm) * (sd[k] - sm);
                 }
-                if sxx > 0.0 {
-                    (sxy / sxx).clamp(GAIN_RANGE.0, GAIN_RANGE.1)
-                } else {
-                    1.0
-                }
+                let g = if sxx > 0.0 { sxy / sxx } else { 1.0 };
+                prior.polarity * (prior.polarity * g).clamp(GAIN_RANGE.0, GAIN_RANGE.1)
             }
         };
         let offset = case.mean[c] - gain * sm;
@@ -310,11 +553,12 @@ pub fn compare(
             delay,
             gain,
             offset,
+            drift: case.slope[c] - gain * slope,
+            delay_at_bound,
         });
     }
     out
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -333,7 +577,51 @@ mod tests {
             let expect = (2.0 * std::f64::consts::PI * 3.0 * t).sin();
             assert!((y[k] - expect).abs() < 1e-3, "{k}: {} vs {expect}", y[k]);
         }
-        let est = estimate_delay(&y, &x, &(100..1900), fs);
-        assert!((est - tau).abs() < 5e-4, "{est}");
+        let (est, at_bound) = estimate_delay(&y, &x, &(100..1900), fs, Prior::default());
+        assert!((est - tau).abs() < 5e-4 && !at_bound, "{est}");
+    }
+
+    #[test]
+    fn each_physical_group_weighs_the_same() {
+        let w = weights(&["body_acc", "load_1", "load_2", "load_3", "load_4", "load_5"]);
+        assert_eq!(w, [0.5, 0.1, 0.1, 0.1, 0.1, 0.1]);
+        let w = weights(&["pitch_rate", "defl_1", "wheel_acc_1", "dyn_load_2"]);
+        assert_eq!(w, [0.25; 4]);
+        assert!(
+            (weights(&["body_acc", "pitch_rate", "defl_2"])
+                .iter()
+                .sum::<f64>()
+                - 1.0)
+                .abs()
+                < 1e-15
+        );
+    }
+
+    #[test]
+    fn the_coarse_search_finds_a_long_delay_and_a_flip_but_keeps_a_normal_sensor() {
+        // broadband: a sum of incommensurate sines from 0.7 to 31 Hz
+        let fs = 200.0;
+        let x: Vec<f64> = (0..12000)
+            .map(|k| {
+                let t = k as f64 / fs;
+                [0.7, 1.9, 4.3, 9.1, 17.3, 31.0]
+                    .iter()
+                    .enumerate()
+                    .map(|(j, f)| (2.0 * std::f64::consts::PI * f * t + j as f64).sin())
+                    .sum()
+            })
+            .collect();
+        let w = 200..11800;
+        let far = delayed(&x, 0.137, fs);
+        let p = coarse(&far, &x, &w, fs);
+        assert!((p.delay - 0.137).abs() < 1e-3 && p.polarity == 1.0, "{p:?}");
+        let flipped: Vec<f64> = delayed(&x, 0.003, fs).iter().map(|v| -v).collect();
+        let p = coarse(&flipped, &x, &w, fs);
+        assert!(
+            p.polarity == -1.0 && (p.delay - 0.003).abs() < 1e-3,
+            "{p:?}"
+        );
+        let normal = delayed(&x, 0.004, fs);
+        assert_eq!(coarse(&normal, &x, &w, fs), Prior::default());
     }
 }

@@ -51,7 +51,7 @@ fn evaluate(st: &Structure, sc: &Scenario, case: &Case, u: &[f64]) -> Option<Eva
         .map(|(p, &u)| p.from_unit(u))
         .collect();
     let sim = case.simulate(&st.scenario(sc, &v)).ok()?;
-    let cmp = compare(case, &sim, None, None);
+    let cmp = compare(case, &sim, None);
     let cost = cmp.cost();
     cost.is_finite().then(|| Eval {
         cost,

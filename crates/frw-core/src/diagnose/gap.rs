@@ -11,7 +11,16 @@
 //!   the gap, and the residual's coherence with the road under the front station against
 //!   its 95 % significance bound `1 − 0.05^(1/(n_d − 1))` for n_d Welch segments: above
 //!   it, the model misses a road-driven response in that band;
-//! - the log-spectral distance √mean_f (10·log10(P_m/P_p))² (dB) over the analysed band.
+//! - the log-spectral distance √mean_f (10·log10(P_m/P_p))² (dB) over the analysed band;
+//! - the channel's **noise floor**: the part of the measured channel that is incoherent
+//!   with the model's prediction, `Σ_f (1 − γ²_{m,p}(f))·P_m(f)·df` over the band
+//!   (Welch, 4 s segments), over the channel's variance. The prediction is a functional
+//!   of the road that carries the stations' delays and the vehicle's dynamics, so
+//!   anything the road drives linearly is coherent with it (coherence with the front
+//!   road itself is biased low by those delays within a segment); what is left is
+//!   sensor noise, plus any response not linear in the road. A model whose residual is
+//!   within a small multiple of it has nothing left to explain on that channel; what a
+//!   missing road-driven mechanism leaves shows as the residual's road coherence.
 
 use serde::Serialize;
 
@@ -67,6 +76,11 @@ pub struct ChannelGap {
     /// Road-coherent part of the residual, over the measured variance: what a
     /// road-driven mechanism missing from the model would explain.
     pub coherent_nmse: f64,
+    /// Noise floor: the measured channel's part incoherent with the prediction, over
+    /// its variance (NMSE units; see the module docs).
+    pub floor: f64,
+    /// The channel's own gap under each state condition.
+    pub conditions: Vec<Condition>,
 }
 
 /// One channel × band cell.
@@ -181,6 +195,8 @@ pub fn locate(
     let mut cells = Vec::new();
     let mut centers = Vec::new();
     let mut energy_t = vec![0.0; nw];
+    let masks = masks(sim, static_load, &w, fs);
+    let nfloor = ((4.0 * fs).round() as usize).min(nw);
     for (c, (name, _)) in run.channels.iter().enumerate() {
         let m = &case.measured[c][w.clone()];
         let p = &cmp.predicted[c][w.clone()];
@@ -210,6 +226,17 @@ pub fn locate(
         let pp_ = welch(p, fs, nperseg)?;
         let pr_ = welch(&r, fs, nperseg)?;
         let coh = coherence(&r, road, fs, nperseg)?;
+        let floor = {
+            let pf = welch(m, fs, nfloor)?;
+            let cf = coherence(m, p, fs, nfloor)?;
+            let df = pf.f[1] - pf.f[0];
+            (0..pf.f.len())
+                .filter(|&k| pf.f[k] >= case.band.0 && pf.f[k] <= case.band.1)
+                .map(|k| (1.0 - cf.p[k]) * pf.p[k] * df)
+                .sum::<f64>()
+                / var
+        };
+        let own: Vec<f64> = r.iter().map(|v| v * v).collect();
         let (mut lsd, mut nlsd, mut coherent) = (0.0, 0, 0.0);
         let df = pm_.f[1] - pm_.f[0];
         let (flo, fhi) = (
@@ -273,6 +300,8 @@ pub fn locate(
                 0.0
             },
             coherent_nmse: coherent / var,
+            floor,
+            conditions: lifts(&masks, &own),
         });
     }
     let cell_total: f64 = cells.iter().map(|b| b.residual).sum();
@@ -315,7 +344,7 @@ pub fn locate(
         .filter(|c| c.len() == per_s)
         .map(|c| c.iter().sum::<f64>() / per_s as f64 / e_mean)
         .collect();
-    let conditions = conditions(sim, static_load, &w, fs, &energy_t);
+    let conditions = lifts(&masks, &energy_t);
     let mut stations = [0.0; STATIONS + 1];
     for (c, (name, _)) in run.channels.iter().enumerate() {
         stations[station_of(name)] += if total > 0.0 {
@@ -342,13 +371,13 @@ pub fn locate(
     })
 }
 
-fn conditions(
+/// The state conditions and, for each, the samples of window `w` in which it holds.
+fn masks(
     sim: &Channels,
     static_load: &[f64; STATIONS],
     w: &std::ops::Range<usize>,
     fs: f64,
-    energy: &[f64],
-) -> Vec<Condition> {
+) -> Vec<(String, Vec<bool>)> {
     let col = |n: String| &sim.get(&n).expect("dictionary channel")[w.clone()];
     let std = |x: &[f64]| {
         let m = x.iter().sum::<f64>() / x.len() as f64;
@@ -385,9 +414,15 @@ fn conditions(
             masks[3].1[k] |= vw[k].abs() > 2.0 * sw;
         }
     }
+    masks
+}
+
+/// The share of residual `energy` (per sample of the window) under each condition.
+fn lifts(masks: &[(String, Vec<bool>)], energy: &[f64]) -> Vec<Condition> {
+    let nw = energy.len();
     let total: f64 = energy.iter().sum();
     masks
-        .into_iter()
+        .iter()
         .map(|(name, m)| {
             let n_in = m.iter().filter(|&&b| b).count();
             let e_in: f64 = m
@@ -399,7 +434,7 @@ fn conditions(
             let time_share = n_in as f64 / nw as f64;
             let gap_share = if total > 0.0 { e_in / total } else { 0.0 };
             Condition {
-                name,
+                name: name.clone(),
                 time_share,
                 gap_share,
                 lift: if time_share > 0.0 {
@@ -427,8 +462,10 @@ mod tests {
         let w = 2.0 * std::f64::consts::PI * 2.0;
         let phi = 0.3;
         let t: Vec<f64> = (0..n).map(|k| k as f64 / fs).collect();
-        let m: Vec<f64> = t.iter().map(|t| (w * t).sin()).collect();
-        let p: Vec<f64> = t.iter().map(|t| 0.8 * (w * t - phi).sin()).collect();
+        // cosines over whole periods: orthogonal to a line, so taking out the measured
+        // channel's drift leaves it as it is
+        let m: Vec<f64> = t.iter().map(|t| (w * t).cos()).collect();
+        let p: Vec<f64> = t.iter().map(|t| 0.8 * (w * t - phi).cos()).collect();
         let names = vec!["t".to_string(), "road_1".into(), "body_acc".into()];
         let road: Vec<f64> = t.iter().map(|t| 1e-3 * (0.7 * t).sin()).collect();
         let run = MeasuredRun::new("x", &names, &[t.clone(), road, m.clone()], Some(10.0)).unwrap();
@@ -439,6 +476,7 @@ mod tests {
             sensors: vec![Sensor::default()],
             predicted: vec![p.clone()],
             nmse: vec![rss / case.energy[0]],
+            weights: vec![1.0],
         };
         let mut sim = Channels::default();
         for _ in 0..n {
@@ -465,7 +503,16 @@ mod tests {
             "{}",
             c.sg_phase
         );
-        let u1 = (nrmse / 2f64.sqrt()) / ((0.5f64).sqrt() * 1.8);
+        // U1 = RMS(p − m) / (RMS(p) + RMS(m)), with m the prepared (drift-free) signal
+        let rms_m = crate::spectra::rms(&case.measured[0]);
+        let rms_e = crate::spectra::rms(
+            &case.measured[0]
+                .iter()
+                .zip(&p)
+                .map(|(a, b)| a - b)
+                .collect::<Vec<f64>>(),
+        );
+        let u1 = rms_e / (0.8 * 0.5f64.sqrt() + rms_m);
         assert!((c.theil_u1 - u1).abs() < 1e-6, "{} vs {u1}", c.theil_u1);
         let total = c.theil_bias + c.theil_variance + c.theil_covariance;
         assert!((total - 1.0).abs() < 1e-9, "{total}");

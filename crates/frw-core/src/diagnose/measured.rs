@@ -197,6 +197,33 @@ impl MeasuredRun {
         (self.len - 1) as f64 / self.fs
     }
 
+    /// The run brought to `rate` (Hz) when it was logged faster: every channel and the
+    /// road resampled band-limited ([`resample`]: low-passed at 0.45 of the new rate, N
+    /// samples becoming N′ = round(N·rate/fs), so the new rate is fs·N′/N, within one
+    /// part in N of `rate`). Runs logged at `rate` or slower come back as they are.
+    pub fn at_analysis_rate(self, rate: f64) -> MeasuredRun {
+        if self.fs <= rate * 1.01 {
+            return self;
+        }
+        let n_new = (self.len as f64 * rate / self.fs).round() as usize;
+        let fs = self.fs * n_new as f64 / self.len as f64;
+        let cut = |x: &[f64]| resample(x, n_new, 0.45 * fs / self.fs);
+        MeasuredRun {
+            label: self.label.clone(),
+            fs,
+            t0: self.t0,
+            len: n_new,
+            speed: self.speed,
+            channels: self
+                .channels
+                .iter()
+                .map(|(n, c)| (n.clone(), cut(c)))
+                .collect(),
+            road_rear: self.road_rear.as_deref().map(cut),
+            road_front: cut(&self.road_front),
+        }
+    }
+
     /// The road as a profile in x, for a vehicle with station positions `stations` (m).
     ///
     /// The rear station is at x = 0 at the first sample and the front one at
@@ -271,6 +298,33 @@ fn upsample(z: &[f64], factor: usize) -> Vec<f64> {
         .collect()
 }
 
+/// `x` resampled band-limited to `n_new` samples over the same span, content above
+/// `cutoff` (a fraction of the old rate, below half the new one) removed. The record is
+/// mirrored first, so its ends do not wrap into each other: the mirrored record of 2N
+/// samples is periodic, and its spectrum truncated to 2N′ bins is exactly the same
+/// signal sampled at N′/N of the rate.
+pub fn resample(x: &[f64], n_new: usize, cutoff: f64) -> Vec<f64> {
+    use num_complex::Complex64;
+    let n = x.len();
+    let (big, small) = (2 * n, 2 * n_new);
+    let mut planner = rustfft::FftPlanner::<f64>::new();
+    let mut buf: Vec<Complex64> = x
+        .iter()
+        .chain(x.iter().rev())
+        .map(|&v| Complex64::new(v, 0.0))
+        .collect();
+    planner.plan_fft_forward(big).process(&mut buf);
+    let keep = ((cutoff * big as f64).floor() as usize).min(small / 2 - 1);
+    let mut out = vec![Complex64::new(0.0, 0.0); small];
+    out[0] = buf[0];
+    for k in 1..=keep {
+        out[k] = buf[k];
+        out[small - k] = buf[big - k];
+    }
+    planner.plan_fft_inverse(small).process(&mut out);
+    out.iter().take(n_new).map(|c| c.re / big as f64).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -311,6 +365,28 @@ mod tests {
         for k in 0..n {
             assert!((u[4 * k] - z[k]).abs() < 2e-2);
         }
+    }
+
+    #[test]
+    fn resampling_keeps_a_band_limited_signal() {
+        // 7.3 Hz and 31 Hz at 500 Hz, to 200 Hz: both below the 90 Hz cut-off
+        let f = |t: f64| {
+            (2.0 * std::f64::consts::PI * 7.3 * t).sin()
+                + 0.5 * (2.0 * std::f64::consts::PI * 31.0 * t + 0.4).cos()
+        };
+        let x: Vec<f64> = (0..5000).map(|k| f(k as f64 / 500.0)).collect();
+        let y = resample(&x, 2000, 0.45 * 200.0 / 500.0);
+        assert_eq!(y.len(), 2000);
+        for (k, v) in y.iter().enumerate().skip(100).take(1800) {
+            let want = f(k as f64 / 200.0);
+            assert!((v - want).abs() < 5e-3, "{k}: {v} vs {want}");
+        }
+        // content above the cut-off is removed: 120 Hz is gone
+        let z: Vec<f64> = (0..5000)
+            .map(|k| (2.0 * std::f64::consts::PI * 120.0 * k as f64 / 500.0).sin())
+            .collect();
+        let r = resample(&z, 2000, 0.45 * 200.0 / 500.0);
+        assert!(crate::spectra::rms(&r[100..1900]) < 1e-3);
     }
 
     #[test]

@@ -1,31 +1,39 @@
 //! The sim-to-real gap: where it lies, which unmodelled effect causes it, and how far it
 //! shrinks once that effect is added — judged on a held-out run the fit never saw.
 //!
-//! 1. **Where.** The nominal model is simulated on each measured run's road and speed,
-//!    and compared channel by channel, band by band, window by window and by state
-//!    ([`gap`]).
-//! 2. **Which.** Every candidate of [`candidates::Effect`] that applies to the nominal
-//!    model is fitted on the fit run by simulation error together with the
-//!    recalibration of the base parameters ([`fit`]); recalibration alone is the null
-//!    hypothesis. Candidates are ranked by their **held-out** cost with a parsimony
-//!    penalty: `score = cost_holdout·(1 + PENALTY·k)` for k effect parameters (an AIC
-//!    factor exp(2k/N_eff) with N_eff = 200 independent samples, a deliberately
-//!    conservative count). A candidate is claimed only if its score is at least
-//!    [`Options::threshold`] (10 %) below the null's; otherwise the answer is *none*
-//!    (recalibration suffices) or, when the residual left still holds a road-coherent
-//!    part above [`Options::unexplained`] of the measured variance, *unexplained*. The
-//!    chosen effect is kept and the rest re-ranked on top of it until the held-out gain
-//!    stops. Confidence is the share of bootstrap resamples of held-out segments in
-//!    which the same winner stays best and claimed.
-//! 3. **How far.** The held-out gap before (nominal) and after (chosen model), per
-//!    channel and band, the fitted parameters with uncertainties and bound flags, their
-//!    drift when refitted on the held-out run, and the corrected scenario.
+//! [`diagnose`] runs in stages, each a function over one private context:
+//!
+//! 1. **Prepare.** The analysed band is fixed (up to 50 Hz, or what the logged rate
+//!    allows), each run is brought to about four times its top (an anti-alias low-pass
+//!    and integer decimation, so the cost depends on a run's duration and band, not on
+//!    how fast it was logged), and the scored windows are cut.
+//! 2. **Judge the gap.** The nominal model is simulated on each run's road and speed; each
+//!    channel's polarity and coarse delay are found (over ±0.5 s); the gap is located
+//!    by channel, band, window and state ([`gap`]), with each channel's noise floor.
+//! 3. **Fit candidates.** Every candidate of [`candidates::Effect`] that applies is
+//!    fitted on the fit run by simulation error together with the recalibration of the
+//!    base parameters ([`fit`]); recalibration alone is the null hypothesis. The cost
+//!    weighs each physical group of channels equally ([`compare::weights`]).
+//! 4. **Select.** Candidates are ranked by their **held-out** cost with a parsimony
+//!    penalty, `score = cost_holdout·(1 + PENALTY·k)` for k effect parameters (an AIC
+//!    factor exp(2k/N_eff) with N_eff = 200 independent samples, deliberately
+//!    conservative). A candidate is claimed only if its score is at least
+//!    [`Options::threshold`] (10 %) below the null's; the chosen effect is kept and the
+//!    rest re-ranked on top of it until the held-out gain stops. The verdict is then
+//!    decided **per channel** ([`verdict`]).
+//! 5. **Confidence.** The share of bootstrap resamples of held-out segments in which the
+//!    same winner stays best and claimed.
+//! 6. **Report.** The held-out gap before (nominal) and after (chosen model), per channel
+//!    and band, the fitted parameters with uncertainties and bound flags, their drift
+//!    when refitted on the held-out run, and the corrected scenario.
 
 pub mod candidates;
 pub mod compare;
 pub mod fit;
 pub mod gap;
 pub mod measured;
+pub mod report;
+pub mod verdict;
 
 use std::sync::Arc;
 
@@ -34,11 +42,13 @@ use rand_chacha::ChaCha20Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::channels::Channels;
 use crate::diagnose::candidates::{Effect, Structure};
-use crate::diagnose::compare::{Case, Comparison, Sensor, compare, estimate_delay};
+use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, GAIN_RANGE, MAX_DELAY, compare};
 use crate::diagnose::fit::{Fitted, fit};
 use crate::diagnose::gap::{Bands, Gap, locate};
 use crate::diagnose::measured::MeasuredRun;
+pub use crate::diagnose::report::*;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 use crate::spectra::welch;
@@ -46,6 +56,10 @@ use crate::vehicle::{OperatingPoint, STATIONS};
 
 /// Parsimony penalty per effect parameter (see the module docs).
 pub const PENALTY: f64 = 0.01;
+/// The analysis rate over the highest band centre.
+pub const RATE_OVER_BAND: f64 = 4.0;
+/// Highest band centre when none is given (Hz).
+pub const DEFAULT_F_HIGH: f64 = 50.0;
 
 /// How the diagnosis runs (every field optional when read, over [`Options::default`]).
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
@@ -53,8 +67,9 @@ pub const PENALTY: f64 = 0.01;
 pub struct Options {
     /// Lowest 1/3-octave band centre (Hz).
     pub f_low: f64,
-    /// Highest band centre (Hz); must stay below the Nyquist frequency.
-    pub f_high: f64,
+    /// Highest band centre (Hz); must stay below the Nyquist frequency. `None`: 50 Hz,
+    /// or the highest band the data's sample rate allows.
+    pub f_high: Option<f64>,
     /// Seconds left out at the start of each run (the invented road ahead of the front
     /// station and the start from rest).
     pub warmup: f64,
@@ -62,8 +77,8 @@ pub struct Options {
     pub dt_max: f64,
     /// Least relative held-out improvement that counts (0.10 = 10 %).
     pub threshold: f64,
-    /// Road-coherent residual (fraction of measured variance, mean over channels) above
-    /// which a remaining gap is called unexplained.
+    /// Road-coherent residual (fraction of a channel's measured variance) above which
+    /// the channel's remaining gap is called unexplained.
     pub unexplained: f64,
     /// Bootstrap resamples for the confidence.
     pub bootstrap: usize,
@@ -83,7 +98,7 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             f_low: 0.5,
-            f_high: 50.0,
+            f_high: None,
             warmup: 3.0,
             dt_max: 2.5e-3,
             threshold: 0.10,
@@ -98,246 +113,139 @@ impl Default for Options {
     }
 }
 
-/// One fitted parameter in the report.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ParamRow {
-    /// Scenario key (recalibration rows are factors on it).
-    pub key: String,
-    /// Unit.
-    pub unit: String,
-    /// Fitted value.
-    pub value: f64,
-    /// 1-σ uncertainty.
-    pub sigma: f64,
-    /// Ended at a bound.
-    pub at_bound: bool,
+impl Options {
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, v: String, want: &str| {
+            Err(Error::InvalidInput(format!(
+                "diagnosis option `{key}` = {v}: {want}"
+            )))
+        };
+        if !(self.f_low > 0.0 && self.f_low.is_finite()) {
+            return bad("f_low", self.f_low.to_string(), "give a band centre > 0 Hz");
+        }
+        if let Some(h) = self.f_high
+            && !(h > self.f_low && h.is_finite())
+        {
+            return bad(
+                "f_high",
+                h.to_string(),
+                &format!(
+                    "the highest band centre must exceed f_low = {} Hz",
+                    self.f_low
+                ),
+            );
+        }
+        if !(self.threshold > 0.0 && self.threshold < 1.0) {
+            return bad(
+                "threshold",
+                self.threshold.to_string(),
+                "a fraction between 0 and 1 (0.1 = 10 %)",
+            );
+        }
+        if !(self.unexplained > 0.0 && self.unexplained < 1.0) {
+            return bad(
+                "unexplained",
+                self.unexplained.to_string(),
+                "a fraction of the variance between 0 and 1",
+            );
+        }
+        if !(self.warmup >= 0.0 && self.warmup.is_finite()) {
+            return bad("warmup", self.warmup.to_string(), "seconds, >= 0");
+        }
+        if !(self.dt_max > 0.0 && self.dt_max <= 0.01) {
+            return bad(
+                "dt_max",
+                self.dt_max.to_string(),
+                "a step in s, 0 < dt_max <= 0.01",
+            );
+        }
+        if !(self.split > 0.1 && self.split < 0.9) {
+            return bad(
+                "split",
+                self.split.to_string(),
+                "a fraction between 0.1 and 0.9",
+            );
+        }
+        if self.segments < 2 {
+            return bad("segments", self.segments.to_string(), "at least 2");
+        }
+        if self.max_effects == 0 {
+            return bad("max_effects", "0".into(), "at least 1");
+        }
+        Ok(())
+    }
 }
 
-/// One candidate, fitted and judged.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct CandidateRow {
-    /// `recalibration`, an effect, or effects joined by `+`.
-    pub name: String,
-    /// Number of effect parameters (beyond recalibration).
-    pub extra_params: usize,
-    /// Cost on the fit run.
-    pub fit_cost: f64,
-    /// Cost on the held-out run.
-    pub holdout_cost: f64,
-    /// Penalised held-out score.
-    pub score: f64,
-    /// 1 − score/score of the structure it extends (the null, or the effects chosen
-    /// before it).
-    pub gain: f64,
-    /// Parameters.
-    pub params: Vec<ParamRow>,
-    /// Simulations its fit took.
-    pub simulations: usize,
-}
-
-/// A sensor's artefacts as fitted (with the final model).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SensorRow {
-    /// Channel.
-    pub channel: String,
-    /// Delay (s).
-    pub delay: f64,
-    /// Gain.
-    pub gain: f64,
-    /// Offset on the fit run (channel unit).
-    pub offset: f64,
-}
-
-/// The answer to "which effect".
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Verdict {
-    /// `effect`, `none` or `unexplained`.
-    pub kind: String,
-    /// The effects claimed, in the order chosen.
-    pub effects: Vec<String>,
-    /// Bootstrap share in which the first verdict holds (0–1).
-    pub confidence: f64,
-    /// First effect's gain minus the runner-up's.
-    pub margin: f64,
-    /// The best single candidate's name and gain, claimed or not.
-    pub best: String,
-    /// Its gain over the null.
-    pub best_gain: f64,
-    /// Whether the claim is weak: confidence below 0.8, or a road-coherent residual left
-    /// above the unexplained level.
-    pub low_confidence: bool,
-    /// One sentence.
-    pub message: String,
-}
-
-/// Held-out gap before and after for one channel.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ShrinkRow {
-    /// Channel.
-    pub channel: String,
-    /// NRMSE with the nominal model.
-    pub before: f64,
-    /// NRMSE with the chosen model.
-    pub after: f64,
-    /// Change (%).
-    pub change_percent: f64,
-}
-
-/// How far the gap shrinks on the held-out run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Shrink {
-    /// Nominal model (sensor artefacts fitted).
-    pub nominal_cost: f64,
-    /// Recalibration only.
-    pub null_cost: f64,
-    /// The chosen model.
-    pub chosen_cost: f64,
-    /// 1 − chosen/nominal.
-    pub total_fraction: f64,
-    /// Per channel.
-    pub channels: Vec<ShrinkRow>,
-    /// Per channel and band: before and after level differences (dB), channel-major.
-    pub bands: Vec<(String, f64, f64, f64)>,
-}
-
-/// Evidence for the chosen effect: the gap under each state condition and the
-/// residual's road coherence by band, before (null) and after (chosen).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Fingerprint {
-    /// Condition name, gap lift before, after.
-    pub conditions: Vec<(String, f64, f64)>,
-    /// Channel, band centre, residual (fraction of variance) before, after, coherence
-    /// before, after.
-    pub bands: Vec<(String, f64, f64, f64, f64, f64)>,
-}
-
-/// A parameter refitted on the held-out run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Drift {
-    /// Key.
-    pub key: String,
-    /// Fit-run value.
-    pub fit: f64,
-    /// Held-out value.
-    pub holdout: f64,
-    /// |difference| over the combined σ.
-    pub z: f64,
-    /// Whether z > 3.
-    pub drifted: bool,
-}
-
-/// Measured and predicted PSDs of one channel on the held-out run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SpectrumRow {
-    /// Channel.
-    pub channel: String,
-    /// Frequencies (Hz), the analysed band.
-    pub f: Vec<f64>,
-    /// Measured PSD (unit²/Hz).
-    pub measured: Vec<f64>,
-    /// Nominal model's.
-    pub nominal: Vec<f64>,
-    /// Chosen model's.
-    pub corrected: Vec<f64>,
-}
-
-/// The whole answer.
-#[derive(Debug, Clone, Serialize)]
-pub struct Diagnosis {
-    /// Fit run label.
-    pub fit_run: String,
-    /// Held-out run label.
-    pub holdout_run: String,
-    /// Whether one run was split in time.
-    pub split: bool,
-    /// Scored times `[start, end]` (s) of the fit and held-out data.
-    pub windows: [[f64; 2]; 2],
-    /// Options used.
-    pub options: Options,
-    /// 1. Where the nominal model's gap lies, on the fit run.
-    pub gap_fit: Gap,
-    /// … and on the held-out run.
-    pub gap_holdout: Gap,
-    /// 2. Every candidate tried, single effects first, then combinations.
-    pub candidates: Vec<CandidateRow>,
-    /// The verdict.
-    pub verdict: Verdict,
-    /// Sensor artefacts.
-    pub sensors: Vec<SensorRow>,
-    /// Evidence.
-    pub fingerprint: Fingerprint,
-    /// 3. The shrink.
-    pub shrink: Shrink,
-    /// Parameters of the chosen model.
-    pub params: Vec<ParamRow>,
-    /// Their drift between runs.
-    pub drift: Vec<Drift>,
-    /// The chosen model as a scenario.
-    pub corrected: Scenario,
-    /// PSD overlays on the held-out run.
-    pub spectra: Vec<SpectrumRow>,
-    /// Simulations run in all.
-    pub simulations: usize,
-}
-
+/// One fitted structure, judged on the held-out run.
 struct Judged {
     st: Structure,
     fitted: Fitted,
     scenario: Scenario,
     /// The fitted model's simulation of the held-out run, and its comparison.
-    holdout_sim: crate::channels::Channels,
+    holdout_sim: Channels,
     holdout: Comparison,
     score: f64,
 }
 
-fn seg_costs(case: &Case, cmp: &Comparison, k: usize) -> Vec<Vec<(f64, f64)>> {
-    let w = &case.window;
-    let len = w.len() / k;
-    case.run
-        .channels
-        .iter()
-        .enumerate()
-        .map(|(c, _)| {
-            let m = &case.measured[c];
-            (0..k)
-                .map(|s| {
-                    let r = w.start + s * len..w.start + (s + 1) * len;
-                    let rss: f64 = r
-                        .clone()
-                        .map(|i| (m[i] - cmp.predicted[c][i]).powi(2))
-                        .sum();
-                    let e: f64 = r.map(|i| (m[i] - case.mean[c]).powi(2)).sum();
-                    (rss, e)
-                })
-                .collect()
-        })
-        .collect()
+impl Judged {
+    fn extra_params(&self) -> usize {
+        self.st.params.len() - self.st.n_recal
+    }
+
+    fn penalty(&self) -> f64 {
+        1.0 + PENALTY * self.extra_params() as f64
+    }
+
+    /// Whether any of its effect parameters (not the recalibration) ended at a bound.
+    fn effect_at_bound(&self) -> bool {
+        self.fitted.at_bound[self.st.n_recal..].iter().any(|&b| b)
+    }
 }
 
-fn boot_cost(seg: &[Vec<(f64, f64)>], pick: &[usize]) -> f64 {
-    seg.iter()
-        .map(|ch| {
-            let (r, e) = pick
-                .iter()
-                .fold((0.0, 0.0), |(r, e), &s| (r + ch[s].0, e + ch[s].1));
-            r / e
-        })
-        .sum::<f64>()
-        / seg.len() as f64
+/// Stage 1's result: what every later stage reads.
+struct Context<'a> {
+    nominal: &'a Scenario,
+    opt: &'a Options,
+    bands: Bands,
+    fit: Case,
+    hold: Case,
+    split: bool,
+    static_load: [f64; STATIONS],
+    sims: usize,
 }
 
-fn rows(st: &Structure, f: &Fitted) -> Vec<ParamRow> {
-    st.params
-        .iter()
-        .enumerate()
-        .map(|(k, p)| ParamRow {
-            key: p.key.to_string(),
-            unit: p.unit.to_string(),
-            value: f.values[k],
-            sigma: f.sigma[k],
-            at_bound: f.at_bound[k],
-        })
-        .collect()
+/// Stage 2's result.
+struct NominalGap {
+    hold_cmp: Comparison,
+    gap_fit: Gap,
+    gap_holdout: Gap,
+    defl_rms: f64,
+}
+
+/// Stage 3's result: the null, the single candidates ranked, the combinations.
+struct Fits {
+    null: Judged,
+    ranked: Vec<Judged>,
+    /// The best combination beyond the first claimed effect, if one was kept.
+    combined: Option<Judged>,
+    /// Whether the best single candidate is claimed.
+    claimed: bool,
+    candidates: Vec<CandidateRow>,
+}
+
+impl Fits {
+    fn chosen(&self) -> &Judged {
+        match (&self.combined, self.claimed) {
+            (Some(c), _) => c,
+            (None, true) => &self.ranked[0],
+            (None, false) => &self.null,
+        }
+    }
+}
+
+fn gain(score: f64, base: f64) -> f64 {
+    1.0 - score / base
 }
 
 /// Diagnoses `nominal` against a fit run and a held-out run (or one run split in time
@@ -348,23 +256,53 @@ pub fn diagnose(
     holdout: Option<MeasuredRun>,
     opt: &Options,
 ) -> Result<Diagnosis> {
+    let mut cx = prepare(nominal, fit_run, holdout, opt)?;
+    let ng = judge_gap(&mut cx)?;
+    let fits = fit_candidates(&mut cx, &ng)?;
+    let confidence = confidence(&cx, &fits);
+    report(cx, ng, fits, confidence)
+}
+
+/// The highest band centre to analyse: the option, or [`DEFAULT_F_HIGH`] lowered to the
+/// highest 1/3-octave centre whose upper edge stays below 0.45·fs.
+fn f_high(opt: &Options, fs: f64) -> f64 {
+    opt.f_high.unwrap_or_else(|| {
+        let mut k = (10.0 * DEFAULT_F_HIGH.log10()).round() as i32;
+        while k > 0 && 10f64.powf((k as f64 + 0.5) / 10.0) >= 0.45 * fs {
+            k -= 1;
+        }
+        crate::spectra::nominal_center(10f64.powf(k as f64 / 10.0))
+    })
+}
+
+/// Stage 1: the band, the analysis rate, the scored windows.
+fn prepare<'a>(
+    nominal: &'a Scenario,
+    fit_run: MeasuredRun,
+    holdout: Option<MeasuredRun>,
+    opt: &'a Options,
+) -> Result<Context<'a>> {
     nominal.validate()?;
-    let stations = nominal.vehicle.stations;
+    opt.validate()?;
+    let slowest = holdout
+        .as_ref()
+        .map_or(fit_run.fs, |h| h.fs.min(fit_run.fs));
     let bands = Bands {
         f_low: opt.f_low,
-        f_high: opt.f_high,
+        f_high: f_high(opt, slowest),
     };
+    let upper = bands.f_high * 10f64.powf(0.05);
+    let rate = RATE_OVER_BAND * bands.f_high;
     let check_run = |r: &MeasuredRun, start: usize, end: usize| -> Result<()> {
-        let upper = opt.f_high * 10f64.powf(0.05);
         if upper >= r.fs / 2.0 {
             return Err(Error::MeasuredData {
                 run: r.label.clone(),
                 reason: format!(
                     "sampled at {:.1} Hz, too slow for bands up to {} Hz",
-                    r.fs, opt.f_high
+                    r.fs, bands.f_high
                 ),
                 hint: format!(
-                    "lower --f-high below {:.1} Hz",
+                    "lower the highest band (f_high) below {:.1} Hz, or leave it unset to follow the rate",
                     r.fs / 2.0 / 10f64.powf(0.05)
                 ),
             });
@@ -378,18 +316,26 @@ pub fn diagnose(
                     "{have:.1} s left to score after the {} s warm-up; the {} Hz band needs {need:.0} s",
                     opt.warmup, opt.f_low
                 ),
-                hint: "give a longer run, or raise the lowest band (--f-low, f_low)".into(),
+                hint: "give a longer run, or raise the lowest band (f_low)".into(),
             });
         }
         Ok(())
     };
-    let band = (opt.f_low * 10f64.powf(-0.05), opt.f_high * 10f64.powf(0.05));
-    let warm = |r: &MeasuredRun| (opt.warmup * r.fs).ceil() as usize;
-    let tail = |r: &MeasuredRun| ((compare::MAX_DELAY * r.fs).ceil() as usize + 2).min(r.len);
-    let fit_run = Arc::new(fit_run);
-    let (fit_case, hold_case, split) = match holdout {
+    for r in std::iter::once(&fit_run).chain(&holdout) {
+        if upper >= r.fs / 2.0 {
+            check_run(r, 0, r.len)?;
+        }
+    }
+    let band = (opt.f_low * 10f64.powf(-0.05), upper);
+    // delays of up to ±MAX_DELAY wrap around the record's ends: keep them out
+    let edge = MAX_DELAY + FINE_DELAY;
+    let warm = |r: &MeasuredRun| (opt.warmup.max(edge) * r.fs).ceil() as usize;
+    let tail = |r: &MeasuredRun| ((edge * r.fs).ceil() as usize + 2).min(r.len);
+    let fit_run = Arc::new(fit_run.at_analysis_rate(rate));
+    let stations = nominal.vehicle.stations;
+    let (fit, hold, split) = match holdout {
         Some(h) => {
-            let h = Arc::new(h);
+            let h = Arc::new(h.at_analysis_rate(rate));
             let (fw, hw) = (
                 warm(&fit_run)..fit_run.len - tail(&fit_run),
                 warm(&h)..h.len - tail(&h),
@@ -415,35 +361,62 @@ pub fn diagnose(
             )
         }
     };
-    let mut sims = 0usize;
-
-    // 1. the nominal model
-    let nom_fit = fit_case.simulate(nominal)?;
-    let nom_hold = hold_case.simulate(nominal)?;
-    sims += 2;
-    check_units(&fit_case, &nom_fit)?;
-    let delays = estimate_delays(&fit_case, &nom_fit);
-    let nom_cmp_fit = compare(&fit_case, &nom_fit, None, Some(&delays));
-    let nom_cmp_hold = compare(&hold_case, &nom_hold, Some(&nom_cmp_fit.sensors), None);
     let static_load = OperatingPoint::solve(&nominal.vehicle, &[nominal.wheel.law()?; STATIONS])
         .map(|op| op.static_load)
         .unwrap_or([nominal.vehicle.total_weight() / STATIONS as f64; STATIONS]);
-    let gap_fit = locate(&fit_case, &nom_cmp_fit, &nom_fit, &static_load, bands)?;
-    let gap_holdout = locate(&hold_case, &nom_cmp_hold, &nom_hold, &static_load, bands)?;
-    let defl_rms = ["defl_1", "defl_2", "defl_3", "defl_4", "defl_5"]
-        .iter()
-        .map(|n| crate::spectra::rms(&nom_fit.get(n).expect("dictionary")[fit_case.window.clone()]))
-        .sum::<f64>()
-        / 5.0;
-    let bandwidth = opt.f_high - opt.f_low;
+    Ok(Context {
+        nominal,
+        opt,
+        bands,
+        fit,
+        hold,
+        split,
+        static_load,
+        sims: 0,
+    })
+}
 
-    // 2. the null, then every candidate
+/// Stage 2: the nominal model on both runs, the sensors' polarity and coarse delay, and
+/// where the gap lies.
+fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
+    let fit_sim = cx.fit.simulate(cx.nominal)?;
+    let hold_sim = cx.hold.simulate(cx.nominal)?;
+    cx.sims += 2;
+    check_units(&cx.fit, &fit_sim)?;
+    // polarity and delay belong to the sensor: found on the fit run, used on both
+    cx.fit.set_priors(&fit_sim);
+    cx.hold.priors = cx.fit.priors.clone();
+    let fit_cmp = compare(&cx.fit, &fit_sim, None);
+    let hold_cmp = compare(&cx.hold, &hold_sim, Some(&fit_cmp.sensors));
+    let gap_fit = locate(&cx.fit, &fit_cmp, &fit_sim, &cx.static_load, cx.bands)?;
+    let gap_holdout = locate(&cx.hold, &hold_cmp, &hold_sim, &cx.static_load, cx.bands)?;
+    let defl_rms = (1..=STATIONS)
+        .map(|i| {
+            crate::spectra::rms(
+                &fit_sim.get(&format!("defl_{i}")).expect("dictionary")[cx.fit.window.clone()],
+            )
+        })
+        .sum::<f64>()
+        / STATIONS as f64;
+    Ok(NominalGap {
+        hold_cmp,
+        gap_fit,
+        gap_holdout,
+        defl_rms,
+    })
+}
+
+/// Stage 3: the null, every single candidate, then combinations on top of the winner.
+fn fit_candidates(cx: &mut Context, ng: &NominalGap) -> Result<Fits> {
+    let (nominal, opt) = (cx.nominal, cx.opt);
+    let bandwidth = cx.bands.f_high - cx.bands.f_low;
+    let (fit_case, hold_case) = (&cx.fit, &cx.hold);
     let judge = |effects: &[Effect], recal: &[f64]| -> Option<Judged> {
-        let st = Structure::new(nominal, effects, defl_rms);
-        let fitted = fit(&st, nominal, &fit_case, recal, bandwidth)?;
+        let st = Structure::new(nominal, effects, ng.defl_rms);
+        let fitted = fit(&st, nominal, fit_case, recal, bandwidth)?;
         let scenario = st.scenario(nominal, &fitted.values);
         let holdout_sim = hold_case.simulate(&scenario).ok()?;
-        let holdout = compare(&hold_case, &holdout_sim, Some(&fitted.sensors), None);
+        let holdout = compare(hold_case, &holdout_sim, Some(&fitted.sensors));
         let k = st.params.len() - st.n_recal;
         let score = holdout.cost() * (1.0 + PENALTY * k as f64);
         Some(Judged {
@@ -455,189 +428,216 @@ pub fn diagnose(
             score,
         })
     };
+    let spent = |js: &[Judged]| js.iter().map(|j| j.fitted.simulations + 1).sum::<usize>();
     let n_recal = candidates::recal_params(nominal).len();
-    let ones = vec![1.0; n_recal];
-    let null = judge(&[], &ones).ok_or_else(|| diverged("recalibration"))?;
-    sims += null.fitted.simulations + 1;
+    let null = judge(&[], &vec![1.0; n_recal]).ok_or_else(|| diverged("recalibration"))?;
+    let mut sims = null.fitted.simulations + 1;
     let recal0: Vec<f64> = null.fitted.values[..n_recal].to_vec();
     let wanted = |e: &Effect| opt.only.is_empty() || opt.only.contains(e);
-
-    let mut candidates = vec![row(&null, null.score, null.score)];
-    let singles: Vec<Judged> = Effect::ALL
+    let mut candidates = vec![row(&null, null.score)];
+    let mut ranked: Vec<Judged> = Effect::ALL
         .into_iter()
         .filter(|e| wanted(e) && e.applies(nominal, &[]))
         .collect::<Vec<_>>()
         .into_par_iter()
         .filter_map(|e| judge(&[e], &recal0))
         .collect();
-    sims += singles
-        .iter()
-        .map(|j| j.fitted.simulations + 1)
-        .sum::<usize>();
-    let mut ranked: Vec<&Judged> = singles.iter().collect();
+    sims += spent(&ranked);
     ranked.sort_by(|a, b| a.score.total_cmp(&b.score));
-    for j in &ranked {
-        candidates.push(row(j, j.score, null.score));
-    }
-    let gain = |s: f64, base: f64| 1.0 - s / base;
-    let best = ranked.first().copied();
-    let claimed = best.filter(|b| gain(b.score, null.score) >= opt.threshold);
+    candidates.extend(ranked.iter().map(|j| row(j, null.score)));
+    let claimed = ranked
+        .first()
+        .is_some_and(|b| gain(b.score, null.score) >= opt.threshold);
 
-    // combinations on top of the winner
-    let mut chosen_owned: Option<Judged> = None;
-    if let Some(b) = claimed {
-        let mut current_effects = b.st.effects.clone();
-        let mut current_score = b.score;
-        let mut current_values = b.fitted.values[..n_recal].to_vec();
-        while current_effects.len() < opt.max_effects {
-            let base_sc = nominal;
+    let mut combined: Option<Judged> = None;
+    if claimed {
+        let first = &ranked[0];
+        let mut effects = first.st.effects.clone();
+        let mut score = first.score;
+        let mut values = first.fitted.values[..n_recal].to_vec();
+        while effects.len() < opt.max_effects {
             let more: Vec<Judged> = Effect::ALL
                 .into_iter()
-                .filter(|e| wanted(e) && e.applies(base_sc, &current_effects))
+                .filter(|e| wanted(e) && e.applies(nominal, &effects))
                 .collect::<Vec<_>>()
                 .into_par_iter()
                 .filter_map(|e| {
-                    let mut effs = current_effects.clone();
+                    let mut effs = effects.clone();
                     effs.push(e);
-                    judge(&effs, &current_values)
+                    judge(&effs, &values)
                 })
                 .collect();
-            sims += more.iter().map(|j| j.fitted.simulations + 1).sum::<usize>();
+            sims += spent(&more);
             let Some(top) = more.into_iter().min_by(|a, b| a.score.total_cmp(&b.score)) else {
                 break;
             };
-            candidates.push(row(&top, top.score, current_score));
-            if gain(top.score, current_score) < opt.threshold {
+            candidates.push(row(&top, score));
+            if gain(top.score, score) < opt.threshold {
                 break;
             }
-            current_effects = top.st.effects.clone();
-            current_score = top.score;
-            current_values = top.fitted.values[..n_recal].to_vec();
-            chosen_owned = Some(top);
+            effects = top.st.effects.clone();
+            score = top.score;
+            values = top.fitted.values[..n_recal].to_vec();
+            combined = Some(top);
         }
     }
-    let chosen: &Judged = match (&chosen_owned, claimed) {
-        (Some(c), _) => c,
-        (None, Some(b)) => b,
-        (None, None) => &null,
-    };
+    cx.sims += sims;
+    Ok(Fits {
+        null,
+        ranked,
+        combined,
+        claimed,
+        candidates,
+    })
+}
 
-    // confidence by bootstrap over held-out segments
-    let k = opt.segments.max(2);
-    let null_seg = seg_costs(&hold_case, &null.holdout, k);
-    let segs: Vec<_> = ranked
+/// Each channel's (residual, variance) sums in `k` held-out segments.
+fn seg_costs(case: &Case, cmp: &Comparison, k: usize) -> Vec<Vec<(f64, f64)>> {
+    let w = &case.window;
+    let len = w.len() / k;
+    (0..case.measured.len())
+        .map(|c| {
+            let m = &case.measured[c];
+            (0..k)
+                .map(|s| {
+                    let r = w.start + s * len..w.start + (s + 1) * len;
+                    let rss: f64 = r
+                        .clone()
+                        .map(|i| (m[i] - cmp.predicted[c][i]).powi(2))
+                        .sum();
+                    let e: f64 = r.map(|i| (m[i] - case.mean[c]).powi(2)).sum();
+                    (rss, e)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The cost over segments `pick` (with repeats) from [`seg_costs`].
+fn boot_cost(case: &Case, seg: &[Vec<(f64, f64)>], pick: &[usize]) -> f64 {
+    let per_channel: Vec<f64> = seg
         .iter()
-        .map(|j| seg_costs(&hold_case, &j.holdout, k))
+        .map(|ch| {
+            let (r, e) = pick
+                .iter()
+                .fold((0.0, 0.0), |(r, e), &s| (r + ch[s].0, e + ch[s].1));
+            r / e
+        })
         .collect();
-    let pens: Vec<f64> = ranked
+    case.weighted(&per_channel)
+}
+
+/// Stage 5: the share of bootstrap resamples of held-out segments in which the same
+/// first answer (the winner claimed, or nothing claimed) holds.
+fn confidence(cx: &Context, fits: &Fits) -> f64 {
+    let opt = cx.opt;
+    let k = opt.segments.max(2);
+    let null_seg = seg_costs(&cx.hold, &fits.null.holdout, k);
+    let segs: Vec<_> = fits
+        .ranked
         .iter()
-        .map(|j| 1.0 + PENALTY * (j.st.params.len() - j.st.n_recal) as f64)
+        .map(|j| (seg_costs(&cx.hold, &j.holdout, k), j.penalty()))
         .collect();
     let mut rng = ChaCha20Rng::seed_from_u64(opt.seed);
     let mut agree = 0usize;
     for _ in 0..opt.bootstrap {
         let pick: Vec<usize> = (0..k).map(|_| rng.random_range(0..k)).collect();
-        let n0 = boot_cost(&null_seg, &pick);
-        let scores: Vec<f64> = segs
+        let n0 = boot_cost(&cx.hold, &null_seg, &pick);
+        let best = segs
             .iter()
-            .zip(&pens)
-            .map(|(s, p)| boot_cost(s, &pick) * p)
-            .collect();
-        let arg = scores
-            .iter()
+            .map(|(s, p)| boot_cost(&cx.hold, s, &pick) * p)
             .enumerate()
-            .min_by(|a, b| a.1.total_cmp(b.1))
-            .map(|(i, s)| (i, gain(*s, n0)));
-        let same = match (claimed, arg) {
-            (Some(_), Some((0, g))) => g >= opt.threshold,
-            (None, Some((_, g))) => g < opt.threshold,
-            (None, None) => true,
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, s)| (i, gain(s, n0)));
+        let same = match (fits.claimed, best) {
+            (true, Some((0, g))) => g >= opt.threshold,
+            (false, Some((_, g))) => g < opt.threshold,
+            (false, None) => true,
             _ => false,
         };
         agree += usize::from(same);
     }
-    let confidence = agree as f64 / opt.bootstrap.max(1) as f64;
+    agree as f64 / opt.bootstrap.max(1) as f64
+}
 
-    // 3. how far it shrinks
+/// Stage 6: the verdict, the shrink, the evidence, the drift and the spectra.
+fn report(mut cx: Context, ng: NominalGap, fits: Fits, confidence: f64) -> Result<Diagnosis> {
+    let opt = cx.opt;
+    let chosen = fits.chosen();
+    let null = &fits.null;
+    let (fit_case, hold_case) = (&cx.fit, &cx.hold);
     let gap_after = locate(
-        &hold_case,
+        hold_case,
         &chosen.holdout,
         &chosen.holdout_sim,
-        &static_load,
-        bands,
+        &cx.static_load,
+        cx.bands,
     )?;
     let gap_null = locate(
-        &hold_case,
+        hold_case,
         &null.holdout,
         &null.holdout_sim,
-        &static_load,
-        bands,
+        &cx.static_load,
+        cx.bands,
     )?;
-    let residual_left = gap_after.coherent_nmse;
-    let best_gain = best.map_or(0.0, |b| gain(b.score, null.score));
-    let margin = match (ranked.first(), ranked.get(1)) {
-        (Some(a), Some(b)) => gain(a.score, null.score) - gain(b.score, null.score),
-        (Some(a), None) => gain(a.score, null.score),
-        _ => 0.0,
-    };
+    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.fitted.sensors);
+    let unfit = verdict::unfit(&gap_after, opt.unexplained);
     let effects: Vec<String> = chosen
         .st
         .effects
         .iter()
         .map(|e| e.name().to_string())
         .collect();
-    let (kind, message) = if claimed.is_some() {
-        (
-            "effect",
-            format!(
-                "{} closes {:.0} % of the recalibrated model's held-out gap",
-                effects.join(" + "),
-                100.0 * gain(chosen.score, null.score)
-            ),
-        )
-    } else if residual_left > opt.unexplained {
-        (
-            "unexplained",
-            format!(
-                "no candidate closes {:.0} % of the held-out gap, and a road-coherent residual of {:.1} % of the measured variance remains: a mechanism outside the library",
-                100.0 * opt.threshold,
-                100.0 * residual_left
-            ),
-        )
-    } else {
-        (
-            "none",
-            format!(
-                "no candidate closes {:.0} % of the held-out gap; recalibration explains it",
-                100.0 * opt.threshold
-            ),
-        )
+    let best = fits.ranked.first();
+    let best_gain = best.map_or(0.0, |b| gain(b.score, null.score));
+    let margin = match (fits.ranked.first(), fits.ranked.get(1)) {
+        (Some(a), Some(b)) => gain(a.score, null.score) - gain(b.score, null.score),
+        (Some(a), None) => gain(a.score, null.score),
+        _ => 0.0,
     };
+    let at_bound = fits.claimed && chosen.effect_at_bound();
+    let null_excess = verdict::excess(&gap_null, &hold_case.weights);
+    let removed = if null_excess > 0.0 {
+        1.0 - verdict::excess(&gap_after, &hold_case.weights) / null_excess
+    } else {
+        1.0
+    };
+    let (kind, message) = verdict::decide(
+        fits.claimed
+            .then(|| (effects.as_slice(), gain(chosen.score, null.score), removed)),
+        &unfit,
+        &faults,
+        opt.threshold,
+        at_bound,
+    );
     let verdict = Verdict {
-        kind: kind.into(),
+        kind,
         effects: effects.clone(),
         confidence,
         margin,
         best: best.map_or("-".into(), |b| b.st.name()),
         best_gain,
-        low_confidence: confidence < 0.8 || (claimed.is_some() && residual_left > opt.unexplained),
+        low_confidence: confidence < 0.8 || at_bound || !unfit.is_empty(),
+        unfit,
+        sensor_faults: faults,
         message,
     };
 
     // drift: the chosen structure refitted on the held-out run
-    let drift = if split {
+    let n_recal = chosen.st.n_recal;
+    let drift = if cx.split {
         vec![]
     } else {
         let f2 = fit(
             &chosen.st,
-            nominal,
-            &hold_case,
+            cx.nominal,
+            hold_case,
             &chosen.fitted.values[..n_recal],
-            bandwidth,
+            cx.bands.f_high - cx.bands.f_low,
         );
-        sims += f2.as_ref().map_or(0, |f| f.simulations);
-        match f2 {
-            Some(f2) => chosen
+        cx.sims += f2.as_ref().map_or(0, |f| f.simulations);
+        f2.map_or_else(Vec::new, |f2| {
+            chosen
                 .st
                 .params
                 .iter()
@@ -653,17 +653,17 @@ pub fn diagnose(
                         drifted: z > 3.0,
                     }
                 })
-                .collect(),
-            None => vec![],
-        }
+                .collect()
+        })
     };
 
     let shrink = Shrink {
-        nominal_cost: nom_cmp_hold.cost(),
+        nominal_cost: ng.hold_cmp.cost(),
         null_cost: null.holdout.cost(),
         chosen_cost: chosen.holdout.cost(),
-        total_fraction: 1.0 - chosen.holdout.cost() / nom_cmp_hold.cost(),
-        channels: gap_holdout
+        total_fraction: 1.0 - chosen.holdout.cost() / ng.hold_cmp.cost(),
+        channels: ng
+            .gap_holdout
             .channels
             .iter()
             .zip(&gap_after.channels)
@@ -674,7 +674,8 @@ pub fn diagnose(
                 change_percent: 100.0 * (b.nrmse / a.nrmse - 1.0),
             })
             .collect(),
-        bands: gap_holdout
+        bands: ng
+            .gap_holdout
             .bands
             .iter()
             .zip(&gap_after.bands)
@@ -704,21 +705,21 @@ pub fn diagnose(
             })
             .collect(),
     };
-    let nperseg = bands.nperseg(hold_case.run.fs).min(hold_case.window.len());
+    let fs = hold_case.run.fs;
+    let nperseg = cx.bands.nperseg(fs).min(hold_case.window.len());
+    let (lo, hi) = (0.9 * cx.bands.f_low, 1.12 * cx.bands.f_high);
     let spectra = hold_case
         .run
         .channels
         .iter()
         .enumerate()
         .map(|(c, (name, _))| {
-            let m = &hold_case.measured[c];
             let w = hold_case.window.clone();
-            let fs = hold_case.run.fs;
-            let pm = welch(&m[w.clone()], fs, nperseg)?;
-            let pn = welch(&nom_cmp_hold.predicted[c][w.clone()], fs, nperseg)?;
+            let pm = welch(&hold_case.measured[c][w.clone()], fs, nperseg)?;
+            let pn = welch(&ng.hold_cmp.predicted[c][w.clone()], fs, nperseg)?;
             let pc = welch(&chosen.holdout.predicted[c][w], fs, nperseg)?;
             let keep: Vec<usize> = (0..pm.f.len())
-                .filter(|&k| pm.f[k] >= 0.9 * opt.f_low && pm.f[k] <= 1.12 * opt.f_high)
+                .filter(|&k| pm.f[k] >= lo && pm.f[k] <= hi)
                 .collect();
             let sel = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
             Ok(SpectrumRow {
@@ -730,36 +731,44 @@ pub fn diagnose(
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    let sensors = fit_run
+    let sensors = fit_case
+        .run
         .channels
         .iter()
         .zip(&chosen.fitted.sensors)
-        .map(|((n, _), s): (&(String, Vec<f64>), &Sensor)| SensorRow {
+        .map(|((n, _), s)| SensorRow {
             channel: n.clone(),
             delay: s.delay,
             gain: s.gain,
             offset: s.offset,
+            drift: s.drift,
+            gain_at_bound: [GAIN_RANGE.0, GAIN_RANGE.1]
+                .iter()
+                .any(|b| (s.gain.abs() / b - 1.0).abs() < 1e-9),
+            delay_at_bound: s.delay_at_bound,
         })
         .collect();
     let t_of = |c: &Case, k: usize| c.run.t0 + k as f64 / c.run.fs;
     Ok(Diagnosis {
         fit_run: fit_case.run.label.clone(),
         holdout_run: hold_case.run.label.clone(),
-        split,
+        split: cx.split,
         windows: [
             [
-                t_of(&fit_case, fit_case.window.start),
-                t_of(&fit_case, fit_case.window.end),
+                t_of(fit_case, fit_case.window.start),
+                t_of(fit_case, fit_case.window.end),
             ],
             [
-                t_of(&hold_case, hold_case.window.start),
-                t_of(&hold_case, hold_case.window.end),
+                t_of(hold_case, hold_case.window.start),
+                t_of(hold_case, hold_case.window.end),
             ],
         ],
         options: opt.clone(),
-        gap_fit,
-        gap_holdout,
-        candidates,
+        band: [cx.bands.f_low, cx.bands.f_high],
+        analysis_rate: fit_case.run.fs,
+        gap_fit: ng.gap_fit,
+        gap_holdout: ng.gap_holdout,
+        candidates: fits.candidates.clone(),
         verdict,
         sensors,
         fingerprint,
@@ -768,38 +777,37 @@ pub fn diagnose(
         drift,
         corrected: chosen.scenario.clone(),
         spectra,
-        simulations: sims,
+        simulations: cx.sims,
     })
 }
 
-fn row(j: &Judged, score: f64, base: f64) -> CandidateRow {
+fn rows(st: &Structure, f: &Fitted) -> Vec<ParamRow> {
+    st.params
+        .iter()
+        .enumerate()
+        .map(|(k, p)| ParamRow {
+            key: p.key.to_string(),
+            unit: p.unit.to_string(),
+            value: f.values[k],
+            sigma: f.sigma[k],
+            at_bound: f.at_bound[k],
+        })
+        .collect()
+}
+
+/// The candidate table's row of `j`, its gain taken over `base` (the score of the
+/// structure it extends).
+fn row(j: &Judged, base: f64) -> CandidateRow {
     CandidateRow {
         name: j.st.name(),
-        extra_params: j.st.params.len() - j.st.n_recal,
+        extra_params: j.extra_params(),
         fit_cost: j.fitted.cost,
         holdout_cost: j.holdout.cost(),
-        score,
-        gain: 1.0 - score / base,
+        score: j.score,
+        gain: gain(j.score, base),
         params: rows(&j.st, &j.fitted),
         simulations: j.fitted.simulations,
     }
-}
-
-fn estimate_delays(case: &Case, sim: &crate::channels::Channels) -> Vec<f64> {
-    case.run
-        .channels
-        .iter()
-        .zip(&case.measured)
-        .map(|((n, _), m)| {
-            let s = compare::shaped(
-                sim.get(n).expect("dictionary"),
-                0.0,
-                case.run.fs,
-                Some(case.band),
-            );
-            estimate_delay(m, &s, &case.window, case.run.fs)
-        })
-        .collect()
 }
 
 fn diverged(what: &str) -> Error {
@@ -813,14 +821,9 @@ fn diverged(what: &str) -> Error {
 /// hull accelerometer read up to about 4.5× the rigid model): most likely a unit
 /// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
 /// physics.
-fn check_units(case: &Case, sim: &crate::channels::Channels) -> Result<()> {
+fn check_units(case: &Case, sim: &Channels) -> Result<()> {
     for (c, (name, _)) in case.run.channels.iter().enumerate() {
-        let full = compare::shaped(
-            sim.get(name).expect("dictionary"),
-            0.0,
-            case.run.fs,
-            Some(case.band),
-        );
+        let (full, _) = case.simulated(sim, name);
         let s = &full[case.window.clone()];
         let sm = s.iter().sum::<f64>() / s.len() as f64;
         let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();

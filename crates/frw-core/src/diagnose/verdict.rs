@@ -1,0 +1,283 @@
+//! The verdict, decided channel by channel so that a gap on one channel is never diluted
+//! by how many others were measured.
+//!
+//! - A channel **fits** when the final model's held-out NMSE is at most
+//!   [`FLOOR_FACTOR`] × its noise floor + [`FLOOR_MARGIN`] (the floor: the measured
+//!   channel's part incoherent with the prediction, [`super::gap`]), and its road-coherent
+//!   residual is at most the unexplained level (2 % of its variance by default).
+//! - A **sensor fault** is a channel whose fitted sensor is not a normal one: a flipped
+//!   polarity, or a delay more than [`FINE_DELAY`] from the median of the channels' delays
+//!   (one logger's channels share a clock); and whose held-out NMSE with a normal
+//!   sensor (the median delay, positive polarity) is clearly worse than with the fitted
+//!   one. Faults are corrected in every fit, so no physical effect is fitted to them.
+//! - A model's **excess** is the cost-weighted sum over channels of what its NMSE exceeds
+//!   the fit level (`FLOOR_FACTOR·floor + FLOOR_MARGIN`) by.
+//! - The verdict is *effect* when a candidate is claimed and the chosen model removes at
+//!   least [`EXPLAINED`] of the recalibrated model's excess; *unexplained* when a channel
+//!   does not fit and no claimed effect removes that much (a claimed effect is then named
+//!   as the nearest library form only); otherwise *sensor* when faults were found;
+//!   otherwise *none*: recalibration leaves every channel at its noise floor.
+
+use crate::diagnose::compare::{Case, FINE_DELAY, Sensor, compare};
+use crate::diagnose::gap::{ChannelGap, Gap};
+use crate::diagnose::report::{SensorFault, Unfit, VerdictKind};
+use crate::spectra::nominal_center;
+
+/// A channel fits when its NMSE is within this multiple of its noise floor …
+pub const FLOOR_FACTOR: f64 = 2.0;
+/// … plus this much of its variance (model error no one would call a gap: NRMSE 7 %).
+pub const FLOOR_MARGIN: f64 = 0.005;
+/// Share of the recalibrated model's excess over the floor a claimed effect must remove
+/// to be called the cause.
+pub const EXPLAINED: f64 = 0.75;
+/// A state condition counts as where a gap concentrates above this lift.
+pub const CONDITION_LIFT: f64 = 1.5;
+
+/// Whether channel `ch` fits at unexplained level `unexplained`.
+pub fn fits(ch: &ChannelGap, unexplained: f64) -> bool {
+    ch.nrmse.powi(2) <= FLOOR_FACTOR * ch.floor + FLOOR_MARGIN && ch.coherent_nmse <= unexplained
+}
+
+/// A model's excess over the fit level on `gap`, channels weighted as in the cost.
+pub fn excess(gap: &Gap, weights: &[f64]) -> f64 {
+    gap.channels
+        .iter()
+        .zip(weights)
+        .map(|(ch, w)| w * (ch.nrmse.powi(2) - FLOOR_FACTOR * ch.floor - FLOOR_MARGIN).max(0.0))
+        .sum()
+}
+
+/// The channels of `gap` that do not fit, with what their gap looks like, largest
+/// excess over the floor first.
+pub fn unfit(gap: &Gap, unexplained: f64) -> Vec<Unfit> {
+    let mut out: Vec<Unfit> = gap
+        .channels
+        .iter()
+        .filter(|ch| !fits(ch, unexplained))
+        .map(|ch| {
+            let cells: Vec<_> = gap
+                .bands
+                .iter()
+                .filter(|b| b.channel == ch.channel)
+                .collect();
+            let total: f64 = cells.iter().map(|b| b.residual).sum();
+            let top = cells
+                .iter()
+                .max_by(|a, b| a.residual.total_cmp(&b.residual))
+                .expect("every channel has bands");
+            let mut diffs: Vec<f64> = cells
+                .iter()
+                .map(|b| b.diff_db)
+                .filter(|d| d.is_finite())
+                .collect();
+            diffs.sort_by(f64::total_cmp);
+            let median = diffs.get(diffs.len() / 2).copied().unwrap_or(0.0);
+            let f = nominal_center(top.center);
+            let above = diffs.iter().filter(|&&d| d > 1.0).count();
+            let below = diffs.iter().filter(|&&d| d < -1.0).count();
+            let mut description = if top.diff_db > 2.0 && top.diff_db - median > 3.0 {
+                format!(
+                    "a resonance near {f} Hz that the model lacks (measured {:+.1} dB above it)",
+                    top.diff_db
+                )
+            } else if top.diff_db < -2.0 && top.diff_db - median < -3.0 {
+                format!(
+                    "a response near {f} Hz that the model has and the measurement lacks ({:+.1} dB)",
+                    top.diff_db
+                )
+            } else if 2 * above >= diffs.len() {
+                format!(
+                    "broadband excess: the measurement is over 1 dB above the model in {above} of {} bands",
+                    diffs.len()
+                )
+            } else if 2 * below >= diffs.len() {
+                format!(
+                    "broadband deficit: the measurement is over 1 dB below the model in {below} of {} bands",
+                    diffs.len()
+                )
+            } else {
+                format!(
+                    "a residual centred at {f} Hz with the levels matched there ({:+.1} dB): a phase or timing difference",
+                    top.diff_db
+                )
+            };
+            let condition = ch
+                .conditions
+                .iter()
+                .filter(|c| c.lift > CONDITION_LIFT)
+                .max_by(|a, b| a.lift.total_cmp(&b.lift))
+                .map(|c| (c.name.clone(), c.lift));
+            if let Some((name, lift)) = &condition {
+                description += &format!("; it grows {lift:.1}× while {name}");
+            }
+            let road_coherent = ch.coherent_nmse > unexplained;
+            description += if road_coherent {
+                "; coherent with the road"
+            } else {
+                "; not coherent with the road (noise-like, or a response not linear in it)"
+            };
+            Unfit {
+                channel: ch.channel.clone(),
+                nmse: ch.nrmse.powi(2),
+                floor: ch.floor,
+                coherent_nmse: ch.coherent_nmse,
+                road_coherent,
+                band: f,
+                band_share: if total > 0.0 { top.residual / total } else { 0.0 },
+                band_diff_db: top.diff_db,
+                condition,
+                description,
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| (b.nmse - b.floor).total_cmp(&(a.nmse - a.floor)));
+    out
+}
+
+/// The sensor faults among `sensors` (fitted on the fit run) as they show on held-out
+/// `case` simulated by `sim`.
+pub fn sensor_faults(
+    case: &Case,
+    sim: &crate::channels::Channels,
+    sensors: &[Sensor],
+) -> Vec<SensorFault> {
+    let mut delays: Vec<f64> = sensors.iter().map(|s| s.delay).collect();
+    delays.sort_by(f64::total_cmp);
+    let median = delays[delays.len() / 2];
+    let fitted = compare(case, sim, Some(sensors));
+    sensors
+        .iter()
+        .enumerate()
+        .filter_map(|(c, s)| {
+            let mut faults = vec![];
+            if (s.delay - median).abs() > FINE_DELAY {
+                faults.push("delay".to_string());
+            }
+            if s.gain < 0.0 {
+                faults.push("polarity".to_string());
+            }
+            if faults.is_empty() {
+                return None;
+            }
+            let mut normal = sensors.to_vec();
+            normal[c] = Sensor {
+                delay: median,
+                gain: s.gain.abs(),
+                ..*s
+            };
+            let before = compare(case, sim, Some(&normal)).nmse[c];
+            let after = fitted.nmse[c];
+            if before <= FLOOR_FACTOR * after + FLOOR_MARGIN {
+                return None;
+            }
+            let mut words = vec![];
+            if faults.iter().any(|f| f == "delay") {
+                words.push(format!(
+                    "delayed {:.1} ms (the channels' median is {:.1} ms): shift it {:.1} ms earlier",
+                    1e3 * s.delay,
+                    1e3 * median,
+                    1e3 * (s.delay - median)
+                ));
+            }
+            if s.gain < 0.0 {
+                words.push("polarity flipped: multiply it by −1".to_string());
+            }
+            words.push(format!("gain {:.3}", s.gain.abs()));
+            Some(SensorFault {
+                channel: case.run.channels[c].0.clone(),
+                faults,
+                delay: s.delay,
+                gain: s.gain,
+                nmse_uncorrected: before,
+                nmse_corrected: after,
+                correction: words.join(", "),
+            })
+        })
+        .collect()
+}
+
+/// The verdict's kind and sentence. `claimed` holds the effects claimed, their gain over
+/// the null and the share of the null's excess they remove; `at_bound` whether a claimed
+/// effect's parameter sits at a bound.
+pub fn decide(
+    claimed: Option<(&[String], f64, f64)>,
+    unfit: &[Unfit],
+    faults: &[SensorFault],
+    threshold: f64,
+    at_bound: bool,
+) -> (VerdictKind, String) {
+    let unfit_words = || {
+        unfit
+            .iter()
+            .map(|u| {
+                format!(
+                    "{} (NMSE {:.3} against a floor of {:.3}: {})",
+                    u.channel, u.nmse, u.floor, u.description
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let fault_words = || {
+        faults
+            .iter()
+            .map(|f| format!("{} {}", f.channel, f.correction))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let mut out = match claimed {
+        Some((effects, g, removed)) if unfit.is_empty() || removed >= EXPLAINED => {
+            let mut m = format!(
+                "{} closes {:.0} % of the recalibrated model's held-out gap",
+                effects.join(" + "),
+                100.0 * g
+            );
+            if at_bound {
+                m += "; a fitted parameter sits at its bound, so its value is a limit, not an estimate";
+            }
+            if !unfit.is_empty() {
+                m += &format!("; still above the noise floor: {}", unfit_words());
+            }
+            (VerdictKind::Effect, m)
+        }
+        Some((effects, g, removed)) => (
+            VerdictKind::Unexplained,
+            format!(
+                "{} closes {:.0} % of the held-out gap but removes only {:.0} % of what lies above the noise floor; {} channel(s) stay above it, a mechanism outside the library ({} is only its nearest library form): {}",
+                effects.join(" + "),
+                100.0 * g,
+                100.0 * removed,
+                unfit.len(),
+                effects.join(" + "),
+                unfit_words()
+            ),
+        ),
+        None if !unfit.is_empty() => (
+            VerdictKind::Unexplained,
+            format!(
+                "no candidate closes {:.0} % of the held-out gap, and {} channel(s) stay above their noise floor, a mechanism outside the library: {}",
+                100.0 * threshold,
+                unfit.len(),
+                unfit_words()
+            ),
+        ),
+        None if !faults.is_empty() => (
+            VerdictKind::Sensor,
+            format!(
+                "sensor fault: {}; with that corrected every channel is at its noise floor and no physical effect is needed",
+                fault_words()
+            ),
+        ),
+        None => (
+            VerdictKind::None,
+            format!(
+                "recalibration leaves every channel at its noise floor; no candidate closes {:.0} % of the held-out gap",
+                100.0 * threshold
+            ),
+        ),
+    };
+    if !faults.is_empty() && out.0 != VerdictKind::Sensor {
+        out.1 += &format!("; sensor fault corrected: {}", fault_words());
+    }
+    out
+}
