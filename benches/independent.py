@@ -1,26 +1,45 @@
 """`frw diagnose` on runs from an independent truth: a NumPy implementation of MODEL.md's
-paper-mode equations, written apart from frw's Rust, with a hidden effect in a form the
+paper-mode equations, written apart from frw's Rust, with hidden effects in forms the
 library does not have.
 
-    .venv/bin/python benches/independent.py [--cases 2] [--duration 60]
+    .venv/bin/python benches/independent.py [--cases 2] [--duration 60] [--kinds ...]
 
-The hidden effect is a **progressive** (smooth) bump stop: F = k_p·max(0, |defl| − c)²,
-signed, engaging quadratically instead of the library's piecewise-linear spring. Null
-cases hide nothing. Each truth run is integrated by RK4 at 0.5 ms on a class-D road from
-`frw.road.synthesize`. The base parameters are off by up to ±5 %. Accelerations are
-central differences of the velocity states at 2 kHz. Every channel is anti-alias
-decimated to 200 Hz by `scipy.signal.decimate`, and 2 % coloured noise is added. The
-nominal model is `configs/paper_nonlinear.toml`, and `frw diagnose` runs in its own
-process on the CSV files.
+Kinds of truth (`--kinds`, all by default):
+
+- `progressive_stop`: F = k_p·max(0, |defl| − c)², signed, a smooth stop that the
+  library's piecewise-linear `bump_stop` approximates (in-library: expect bump_stop);
+- `none`: only parameter errors and sensor artefacts (expect nothing claimed);
+- `v2_wheel_damper`: a velocity-squared wheel damper c2·δ̇·|δ̇| (outside the library:
+  expect *unexplained*, with a wheel or load channel among those named);
+- `hull_bending`: a hull bending mode of 12–25 Hz, driven by the suspension forces,
+  seen by the hull accelerometer 1.0 m ahead of the centre of mass (outside: expect
+  *unexplained*, body_acc named first, in a band within an octave of the mode: the
+  suspension dampers couple to the mode and smear its peak);
+- `sensor_delay`: one channel delayed 20–200 ms (expect *sensor*, that channel);
+- `sensor_flip`: one channel's sign flipped (expect *sensor*, that channel);
+- `stop+delay`: a progressive stop and a sensor delay together (expect bump_stop
+  claimed and the delayed channel named as a sensor fault).
+
+Each truth run is integrated by RK4 at 0.5 ms on a class-D road from
+`frw.road.synthesize`, starting mid-drive (the first 5 s are driven and dropped). The
+base parameters are off by up to ±5 %. Accelerations are central differences of the
+velocity states. Cases cycle through logger rates (200, 500, 1000, 100 Hz: anti-alias
+decimation by `scipy.signal.decimate`) and channel sets (hull + deflections + wheel
+accelerometers; hull + deflections + wheel loads; hull + deflections only), and 3 %
+coloured noise is added. The nominal model is `configs/paper_nonlinear.toml`, and
+`frw diagnose` runs in its own process on the CSV files.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
+import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,61 +47,119 @@ import numpy as np
 import scipy.signal
 
 import frw
-from numpy_model import Vec, linear_road, paper_rhs, rk4_step
+from numpy_model import Bending, Vec, linear_road, paper_rhs, rk4_step
 
 ROOT = Path(__file__).resolve().parent.parent
 FRW = ROOT / "target" / "release" / "frw"
 MODEL = ROOT / "configs" / "paper_nonlinear.toml"
-CHANNELS = ["body_acc", "pitch_rate"] + [f"defl_{i}" for i in range(1, 6)] + [f"wheel_acc_{i}" for i in range(1, 6)]
+STATIONS = np.array([1.35, 0.69, 0.02, -0.66, -1.32])
+HULL = ["body_acc", "pitch_rate"] + [f"defl_{i}" for i in range(1, 6)]
+CHANNEL_SETS = {
+    "wheel_acc": HULL + [f"wheel_acc_{i}" for i in range(1, 6)],
+    "loads": HULL + [f"load_{i}" for i in range(1, 6)],
+    "hull": HULL,
+}
+RATES = [200, 500, 1000, 100]
+KINDS = ["progressive_stop", "none", "v2_wheel_damper", "hull_bending", "sensor_delay", "sensor_flip", "stop+delay"]
+TARGETS = {"inside": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0}
+DT = 5e-4
+LEAD = 5.0
+SENSOR_X = 1.0
 
 
-def truth_run(rng: np.random.Generator, factors: Vec, stop: tuple[float, float] | None, speed: float, seed: int, duration: float) -> dict[str, Vec]:
+def beam_shape(x: Vec, length: float = 4.9) -> Vec:
+    """First free-free bending mode of a uniform beam of `length` centred on x = 0,
+    scaled to 1 at its ends."""
+    beta, sigma = 4.730040745, 0.982502215
+    u = beta * (x / length + 0.5)
+    out: Vec = 0.5 * (np.cosh(u) + np.cos(u) - sigma * (np.sinh(u) + np.sin(u)))
+    return out
+
+
+@dataclass
+class Truth:
+    kind: str
+    factors: Vec
+    stop: tuple[float, float] | None = None
+    c2: float = 0.0
+    bending: tuple[float, float] | None = None
+    fault: tuple[str, str, float] | None = None  # (channel, "delay" | "flip", delay s)
+
+
+def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, duration: float, rate: int, channels: list[str]) -> dict[str, Vec]:
     names = ("mb", "inertia", "ks", "cs", "k1", "k2", "cw")
     nominal = (5109.0, 12856.0, 104000.0, 22520.0, 2.01e5, 3.47e7, 300.0)
-    p = {k: v * f for k, v, f in zip(names, nominal, factors, strict=True)}
+    p: dict[str, Any] = {k: v * f for k, v, f in zip(names, nominal, truth.factors, strict=True)}
     p["mw"] = 113.5
-    l = np.array([1.35, 0.69, 0.02, -0.66, -1.32])
-    dt = 5e-4
-    lead = 10.0
-    x, z = frw.road.synthesize("D", speed * duration + 20.0 + lead, "fwn", seed, 0.025)
-    z = z * np.clip((x - x[0] - (l[0] - l[-1])) / lead, 0.0, 1.0) ** 2  # start at rest
+    l = STATIONS
+    total = duration + LEAD
+    x, z = frw.road.synthesize("D", speed * total + 20.0, "fwn", seed, 0.025)
     road = linear_road(x, z, speed, l)
 
     def progressive(defl: Vec) -> Vec:
-        assert stop is not None
-        c, kp = stop
+        assert truth.stop is not None
+        c, kp = truth.stop
         over = np.maximum(np.abs(defl) - c, 0.0)
         out: Vec = np.sign(defl) * kp * over * over
         return out
 
-    rhs = paper_rhs(p, l, road, progressive if stop is not None else None)
+    def v2(rate_: Vec) -> Vec:
+        out: Vec = truth.c2 * rate_ * np.abs(rate_)
+        return out
 
-    n = round(duration / dt)
-    y = np.zeros(14)
-    rec = np.empty((n + 1, 14))
+    bend = None
+    if truth.bending is not None:
+        bend = Bending(beam_shape(l), truth.bending[0], truth.bending[1], p["mb"] / 4.0)
+    rhs = paper_rhs(p, l, road, progressive if truth.stop else None, v2 if truth.c2 else None, bend)
+    n = round(total / DT)
+    y = np.zeros(16 if bend else 14)
+    # start from the static state on a flat road: the first LEAD seconds are dropped
+    rec = np.empty((n + 1, y.size))
+    loads = np.empty((n + 1, 5))
     zr1 = np.empty(n + 1)
     for s in range(n + 1):
-        t = s * dt
+        t = s * DT
         rec[s] = y
-        zr1[s] = road(t)[0][0]
+        zr, vr = road(t)
+        zr1[s] = zr[0]
+        d = zr - y[2:7]
+        fc = p["k1"] * d + p["k2"] * d * np.abs(d) + p["cw"] * (vr - y[9:14])
+        loads[s] = fc + (v2(vr - y[9:14]) if truth.c2 else 0.0)
         if s == n:
             break
-        y = rk4_step(rhs, t, y, dt)
-    acc = np.gradient(rec[:, 7:], dt, axis=0)
+        y = rk4_step(rhs, t, y, DT)
+    acc = np.gradient(rec[:, 7:14], DT, axis=0)
+    body_acc = acc[:, 0]
+    phi_q = np.zeros((n + 1, 5))
+    if bend is not None:
+        body_acc = body_acc + beam_shape(np.array([SENSOR_X]))[0] * np.gradient(rec[:, 15], DT)
+        phi_q = rec[:, 14:15] * bend.phi
     clean = {
-        "body_acc": acc[:, 0],
+        "body_acc": body_acc,
         "pitch_rate": rec[:, 8],
-        **{f"defl_{i + 1}": rec[:, 2 + i] - rec[:, 0] - l[i] * rec[:, 1] for i in range(5)},
+        **{f"defl_{i + 1}": rec[:, 2 + i] - rec[:, 0] - l[i] * rec[:, 1] - phi_q[:, i] for i in range(5)},
         **{f"wheel_acc_{i + 1}": acc[:, 2 + i] for i in range(5)},
+        **{f"load_{i + 1}": loads[:, i] for i in range(5)},
     }
-    q = 10  # 2 kHz -> 200 Hz
-    out: dict[str, Vec] = {"t": (np.arange(0, n + 1, q) * dt).astype(np.float64), "speed": np.full((n // q) + 1, speed)}
-    out["road_1"] = scipy.signal.decimate(zr1, q, ftype="fir", zero_phase=True)
-    b_, a_ = scipy.signal.butter(1, 20.0, fs=200.0)
-    for name in CHANNELS:
-        v = scipy.signal.decimate(clean[name], q, ftype="fir", zero_phase=True)
+    if truth.fault is not None:
+        ch, how, delay = truth.fault
+        if how == "delay":
+            k = round(delay / DT)
+            clean[ch] = np.concatenate([np.full(k, clean[ch][0]), clean[ch][:-k]])
+        else:
+            clean[ch] = -clean[ch]
+    q = round(1.0 / (DT * rate))
+    start = round(LEAD / DT)
+    keep = slice(start // q, None)
+    t_out = (np.arange(0, n + 1, q) * DT)[keep] - LEAD
+    out: dict[str, Vec] = {"t": t_out, "speed": np.full(t_out.size, speed)}
+    down = lambda v: scipy.signal.decimate(v, q, ftype="fir", zero_phase=True)[keep] if q > 1 else v[keep]  # noqa: E731
+    out["road_1"] = down(zr1)
+    b_, a_ = scipy.signal.butter(1, min(20.0, 0.4 * rate), fs=float(rate))
+    for name in channels:
+        v = down(clean[name])
         noise = scipy.signal.lfilter(b_, a_, rng.standard_normal(v.size))
-        out[name] = v + 0.02 * np.std(v) * noise / np.std(noise)
+        out[name] = v + 0.03 * np.std(v) * noise / np.std(noise)
     return out
 
 
@@ -91,56 +168,136 @@ def write(path: Path, cols: dict[str, Vec]) -> None:
     np.savetxt(path, np.column_stack([cols[k] for k in names]), delimiter=",", header=",".join(names), comments="", fmt="%.9g")
 
 
+def draw(kind: str, rng: np.random.Generator, channels: list[str]) -> Truth:
+    t = Truth(kind, 1.0 + 0.05 * (2.0 * rng.random(7) - 1.0))
+    if kind in ("progressive_stop", "stop+delay"):
+        # travel ~1.3x the RMS deflection of paper mode on class D; ~3e8 N/m^2
+        t.stop = (0.012 + 0.004 * rng.random(), 2e8 + 2e8 * rng.random())
+    if kind == "v2_wheel_damper":
+        t.c2 = 4e3 + 8e3 * rng.random()
+    if kind == "hull_bending":
+        t.bending = (12.0 + 13.0 * rng.random(), 0.03 + 0.03 * rng.random())
+    if kind in ("sensor_delay", "stop+delay"):
+        t.fault = (channels[int(rng.integers(len(channels)))], "delay", 0.02 + 0.18 * rng.random())
+    if kind == "sensor_flip":
+        t.fault = (channels[int(rng.integers(len(channels)))], "flip", 0.0)
+    return t
+
+
+def score(truth: Truth, d: dict[str, Any]) -> tuple[str, bool, str]:
+    """(class, hit, what was said) for one diagnosis."""
+    v = d["verdict"]
+    unfit = [u["channel"] for u in v["unfit"]]
+    faults = [f["channel"] for f in v["sensor_faults"]]
+    said = f"{v['kind']} {'+'.join(v['effects']) or '-'} unfit {unfit[:3]} faults {faults}"
+    k = truth.kind
+    if k == "none":
+        return "null", v["kind"] == "none", said
+    if k == "progressive_stop":
+        return "inside", v["kind"] == "effect" and v["effects"][:1] == ["bump_stop"], said
+    if k == "stop+delay":
+        assert truth.fault is not None
+        return "inside", v["kind"] == "effect" and v["effects"][:1] == ["bump_stop"] and truth.fault[0] in faults, said
+    if k in ("sensor_delay", "sensor_flip"):
+        assert truth.fault is not None
+        return "sensor", v["kind"] == "sensor" and faults == [truth.fault[0]], said
+    if k == "hull_bending":
+        assert truth.bending is not None
+        first = v["unfit"][0] if v["unfit"] else None
+        band_ok = first is not None and 0.5 <= first["band"] / truth.bending[0] <= 2.0
+        said += f" band {first['band'] if first else '-'} Hz (mode {truth.bending[0]:.1f} Hz)"
+        return "outside", v["kind"] == "unexplained" and unfit[:1] == ["body_acc"] and band_ok, said
+    # v2 wheel damper: a wheel-side channel among the unfit
+    wheel_side = any(c.startswith(("load_", "wheel_acc_")) for c in unfit)
+    return "outside", v["kind"] == "unexplained" and wheel_side, said
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--cases", type=int, default=2, help="cases per kind (progressive stop, none)")
+    ap.add_argument("--cases", type=int, default=2, help="cases per kind")
     ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--kinds", nargs="*", default=KINDS, choices=KINDS)
+    ap.add_argument("--keep", type=Path, help="keep the runs and diagnoses in this directory")
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
-    ok = 0
-    total = 0
-    with tempfile.TemporaryDirectory() as tmp:
-        for kind in ("progressive_stop", "none"):
+    rows: list[tuple[str, bool, float, int, float | None]] = []
+    index = 0
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = a.keep or Path(scratch)
+        tmp.mkdir(parents=True, exist_ok=True)
+        for kind in a.kinds:
             for k in range(a.cases):
-                rng = np.random.default_rng(100 + 10 * k + (kind == "none"))
-                factors = 1.0 + 0.05 * (2.0 * rng.random(7) - 1.0)
-                # travel ~1.3x the RMS deflection of paper mode on class D; ~3e8 N/m^2
-                stop = (0.012 + 0.004 * rng.random(), 2e8 + 2e8 * rng.random()) if kind != "none" else None
+                rng = np.random.default_rng(1000 + 17 * index)
+                rate = RATES[index % len(RATES)]
+                sets = ["wheel_acc", "loads"] if kind == "v2_wheel_damper" else list(CHANNEL_SETS)
+                set_name = sets[index % len(sets)]
+                channels = CHANNEL_SETS[set_name]
+                index += 1
+                truth = draw(kind, rng, channels)
                 files = []
                 for tag, speed in (("fit", 8.0 + 3.0 * rng.random()), ("holdout", 12.0 + 3.0 * rng.random())):
-                    cols = truth_run(rng, factors, stop, speed, int(rng.integers(1, 10**6)), a.duration)
-                    p = Path(tmp) / f"{kind}_{k}_{tag}.csv"
-                    write(p, cols)
-                    files.append(p)
+                    cols = truth_run(rng, truth, speed, int(rng.integers(1, 10**6)), a.duration, rate, channels)
+                    path = Path(tmp) / f"{kind}_{k}_{tag}.csv"
+                    write(path, cols)
+                    files.append(path)
+                start = time.perf_counter()
                 out = subprocess.run(
                     [str(FRW), "diagnose", "--model", str(MODEL), "--fit", str(files[0]), "--holdout", str(files[1]),
                      "--corrected", str(Path(tmp) / "c.toml"), "--json"],
                     capture_output=True, text=True,
                 )
+                seconds = time.perf_counter() - start
+                label = f"{kind:<17} {k} {rate:>4} Hz {set_name:<9}"
                 if out.returncode != 0:
-                    print(f"{kind} {k}: REFUSED {out.stderr.strip().splitlines()[-1]}")
-                    total += 1
+                    print(f"{label} REFUSED {out.stderr.strip().splitlines()[-1]}", flush=True)
+                    rows.append((score(truth, {"verdict": {"kind": "error", "effects": [], "unfit": [], "sensor_faults": []}})[0], False, seconds, rate, None))
                     continue
                 d: dict[str, Any] = json.loads(out.stdout)
-                v = d["verdict"]
-                want = ["bump_stop"] if kind != "none" else []
-                hit = v["effects"][:1] == want and (kind != "none" or v["kind"] != "effect")
-                ok += hit
-                total += 1
-                extra = ""
-                if kind != "none" and stop is not None:
-                    extra = f"  true travel {1e3 * stop[0]:.1f} mm"
-                    for p in d["params"]:
-                        if p["key"] == "effects.bump_stop.compression":
-                            extra += f", fitted {1e3 * p['value']:.1f} mm"
+                (tmp / f"{kind}_{k}_diagnosis.json").write_text(out.stdout)
+                cls, hit, said = score(truth, d)
+                shrink = None
+                if cls == "inside":
+                    sh = d["shrink"]
+                    oracle = next((c["holdout_cost"] for c in d["candidates"] if c["name"] == "bump_stop"), None)
+                    if oracle is not None and sh["nominal_cost"] > oracle:
+                        shrink = (sh["nominal_cost"] - sh["chosen_cost"]) / (sh["nominal_cost"] - oracle)
+                rows.append((cls, hit, seconds, rate, shrink))
                 print(
-                    f"{kind} {k}: verdict {v['kind']} {'+'.join(v['effects']) or '-'} (conf {v['confidence']:.2f}), "
-                    f"held-out {d['shrink']['nominal_cost']:.4f} -> {d['shrink']['chosen_cost']:.4f}{extra}  "
-                    f"{'ok' if hit else 'MISS'}",
+                    f"{label} {said}  held-out {d['shrink']['nominal_cost']:.4f} -> {d['shrink']['chosen_cost']:.4f}"
+                    f"  {seconds:5.1f} s  {'ok' if hit else 'MISS'}",
                     flush=True,
                 )
-    print(f"\n{ok}/{total} as expected")
-    return 0 if ok == total else 1
+    return report(rows)
+
+
+def report(rows: list[tuple[str, bool, float, int, float | None]]) -> int:
+    print()
+    ok = True
+    names = {
+        "inside": "in-library top-1 (bump_stop for a progressive stop)",
+        "null": "null cases claim nothing",
+        "outside": "out-of-library unexplained, right channel (and band)",
+        "sensor": "sensor faults named as sensor, with the channel",
+    }
+    for cls, name in names.items():
+        got = [hit for c, hit, *_ in rows if c == cls]
+        if not got:
+            continue
+        value = sum(got) / len(got)
+        met = value >= TARGETS[cls]
+        ok &= met
+        print(f"{name:<56} {value:6.3f}  (target >= {TARGETS[cls]:.2f}, n = {len(got)})  {'met' if met else 'NOT MET'}")
+    shrinks = [s for c, _, _, _, s in rows if c == "inside" and s is not None]
+    if shrinks:
+        m = statistics.mean(shrinks)
+        ok &= m >= TARGETS["shrink"]
+        print(f"{'held-out shrink / oracle (mean, in-library)':<56} {m:6.3f}  (target >= {TARGETS['shrink']:.2f}, n = {len(shrinks)})  {'met' if m >= TARGETS['shrink'] else 'NOT MET'}")
+    for rate in sorted({r for *_, r, _ in rows}):
+        s = [sec for _, _, sec, r, _ in rows if r == rate]
+        met = max(s) <= TARGETS["seconds"]
+        ok &= met
+        print(f"{f'wall time at {rate} Hz, median / max (s)':<56} {statistics.median(s):6.1f} / {max(s):.1f}  (target <= {TARGETS['seconds']:.0f} s)  {'met' if met else 'NOT MET'}")
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

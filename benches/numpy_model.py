@@ -4,6 +4,7 @@ model and the independent truth's."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,32 +31,56 @@ def linear_road(x: Vec, z: Vec, speed: float, stations: Vec) -> Road:
     return road
 
 
+@dataclass(frozen=True)
+class Bending:
+    """A first free-free bending mode of the hull: shape values `phi` at the five
+    stations (1 at the hull's ends), frequency (Hz), damping ratio and modal mass (kg).
+    Its coordinate q and rate are two more states after the 14 rigid ones."""
+
+    phi: Vec
+    frequency: float
+    damping_ratio: float
+    modal_mass: float
+
+
 def paper_rhs(
     p: dict[str, Any],
     stations: Vec,
     road: Road,
     extra: Callable[[Vec], Vec] | None = None,
+    wheel_extra: Callable[[Vec], Vec] | None = None,
+    bending: Bending | None = None,
 ) -> Callable[[float, Vec], Vec]:
-    """dy/dt of the 14-state model (paper mode: no gravity, bilateral quadratic wheel).
-    `p` holds mb, inertia, mw, ks, cs, cw, k1, k2 (SI; the station ones may be arrays of
-    five); `extra(defl)` is an added
-    suspension force (N, on the hull, up) for the deflections defl (m)."""
+    """dy/dt of the 14-state model (paper mode: no gravity, bilateral quadratic wheel),
+    16 states with a bending mode. `p` holds mb, inertia, mw, ks, cs, cw, k1, k2 (SI; the
+    station ones may be arrays of five); `extra(defl)` is an added suspension force (N,
+    on the hull, up) for the deflections defl (m); `wheel_extra(rate)` an added contact
+    force (N, on the wheel, up) for the tyre compression rates (m/s); `bending` deforms
+    the hull above each station by phi_i*q, driven by the suspension forces."""
     l = stations
 
     def rhs(t: float, y: Vec) -> Vec:
         zb, th, zw, vb, om, vw = y[0], y[1], y[2:7], y[7], y[8], y[9:14]
         zr, vr = road(t)
-        defl = zw - zb - l * th
-        fs = p["ks"] * defl + p["cs"] * (vw - vb - l * om)
+        q, qd = (y[14], y[15]) if bending is not None else (0.0, 0.0)
+        phi = bending.phi if bending is not None else 0.0
+        defl = zw - zb - l * th - phi * q
+        fs = p["ks"] * defl + p["cs"] * (vw - vb - l * om - phi * qd)
         if extra is not None:
             fs = fs + extra(defl)
         d = zr - zw
         fc = p["k1"] * d + p["k2"] * d * np.abs(d) + p["cw"] * (vr - vw)
-        out = np.empty(14)
-        out[:7] = y[7:]
+        if wheel_extra is not None:
+            fc = fc + wheel_extra(vr - vw)
+        out = np.empty(y.size)
+        out[:7] = y[7:14]
         out[7] = fs.sum() / p["mb"]
         out[8] = (l * fs).sum() / p["inertia"]
-        out[9:] = (fc - fs) / p["mw"]
+        out[9:14] = (fc - fs) / p["mw"]
+        if bending is not None:
+            w = 2.0 * np.pi * bending.frequency
+            out[14] = qd
+            out[15] = (bending.phi * fs).sum() / bending.modal_mass - 2.0 * bending.damping_ratio * w * qd - w * w * q
         return out
 
     return rhs

@@ -1,15 +1,22 @@
 """The blind twin benchmark of `frw diagnose`.
 
     .venv/bin/python benches/twin.py [--per-effect 4] [--seed 1] [--duration 60] [--class E]
+        [--rate 200] [--channels body_acc,pitch_rate,...] [--effects none,sensor_delay,...]
 
-`frw twin` makes the cases from configs/diagnose_nominal.toml (one hidden effect each: none,
-every library effect that applies, and a hull bending mode outside the library) and keeps
-the answers in a separate directory. Each case is then diagnosed by `frw diagnose --json`
-in its own process, which sees the two run files only. The script scores the answers:
+`frw twin` makes the cases from configs/diagnose_nominal.toml (one hidden effect each: by
+default none, every library effect that applies, and a hull bending mode outside the
+library; `--effects` adds quadratic_wheel_damper, sensor_delay, sensor_polarity) and keeps
+the answers in a separate directory. `--rate` sets the logger's rate and `--channels` the
+channels recorded (load_1..5 may be added). Each case is then diagnosed by
+`frw diagnose --json` in its own process, which sees the two run files only. The script
+scores the answers:
 
 - top-1 accuracy over the in-library effects, with the confusion matrix;
-- the null cases on which no structural effect is claimed;
-- the out-of-library cases called unexplained or low-confidence;
+- the null cases called none (nothing claimed, every channel at its noise floor);
+- the out-of-library cases called unexplained with the right channel: body_acc first in
+  a band within an octave of the bending mode, or a wheel or load channel for the wheel
+  damper;
+- the sensor-fault cases called sensor, naming the faulty channel;
 - the held-out shrink achieved as a fraction of the oracle's: (nominal − chosen) /
   (nominal − the true structure refitted), the oracle being the diagnosis's own fit of
   the true effect (every single candidate is fitted, so it is in the candidate table);
@@ -33,7 +40,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 FRW = ROOT / "target" / "release" / "frw"
 MODEL = ROOT / "configs" / "diagnose_nominal.toml"
-TARGETS = {"top1": 0.90, "null": 0.90, "outside": 0.80, "shrink": 0.80, "seconds": 30.0}
+TARGETS = {"top1": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0}
+OUTSIDE = ("hull_bending", "quadratic_wheel_damper")
+SENSOR = ("sensor_delay", "sensor_polarity")
 
 
 def frw(*args: str) -> dict[str, Any]:
@@ -41,7 +50,8 @@ def frw(*args: str) -> dict[str, Any]:
     out = subprocess.run([str(FRW), *args, "--json"], capture_output=True, text=True)
     if out.returncode != 0:
         message = out.stderr.strip().splitlines()[-1] if out.stderr.strip() else "no message"
-        verdict = {"kind": "error", "effects": [], "confidence": 0.0, "low_confidence": True, "message": message}
+        verdict = {"kind": "error", "effects": [], "confidence": 0.0, "low_confidence": True, "message": message,
+                   "unfit": [], "sensor_faults": []}
         return {"verdict": verdict, "shrink": {}, "candidates": []}
     result: dict[str, Any] = json.loads(out.stdout)
     return result
@@ -53,6 +63,9 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--class", dest="road_class", default="E", help="road class of the runs")
+    ap.add_argument("--rate", type=float, default=200.0, help="logger rate of the run files (Hz)")
+    ap.add_argument("--channels", help="channels recorded, comma-separated (frw twin --channels)")
+    ap.add_argument("--effects", help="hidden effects, comma-separated (frw twin --effects)")
     ap.add_argument("--keep", type=Path, help="keep the cases and diagnoses in this directory")
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
@@ -62,7 +75,9 @@ def main() -> int:
         made = frw(
             "twin", "--model", str(MODEL), "--out", str(work / "twin"),
             "--per-effect", str(a.per_effect), "--seed", str(a.seed), "--duration", str(a.duration),
-            "--class", a.road_class,
+            "--class", a.road_class, "--rate", str(a.rate),
+            *(["--channels", a.channels] if a.channels else []),
+            *(["--effects", a.effects] if a.effects else []),
         )
         rows = []
         for case in made["cases"]:
@@ -72,39 +87,61 @@ def main() -> int:
                 "--corrected", str(work / f"{case['id']}_corrected.toml"),
             )
             seconds = time.perf_counter() - start
-            truth = json.loads(Path(case["answer"]).read_text())["effect"]
-            rows.append((case["id"], truth, d, seconds))
+            answer = json.loads(Path(case["answer"]).read_text())
+            truth = answer["effect"]
+            rows.append((case["id"], answer, d, seconds))
             v = d["verdict"]
             if v["kind"] == "error":
                 print(f"{case['id']}  truth {truth:<17} REFUSED: {v['message']}", flush=True)
                 continue
+            unfit = [u["channel"] for u in v["unfit"]][:2]
+            faults = [f["channel"] for f in v["sensor_faults"]]
             print(
-                f"{case['id']}  truth {truth:<17} verdict {v['kind']:<11} {'+'.join(v['effects']) or '-':<22}"
-                f" conf {v['confidence']:.2f}{' LOW' if v['low_confidence'] else '    '}  {seconds:5.1f} s",
+                f"{case['id']}  truth {truth:<22} verdict {v['kind']:<11} {'+'.join(v['effects']) or '-':<22}"
+                f" conf {v['confidence']:.2f}{' LOW' if v['low_confidence'] else '    '}  {seconds:5.1f} s"
+                f"  unfit {unfit} faults {faults}",
                 flush=True,
             )
     return report(rows)
 
 
-def report(rows: list[tuple[str, str, dict[str, Any], float]]) -> int:
-    inside = [r for r in rows if r[1] not in ("none", "hull_bending")]
-    null = [r for r in rows if r[1] == "none"]
-    outside = [r for r in rows if r[1] == "hull_bending"]
+def outside_hit(answer: dict[str, Any], d: dict[str, Any]) -> bool:
+    """Unexplained, with the right channel: body_acc first in a band within an octave of
+    the bending mode, or a wheel or load channel among those named for the wheel
+    damper."""
+    v = d["verdict"]
+    if v["kind"] != "unexplained" or not v["unfit"]:
+        return False
+    if answer["effect"] == "hull_bending":
+        f = dict(answer["magnitude"])["frequency"]
+        first = v["unfit"][0]
+        return bool(first["channel"] == "body_acc" and 0.5 <= first["band"] / f <= 2.0)
+    return any(u["channel"].startswith(("load_", "wheel_acc_")) for u in v["unfit"])
+
+
+def report(rows: list[tuple[str, dict[str, Any], dict[str, Any], float]]) -> int:
+    inside = [r for r in rows if r[1]["effect"] not in ("none", *OUTSIDE, *SENSOR)]
+    null = [r for r in rows if r[1]["effect"] == "none"]
+    outside = [r for r in rows if r[1]["effect"] in OUTSIDE]
+    sensor = [r for r in rows if r[1]["effect"] in SENSOR]
 
     def first(d: dict[str, Any]) -> str:
         v = d["verdict"]
         return str(v["effects"][0]) if v["kind"] == "effect" else str(v["kind"])
 
     confusion: dict[str, Counter[str]] = defaultdict(Counter)
-    for _, truth, d, _ in rows:
-        confusion[truth][first(d)] += 1
-    top1 = sum(first(d) == t for _, t, d, _ in inside) / max(len(inside), 1)
-    null_ok = sum(d["verdict"]["kind"] != "effect" for _, _, d, _ in null) / max(len(null), 1)
-    out_ok = sum(d["verdict"]["kind"] == "unexplained" or d["verdict"]["low_confidence"] for _, _, d, _ in outside) / max(
-        len(outside), 1
-    )
+    for _, answer, d, _ in rows:
+        confusion[answer["effect"]][first(d)] += 1
+    top1 = sum(first(d) == a["effect"] for _, a, d, _ in inside) / max(len(inside), 1)
+    null_ok = sum(d["verdict"]["kind"] == "none" for _, _, d, _ in null) / max(len(null), 1)
+    out_ok = sum(outside_hit(a, d) for _, a, d, _ in outside) / max(len(outside), 1)
+    sensor_ok = sum(
+        d["verdict"]["kind"] == "sensor" and [f["channel"] for f in d["verdict"]["sensor_faults"]] == [a["fault_channel"]]
+        for _, a, d, _ in sensor
+    ) / max(len(sensor), 1)
     shrinks = []
-    for _, truth, d, _ in inside:
+    for _, answer, d, _ in inside:
+        truth = answer["effect"]
         if d["verdict"]["kind"] == "error":
             shrinks.append(0.0)  # a refused case achieves nothing
             continue
@@ -122,13 +159,16 @@ def report(rows: list[tuple[str, str, dict[str, Any], float]]) -> int:
     shrink = statistics.mean(shrinks) if shrinks else float("nan")
     lines = [
         ("top-1 accuracy, in-library effects", top1, TARGETS["top1"], len(inside)),
-        ("no structural effect claimed, null cases", null_ok, TARGETS["null"], len(null)),
-        ("unexplained or low confidence, out-of-library", out_ok, TARGETS["outside"], len(outside)),
+        ("null cases called none", null_ok, TARGETS["null"], len(null)),
+        ("out-of-library unexplained, right channel", out_ok, TARGETS["outside"], len(outside)),
+        ("sensor faults named as sensor, with the channel", sensor_ok, TARGETS["sensor"], len(sensor)),
         ("held-out shrink / oracle's (mean)", shrink, TARGETS["shrink"], len(shrinks)),
     ]
     print()
     ok = True
     for name, value, target, n in lines:
+        if n == 0:
+            continue
         met = value >= target
         ok &= met
         print(f"{name:<48} {value:6.3f}  (target >= {target:.2f}, n = {n})  {'met' if met else 'NOT MET'}")

@@ -74,3 +74,25 @@ def test_bad_runs_are_refused_with_the_nearest_name() -> None:
         frw.diagnose(MODEL, fit={"t": t, "road_1": 0 * t, "body_acc": np.where(t > 3, np.nan, 1.0)})
     with pytest.raises(frw.InputError, match="diagnose options"):
         frw.diagnose(MODEL, fit={"t": t, "road_1": 0 * t, "body_acc": np.sin(t)}, thresold=0.2)
+
+
+def test_a_flipped_sensor_is_its_own_verdict(stop_case: tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]) -> None:
+    # a case with no hidden effect whose pitch gyro is mounted the wrong way round, on
+    # both runs: the sensor is named, no physics is claimed
+    _, fit, holdout = frw.twin(MODEL, "none", seed=22, duration=30.0)
+    for run in (fit, holdout):
+        run["pitch_rate"] = -run["pitch_rate"]
+    d = frw.diagnose(MODEL, fit=fit, holdout=holdout)
+    assert d.verdict["kind"] == "sensor", d.verdict
+    assert [f["channel"] for f in d.verdict["sensor_faults"]] == ["pitch_rate"]
+    assert d.verdict["sensor_faults"][0]["faults"] == ["polarity"]
+    assert d.verdict["effects"] == [] and d.verdict["unfit"] == []
+
+
+def test_options_are_checked_in_the_library_for_every_front_end() -> None:
+    t = np.arange(0, 30, 0.005)
+    run = {"t": t, "road_1": 0 * t, "body_acc": np.sin(t)}
+    with pytest.raises(frw.InputError, match="`threshold` = 2"):
+        frw.diagnose(MODEL, fit=run, threshold=2.0)
+    with pytest.raises(frw.InputError, match="`f_high` = 0.2"):
+        frw.diagnose(MODEL, fit=run, f_high=0.2)

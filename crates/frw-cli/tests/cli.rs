@@ -655,3 +655,78 @@ fn diagnose_refuses_bad_runs_with_the_place_and_a_fix() {
         "a failed diagnosis wrote a corrected scenario"
     );
 }
+
+#[test]
+fn a_logger_rate_and_channel_set_twin_diagnoses_to_a_named_sensor_fault() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let model = config("diagnose_nominal.toml");
+    let t = json(
+        &[
+            "twin",
+            "--model",
+            &model,
+            "--out",
+            "twin",
+            "--effects",
+            "sensor_polarity",
+            "--duration",
+            "30",
+            "--rate",
+            "500",
+            "--channels",
+            "body_acc,pitch_rate,defl_1,defl_3,defl_5,load_1,load_3,load_5",
+        ],
+        d,
+    );
+    let case = &t["cases"][0];
+    let fit = case["fit"].as_str().unwrap();
+    let text = std::fs::read_to_string(d.join(fit)).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,speed,road_1,body_acc,pitch_rate,defl_1,defl_3,defl_5,load_1,load_3,load_5"
+    );
+    let t1: f64 = lines
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (t1 - 0.002).abs() < 1e-9,
+        "second sample at {t1} s, not 2 ms"
+    );
+    let answer: Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join(case["answer"].as_str().unwrap())).unwrap(),
+    )
+    .unwrap();
+    let faulty = answer["fault_channel"].as_str().unwrap();
+    let out = frw(
+        &[
+            "diagnose",
+            "--model",
+            &model,
+            "--fit",
+            fit,
+            "--holdout",
+            case["holdout"].as_str().unwrap(),
+            "--corrected",
+            "c.toml",
+        ],
+        d,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("verdict: SENSOR"), "{text}");
+    assert!(
+        text.contains(&format!("sensor fault: {faulty}")) && text.contains("polarity flipped"),
+        "{text}"
+    );
+}

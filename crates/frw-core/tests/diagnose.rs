@@ -289,7 +289,8 @@ fn a_slow_logger_lowers_the_band_and_an_explicit_band_is_refused() {
         ..TwinOptions::default()
     };
     let (_, d) = case_with("none", 26, opt.clone(), |_| {});
-    assert_eq!(d.band, [0.5, 40.0]);
+    // 31.5 Hz: the 40 Hz band's upper edge (44.9 Hz) passes 0.4 of the rate
+    assert_eq!(d.band, [0.5, 31.5]);
     assert_eq!(d.verdict.kind, VerdictKind::None, "{:?}", d.verdict);
     let asked = Options {
         f_high: Some(50.0),

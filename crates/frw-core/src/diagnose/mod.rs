@@ -19,8 +19,9 @@
 //!    factor exp(2k/N_eff) with N_eff = 200 independent samples, deliberately
 //!    conservative). A candidate is claimed only if its score is at least
 //!    [`Options::threshold`] (10 %) below the null's; the chosen effect is kept and the
-//!    rest re-ranked on top of it until the held-out gain stops. The verdict is then
-//!    decided **per channel** ([`verdict`]).
+//!    others that helped on their own (or that apply only on top of it) are re-ranked on
+//!    top of it until the held-out gain stops. The verdict is then decided **per
+//!    channel** ([`verdict`]).
 //! 5. **Confidence.** The share of bootstrap resamples of held-out segments in which the
 //!    same winner stays best and claimed.
 //! 6. **Report.** The held-out gap before (nominal) and after (chosen model), per channel
@@ -44,14 +45,13 @@ use serde::Serialize;
 
 use crate::channels::Channels;
 use crate::diagnose::candidates::{Effect, Structure};
-use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, GAIN_RANGE, MAX_DELAY, compare};
+use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, MAX_DELAY, compare};
 use crate::diagnose::fit::{Fitted, fit};
 use crate::diagnose::gap::{Bands, Gap, locate};
 use crate::diagnose::measured::MeasuredRun;
 pub use crate::diagnose::report::*;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
-use crate::spectra::welch;
 use crate::vehicle::{OperatingPoint, STATIONS};
 
 /// Parsimony penalty per effect parameter (see the module docs).
@@ -260,15 +260,16 @@ pub fn diagnose(
     let ng = judge_gap(&mut cx)?;
     let fits = fit_candidates(&mut cx, &ng)?;
     let confidence = confidence(&cx, &fits);
-    report(cx, ng, fits, confidence)
+    assemble(cx, ng, fits, confidence)
 }
 
 /// The highest band centre to analyse: the option, or [`DEFAULT_F_HIGH`] lowered to the
-/// highest 1/3-octave centre whose upper edge stays below 0.45·fs.
+/// highest 1/3-octave centre whose upper edge stays below 0.4·fs, where data loggers'
+/// anti-alias filters begin to cut.
 fn f_high(opt: &Options, fs: f64) -> f64 {
     opt.f_high.unwrap_or_else(|| {
         let mut k = (10.0 * DEFAULT_F_HIGH.log10()).round() as i32;
-        while k > 0 && 10f64.powf((k as f64 + 0.5) / 10.0) >= 0.45 * fs {
+        while k > 0 && 10f64.powf((k as f64 + 0.5) / 10.0) >= 0.4 * fs {
             k -= 1;
         }
         crate::spectra::nominal_center(10f64.powf(k as f64 / 10.0))
@@ -382,7 +383,7 @@ fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
     let fit_sim = cx.fit.simulate(cx.nominal)?;
     let hold_sim = cx.hold.simulate(cx.nominal)?;
     cx.sims += 2;
-    check_units(&cx.fit, &fit_sim)?;
+    measured::check_units(&cx.fit, &fit_sim)?;
     // polarity and delay belong to the sensor: found on the fit run, used on both
     cx.fit.set_priors(&fit_sim);
     cx.hold.priors = cx.fit.priors.clone();
@@ -449,6 +450,16 @@ fn fit_candidates(cx: &mut Context, ng: &NominalGap) -> Result<Fits> {
         .first()
         .is_some_and(|b| gain(b.score, null.score) >= opt.threshold);
 
+    // combinations: only effects that helped on their own, or that apply only on top
+    // of those chosen (contact loss after preload), can pay for their parameters
+    let helped: Vec<Effect> = ranked
+        .iter()
+        .filter(|j| j.score < null.score)
+        .map(|j| j.st.effects[0])
+        .collect();
+    let worth = |e: &Effect, chosen: &[Effect]| {
+        wanted(e) && e.applies(nominal, chosen) && (helped.contains(e) || !e.applies(nominal, &[]))
+    };
     let mut combined: Option<Judged> = None;
     if claimed {
         let first = &ranked[0];
@@ -458,7 +469,7 @@ fn fit_candidates(cx: &mut Context, ng: &NominalGap) -> Result<Fits> {
         while effects.len() < opt.max_effects {
             let more: Vec<Judged> = Effect::ALL
                 .into_iter()
-                .filter(|e| wanted(e) && e.applies(nominal, &effects))
+                .filter(|e| worth(e, &effects))
                 .collect::<Vec<_>>()
                 .into_par_iter()
                 .filter_map(|e| {
@@ -560,227 +571,6 @@ fn confidence(cx: &Context, fits: &Fits) -> f64 {
     agree as f64 / opt.bootstrap.max(1) as f64
 }
 
-/// Stage 6: the verdict, the shrink, the evidence, the drift and the spectra.
-fn report(mut cx: Context, ng: NominalGap, fits: Fits, confidence: f64) -> Result<Diagnosis> {
-    let opt = cx.opt;
-    let chosen = fits.chosen();
-    let null = &fits.null;
-    let (fit_case, hold_case) = (&cx.fit, &cx.hold);
-    let gap_after = locate(
-        hold_case,
-        &chosen.holdout,
-        &chosen.holdout_sim,
-        &cx.static_load,
-        cx.bands,
-    )?;
-    let gap_null = locate(
-        hold_case,
-        &null.holdout,
-        &null.holdout_sim,
-        &cx.static_load,
-        cx.bands,
-    )?;
-    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.fitted.sensors);
-    let unfit = verdict::unfit(&gap_after, opt.unexplained);
-    let effects: Vec<String> = chosen
-        .st
-        .effects
-        .iter()
-        .map(|e| e.name().to_string())
-        .collect();
-    let best = fits.ranked.first();
-    let best_gain = best.map_or(0.0, |b| gain(b.score, null.score));
-    let margin = match (fits.ranked.first(), fits.ranked.get(1)) {
-        (Some(a), Some(b)) => gain(a.score, null.score) - gain(b.score, null.score),
-        (Some(a), None) => gain(a.score, null.score),
-        _ => 0.0,
-    };
-    let at_bound = fits.claimed && chosen.effect_at_bound();
-    let null_excess = verdict::excess(&gap_null, &hold_case.weights);
-    let removed = if null_excess > 0.0 {
-        1.0 - verdict::excess(&gap_after, &hold_case.weights) / null_excess
-    } else {
-        1.0
-    };
-    let (kind, message) = verdict::decide(
-        fits.claimed
-            .then(|| (effects.as_slice(), gain(chosen.score, null.score), removed)),
-        &unfit,
-        &faults,
-        opt.threshold,
-        at_bound,
-    );
-    let verdict = Verdict {
-        kind,
-        effects: effects.clone(),
-        confidence,
-        margin,
-        best: best.map_or("-".into(), |b| b.st.name()),
-        best_gain,
-        low_confidence: confidence < 0.8 || at_bound || !unfit.is_empty(),
-        unfit,
-        sensor_faults: faults,
-        message,
-    };
-
-    // drift: the chosen structure refitted on the held-out run
-    let n_recal = chosen.st.n_recal;
-    let drift = if cx.split {
-        vec![]
-    } else {
-        let f2 = fit(
-            &chosen.st,
-            cx.nominal,
-            hold_case,
-            &chosen.fitted.values[..n_recal],
-            cx.bands.f_high - cx.bands.f_low,
-        );
-        cx.sims += f2.as_ref().map_or(0, |f| f.simulations);
-        f2.map_or_else(Vec::new, |f2| {
-            chosen
-                .st
-                .params
-                .iter()
-                .enumerate()
-                .map(|(i, p)| {
-                    let s = chosen.fitted.sigma[i].hypot(f2.sigma[i]).max(1e-300);
-                    let z = (chosen.fitted.values[i] - f2.values[i]).abs() / s;
-                    Drift {
-                        key: p.key.to_string(),
-                        fit: chosen.fitted.values[i],
-                        holdout: f2.values[i],
-                        z,
-                        drifted: z > 3.0,
-                    }
-                })
-                .collect()
-        })
-    };
-
-    let shrink = Shrink {
-        nominal_cost: ng.hold_cmp.cost(),
-        null_cost: null.holdout.cost(),
-        chosen_cost: chosen.holdout.cost(),
-        total_fraction: 1.0 - chosen.holdout.cost() / ng.hold_cmp.cost(),
-        channels: ng
-            .gap_holdout
-            .channels
-            .iter()
-            .zip(&gap_after.channels)
-            .map(|(a, b)| ShrinkRow {
-                channel: a.channel.clone(),
-                before: a.nrmse,
-                after: b.nrmse,
-                change_percent: 100.0 * (b.nrmse / a.nrmse - 1.0),
-            })
-            .collect(),
-        bands: ng
-            .gap_holdout
-            .bands
-            .iter()
-            .zip(&gap_after.bands)
-            .map(|(a, b)| (a.channel.clone(), a.center, a.diff_db, b.diff_db))
-            .collect(),
-    };
-    let fingerprint = Fingerprint {
-        conditions: gap_null
-            .conditions
-            .iter()
-            .zip(&gap_after.conditions)
-            .map(|(a, b)| (a.name.clone(), a.lift, b.lift))
-            .collect(),
-        bands: gap_null
-            .bands
-            .iter()
-            .zip(&gap_after.bands)
-            .map(|(a, b)| {
-                (
-                    a.channel.clone(),
-                    a.center,
-                    a.residual,
-                    b.residual,
-                    a.coherence,
-                    b.coherence,
-                )
-            })
-            .collect(),
-    };
-    let fs = hold_case.run.fs;
-    let nperseg = cx.bands.nperseg(fs).min(hold_case.window.len());
-    let (lo, hi) = (0.9 * cx.bands.f_low, 1.12 * cx.bands.f_high);
-    let spectra = hold_case
-        .run
-        .channels
-        .iter()
-        .enumerate()
-        .map(|(c, (name, _))| {
-            let w = hold_case.window.clone();
-            let pm = welch(&hold_case.measured[c][w.clone()], fs, nperseg)?;
-            let pn = welch(&ng.hold_cmp.predicted[c][w.clone()], fs, nperseg)?;
-            let pc = welch(&chosen.holdout.predicted[c][w], fs, nperseg)?;
-            let keep: Vec<usize> = (0..pm.f.len())
-                .filter(|&k| pm.f[k] >= lo && pm.f[k] <= hi)
-                .collect();
-            let sel = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
-            Ok(SpectrumRow {
-                channel: name.clone(),
-                f: sel(&pm.f),
-                measured: sel(&pm.p),
-                nominal: sel(&pn.p),
-                corrected: sel(&pc.p),
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let sensors = fit_case
-        .run
-        .channels
-        .iter()
-        .zip(&chosen.fitted.sensors)
-        .map(|((n, _), s)| SensorRow {
-            channel: n.clone(),
-            delay: s.delay,
-            gain: s.gain,
-            offset: s.offset,
-            drift: s.drift,
-            gain_at_bound: [GAIN_RANGE.0, GAIN_RANGE.1]
-                .iter()
-                .any(|b| (s.gain.abs() / b - 1.0).abs() < 1e-9),
-            delay_at_bound: s.delay_at_bound,
-        })
-        .collect();
-    let t_of = |c: &Case, k: usize| c.run.t0 + k as f64 / c.run.fs;
-    Ok(Diagnosis {
-        fit_run: fit_case.run.label.clone(),
-        holdout_run: hold_case.run.label.clone(),
-        split: cx.split,
-        windows: [
-            [
-                t_of(fit_case, fit_case.window.start),
-                t_of(fit_case, fit_case.window.end),
-            ],
-            [
-                t_of(hold_case, hold_case.window.start),
-                t_of(hold_case, hold_case.window.end),
-            ],
-        ],
-        options: opt.clone(),
-        band: [cx.bands.f_low, cx.bands.f_high],
-        analysis_rate: fit_case.run.fs,
-        gap_fit: ng.gap_fit,
-        gap_holdout: ng.gap_holdout,
-        candidates: fits.candidates.clone(),
-        verdict,
-        sensors,
-        fingerprint,
-        shrink,
-        params: rows(&chosen.st, &chosen.fitted),
-        drift,
-        corrected: chosen.scenario.clone(),
-        spectra,
-        simulations: cx.sims,
-    })
-}
-
 fn rows(st: &Structure, f: &Fitted) -> Vec<ParamRow> {
     st.params
         .iter()
@@ -814,47 +604,4 @@ fn diverged(what: &str) -> Error {
     Error::InvalidInput(format!(
         "the {what} fit could not simulate the nominal model on the measured road; check the scenario and the run's speed"
     ))
-}
-
-/// Refuses a channel whose RMS in the compared band is far from the nominal model's
-/// (outside ×1/8–8, beyond any model error worth fitting; a hull bending mode makes the
-/// hull accelerometer read up to about 4.5× the rigid model): most likely a unit
-/// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
-/// physics.
-fn check_units(case: &Case, sim: &Channels) -> Result<()> {
-    for (c, (name, _)) in case.run.channels.iter().enumerate() {
-        let (full, _) = case.simulated(sim, name);
-        let s = &full[case.window.clone()];
-        let sm = s.iter().sum::<f64>() / s.len() as f64;
-        let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();
-        let ms = (case.energy[c] / case.window.len() as f64).sqrt();
-        let ratio = ms / ss;
-        if !(0.125..=8.0).contains(&ratio) {
-            let guess = [
-                (1.0 / 9.81, "in g rather than m/s² (multiply by 9.81)"),
-                (1000.0, "in mm rather than m (divide by 1000)"),
-                (180.0 / std::f64::consts::PI, "in degrees rather than rad"),
-                (0.001, "in km or kN rather than m or N"),
-            ]
-            .iter()
-            .min_by(|a, b| {
-                (ratio / a.0)
-                    .ln()
-                    .abs()
-                    .total_cmp(&(ratio / b.0).ln().abs())
-            })
-            .filter(|g| (ratio / g.0).ln().abs() < 0.7)
-            .map_or("in another unit or from another channel".to_string(), |g| {
-                g.1.to_string()
-            });
-            return Err(Error::MeasuredData {
-                run: case.run.label.clone(),
-                reason: format!(
-                    "channel `{name}` has an RMS {ratio:.3} times the nominal model's; it looks {guess}"
-                ),
-                hint: "give every channel in SI units as MODEL.md's dictionary says".into(),
-            });
-        }
-    }
-    Ok(())
 }

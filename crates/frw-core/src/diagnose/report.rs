@@ -1,10 +1,16 @@
-//! The diagnosis's report: every row type of [`Diagnosis`], serialisable as it is.
+//! The diagnosis's report: every row type of [`Diagnosis`], serialisable as it is, and
+//! the last stage, which assembles it.
 
 use serde::Serialize;
 
+use super::{Context, Fits, NominalGap, gain, rows, verdict};
 use crate::diagnose::Options;
-use crate::diagnose::gap::Gap;
+use crate::diagnose::compare::{Case, GAIN_RANGE};
+use crate::diagnose::fit::fit;
+use crate::diagnose::gap::{Gap, locate};
+use crate::error::Result;
 use crate::scenario::Scenario;
+use crate::spectra::welch;
 
 /// One fitted parameter in the report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -160,6 +166,9 @@ pub struct Verdict {
     /// Whether the claim is weak: confidence below 0.8, a claimed effect's parameter at
     /// a bound, or channels left unfit.
     pub low_confidence: bool,
+    /// Share of the recalibrated model's excess over the noise floor that the chosen
+    /// model removes (1 when nothing was in excess; see [`super::verdict`]).
+    pub excess_removed: f64,
     /// Channels the final model leaves above their noise floor.
     pub unfit: Vec<Unfit>,
     /// Sensor faults found (corrected in every fit).
@@ -281,4 +290,235 @@ pub struct Diagnosis {
     pub spectra: Vec<SpectrumRow>,
     /// Simulations run in all.
     pub simulations: usize,
+}
+
+/// Stage 6: the verdict, the shrink, the evidence, the drift and the spectra.
+pub(super) fn assemble(
+    mut cx: Context,
+    mut ng: NominalGap,
+    fits: Fits,
+    confidence: f64,
+) -> Result<Diagnosis> {
+    let opt = cx.opt;
+    let chosen = fits.chosen();
+    let null = &fits.null;
+    let (fit_case, hold_case) = (&cx.fit, &cx.hold);
+    let gap_after = locate(
+        hold_case,
+        &chosen.holdout,
+        &chosen.holdout_sim,
+        &cx.static_load,
+        cx.bands,
+    )?;
+    let mut gap_null = locate(
+        hold_case,
+        &null.holdout,
+        &null.holdout_sim,
+        &cx.static_load,
+        cx.bands,
+    )?;
+    // the noise floor belongs to the measurement: the least of what each model's
+    // prediction leaves incoherent
+    let mut gap_after = gap_after;
+    verdict::share_floor(&mut [&mut ng.gap_holdout, &mut gap_null, &mut gap_after]);
+    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.fitted.sensors);
+    let unfit = verdict::unfit(&gap_after, opt.unexplained);
+    let effects: Vec<String> = chosen
+        .st
+        .effects
+        .iter()
+        .map(|e| e.name().to_string())
+        .collect();
+    let best = fits.ranked.first();
+    let best_gain = best.map_or(0.0, |b| gain(b.score, null.score));
+    let margin = match (fits.ranked.first(), fits.ranked.get(1)) {
+        (Some(a), Some(b)) => gain(a.score, null.score) - gain(b.score, null.score),
+        (Some(a), None) => gain(a.score, null.score),
+        _ => 0.0,
+    };
+    let at_bound = fits.claimed && chosen.effect_at_bound();
+    let null_excess = verdict::excess(&gap_null, &hold_case.weights);
+    let removed = if null_excess > 0.0 {
+        1.0 - verdict::excess(&gap_after, &hold_case.weights) / null_excess
+    } else {
+        1.0
+    };
+    let (kind, message) = verdict::decide(
+        fits.claimed
+            .then(|| (effects.as_slice(), gain(chosen.score, null.score), removed)),
+        &unfit,
+        &faults,
+        opt.threshold,
+        at_bound,
+    );
+    let verdict = Verdict {
+        kind,
+        effects: effects.clone(),
+        confidence,
+        margin,
+        best: best.map_or("-".into(), |b| b.st.name()),
+        best_gain,
+        low_confidence: confidence < 0.8 || at_bound || !unfit.is_empty(),
+        excess_removed: removed,
+        unfit,
+        sensor_faults: faults,
+        message,
+    };
+
+    // drift: the chosen structure refitted on the held-out run
+    let n_recal = chosen.st.n_recal;
+    let drift = if cx.split {
+        vec![]
+    } else {
+        let f2 = fit(
+            &chosen.st,
+            cx.nominal,
+            hold_case,
+            &chosen.fitted.values[..n_recal],
+            cx.bands.f_high - cx.bands.f_low,
+        );
+        cx.sims += f2.as_ref().map_or(0, |f| f.simulations);
+        f2.map_or_else(Vec::new, |f2| {
+            chosen
+                .st
+                .params
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let s = chosen.fitted.sigma[i].hypot(f2.sigma[i]).max(1e-300);
+                    let z = (chosen.fitted.values[i] - f2.values[i]).abs() / s;
+                    Drift {
+                        key: p.key.to_string(),
+                        fit: chosen.fitted.values[i],
+                        holdout: f2.values[i],
+                        z,
+                        drifted: z > 3.0,
+                    }
+                })
+                .collect()
+        })
+    };
+
+    let shrink = Shrink {
+        nominal_cost: ng.hold_cmp.cost(),
+        null_cost: null.holdout.cost(),
+        chosen_cost: chosen.holdout.cost(),
+        total_fraction: 1.0 - chosen.holdout.cost() / ng.hold_cmp.cost(),
+        channels: ng
+            .gap_holdout
+            .channels
+            .iter()
+            .zip(&gap_after.channels)
+            .map(|(a, b)| ShrinkRow {
+                channel: a.channel.clone(),
+                before: a.nrmse,
+                after: b.nrmse,
+                change_percent: 100.0 * (b.nrmse / a.nrmse - 1.0),
+            })
+            .collect(),
+        bands: ng
+            .gap_holdout
+            .bands
+            .iter()
+            .zip(&gap_after.bands)
+            .map(|(a, b)| (a.channel.clone(), a.center, a.diff_db, b.diff_db))
+            .collect(),
+    };
+    let fingerprint = Fingerprint {
+        conditions: gap_null
+            .conditions
+            .iter()
+            .zip(&gap_after.conditions)
+            .map(|(a, b)| (a.name.clone(), a.lift, b.lift))
+            .collect(),
+        bands: gap_null
+            .bands
+            .iter()
+            .zip(&gap_after.bands)
+            .map(|(a, b)| {
+                (
+                    a.channel.clone(),
+                    a.center,
+                    a.residual,
+                    b.residual,
+                    a.coherence,
+                    b.coherence,
+                )
+            })
+            .collect(),
+    };
+    let fs = hold_case.run.fs;
+    let nperseg = cx.bands.nperseg(fs).min(hold_case.window.len());
+    let (lo, hi) = (0.9 * cx.bands.f_low, 1.12 * cx.bands.f_high);
+    let spectra = hold_case
+        .run
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(c, (name, _))| {
+            let w = hold_case.window.clone();
+            let pm = welch(&hold_case.measured[c][w.clone()], fs, nperseg)?;
+            let pn = welch(&ng.hold_cmp.predicted[c][w.clone()], fs, nperseg)?;
+            let pc = welch(&chosen.holdout.predicted[c][w], fs, nperseg)?;
+            let keep: Vec<usize> = (0..pm.f.len())
+                .filter(|&k| pm.f[k] >= lo && pm.f[k] <= hi)
+                .collect();
+            let sel = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+            Ok(SpectrumRow {
+                channel: name.clone(),
+                f: sel(&pm.f),
+                measured: sel(&pm.p),
+                nominal: sel(&pn.p),
+                corrected: sel(&pc.p),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let sensors = fit_case
+        .run
+        .channels
+        .iter()
+        .zip(&chosen.fitted.sensors)
+        .map(|((n, _), s)| SensorRow {
+            channel: n.clone(),
+            delay: s.delay,
+            gain: s.gain,
+            offset: s.offset,
+            drift: s.drift,
+            gain_at_bound: [GAIN_RANGE.0, GAIN_RANGE.1]
+                .iter()
+                .any(|b| (s.gain.abs() / b - 1.0).abs() < 1e-9),
+            delay_at_bound: s.delay_at_bound,
+        })
+        .collect();
+    let t_of = |c: &Case, k: usize| c.run.t0 + k as f64 / c.run.fs;
+    Ok(Diagnosis {
+        fit_run: fit_case.run.label.clone(),
+        holdout_run: hold_case.run.label.clone(),
+        split: cx.split,
+        windows: [
+            [
+                t_of(fit_case, fit_case.window.start),
+                t_of(fit_case, fit_case.window.end),
+            ],
+            [
+                t_of(hold_case, hold_case.window.start),
+                t_of(hold_case, hold_case.window.end),
+            ],
+        ],
+        options: opt.clone(),
+        band: [cx.bands.f_low, cx.bands.f_high],
+        analysis_rate: fit_case.run.fs,
+        gap_fit: ng.gap_fit,
+        gap_holdout: ng.gap_holdout,
+        candidates: fits.candidates.clone(),
+        verdict,
+        sensors,
+        fingerprint,
+        shrink,
+        params: rows(&chosen.st, &chosen.fitted),
+        drift,
+        corrected: chosen.scenario.clone(),
+        spectra,
+        simulations: cx.sims,
+    })
 }

@@ -2,9 +2,11 @@
 //! by how many others were measured.
 //!
 //! - A channel **fits** when the final model's held-out NMSE is at most
-//!   [`FLOOR_FACTOR`] × its noise floor + [`FLOOR_MARGIN`] (the floor: the measured
-//!   channel's part incoherent with the prediction, [`super::gap`]), and its road-coherent
-//!   residual is at most the unexplained level (2 % of its variance by default).
+//!   [`FLOOR_FACTOR`] × its noise floor + [`FLOOR_MARGIN`], and its road-coherent residual
+//!   is at most the unexplained level (2 % of its variance by default). The floor is the
+//!   measured channel's part incoherent with a model's prediction ([`super::gap`]), the
+//!   least over the models compared (nominal, recalibrated, chosen): a property of the
+//!   measurement, one value per channel, not of the model judged.
 //! - A **sensor fault** is a channel whose fitted sensor is not a normal one: a flipped
 //!   polarity, or a delay more than [`FINE_DELAY`] from the median of the channels' delays
 //!   (one logger's channels share a clock); and whose held-out NMSE with a normal
@@ -12,30 +14,54 @@
 //!   one. Faults are corrected in every fit, so no physical effect is fitted to them.
 //! - A model's **excess** is the cost-weighted sum over channels of what its NMSE exceeds
 //!   the fit level (`FLOOR_FACTOR·floor + FLOOR_MARGIN`) by.
-//! - The verdict is *effect* when a candidate is claimed and the chosen model removes at
-//!   least [`EXPLAINED`] of the recalibrated model's excess; *unexplained* when a channel
-//!   does not fit and no claimed effect removes that much (a claimed effect is then named
-//!   as the nearest library form only); otherwise *sensor* when faults were found;
-//!   otherwise *none*: recalibration leaves every channel at its noise floor.
+//! - The verdict is *effect* when a candidate is claimed and either every channel fits,
+//!   or the chosen model removes at least [`EXPLAINED`] of the recalibrated model's
+//!   excess, or it closes at least [`MOSTLY`] of the recalibrated model's held-out gap (a
+//!   mechanism the library has, in another form; low confidence, the unfit channels
+//!   named). It is *unexplained* when a channel does not fit and no claimed effect does
+//!   that much (a claimed effect is then named as the nearest library form only);
+//!   otherwise *sensor* when faults were found; otherwise *none*: recalibration leaves
+//!   every channel at its noise floor.
 
 use crate::diagnose::compare::{Case, FINE_DELAY, Sensor, compare};
 use crate::diagnose::gap::{ChannelGap, Gap};
 use crate::diagnose::report::{SensorFault, Unfit, VerdictKind};
 use crate::spectra::nominal_center;
 
-/// A channel fits when its NMSE is within this multiple of its noise floor …
-pub const FLOOR_FACTOR: f64 = 2.0;
+/// A channel fits when its NMSE is within this multiple of its noise floor … (a model
+/// that is right leaves about the floor itself: 1.0-1.05 of it measured on null cases
+/// at 100-1000 Hz; a larger factor would credit a floor swollen by a response the model
+/// gets wrong non-linearly)
+pub const FLOOR_FACTOR: f64 = 1.25;
 /// … plus this much of its variance (model error no one would call a gap: NRMSE 7 %).
 pub const FLOOR_MARGIN: f64 = 0.005;
 /// Share of the recalibrated model's excess over the floor a claimed effect must remove
 /// to be called the cause.
-pub const EXPLAINED: f64 = 0.75;
+pub const EXPLAINED: f64 = 0.9;
+/// Share of the recalibrated model's held-out gap a claimed effect closing it counts as
+/// the cause even when channels stay above their floor.
+pub const MOSTLY: f64 = 0.5;
 /// A state condition counts as where a gap concentrates above this lift.
 pub const CONDITION_LIFT: f64 = 1.5;
 
 /// Whether channel `ch` fits at unexplained level `unexplained`.
 pub fn fits(ch: &ChannelGap, unexplained: f64) -> bool {
     ch.nrmse.powi(2) <= FLOOR_FACTOR * ch.floor + FLOOR_MARGIN && ch.coherent_nmse <= unexplained
+}
+
+/// Gives every gap in `gaps` (one run, one channel list) the least floor of each channel
+/// among them.
+pub fn share_floor(gaps: &mut [&mut Gap]) {
+    let n = gaps[0].channels.len();
+    for c in 0..n {
+        let least = gaps
+            .iter()
+            .map(|g| g.channels[c].floor)
+            .fold(f64::INFINITY, f64::min);
+        for g in gaps.iter_mut() {
+            g.channels[c].floor = least;
+        }
+    }
 }
 
 /// A model's excess over the fit level on `gap`, channels weighted as in the cost.
@@ -226,7 +252,7 @@ pub fn decide(
             .join("; ")
     };
     let mut out = match claimed {
-        Some((effects, g, removed)) if unfit.is_empty() || removed >= EXPLAINED => {
+        Some((effects, g, removed)) if unfit.is_empty() || removed >= EXPLAINED || g >= MOSTLY => {
             let mut m = format!(
                 "{} closes {:.0} % of the recalibrated model's held-out gap",
                 effects.join(" + "),

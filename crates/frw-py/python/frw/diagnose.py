@@ -93,9 +93,13 @@ def diagnose(
 ) -> Diagnosis:
     """Diagnoses ``model`` against a measured ``fit`` run and a ``holdout`` run (or the
     fit run split in time when ``holdout`` is None). ``options`` are those of the Rust
-    ``Options``: ``f_low``, ``f_high`` (Hz), ``threshold``, ``only`` (candidate names),
+    ``Options``: ``f_low``, ``f_high`` (Hz; by default 50, or the highest band the
+    data's rate allows), ``threshold``, ``only`` (candidate names),
     ``warmup`` (s), ``bootstrap``, ``seed``, ``max_effects``, ``split``, ``dt_max``,
-    ``unexplained``, ``segments``. The GIL is released while it runs."""
+    ``unexplained``, ``segments``; they are checked by the library, as for the CLI. The
+    verdict's ``kind`` is ``effect``, ``none``, ``sensor`` or ``unexplained``, with the
+    channels left above their noise floor in ``unfit`` and the faulty sensors in
+    ``sensor_faults``. The GIL is released while it runs."""
     out = _frw.diagnose(
         json.dumps(model.to_dict()),
         model.path,
@@ -111,6 +115,7 @@ def twin(
 ) -> tuple[dict[str, Any], dict[str, Array], dict[str, Array]]:
     """One ``frw twin`` case in memory: (answer, fit run, held-out run); the runs map
     channel names to arrays, as measured files would hold them. ``hidden`` is ``none``,
-    ``hull_bending``, a candidate name, or two joined by ``+``."""
+    ``hull_bending``, ``quadratic_wheel_damper``, ``sensor_delay``, ``sensor_polarity``,
+    a candidate name, or two joined by ``+``."""
     answer, (fn, fc), (hn, hc) = _frw.twin_case(json.dumps(model.to_dict()), model.path, hidden, seed, duration)
     return json.loads(answer), dict(zip(fn, fc, strict=True)), dict(zip(hn, hc, strict=True))
