@@ -1,5 +1,6 @@
 //! Whole-body vibration per ISO 2631-1:1997: the vertical frequency weighting Wk, the
-//! weighted RMS a_w, VDV, MTVV, crest factor, and the comfort reactions of Annex C.
+//! weighted RMS a_w, VDV, MTVV, crest factor, and the comfort reactions of Annex C; and
+//! the military ride criterion, absorbed power ([`AbsorbedPower`]).
 //!
 //! Wk is built from the standard's filter definition (Annex A, Table A.1): band limiting
 //! (2-pole Butterworth high pass f1 = 0.4 Hz and low pass f2 = 100 Hz), the
@@ -219,7 +220,8 @@ impl Dose {
         }
     }
 
-    fn comfort(&self) -> Comfort {
+    /// The figures, with the record's absorbed power `absorbed_power` (W).
+    fn comfort(&self, absorbed_power: f64) -> Comfort {
         let n = self.n.max(1) as f64;
         let dt = 1.0 / self.fs;
         let a_w = (self.sum2 / n).sqrt();
@@ -240,6 +242,7 @@ impl Dose {
             mtvv_ratio: ratio(mtvv),
             vdv_ratio: ratio(vdv / (n * dt).powf(0.25)),
             reaction: reaction(a_w),
+            absorbed_power,
         }
     }
 }
@@ -250,6 +253,7 @@ impl Dose {
 pub struct Meter {
     filter: WkFilter,
     dose: Dose,
+    power: AbsorbedPower,
     samples: u64,
 }
 
@@ -259,6 +263,7 @@ impl Meter {
         Ok(Meter {
             filter: WkFilter::new(fs)?,
             dose: Dose::new(fs),
+            power: AbsorbedPower::new(fs)?,
             samples: 0,
         })
     }
@@ -266,6 +271,7 @@ impl Meter {
     /// Adds one acceleration sample (m/s²).
     pub fn push(&mut self, a: f64) {
         self.samples += 1;
+        self.power.push(a);
         let dose = &mut self.dose;
         self.filter.push(a, &mut |y| dose.add(y));
     }
@@ -280,7 +286,7 @@ impl Meter {
         }
         let dose = &mut self.dose;
         self.filter.finish(&mut |y| dose.add(y));
-        Ok(self.dose.comfort())
+        Ok(self.dose.comfort(self.power.power()))
     }
 }
 
@@ -311,6 +317,9 @@ pub struct Comfort {
     pub vdv_ratio: f64,
     /// Annex C reaction, e.g. "a little uncomfortable".
     pub reaction: String,
+    /// Absorbed power (W), the military ride criterion ([`AbsorbedPower`]; 6 W is the
+    /// usual limit at the driver's seat).
+    pub absorbed_power: f64,
 }
 
 /// The comfort reactions of ISO 2631-1 Annex C for a weighted RMS (m/s²); the standard's
@@ -330,6 +339,130 @@ pub fn reaction(a_w: f64) -> String {
         .map(|b| b.2)
         .collect::<Vec<_>>()
         .join(" / ")
+}
+
+/// Feet per metre: the absorbed-power filter takes ft/s².
+pub const FT_PER_M: f64 = 3.280_839_895;
+
+/// The absorbed-power filter's transfer function,
+/// `H(s) = 14.5·s·(s + 44) / ((s + 63)·(s² + 24·s + 750))` with s in rad/s, from vertical
+/// acceleration in ft/s² to a signal whose mean square is the absorbed power in W.
+///
+/// Provenance: the absorbed-power method of Pradko & Lee (SAE 660139, 1966) and Lins
+/// (1972), as used by NRMM and the US Army WES/TACOM ride tests; none of those texts is
+/// reachable here. This is the one complete public definition found, Project Chrono's
+/// `ChAbsorbedPowerVertical` (`src/chrono/utils/ChFilters.cpp`, "WES Ride- and Shock
+/// Performance"), which cites no source itself (`shared/spec/ABSORBED_POWER.md`).
+pub fn absorbed_power_h(f: f64) -> Complex64 {
+    let s = Complex64::new(0.0, 2.0 * PI * f);
+    14.5 * s * (s + 44.0) / ((s + 63.0) * (s * s + 24.0 * s + 750.0))
+}
+
+/// Streaming absorbed power of a vertical acceleration (m/s²): the record in ft/s²
+/// through [`absorbed_power_h`] discretised by the bilinear (Tustin) transform without
+/// prewarping, as Chrono does, and P (W) the mean square of the output.
+///
+/// The filter has a zero at s = 0, so a constant offset (1 g) does not count: the first
+/// sample is taken as the level the input held before the record (the filter starts in
+/// its steady state there) instead of a step from zero. Chrono instead ramps the input
+/// in over 0.2–0.5 s, which reads 0.6–0.8 % lower on a 60 s sine. The bilinear
+/// transform's frequency warping is below 0.2 % in frequency up to 10 Hz at 1 kHz and
+/// below 0.9 % at 200 Hz; Chrono asks for ≥ 250 Hz.
+#[derive(Debug, Clone)]
+pub struct AbsorbedPower {
+    b: [f64; 4],
+    a: [f64; 4],
+    z: [f64; 3],
+    x0: Option<f64>,
+    sum: f64,
+    n: u64,
+}
+
+impl AbsorbedPower {
+    /// A filter for sample rate `fs` (Hz).
+    pub fn new(fs: f64) -> Result<Self> {
+        if !(fs > 0.0 && fs.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "absorbed power needs a sample rate > 0 Hz, got {fs}"
+            )));
+        }
+        // N(s) and D(s), ascending powers of s
+        let num = [0.0, 14.5 * 44.0, 14.5, 0.0];
+        let den = [63.0 * 750.0, 63.0 * 24.0 + 750.0, 63.0 + 24.0, 1.0];
+        let (b, a) = (bilinear(&num, fs), bilinear(&den, fs));
+        Ok(AbsorbedPower {
+            b: b.map(|v| v / a[0]),
+            a: a.map(|v| v / a[0]),
+            z: [0.0; 3],
+            x0: None,
+            sum: 0.0,
+            n: 0,
+        })
+    }
+
+    /// Adds one acceleration sample (m/s²); returns the filter's output (W^½).
+    pub fn push(&mut self, acc: f64) -> f64 {
+        let x0 = *self.x0.get_or_insert(acc);
+        let x = (acc - x0) * FT_PER_M;
+        // transposed direct form II
+        let y = self.b[0] * x + self.z[0];
+        self.z[0] = self.b[1] * x - self.a[1] * y + self.z[1];
+        self.z[1] = self.b[2] * x - self.a[2] * y + self.z[2];
+        self.z[2] = self.b[3] * x - self.a[3] * y;
+        self.sum += y * y;
+        self.n += 1;
+        y
+    }
+
+    /// Absorbed power of everything pushed (W).
+    pub fn power(&self) -> f64 {
+        if self.n == 0 {
+            0.0
+        } else {
+            self.sum / self.n as f64
+        }
+    }
+}
+
+/// The bilinear transform s = c·(1 − z⁻¹)/(1 + z⁻¹), c = 2·fs, of a cubic in s given by
+/// ascending coefficients `p`: the coefficients of z⁻⁰…z⁻³ of p(s)·(1 + z⁻¹)³.
+fn bilinear(p: &[f64; 4], fs: f64) -> [f64; 4] {
+    let c = 2.0 * fs;
+    let mul = |x: &[f64; 4], y: [f64; 2]| -> [f64; 4] {
+        let mut out = [0.0; 4];
+        for i in 0..4 {
+            out[i] += x[i] * y[0];
+            if i + 1 < 4 {
+                out[i + 1] += x[i] * y[1];
+            }
+        }
+        out
+    };
+    let mut out = [0.0; 4];
+    for (k, &pk) in p.iter().enumerate() {
+        let mut term = [pk * c.powi(k as i32), 0.0, 0.0, 0.0];
+        for _ in 0..k {
+            term = mul(&term, [1.0, -1.0]);
+        }
+        for _ in k..3 {
+            term = mul(&term, [1.0, 1.0]);
+        }
+        for i in 0..4 {
+            out[i] += term[i];
+        }
+    }
+    out
+}
+
+/// Absorbed power (W) of a vertical acceleration record (m/s²) at `fs` Hz
+/// ([`AbsorbedPower`]).
+pub fn absorbed_power(acc: &[f64], fs: f64) -> Result<f64> {
+    check_record(acc, fs)?;
+    let mut p = AbsorbedPower::new(fs)?;
+    for &a in acc {
+        p.push(a);
+    }
+    Ok(p.power())
 }
 
 /// Evaluates a vertical acceleration record (m/s²) at `fs` Hz (the same arithmetic as a
@@ -451,5 +584,119 @@ mod tests {
             "a little uncomfortable / fairly uncomfortable"
         );
         assert_eq!(reaction(3.0), "extremely uncomfortable");
+    }
+
+    /// K(f) = |H(j2πf)|² and P of a 1 m/s² rms sine, from `shared/spec/ABSORBED_POWER.md`.
+    const SPEC: [(f64, f64, f64); 7] = [
+        (1.0, 0.007754, 0.0835),
+        (2.0, 0.038153, 0.4107),
+        (4.0, 0.196167, 2.1115),
+        (5.0, 0.195930, 2.1090),
+        (8.0, 0.079138, 0.8518),
+        (10.0, 0.049350, 0.5312),
+        (20.0, 0.012656, 0.1362),
+    ];
+
+    /// P of a sine of RMS `rms` (m/s²) at `f` Hz, `secs` long at `fs`, the first 5 s
+    /// dropped (the filter's start-up), plus `offset`.
+    fn sine_power(f: f64, fs: f64, rms: f64, offset: f64, secs: f64) -> f64 {
+        let mut p = AbsorbedPower::new(fs).unwrap();
+        let n = (secs * fs) as usize;
+        let skip = (5.0 * fs) as usize;
+        let (mut sum, mut k) = (0.0, 0);
+        for i in 0..n {
+            let t = i as f64 / fs;
+            let y = p.push(offset + rms * 2f64.sqrt() * (2.0 * PI * f * t).sin());
+            if i >= skip {
+                sum += y * y;
+                k += 1;
+            }
+        }
+        sum / k as f64
+    }
+
+    #[test]
+    fn absorbed_power_matches_the_spec_table() {
+        for (f, k, p) in SPEC {
+            let kf = absorbed_power_h(f).norm_sqr();
+            assert!((kf / k - 1.0).abs() < 5e-4, "K({f}) = {kf}, table {k}");
+            // P for 1 m/s² rms = K·(3.2808 ft/s²)²
+            let pk = kf * FT_PER_M * FT_PER_M;
+            assert!((pk / p - 1.0).abs() < 5e-3, "P({f}) = {pk}, table {p}");
+            let measured = sine_power(f, 1000.0, 1.0, 0.0, 60.0);
+            assert!(
+                (measured / p - 1.0).abs() < 5e-3,
+                "discrete P({f}) = {measured}, table {p}"
+            );
+        }
+        // the spec's worked figure: 2.1116 W at 4 Hz, 1 kHz, 60 s, first 5 s dropped
+        assert!((sine_power(4.0, 1000.0, 1.0, 0.0, 60.0) - 2.1116).abs() < 2e-4);
+    }
+
+    #[test]
+    fn the_discrete_filter_is_the_bilinear_transform_of_h() {
+        // |H_d(e^{jωT})|² equals |H(jΩ)|² at the warped Ω = 2·fs·tan(ωT/2)
+        let fs = 500.0;
+        let p = AbsorbedPower::new(fs).unwrap();
+        for f in [0.5, 3.0, 4.46, 12.0, 40.0] {
+            let z = Complex64::from_polar(1.0, -2.0 * PI * f / fs);
+            let (mut num, mut den, mut zk) = (
+                Complex64::new(0.0, 0.0),
+                Complex64::new(0.0, 0.0),
+                Complex64::new(1.0, 0.0),
+            );
+            for k in 0..4 {
+                num += p.b[k] * zk;
+                den += p.a[k] * zk;
+                zk *= z;
+            }
+            let warped = 2.0 * fs * (PI * f / fs).tan() / (2.0 * PI);
+            let want = absorbed_power_h(warped).norm_sqr();
+            let got = (num / den).norm_sqr();
+            assert!((got / want - 1.0).abs() < 1e-9, "{f} Hz: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn a_constant_offset_absorbs_no_power() {
+        let acc = vec![9.81; 20_000];
+        assert_eq!(absorbed_power(&acc, 1000.0).unwrap(), 0.0);
+        // and 1 g under a sine changes nothing
+        let with = sine_power(4.0, 1000.0, 1.0, 9.81, 30.0);
+        let without = sine_power(4.0, 1000.0, 1.0, 0.0, 30.0);
+        assert!((with / without - 1.0).abs() < 1e-9, "{with} vs {without}");
+    }
+
+    #[test]
+    fn absorbed_power_does_not_depend_on_the_sample_rate_from_250_hz() {
+        // a ride-like record: sines from 0.8 to 20 Hz
+        let power = |fs: f64| {
+            let acc: Vec<f64> = (0..(60.0 * fs) as usize)
+                .map(|i| {
+                    let t = i as f64 / fs;
+                    [
+                        (0.8, 0.6),
+                        (1.7, 1.0),
+                        (3.1, 0.8),
+                        (4.6, 0.7),
+                        (7.9, 0.4),
+                        (13.0, 0.3),
+                        (20.0, 0.2),
+                    ]
+                    .iter()
+                    .map(|(f, a)| a * (2.0 * PI * f * t + f).sin())
+                    .sum()
+                })
+                .collect();
+            absorbed_power(&acc, fs).unwrap()
+        };
+        let reference = power(4000.0);
+        for fs in [250.0, 500.0, 1000.0, 2000.0] {
+            let p = power(fs);
+            assert!(
+                (p / reference - 1.0).abs() < 5e-3,
+                "{fs} Hz: {p} W vs {reference} W"
+            );
+        }
     }
 }
