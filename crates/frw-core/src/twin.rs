@@ -28,24 +28,6 @@ use crate::scenario::Scenario;
 use crate::simulate::Simulation;
 use crate::vehicle::{DOF, STATE_LEN, STATIONS};
 
-/// Channels a twin run records by default, besides `t`, `speed` and `road_1`: hull
-/// accelerometer and gyro, five suspension displacement sensors, five wheel
-/// accelerometers.
-pub const MEASURED: [&str; 12] = [
-    "body_acc",
-    "pitch_rate",
-    "defl_1",
-    "defl_2",
-    "defl_3",
-    "defl_4",
-    "defl_5",
-    "wheel_acc_1",
-    "wheel_acc_2",
-    "wheel_acc_3",
-    "wheel_acc_4",
-    "wheel_acc_5",
-];
-
 /// Every channel a twin can record: [`MEASURED`], then the five wheel loads (N).
 pub const RECORDABLE: [&str; 17] = [
     "body_acc",
@@ -66,6 +48,11 @@ pub const RECORDABLE: [&str; 17] = [
     "load_4",
     "load_5",
 ];
+
+/// Channels a twin run records by default, besides `t`, `speed` and `road_1`: hull
+/// accelerometer and gyro, five suspension displacement sensors, five wheel
+/// accelerometers.
+pub const MEASURED: &[&str] = RECORDABLE.split_at(12).0;
 
 /// The hidden truth of a case.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

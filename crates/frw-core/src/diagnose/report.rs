@@ -303,7 +303,7 @@ pub(super) fn assemble(
     let chosen = fits.chosen();
     let null = &fits.null;
     let (fit_case, hold_case) = (&cx.fit, &cx.hold);
-    let gap_after = locate(
+    let mut gap_after = locate(
         hold_case,
         &chosen.holdout,
         &chosen.holdout_sim,
@@ -319,7 +319,6 @@ pub(super) fn assemble(
     )?;
     // the noise floor belongs to the measurement: the least of what each model's
     // prediction leaves incoherent
-    let mut gap_after = gap_after;
     verdict::share_floor(&mut [&mut ng.gap_holdout, &mut gap_null, &mut gap_after]);
     let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.fitted.sensors);
     let unfit = verdict::unfit(&gap_after, opt.unexplained);
