@@ -75,6 +75,8 @@ pub struct RunOutput {
     pub sim: Simulation,
     pub stats: Vec<ChannelStats>,
     pub comfort: Vec<(String, Comfort)>,
+    /// The shock criterion per obstacle (empty without obstacles).
+    pub shock: Vec<frw_core::metrics::ShockRow>,
     pub channels: Option<Channels>,
     pub messages: u64,
     pub seconds: f64,
@@ -122,6 +124,7 @@ pub fn execute(
         (format!("seat (x = {} m)", summary.seat_x), summary.seat),
     ];
     let stats = summary.stats;
+    let shock = summary.shock;
     let mut messages = 0;
     // A sink that stopped the run early keeps its error; `finish` reports it.
     if let (Some(sink), Some((path, _))) = (log.0.take(), mcap) {
@@ -138,6 +141,7 @@ pub fn execute(
         sim,
         stats,
         comfort,
+        shock,
         channels: all.0,
         messages,
         seconds: start.elapsed().as_secs_f64(),
@@ -185,6 +189,7 @@ fn describe(sf: &ScenarioFile) -> String {
     };
     let road = match &s.road.profile {
         Some(p) => format!("measured profile {p}"),
+        None if s.road.flat => "flat".to_string(),
         None => format!(
             "class {:?}, {}, seed {}",
             s.road.class,
@@ -287,6 +292,7 @@ fn run(
             "static_loads": static_json(&out.sim),
             "metrics": stats_json(&out.stats),
             "comfort": comfort_json(&out.comfort, sf.scenario.comfort.seat_x),
+            "shock": out.shock,
             "outputs": {
                 "mcap": log.as_ref().map(|(p, _)| p),
                 "encoding": log.as_ref().map(|(_, e)| e.name()),
@@ -303,6 +309,9 @@ fn run(
         println!("{}", static_text(&out.sim));
         print!("{}", tables::run_tables(&out.stats));
         println!("{}", tables::comfort_table(&out.comfort));
+        if !out.shock.is_empty() {
+            println!("{}", tables::shock_table(&out.shock));
+        }
         if let Some((p, e)) = &log {
             println!(
                 "log: {} ({} messages, {}; open it in Foxglove: Plot /state.body_acc, 3D panel)",

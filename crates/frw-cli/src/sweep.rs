@@ -1,12 +1,13 @@
 //! `frw sweep`: a grid of runs in parallel (rayon over all cores), with a progress bar, a
-//! results table (CSV and JSON, one row per run) and the ride-limited speed.
+//! results table (CSV and JSON, one row per run) and the ride- and shock-limited speeds
+//! (computed by [`Sweep::limits`]; rendered here).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use frw_io::sweep::{Crossing, PointResult, Sweep, crossing};
+use frw_io::sweep::{Crossing, LimitRow, PointResult, Sweep, as_f64};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Value, json};
@@ -28,56 +29,12 @@ fn group_label(g: &BTreeMap<String, toml::Value>) -> String {
         .join(" ")
 }
 
-fn as_f64(v: &toml::Value) -> Option<f64> {
-    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
-}
-
-/// One ride-limited speed: the non-speed coordinates, the limit, and the speed (m/s).
-struct Limit {
-    group: BTreeMap<String, toml::Value>,
-    limit: f64,
-    speed: Crossing,
-}
-
-fn ride_limits(sweep: &Sweep, rows: &[PointResult]) -> Vec<Limit> {
-    let Some(rl) = &sweep.ride_limit else {
-        return vec![];
-    };
-    // group key -> (its coordinates, (speed, a_w) points)
-    type Group = (BTreeMap<String, toml::Value>, Vec<(f64, f64)>);
-    let mut groups: BTreeMap<String, Group> = BTreeMap::new();
-    for r in rows {
-        let mut g = r.coordinates.clone();
-        let speed = g
-            .remove("run.speed")
-            .as_ref()
-            .and_then(as_f64)
-            .unwrap_or(f64::NAN);
-        let a_w = if rl.position == "cg" {
-            r.comfort_cg.a_w
-        } else {
-            r.comfort_seat.a_w
-        };
-        let key = format!("{g:?}");
-        groups
-            .entry(key)
-            .or_insert_with(|| (g, vec![]))
-            .1
-            .push((speed, a_w));
+/// "a_w at the seat", "absorbed power at the seat", "shock, half_round 0.203 m at 20 m".
+fn limit_label(l: &LimitRow) -> String {
+    match &l.obstacle {
+        Some(o) => format!("shock, {} {:.3} m at {} m", o.shape, o.size, o.at),
+        None => format!("{} at the {}", l.criterion.replace('_', " "), l.position),
     }
-    let mut out = vec![];
-    for (_, (g, mut pts)) in groups {
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (s, a): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
-        for &limit in &rl.a_w {
-            out.push(Limit {
-                group: g.clone(),
-                limit,
-                speed: crossing(&s, &a, limit),
-            });
-        }
-    }
-    out
 }
 
 fn crossing_text(c: Crossing) -> String {
@@ -104,9 +61,11 @@ fn write_csv(path: &Path, sweep: &Sweep, rows: &[PointResult]) -> Result<()> {
                 "cg.a_w",
                 "cg.vdv",
                 "cg.mtvv",
+                "cg.absorbed_power",
                 "seat.a_w",
                 "seat.vdv",
                 "seat.mtvv",
+                "seat.absorbed_power",
             ]
             .map(String::from),
         );
@@ -120,7 +79,7 @@ fn write_csv(path: &Path, sweep: &Sweep, rows: &[PointResult]) -> Result<()> {
                     .flat_map(|s| [s.max_abs.to_string(), s.rms.to_string()]),
             );
             for c in [&r.comfort_cg, &r.comfort_seat] {
-                line.extend([c.a_w, c.vdv, c.mtvv].map(|v| v.to_string()));
+                line.extend([c.a_w, c.vdv, c.mtvv, c.absorbed_power].map(|v| v.to_string()));
             }
             writeln!(w, "{}", line.join(","))?;
         }
@@ -133,7 +92,7 @@ fn write_report(
     dir: &Path,
     sweep: &Sweep,
     rows: &[PointResult],
-    limits: &[Limit],
+    limits: &[LimitRow],
 ) -> Result<PathBuf> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let position = sweep
@@ -198,15 +157,65 @@ fn write_report(
             .collect::<Vec<_>>()
             .join(" × ")
     );
+    for (criterion, file, title, unit) in [
+        (
+            "absorbed_power",
+            "absorbed_power_vs_speed.svg",
+            "absorbed power",
+            "W",
+        ),
+        ("shock", "shock_vs_speed.svg", "shock peak at the seat", "g"),
+    ] {
+        let rows: Vec<&LimitRow> = limits.iter().filter(|l| l.criterion == criterion).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let lo = rows
+            .iter()
+            .flat_map(|l| l.speeds.first())
+            .fold(f64::INFINITY, |a, &b| a.min(b));
+        let hi = rows
+            .iter()
+            .flat_map(|l| l.speeds.last())
+            .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        let line = [lo, hi];
+        let level = [rows[0].limit; 2];
+        let mut series: Vec<Series> = rows
+            .iter()
+            .map(|l| Series {
+                label: limit_label(l),
+                x: &l.speeds,
+                y: &l.values,
+            })
+            .collect();
+        series.push(Series {
+            label: format!("limit {} {unit}", rows[0].limit),
+            x: &line,
+            y: &level,
+        });
+        let frame = Frame {
+            title: format!("{title} against speed"),
+            xlabel: "speed (m/s)".into(),
+            ylabel: format!("{title} ({unit})"),
+            logx: false,
+            logy: false,
+        };
+        frw_io::atomic::write_atomic(&dir.join(file), |w| {
+            w.write_all(svg(&frame, &series).as_bytes())
+        })?;
+        md.push_str(&format!("![{title} against speed]({file})\n\n"));
+    }
     if !limits.is_empty() {
         md.push_str(
-            "## Ride-limited speed\n\n| group | a_w limit (m/s²) | speed (m/s) |\n|---|---|---|\n",
+            "## Limited speeds\n\n| group | criterion | limit | speed (m/s) |\n|---|---|---|---|\n",
         );
         for l in limits {
-            let g = group_label(&l.group);
             md.push_str(&format!(
-                "| {g} | {} | {} |\n",
+                "| {} | {} | {} {} | {} |\n",
+                group_label(&l.group),
+                limit_label(l),
                 l.limit,
+                l.unit,
                 crossing_text(l.speed)
             ));
         }
@@ -247,7 +256,7 @@ pub fn run(
     })?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
-    let limits = ride_limits(&sweep, &rows);
+    let limits = sweep.limits(&rows);
     if let Some(p) = &output {
         write_csv(p, &sweep, &rows)?;
     }
@@ -264,18 +273,15 @@ pub fn run(
                     "coordinates": r.coordinates,
                     "metrics": frw_core::metrics::by_name(&r.stats),
                     "comfort": {"cg": r.comfort_cg, "seat": r.comfort_seat},
+                    "shock": r.shock,
                 })
             })
-            .collect();
-        let limits_json: Vec<Value> = limits
-            .iter()
-            .map(|l| json!({"group": l.group, "a_w_limit": l.limit, "speed": l.speed}))
             .collect();
         println!(
             "{}",
             serde_json::to_string_pretty(&json!({
                 "sweep": path, "points": n, "threads": pool.current_num_threads(), "elapsed_s": elapsed,
-                "axes": sweep.axes, "rows": rows_json, "ride_limit": limits_json, "output": output, "report": index,
+                "axes": sweep.axes, "rows": rows_json, "limits": limits, "output": output, "report": index,
             }))?
         );
     } else {
@@ -309,18 +315,14 @@ pub fn run(
             );
         }
         if !limits.is_empty() {
-            println!(
-                "\nride-limited speed (a_w at the {}):",
-                sweep
-                    .ride_limit
-                    .as_ref()
-                    .map_or("seat", |r| r.position.as_str())
-            );
+            println!("\nlimited speeds:");
             for l in &limits {
-                let g = group_label(&l.group);
                 println!(
-                    "  {g:<30} a_w = {:<6} m/s^2: {}",
+                    "  {:<30} {:<34} {:>6} {:<5}: {}",
+                    group_label(&l.group),
+                    limit_label(l),
                     l.limit,
+                    l.unit,
                     crossing_text(l.speed)
                 );
             }

@@ -79,13 +79,28 @@ pub fn compare_tables(rows: &[ComparisonRow], a: &str, b: &str) -> String {
 /// ISO 2631-1 figures.
 pub fn comfort_table(rows: &[(String, Comfort)]) -> String {
     let mut out = format!(
-        "ISO 2631-1 (Wk, vertical)\n  {:<22} {:>9} {:>9} {:>9} {:>7}  {}\n",
-        "position", "a_w m/s2", "VDV", "MTVV", "CF", "Annex C"
+        "ISO 2631-1 (Wk, vertical) and absorbed power (6 W: the ride limit at the seat)\n  {:<22} {:>9} {:>9} {:>9} {:>7} {:>8}  {}\n",
+        "position", "a_w m/s2", "VDV", "MTVV", "CF", "P W", "Annex C"
     );
     for (pos, c) in rows {
         out.push_str(&format!(
-            "  {:<22} {:>9.4} {:>9.4} {:>9.4} {:>7.2}  {}\n",
-            pos, c.a_w, c.vdv, c.mtvv, c.crest_factor, c.reaction
+            "  {:<22} {:>9.4} {:>9.4} {:>9.4} {:>7.2} {:>8.3}  {}\n",
+            pos, c.a_w, c.vdv, c.mtvv, c.crest_factor, c.absorbed_power, c.reaction
+        ));
+    }
+    out
+}
+
+/// The shock criterion per obstacle (2.5 g: the shock limit at the seat).
+pub fn shock_table(rows: &[frw_core::metrics::ShockRow]) -> String {
+    let mut out = format!(
+        "Shock at the seat (Chrono's legacy NRMM peak: 75 + 30 Hz 4-pole low-passes; limit 2.5 g)\n  {:<11} {:>8} {:>9} {:>8} {:>9}\n",
+        "obstacle", "at m", "size m", "peak g", "t s"
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "  {:<11} {:>8.2} {:>9.3} {:>8.3} {:>9.3}\n",
+            r.shape, r.at, r.size, r.peak_g, r.t_peak
         ));
     }
     out

@@ -33,6 +33,22 @@ fn json(args: &[&str], dir: &Path) -> Value {
         .unwrap_or_else(|e| panic!("frw {args:?}: stdout is not one JSON object: {e}"))
 }
 
+/// `frw twin --json` of 30 s cases from the diagnosis's nominal model into `dir/twin`.
+fn twin(dir: &Path, extra: &[&str]) -> Value {
+    let model = config("diagnose_nominal.toml");
+    let mut args = vec![
+        "twin",
+        "--model",
+        &model,
+        "--out",
+        "twin",
+        "--duration",
+        "30",
+    ];
+    args.extend_from_slice(extra);
+    json(&args, dir)
+}
+
 fn config(name: &str) -> String {
     root().join("configs").join(name).display().to_string()
 }
@@ -475,7 +491,7 @@ fn sweeps_are_identical_on_any_thread_count_and_bad_specs_are_refused() {
         one["rows"], two["rows"],
         "results depend on the thread count"
     );
-    assert_eq!(one["ride_limit"].as_array().unwrap().len(), 2);
+    assert_eq!(one["limits"].as_array().unwrap().len(), 2);
     let csv = std::fs::read_to_string(d.path().join("r.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
     assert!(
@@ -531,22 +547,7 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let model = config("diagnose_nominal.toml");
-    let t = json(
-        &[
-            "twin",
-            "--model",
-            &model,
-            "--out",
-            "twin",
-            "--effects",
-            "damper_asymmetry",
-            "--duration",
-            "30",
-            "--seed",
-            "5",
-        ],
-        d,
-    );
+    let t = twin(d, &["--effects", "damper_asymmetry", "--seed", "5"]);
     let case = &t["cases"][0];
     let (fit, hold) = (
         case["fit"].as_str().unwrap(),
@@ -661,23 +662,16 @@ fn a_logger_rate_and_channel_set_twin_diagnoses_to_a_named_sensor_fault() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let model = config("diagnose_nominal.toml");
-    let t = json(
+    let t = twin(
+        d,
         &[
-            "twin",
-            "--model",
-            &model,
-            "--out",
-            "twin",
             "--effects",
             "sensor_polarity",
-            "--duration",
-            "30",
             "--rate",
             "500",
             "--channels",
             "body_acc,pitch_rate,defl_1,defl_3,defl_5,load_1,load_3,load_5",
         ],
-        d,
     );
     let case = &t["cases"][0];
     let fit = case["fit"].as_str().unwrap();
@@ -729,4 +723,35 @@ fn a_logger_rate_and_channel_set_twin_diagnoses_to_a_named_sensor_fault() {
         text.contains(&format!("sensor fault: {faulty}")) && text.contains("polarity flipped"),
         "{text}"
     );
+}
+
+#[test]
+fn the_shock_course_reports_the_peak_and_every_run_its_absorbed_power() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = json(
+        &["run", &config("shock_half_round.toml"), "--no-log"],
+        dir.path(),
+    );
+    let shock = v["shock"].as_array().unwrap();
+    assert_eq!(shock.len(), 1, "{v}");
+    assert_eq!(shock[0]["shape"], "half_round");
+    let peak = shock[0]["peak_g"].as_f64().unwrap();
+    assert!(peak > 0.1 && peak < 20.0, "{peak} g");
+    for pos in ["cg", "seat"] {
+        let p = v["comfort"][pos]["absorbed_power"].as_f64().unwrap();
+        assert!(p > 0.0, "{pos}: {p} W");
+    }
+    // the text output has both tables
+    let out = frw(
+        &["run", &config("shock_half_round.toml"), "--no-log"],
+        dir.path(),
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("Shock at the seat") && text.contains("P W"),
+        "{text}"
+    );
+    // a random road has no shock table
+    let v = json(&["run", &config("m113_frw.toml"), "--no-log"], dir.path());
+    assert!(v["shock"].as_array().unwrap().is_empty());
 }

@@ -465,6 +465,102 @@ pub fn absorbed_power(acc: &[f64], fs: f64) -> Result<f64> {
     Ok(p.power())
 }
 
+/// Standard gravity (m/s²), for accelerations in g.
+pub const G0: f64 = 9.806_65;
+
+/// A Butterworth low-pass of even order as biquads, by the bilinear transform without
+/// prewarping (Chrono's `ChButterworth_Lowpass`): section k of n has
+/// `H(s) = ω_c² / (s² + q_k·ω_c·s + ω_c²)`, `q_k = −2·cos(π·(2k + n − 1)/(2n))`.
+#[derive(Debug, Clone)]
+struct Butterworth {
+    /// b0, b1, b2, a1, a2 of each section.
+    coef: Vec<[f64; 5]>,
+    /// u[n−1], u[n−2], y[n−1], y[n−2] of each section.
+    hist: Vec<[f64; 4]>,
+}
+
+impl Butterworth {
+    fn new(poles: usize, fs: f64, fc: f64) -> Self {
+        let (t, wc) = (1.0 / fs, 2.0 * PI * fc);
+        let w2 = wc * wc * t * t;
+        let coef = (1..=poles / 2)
+            .map(|k| {
+                let q = -2.0 * (PI * (2 * k + poles - 1) as f64 / (2 * poles) as f64).cos();
+                let a0 = w2 + 2.0 * q * wc * t + 4.0;
+                [
+                    w2 / a0,
+                    2.0 * w2 / a0,
+                    w2 / a0,
+                    (2.0 * w2 - 8.0) / a0,
+                    (w2 - 2.0 * q * wc * t + 4.0) / a0,
+                ]
+            })
+            .collect::<Vec<_>>();
+        Butterworth {
+            hist: vec![[0.0; 4]; coef.len()],
+            coef,
+        }
+    }
+
+    fn filter(&mut self, mut u: f64) -> f64 {
+        for (c, h) in self.coef.iter().zip(&mut self.hist) {
+            let y = c[0] * u + c[1] * h[0] + c[2] * h[1] - c[3] * h[2] - c[4] * h[3];
+            *h = [u, h[0], y, h[2]];
+            u = y;
+        }
+        u
+    }
+}
+
+/// The NRMM shock criterion's seat acceleration, as Project Chrono's shock demos compute
+/// it (`ChISO2631_Shock_SeatCushionLogger::GetLegacyAz`, `src/chrono/utils/ChFilters.cpp`,
+/// reported there as "Traditional NRMM Method: Maximum Vertical Seat Acceleration"
+/// against 2.5 g): the vertical seat acceleration through a 4-pole Butterworth low-pass
+/// at 75 Hz (Chrono's anti-alias stage) and a 4-pole one at 30 Hz, in g; the criterion
+/// is its largest (upward) value. Both filters are bilinear without prewarping, so a
+/// rate of 500 Hz or more keeps their corners within 10 % (Chrono logs at its
+/// integration step).
+#[derive(Debug, Clone)]
+pub struct ShockFilter {
+    anti_alias: Butterworth,
+    legacy: Butterworth,
+}
+
+impl ShockFilter {
+    /// A filter for sample rate `fs` (Hz).
+    pub fn new(fs: f64) -> Result<Self> {
+        if !(fs > 0.0 && fs.is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "the shock filter needs a sample rate > 0 Hz, got {fs}"
+            )));
+        }
+        Ok(ShockFilter {
+            anti_alias: Butterworth::new(4, fs, 75.0),
+            legacy: Butterworth::new(4, fs, 30.0),
+        })
+    }
+
+    /// Filters one vertical acceleration sample (m/s²) → g.
+    pub fn push(&mut self, acc: f64) -> f64 {
+        self.legacy.filter(self.anti_alias.filter(acc)) / G0
+    }
+}
+
+/// The shock criterion of a vertical seat acceleration record (m/s²) at `fs` Hz: the
+/// largest value of [`ShockFilter`]'s output (g) and its sample index.
+pub fn shock_peak(acc: &[f64], fs: f64) -> Result<(f64, usize)> {
+    check_record(acc, fs)?;
+    let mut f = ShockFilter::new(fs)?;
+    Ok(acc
+        .iter()
+        .map(|&a| f.push(a))
+        .enumerate()
+        .fold(
+            (f64::NEG_INFINITY, 0),
+            |(m, k), (i, y)| if y > m { (y, i) } else { (m, k) },
+        ))
+}
+
 /// Evaluates a vertical acceleration record (m/s²) at `fs` Hz (the same arithmetic as a
 /// [`Meter`] fed sample by sample).
 pub fn evaluate(acc: &[f64], fs: f64) -> Result<Comfort> {
@@ -698,5 +794,51 @@ mod tests {
                 "{fs} Hz: {p} W vs {reference} W"
             );
         }
+    }
+
+    #[test]
+    fn the_shock_filter_is_chronos_two_butterworth_low_passes() {
+        // unit DC gain, and the bilinear corners: |H| = 1/sqrt(2) per 4-pole stage at the
+        // warped corner f_w = fs/π·atan(π·fc/fs)
+        let fs = 2000.0;
+        let mut f = ShockFilter::new(fs).unwrap();
+        let mut y = 0.0;
+        for _ in 0..20_000 {
+            y = f.push(G0);
+        }
+        assert!((y - 1.0).abs() < 1e-9, "{y}");
+        for fc in [30.0, 75.0] {
+            let mut b = Butterworth::new(4, fs, fc);
+            let fw = fs / PI * (PI * fc / fs).atan();
+            let (n, mut peak) = (40_000, 0.0f64);
+            for k in 0..n {
+                let v = b.filter((2.0 * PI * fw * k as f64 / fs).sin());
+                if k > n / 2 {
+                    peak = peak.max(v.abs());
+                }
+            }
+            assert!((peak - FRAC_1_SQRT_2).abs() < 2e-3, "{fc} Hz: {peak}");
+        }
+        // a 3 g half-sine bump of 50 ms (content below the corner) passes within 10 % (the
+        // 4-pole filters overshoot a little), at its crest; one of 5 ms is cut below half
+        let bump = |len: f64| -> Vec<f64> {
+            (0..4000)
+                .map(|k| {
+                    let t = k as f64 / fs - 0.5;
+                    if (0.0..len).contains(&t) {
+                        3.0 * G0 * (PI * t / len).sin()
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let (short, _) = shock_peak(&bump(0.005), fs).unwrap();
+        assert!(short < 1.5, "{short}");
+        let (peak, at) = shock_peak(&bump(0.05), fs).unwrap();
+        assert!((peak / 3.0 - 1.0).abs() < 0.1, "{peak}");
+        // at the crest (0.525 s) plus the filters' group delay, about 2.6/ω_c for a 4-pole
+        // Butterworth: 14 ms at 30 Hz and 5.5 ms at 75 Hz
+        assert!((at as f64 / fs - 0.545).abs() < 0.005, "{at}");
     }
 }

@@ -6,8 +6,9 @@ use serde::Serialize;
 use std::ops::ControlFlow;
 
 use crate::channels::{Channels, N_CHANNELS, NAMES, Sample};
-use crate::comfort::{Comfort, Meter};
+use crate::comfort::{Comfort, Meter, ShockFilter};
 use crate::error::Result;
+use crate::road::Obstacle;
 use crate::simulate::Sink;
 use crate::spectra::rms;
 
@@ -97,6 +98,28 @@ pub struct Accumulator {
     cg: Meter,
     seat: Meter,
     seat_x: f64,
+    shock: ShockFilter,
+    /// Each obstacle and its crossing window [start, end) (s), with the peak so far.
+    crossings: Vec<(Obstacle, [f64; 2], ShockRow)>,
+    dt: f64,
+}
+
+/// The shock criterion over one obstacle crossing ([`crate::comfort::ShockFilter`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShockRow {
+    /// `half_round`, `trapezoid`, `step` or `pothole`.
+    pub shape: String,
+    /// Leading edge (m ahead of the front station's start).
+    pub at: f64,
+    /// Height (m), or a pothole's depth.
+    pub size: f64,
+    /// Largest filtered vertical seat acceleration over the crossing (g).
+    pub peak_g: f64,
+    /// When it happened (s).
+    pub t_peak: f64,
+    /// The crossing's window `[start, end]` (s): the front station 0.1 s before the
+    /// obstacle to 1.5 s after the rear station leaves it (the hull's response decays).
+    pub window: [f64; 2],
 }
 
 /// What an [`Accumulator`] yields.
@@ -110,6 +133,9 @@ pub struct Summary {
     pub seat: Comfort,
     /// Seat position (m ahead of the centre of mass).
     pub seat_x: f64,
+    /// The shock criterion at the seat, per obstacle crossed.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub shock: Vec<ShockRow>,
 }
 
 impl Accumulator {
@@ -122,7 +148,34 @@ impl Accumulator {
             cg: Meter::new(fs)?,
             seat: Meter::new(fs)?,
             seat_x,
+            shock: ShockFilter::new(fs)?,
+            crossings: vec![],
+            dt: 1.0 / fs,
         })
+    }
+
+    /// Also reports the shock criterion over each of `obstacles`, crossed at `speed`
+    /// (m/s) by a vehicle of `wheelbase` (m), front station to rear.
+    pub fn with_obstacles(mut self, obstacles: &[Obstacle], speed: f64, wheelbase: f64) -> Self {
+        self.crossings = obstacles
+            .iter()
+            .map(|o| {
+                let window = [
+                    (o.at() / speed - 0.1).max(0.0),
+                    (o.at() + o.length() + wheelbase) / speed + 1.5,
+                ];
+                let row = ShockRow {
+                    shape: o.shape().to_string(),
+                    at: o.at(),
+                    size: o.size(),
+                    peak_g: f64::NEG_INFINITY,
+                    t_peak: f64::NAN,
+                    window,
+                };
+                (*o, window, row)
+            })
+            .collect();
+        self
     }
 
     /// Adds one sample.
@@ -133,7 +186,19 @@ impl Accumulator {
         }
         self.count += 1;
         self.cg.push(s.body[2]);
-        self.seat.push(s.body[2] + self.seat_x * s.pitch[2]);
+        let seat = s.body[2] + self.seat_x * s.pitch[2];
+        self.seat.push(seat);
+        if !self.crossings.is_empty() {
+            let g = self.shock.push(seat);
+            // the sample's time from its index: the record starts at 0
+            let t = (self.count - 1) as f64 * self.dt;
+            for (_, w, row) in &mut self.crossings {
+                if t >= w[0] && t < w[1] && g > row.peak_g {
+                    row.peak_g = g;
+                    row.t_peak = t;
+                }
+            }
+        }
     }
 
     /// Statistics of every channel but `t` (same as [`channel_stats`] on the whole run).
@@ -156,6 +221,12 @@ impl Accumulator {
             cg: self.cg.finish()?,
             seat: self.seat.finish()?,
             seat_x: self.seat_x,
+            shock: self
+                .crossings
+                .into_iter()
+                .filter(|(_, _, r)| r.peak_g.is_finite())
+                .map(|(_, _, r)| r)
+                .collect(),
         })
     }
 }

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::effects::Effects;
 use crate::error::{Error, Result, require_positive};
-use crate::road::{DEFAULT_CUTOFF, Method, RoadClass, RoadSpec};
+use crate::road::{DEFAULT_CUTOFF, Method, Obstacle, RoadClass, RoadSpec};
 use crate::vehicle::{Mode, Model, VehicleParams};
 use crate::wheel::{Contact, PAPER_K, PAPER_K1, PAPER_K2, WheelLaw};
 
@@ -100,6 +100,12 @@ pub struct RoadSection {
     /// A measured profile: CSV with columns `x, z` (m), path relative to the scenario file.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profile: Option<String>,
+    /// No random roughness: a level course (the shock test course, with obstacles).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub flat: bool,
+    /// Discrete obstacles added to the profile (`[[road.obstacles]]`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<Obstacle>,
 }
 
 impl Default for RoadSection {
@@ -112,6 +118,8 @@ impl Default for RoadSection {
             cutoff: DEFAULT_CUTOFF,
             lead_in: 10.0,
             profile: None,
+            flat: false,
+            obstacles: vec![],
         }
     }
 }
@@ -245,6 +253,17 @@ impl Scenario {
                 self.run.duration,
                 "needs more than 2e9 steps",
                 "shorten the run or enlarge run.dt",
+            ));
+        }
+        for (k, o) in self.road.obstacles.iter().enumerate() {
+            o.validate(k)?;
+        }
+        if !self.road.obstacles.is_empty() && self.run.output_rate < 500.0 {
+            return Err(Error::param(
+                "run.output_rate",
+                self.run.output_rate,
+                "the shock criterion over road.obstacles low-passes at 75 and 30 Hz (bilinear, as Chrono does), which needs 500 Hz or more",
+                "set run.output_rate = 1000 (and run.dt to a divisor, e.g. 0.0005)",
             ));
         }
         if self.road.profile.is_none() {

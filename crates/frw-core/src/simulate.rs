@@ -75,6 +75,8 @@ pub struct Simulation {
     pub x0: f64,
     /// Largest RK4-stable step of the linearised model (s).
     pub max_stable_dt: f64,
+    /// The scenario's obstacles, for the shock criterion (they are already in `road`).
+    pub obstacles: Vec<crate::road::Obstacle>,
 }
 
 impl Simulation {
@@ -83,20 +85,27 @@ impl Simulation {
     pub fn new(sc: &Scenario, road: Option<Profile>) -> Result<Self> {
         let l = sc.vehicle.stations;
         let wheelbase = l[0] - l[STATIONS - 1];
-        let road = match road {
+        let mut road = match road {
             Some(p) => p,
             None => {
                 sc.validate()?;
-                let mut p = sc
-                    .road
-                    .spec()
-                    .synthesize(wheelbase + sc.run.speed * sc.run.duration + 1.0)?;
+                let spec = sc.road.spec();
+                let length = wheelbase + sc.run.speed * sc.run.duration + 1.0;
+                let mut p = if sc.road.flat {
+                    let n = (length / spec.dx).ceil() as usize + 1;
+                    Profile::new(0.0, spec.dx, vec![0.0; n])?
+                } else {
+                    spec.synthesize(length)?
+                };
                 if sc.road.lead_in > 0.0 {
                     p.fade_in(wheelbase, sc.road.lead_in);
                 }
                 p
             }
         };
+        // obstacles count from the front station's start: the rear one is over x_start
+        let origin = road.x_start() + wheelbase;
+        road.add_obstacles(&sc.road.obstacles, origin);
         Self::on_road(sc, Arc::new(road))
     }
 
@@ -129,6 +138,7 @@ impl Simulation {
             decimation: sc.decimation()?,
             x0,
             max_stable_dt,
+            obstacles: sc.road.obstacles.clone(),
         })
     }
 
@@ -236,7 +246,12 @@ impl Simulation {
     /// Runs, streaming statistics and comfort (seat `seat_x` m ahead of the centre of
     /// mass) besides `sink`; nothing of the run is kept in memory.
     pub fn summarize(&self, seat_x: f64, sink: &mut impl Sink) -> Result<crate::metrics::Summary> {
-        let mut acc = crate::metrics::Accumulator::new(self.output_rate(), seat_x)?;
+        let l = self.model.params.stations;
+        let mut acc = crate::metrics::Accumulator::new(self.output_rate(), seat_x)?.with_obstacles(
+            &self.obstacles,
+            self.speed,
+            l[0] - l[STATIONS - 1],
+        );
         self.run(&mut Tee(&mut acc, sink))?;
         acc.finish()
     }

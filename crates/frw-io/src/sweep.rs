@@ -10,7 +10,10 @@
 //! "vehicle.suspension_damping" = { start = 15000.0, stop = 30000.0, num = 4 }
 //! [ride_limit]                         # optional: the speed where a_w reaches each limit
 //! a_w = [0.315, 0.63, 1.0]             # m/s², ISO 2631-1 Annex C thresholds
+//! absorbed_power = 6.0                 # W: the NRMM ride limit (at the seat)
 //! position = "seat"                    # "cg" or "seat"
+//! [shock_limit]                        # optional: the speed where each obstacle's shock peak
+//! peak = 2.5                           # at the seat reaches this many g (NRMM's limit)
 //! ```
 //!
 //! Every point is validated like a scenario file; results do not depend on the order or
@@ -20,7 +23,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use frw_core::comfort::Comfort;
-use frw_core::metrics::{ChannelStats, Summary};
+use frw_core::metrics::{ChannelStats, ShockRow, Summary};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -53,6 +56,8 @@ struct SweepFile {
     axes: BTreeMap<String, AxisSpec>,
     #[serde(default)]
     ride_limit: Option<RideLimit>,
+    #[serde(default)]
+    shock_limit: Option<ShockLimit>,
 }
 
 /// The ride-limited speed request.
@@ -60,10 +65,23 @@ struct SweepFile {
 #[serde(deny_unknown_fields)]
 pub struct RideLimit {
     /// Limits on the weighted RMS a_w (m/s²).
+    #[serde(default)]
     pub a_w: Vec<f64>,
-    /// Where a_w is taken: `cg` or `seat` (default).
+    /// Limit on the absorbed power (W), 6 W in NRMM practice.
+    #[serde(default)]
+    pub absorbed_power: Option<f64>,
+    /// Where they are taken: `cg` or `seat` (default).
     #[serde(default = "seat")]
     pub position: String,
+}
+
+/// The shock-limited speed request: the speed at which each obstacle's shock peak at the
+/// seat reaches `peak` g.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShockLimit {
+    /// Limit on the peak (g), 2.5 g in NRMM practice.
+    pub peak: f64,
 }
 
 fn seat() -> String {
@@ -90,6 +108,8 @@ pub struct Sweep {
     pub axes: Vec<Axis>,
     /// Ride-limited speed request, if any.
     pub ride_limit: Option<RideLimit>,
+    /// Shock-limited speed request, if any.
+    pub shock_limit: Option<ShockLimit>,
 }
 
 /// Resolves an axis name (shortcut or dotted key) to a dotted scenario key that exists.
@@ -223,10 +243,43 @@ impl Sweep {
                     ),
                 ));
             }
-            if rl.a_w.is_empty() || rl.a_w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            if rl.a_w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(sweep_err(
                     path,
                     "ride_limit.a_w must be positive limits in m/s^2".into(),
+                ));
+            }
+            if rl
+                .absorbed_power
+                .is_some_and(|p| !(p.is_finite() && p > 0.0))
+            {
+                return Err(sweep_err(
+                    path,
+                    "ride_limit.absorbed_power must be a positive limit in W (6.0 in NRMM practice)".into(),
+                ));
+            }
+            if rl.a_w.is_empty() && rl.absorbed_power.is_none() {
+                return Err(sweep_err(
+                    path,
+                    "[ride_limit] needs a_w limits (m/s^2) or absorbed_power (W)".into(),
+                ));
+            }
+        }
+        if let Some(sl) = &file.shock_limit {
+            if !axes.iter().any(|a| a.key == "run.speed") {
+                return Err(sweep_err(path, "[shock_limit] needs a speed axis".into()));
+            }
+            if !(sl.peak.is_finite() && sl.peak > 0.0) {
+                return Err(sweep_err(
+                    path,
+                    "shock_limit.peak must be a positive limit in g (2.5 in NRMM practice)".into(),
+                ));
+            }
+            if base.scenario.road.obstacles.is_empty() {
+                return Err(sweep_err(
+                    path,
+                    "[shock_limit] needs obstacles: add [[road.obstacles]] to the base scenario"
+                        .into(),
                 ));
             }
         }
@@ -235,6 +288,7 @@ impl Sweep {
             base,
             axes,
             ride_limit: file.ride_limit,
+            shock_limit: file.shock_limit,
         };
         // Validate every point before any run starts.
         for i in 0..sweep.len() {
@@ -324,6 +378,8 @@ pub struct PointResult {
     pub comfort_cg: Comfort,
     /// ISO 2631-1 at the seat.
     pub comfort_seat: Comfort,
+    /// The shock criterion per obstacle.
+    pub shock: Vec<ShockRow>,
 }
 
 /// Simulates one scenario with streaming statistics and comfort (no arrays kept).
@@ -345,8 +401,133 @@ impl Sweep {
             stats: s.stats,
             comfort_cg: s.cg,
             comfort_seat: s.seat,
+            shock: s.shock,
         })
     }
+
+    /// Every limited speed the sweep asks for, from its results `rows`: per group of the
+    /// non-speed coordinates, the speed at which a_w, the absorbed power, or each
+    /// obstacle's shock peak first reaches its limit.
+    pub fn limits(&self, rows: &[PointResult]) -> Vec<LimitRow> {
+        type Series = (BTreeMap<String, toml::Value>, Vec<(f64, PointValues)>);
+        let mut groups: BTreeMap<String, Series> = BTreeMap::new();
+        for r in rows {
+            let mut g = r.coordinates.clone();
+            let speed = g.remove("run.speed").as_ref().and_then(as_f64);
+            let Some(speed) = speed else { continue };
+            let seat = self
+                .ride_limit
+                .as_ref()
+                .is_none_or(|rl| rl.position == "seat");
+            let c = if seat { &r.comfort_seat } else { &r.comfort_cg };
+            let v = PointValues {
+                a_w: c.a_w,
+                absorbed_power: c.absorbed_power,
+                shock: r.shock.clone(),
+            };
+            groups
+                .entry(format!("{g:?}"))
+                .or_insert_with(|| (g, vec![]))
+                .1
+                .push((speed, v));
+        }
+        let mut out = vec![];
+        for (_, (group, mut pts)) in groups {
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let speeds: Vec<f64> = pts.iter().map(|p| p.0).collect();
+            let mut row =
+                |criterion: &str, unit: &str, position: &str, obstacle, limit, y: Vec<f64>| {
+                    out.push(LimitRow {
+                        group: group.clone(),
+                        criterion: criterion.into(),
+                        position: position.into(),
+                        obstacle,
+                        limit,
+                        unit: unit.into(),
+                        speed: crossing(&speeds, &y, limit),
+                        speeds: speeds.clone(),
+                        values: y,
+                    });
+                };
+            if let Some(rl) = &self.ride_limit {
+                for &limit in &rl.a_w {
+                    row(
+                        "a_w",
+                        "m/s^2",
+                        &rl.position,
+                        None,
+                        limit,
+                        pts.iter().map(|p| p.1.a_w).collect(),
+                    );
+                }
+                if let Some(limit) = rl.absorbed_power {
+                    let y = pts.iter().map(|p| p.1.absorbed_power).collect();
+                    row("absorbed_power", "W", &rl.position, None, limit, y);
+                }
+            }
+            if let Some(sl) = &self.shock_limit {
+                let n = pts.iter().map(|p| p.1.shock.len()).min().unwrap_or(0);
+                for k in 0..n {
+                    let o = &pts[0].1.shock[k];
+                    let ob = Some(ObstacleRef {
+                        shape: o.shape.clone(),
+                        at: o.at,
+                        size: o.size,
+                    });
+                    let y = pts.iter().map(|p| p.1.shock[k].peak_g).collect();
+                    row("shock", "g", "seat", ob, sl.peak, y);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The values a limit is read from at one swept point.
+struct PointValues {
+    a_w: f64,
+    absorbed_power: f64,
+    shock: Vec<ShockRow>,
+}
+
+/// A coordinate as a number (TOML floats and integers alike).
+pub fn as_f64(v: &toml::Value) -> Option<f64> {
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
+/// Which obstacle a shock limit is for.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObstacleRef {
+    /// Its shape.
+    pub shape: String,
+    /// Its leading edge (m ahead of the front station's start).
+    pub at: f64,
+    /// Its height (m), or a pothole's depth.
+    pub size: f64,
+}
+
+/// One limited speed: a criterion reaching its limit over the swept speeds of a group.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LimitRow {
+    /// The group's non-speed coordinates.
+    pub group: BTreeMap<String, toml::Value>,
+    /// `a_w`, `absorbed_power` or `shock`.
+    pub criterion: String,
+    /// `cg` or `seat`.
+    pub position: String,
+    /// The obstacle, for `shock`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacle: Option<ObstacleRef>,
+    /// The limit.
+    pub limit: f64,
+    /// Its unit.
+    pub unit: String,
+    /// Where it is reached.
+    pub speed: Crossing,
+    /// The swept speeds (m/s), ascending …
+    pub speeds: Vec<f64>,
+    /// … and the criterion's value at each.
+    pub values: Vec<f64>,
 }
 
 /// Where a comfort limit is first reached along the swept speeds.

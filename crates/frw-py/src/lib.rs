@@ -516,6 +516,29 @@ fn comfort_evaluate(py: Python<'_>, acc: PyReadonlyArray1<'_, f64>, fs: f64) -> 
     serde_json::to_string(&c).map_err(json_err)
 }
 
+/// Absorbed power (W) of a vertical acceleration record (m/s²).
+#[pyfunction]
+fn comfort_absorbed_power(
+    py: Python<'_>,
+    acc: PyReadonlyArray1<'_, f64>,
+    fs: f64,
+) -> PyResult<f64> {
+    let a = vec(&acc);
+    py.detach(|| comfort::absorbed_power(&a, fs))
+        .map_err(core_err)
+}
+
+/// The shock criterion (peak g, sample index) of a vertical seat acceleration (m/s²).
+#[pyfunction]
+fn comfort_shock_peak(
+    py: Python<'_>,
+    acc: PyReadonlyArray1<'_, f64>,
+    fs: f64,
+) -> PyResult<(f64, usize)> {
+    let a = vec(&acc);
+    py.detach(|| comfort::shock_peak(&a, fs)).map_err(core_err)
+}
+
 /// Wk-weighted acceleration.
 #[pyfunction]
 fn comfort_weight<'py>(
@@ -573,6 +596,8 @@ fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(response_psd, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(comfort_absorbed_power, m)?)?;
+    m.add_function(wrap_pyfunction!(comfort_shock_peak, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_weight, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_wk, m)?)?;
     m.add_function(wrap_pyfunction!(wheel_fit, m)?)?;

@@ -1,4 +1,5 @@
-"""Whole-body vibration per ISO 2631-1 on any vertical acceleration record."""
+"""Whole-body vibration per ISO 2631-1, and the military ride criteria (absorbed power,
+the shock peak), on any vertical acceleration record."""
 
 from __future__ import annotations
 
@@ -27,3 +28,19 @@ def evaluate(acc: npt.ArrayLike, fs: float) -> dict[str, Any]:
     """a_w, VDV, MTVV, crest factor, ratios and the Annex C reaction of a record (m/s²)."""
     out: dict[str, Any] = json.loads(_frw.comfort_evaluate(np.ascontiguousarray(acc, dtype=np.float64), float(fs)))
     return out
+
+
+def absorbed_power(acc: npt.ArrayLike, fs: float) -> float:
+    """Absorbed power (W) of a vertical acceleration record (m/s²) sampled at fs (Hz): the
+    record in ft/s² through Project Chrono's ``ChAbsorbedPowerVertical`` filter
+    H(s) = 14.5·s·(s + 44)/((s + 63)(s² + 24 s + 750)), bilinear, and the mean square
+    of its output. 6 W at the driver's seat is the usual ride limit. A constant offset
+    (1 g) absorbs nothing."""
+    return _frw.comfort_absorbed_power(np.ascontiguousarray(acc, dtype=np.float64), float(fs))
+
+
+def shock_peak(acc: npt.ArrayLike, fs: float) -> tuple[float, int]:
+    """The shock criterion of a vertical seat acceleration record (m/s²) at fs (Hz), as
+    Project Chrono's shock demos compute it (4-pole Butterworth low-passes at 75 and
+    30 Hz, in g): (largest value in g, its sample index). 2.5 g is the usual limit."""
+    return _frw.comfort_shock_peak(np.ascontiguousarray(acc, dtype=np.float64), float(fs))
