@@ -151,9 +151,14 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
     q = round(1.0 / (DT * rate))
     start = round(LEAD / DT)
     keep = slice(start // q, None)
-    t_out = (np.arange(0, n + 1, q) * DT)[keep] - LEAD
+    t_out: Vec = np.asarray((np.arange(0, n + 1, q) * DT)[keep] - LEAD, dtype=np.float64)
     out: dict[str, Vec] = {"t": t_out, "speed": np.full(t_out.size, speed)}
-    down = lambda v: scipy.signal.decimate(v, q, ftype="fir", zero_phase=True)[keep] if q > 1 else v[keep]  # noqa: E731
+
+    def down(v: Vec) -> Vec:
+        """Anti-alias decimation to the logger's rate, lead dropped."""
+        d: Vec = scipy.signal.decimate(v, q, ftype="fir", zero_phase=True) if q > 1 else v
+        return np.asarray(d[keep], dtype=np.float64)
+
     out["road_1"] = down(zr1)
     b_, a_ = scipy.signal.butter(1, min(20.0, 0.4 * rate), fs=float(rate))
     for name in channels:

@@ -38,10 +38,12 @@ def test_the_shock_peak_is_two_butterworth_low_passes() -> None:
     fs = 2000.0
     t = np.arange(0, 2, 1 / fs)
     bump = np.where((t >= 0.5) & (t < 0.55), 3 * 9.80665 * np.sin(np.pi * (t - 0.5) / 0.05), 0.0)
-    # scipy's 4-pole Butterworth sections, bilinear without prewarping (analog design, then Tustin)
+    # scipy's 4-pole Butterworth, bilinear without prewarping (analog design, then Tustin)
     out = bump / 9.80665
     for fc in (75.0, 30.0):
-        za, pa, ka = scipy.signal.butter(4, 2 * np.pi * fc, analog=True, output="zpk")
-        out = scipy.signal.sosfilt(scipy.signal.zpk2sos(*scipy.signal.bilinear_zpk(za, pa, ka, fs)), out)
+        b_s, a_s = scipy.signal.butter(4, 2 * np.pi * fc, analog=True)
+        b, a = scipy.signal.bilinear(b_s, a_s, fs=fs)
+        out = scipy.signal.lfilter(b, a, out)
     peak, at = frw.comfort.shock_peak(bump, fs)
-    assert abs(peak - out.max()) < 1e-9 and at == int(np.argmax(out)), (peak, out.max(), at)
+    # the same filter as sections (frw) and as one polynomial (scipy): equal to rounding
+    assert abs(peak - float(out.max())) < 1e-9 and at == int(np.argmax(out)), (peak, out.max(), at)
