@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import pytest
 from distributed import Client, LocalCluster
@@ -58,3 +59,41 @@ def test_bad_sweeps() -> None:
         frw.sweep(_base(), {"speed": [5.0, -1.0]})
     with pytest.raises(frw.InputError, match="must be a list"):
         frw.sweep(_base(), {"road_class": "D"})
+
+
+def test_python_limited_speeds_equal_the_cli_sweep(frw_bin: Path, tmp_path: Path) -> None:
+    root = Path(__file__).resolve().parents[2] / "configs"
+    # absorbed power and a_w on a random road, the shock peak over a half-round
+    cases: list[tuple[str, dict[str, list[Any]], str, dict[str, Any] | None, dict[str, Any] | None]] = [
+        (
+            "m113_frw.toml",
+            {"speed": [4.0, 12.0, 20.0], "road_class": ["D", "E"], "duration": [8.0]},
+            "[axes]\nspeed = [4.0, 12.0, 20.0]\nclass = [\"D\", \"E\"]\nduration = [8.0]\n"
+            "[ride_limit]\nabsorbed_power = 6.0\na_w = [1.0]\n",
+            {"absorbed_power": 6.0, "a_w": [1.0]},
+            None,
+        ),
+        (
+            "shock_half_round.toml",
+            {"speed": [3.0, 6.0, 9.0]},
+            "[axes]\nspeed = [3.0, 6.0, 9.0]\n[shock_limit]\npeak = 2.5\n",
+            None,
+            {"peak": 2.5},
+        ),
+    ]
+    for base_name, axes, spec_text, ride, shock in cases:
+        spec = tmp_path / f"{base_name}.sweep.toml"
+        spec.write_text(f"base = {json.dumps(str(root / base_name))}\n{spec_text}")
+        out = subprocess.run([str(frw_bin), "sweep", str(spec), "--json"], check=True, capture_output=True, text=True)
+        cli = json.loads(out.stdout)["limits"]
+        rows = frw.sweep(frw.Scenario.from_file(root / base_name), axes)
+        py = frw.limits(rows, ride_limit=ride, shock_limit=shock)
+        assert len(py) == len(cli) > 0
+        for p, c in zip(sorted(py, key=lambda r: json.dumps(r["group"], sort_keys=True) + r["criterion"]),
+                        sorted(cli, key=lambda r: json.dumps(r["group"], sort_keys=True) + r["criterion"]), strict=True):
+            assert p["criterion"] == c["criterion"] and p["group"] == c["group"]
+            assert p["values"] == c["values"], (p, c)
+            want = c["speed"]["at"] if isinstance(c["speed"], dict) else None
+            assert p["speed"] == want and p["crossing"] == (c["speed"] if want is None else "at")
+    with pytest.raises(frw.InputError, match="absorbed_power must be a positive limit"):
+        frw.limits(rows, ride_limit={"absorbed_power": -1.0})

@@ -88,6 +88,45 @@ fn seat() -> String {
     "seat".into()
 }
 
+impl RideLimit {
+    /// Checks the position and the limits; the message names the key.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.position != "cg" && self.position != "seat" {
+            return Err(format!(
+                "ride_limit.position = `{}`: use \"cg\" or \"seat\"",
+                self.position
+            ));
+        }
+        if self.a_w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err("ride_limit.a_w must be positive limits in m/s^2".into());
+        }
+        if self
+            .absorbed_power
+            .is_some_and(|p| !(p.is_finite() && p > 0.0))
+        {
+            return Err(
+                "ride_limit.absorbed_power must be a positive limit in W (6.0 in NRMM practice)"
+                    .into(),
+            );
+        }
+        if self.a_w.is_empty() && self.absorbed_power.is_none() {
+            return Err("[ride_limit] needs a_w limits (m/s^2) or absorbed_power (W)".into());
+        }
+        Ok(())
+    }
+}
+
+impl ShockLimit {
+    /// Checks the limit; the message names the key.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.peak.is_finite() && self.peak > 0.0 {
+            Ok(())
+        } else {
+            Err("shock_limit.peak must be a positive limit in g (2.5 in NRMM practice)".into())
+        }
+    }
+}
+
 /// One axis, resolved.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Axis {
@@ -234,47 +273,13 @@ impl Sweep {
             if !axes.iter().any(|a| a.key == "run.speed") {
                 return Err(sweep_err(path, "[ride_limit] needs a speed axis".into()));
             }
-            if rl.position != "cg" && rl.position != "seat" {
-                return Err(sweep_err(
-                    path,
-                    format!(
-                        "ride_limit.position = `{}`: use \"cg\" or \"seat\"",
-                        rl.position
-                    ),
-                ));
-            }
-            if rl.a_w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-                return Err(sweep_err(
-                    path,
-                    "ride_limit.a_w must be positive limits in m/s^2".into(),
-                ));
-            }
-            if rl
-                .absorbed_power
-                .is_some_and(|p| !(p.is_finite() && p > 0.0))
-            {
-                return Err(sweep_err(
-                    path,
-                    "ride_limit.absorbed_power must be a positive limit in W (6.0 in NRMM practice)".into(),
-                ));
-            }
-            if rl.a_w.is_empty() && rl.absorbed_power.is_none() {
-                return Err(sweep_err(
-                    path,
-                    "[ride_limit] needs a_w limits (m/s^2) or absorbed_power (W)".into(),
-                ));
-            }
+            rl.validate().map_err(|e| sweep_err(path, e))?;
         }
         if let Some(sl) = &file.shock_limit {
             if !axes.iter().any(|a| a.key == "run.speed") {
                 return Err(sweep_err(path, "[shock_limit] needs a speed axis".into()));
             }
-            if !(sl.peak.is_finite() && sl.peak > 0.0) {
-                return Err(sweep_err(
-                    path,
-                    "shock_limit.peak must be a positive limit in g (2.5 in NRMM practice)".into(),
-                ));
-            }
+            sl.validate().map_err(|e| sweep_err(path, e))?;
             if base.scenario.road.obstacles.is_empty() {
                 return Err(sweep_err(
                     path,
@@ -405,89 +410,105 @@ impl Sweep {
         })
     }
 
-    /// Every limited speed the sweep asks for, from its results `rows`: per group of the
-    /// non-speed coordinates, the speed at which a_w, the absorbed power, or each
-    /// obstacle's shock peak first reaches its limit.
+    /// Every limited speed the sweep asks for, from its results `rows` ([`limits`]).
     pub fn limits(&self, rows: &[PointResult]) -> Vec<LimitRow> {
-        type Series = (BTreeMap<String, toml::Value>, Vec<(f64, PointValues)>);
-        let mut groups: BTreeMap<String, Series> = BTreeMap::new();
-        for r in rows {
-            let mut g = r.coordinates.clone();
-            let speed = g.remove("run.speed").as_ref().and_then(as_f64);
-            let Some(speed) = speed else { continue };
-            let seat = self
-                .ride_limit
-                .as_ref()
-                .is_none_or(|rl| rl.position == "seat");
-            let c = if seat { &r.comfort_seat } else { &r.comfort_cg };
-            let v = PointValues {
-                a_w: c.a_w,
-                absorbed_power: c.absorbed_power,
-                shock: r.shock.clone(),
-            };
-            groups
-                .entry(format!("{g:?}"))
-                .or_insert_with(|| (g, vec![]))
-                .1
-                .push((speed, v));
-        }
-        let mut out = vec![];
-        for (_, (group, mut pts)) in groups {
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let speeds: Vec<f64> = pts.iter().map(|p| p.0).collect();
-            let mut row =
-                |criterion: &str, unit: &str, position: &str, obstacle, limit, y: Vec<f64>| {
-                    out.push(LimitRow {
-                        group: group.clone(),
-                        criterion: criterion.into(),
-                        position: position.into(),
-                        obstacle,
-                        limit,
-                        unit: unit.into(),
-                        speed: crossing(&speeds, &y, limit),
-                        speeds: speeds.clone(),
-                        values: y,
-                    });
-                };
-            if let Some(rl) = &self.ride_limit {
-                for &limit in &rl.a_w {
-                    row(
-                        "a_w",
-                        "m/s^2",
-                        &rl.position,
-                        None,
-                        limit,
-                        pts.iter().map(|p| p.1.a_w).collect(),
-                    );
-                }
-                if let Some(limit) = rl.absorbed_power {
-                    let y = pts.iter().map(|p| p.1.absorbed_power).collect();
-                    row("absorbed_power", "W", &rl.position, None, limit, y);
-                }
-            }
-            if let Some(sl) = &self.shock_limit {
-                let n = pts.iter().map(|p| p.1.shock.len()).min().unwrap_or(0);
-                for k in 0..n {
-                    let o = &pts[0].1.shock[k];
-                    let ob = Some(ObstacleRef {
-                        shape: o.shape.clone(),
-                        at: o.at,
-                        size: o.size,
-                    });
-                    let y = pts.iter().map(|p| p.1.shock[k].peak_g).collect();
-                    row("shock", "g", "seat", ob, sl.peak, y);
-                }
-            }
-        }
-        out
+        let seat = self
+            .ride_limit
+            .as_ref()
+            .is_none_or(|rl| rl.position == "seat");
+        let points: Vec<LimitPoint> = rows
+            .iter()
+            .filter_map(|r| {
+                let mut group = r.coordinates.clone();
+                let speed = group.remove("run.speed").as_ref().and_then(as_f64)?;
+                let c = if seat { &r.comfort_seat } else { &r.comfort_cg };
+                Some(LimitPoint {
+                    group,
+                    speed,
+                    a_w: c.a_w,
+                    absorbed_power: c.absorbed_power,
+                    shock: r.shock.clone(),
+                })
+            })
+            .collect();
+        limits(&points, self.ride_limit.as_ref(), self.shock_limit.as_ref())
     }
 }
 
-/// The values a limit is read from at one swept point.
-struct PointValues {
-    a_w: f64,
-    absorbed_power: f64,
-    shock: Vec<ShockRow>,
+/// One swept point as the limit analysis reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitPoint {
+    /// The non-speed coordinates (the group).
+    pub group: BTreeMap<String, toml::Value>,
+    /// Speed (m/s).
+    pub speed: f64,
+    /// a_w (m/s²) where the ride limit is taken.
+    pub a_w: f64,
+    /// Absorbed power (W) there.
+    pub absorbed_power: f64,
+    /// The shock rows of its obstacles, in course order.
+    pub shock: Vec<ShockRow>,
+}
+
+/// The limited speeds of `points`: per group of the non-speed coordinates, the speed at
+/// which a_w, the absorbed power, or each obstacle's shock peak first reaches its limit.
+pub fn limits(
+    points: &[LimitPoint],
+    ride_limit: Option<&RideLimit>,
+    shock_limit: Option<&ShockLimit>,
+) -> Vec<LimitRow> {
+    type Series<'a> = (BTreeMap<String, toml::Value>, Vec<&'a LimitPoint>);
+    let mut groups: BTreeMap<String, Series> = BTreeMap::new();
+    for p in points {
+        groups
+            .entry(format!("{:?}", p.group))
+            .or_insert_with(|| (p.group.clone(), vec![]))
+            .1
+            .push(p);
+    }
+    let mut out = vec![];
+    for (_, (group, mut pts)) in groups {
+        pts.sort_by(|a, b| a.speed.total_cmp(&b.speed));
+        let speeds: Vec<f64> = pts.iter().map(|p| p.speed).collect();
+        let mut row =
+            |criterion: &str, unit: &str, position: &str, obstacle, limit, y: Vec<f64>| {
+                out.push(LimitRow {
+                    group: group.clone(),
+                    criterion: criterion.into(),
+                    position: position.into(),
+                    obstacle,
+                    limit,
+                    unit: unit.into(),
+                    speed: crossing(&speeds, &y, limit),
+                    speeds: speeds.clone(),
+                    values: y,
+                });
+            };
+        if let Some(rl) = ride_limit {
+            for &limit in &rl.a_w {
+                let y = pts.iter().map(|p| p.a_w).collect();
+                row("a_w", "m/s^2", &rl.position, None, limit, y);
+            }
+            if let Some(limit) = rl.absorbed_power {
+                let y = pts.iter().map(|p| p.absorbed_power).collect();
+                row("absorbed_power", "W", &rl.position, None, limit, y);
+            }
+        }
+        if let Some(sl) = shock_limit {
+            let n = pts.iter().map(|p| p.shock.len()).min().unwrap_or(0);
+            for k in 0..n {
+                let o = &pts[0].shock[k];
+                let ob = Some(ObstacleRef {
+                    shape: o.shape.clone(),
+                    at: o.at,
+                    size: o.size,
+                });
+                let y = pts.iter().map(|p| p.shock[k].peak_g).collect();
+                row("shock", "g", "seat", ob, sl.peak, y);
+            }
+        }
+    }
+    out
 }
 
 /// A coordinate as a number (TOML floats and integers alike).

@@ -286,7 +286,102 @@ fn run_metrics(py: Python<'_>, json: &str, path: &str) -> PyResult<String> {
         .map_err(io_err)?;
     let (cg, seat) = (summary.cg, summary.seat);
     let metrics = frw_core::metrics::by_name(&summary.stats);
-    Ok(serde_json::json!({"metrics": metrics, "comfort": {"cg": cg, "seat": seat}}).to_string())
+    Ok(serde_json::json!({"metrics": metrics, "comfort": {"cg": cg, "seat": seat}, "shock": summary.shock}).to_string())
+}
+
+/// An obstacle's (shape, at m, size m).
+type ObstacleTuple = (String, f64, f64);
+/// One limited speed: (group, criterion, position, obstacle, limit, unit, crossing
+/// kind, crossing speed, speeds, values).
+type LimitTuple = (
+    String,
+    String,
+    String,
+    Option<ObstacleTuple>,
+    f64,
+    String,
+    String,
+    Option<f64>,
+    Vec<f64>,
+    Vec<f64>,
+);
+
+/// The limited speeds of sweep rows (`frw_io::sweep::limits`, as `frw sweep`): per point
+/// its group label, speed, a_w and absorbed power where the limit is taken, and its
+/// shock rows (shape, at, size, peak g); then the limits asked for.
+#[pyfunction]
+#[pyo3(signature = (groups, speeds, a_w, absorbed_power, shock, position, a_w_limits, absorbed_power_limit, shock_peak))]
+#[allow(clippy::too_many_arguments)]
+fn sweep_limits(
+    groups: Vec<String>,
+    speeds: Vec<f64>,
+    a_w: Vec<f64>,
+    absorbed_power: Vec<f64>,
+    shock: Vec<Vec<(String, f64, f64, f64)>>,
+    position: String,
+    a_w_limits: Vec<f64>,
+    absorbed_power_limit: Option<f64>,
+    shock_peak: Option<f64>,
+) -> PyResult<Vec<LimitTuple>> {
+    use frw_io::sweep::{Crossing, LimitPoint, RideLimit, ShockLimit, limits};
+    let ride = (!a_w_limits.is_empty() || absorbed_power_limit.is_some()).then_some(RideLimit {
+        a_w: a_w_limits,
+        absorbed_power: absorbed_power_limit,
+        position,
+    });
+    let shock_limit = shock_peak.map(|peak| ShockLimit { peak });
+    for e in [
+        ride.as_ref().map(RideLimit::validate),
+        shock_limit.as_ref().map(ShockLimit::validate),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        e.map_err(|m| raise(Kind::Input, m))?;
+    }
+    let points: Vec<LimitPoint> = (0..speeds.len())
+        .map(|i| LimitPoint {
+            group: [("group".to_string(), toml::Value::String(groups[i].clone()))]
+                .into_iter()
+                .collect(),
+            speed: speeds[i],
+            a_w: a_w[i],
+            absorbed_power: absorbed_power[i],
+            shock: shock[i]
+                .iter()
+                .map(|(shape, at, size, peak_g)| frw_core::metrics::ShockRow {
+                    shape: shape.clone(),
+                    at: *at,
+                    size: *size,
+                    peak_g: *peak_g,
+                    t_peak: f64::NAN,
+                    window: [f64::NAN; 2],
+                })
+                .collect(),
+        })
+        .collect();
+    Ok(limits(&points, ride.as_ref(), shock_limit.as_ref())
+        .into_iter()
+        .map(|l| {
+            let (kind, at) = match l.speed {
+                Crossing::At(v) => ("at", Some(v)),
+                Crossing::BelowRange => ("below_range", None),
+                Crossing::NotReached => ("not_reached", None),
+            };
+            (
+                l.group["group"].as_str().unwrap_or_default().to_string(),
+                l.criterion,
+                l.position,
+                l.obstacle.map(|o| (o.shape, o.at, o.size)),
+                l.limit,
+                l.unit,
+                kind.to_string(),
+                at,
+                l.speeds,
+                l.values,
+            )
+        })
+        .collect())
 }
 
 /// Welch PSD → (f, Pxx).
@@ -596,6 +691,7 @@ fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(response_psd, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_limits, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_absorbed_power, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_shock_peak, m)?)?;
     m.add_function(wrap_pyfunction!(comfort_weight, m)?)?;

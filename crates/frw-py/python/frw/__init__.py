@@ -12,7 +12,7 @@ from .diagnose import Diagnosis, diagnose, twin
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
 from .scenario import Scenario
-from .sweep import sweep
+from .sweep import limits, sweep
 
 __all__ = [
     "CHANNELS",
@@ -31,6 +31,7 @@ __all__ = [
     "simulate",
     "spectra",
     "sweep",
+    "limits",
     "twin",
     "wheel",
 ]

@@ -58,3 +58,66 @@ def sweep(base: Scenario, axes: Mapping[str, Any], executor: Executor | None = N
         {"index": i, "coordinates": dict(zip(resolved, c, strict=True)), **r}
         for i, (c, r) in enumerate(zip(combos, results, strict=True))
     ]
+
+
+def limits(
+    rows: Sequence[Mapping[str, Any]],
+    ride_limit: Mapping[str, Any] | None = None,
+    shock_limit: Mapping[str, Any] | None = None,
+) -> list[dict[str, Any]]:
+    """The ride- and shock-limited speeds of sweep ``rows`` (from :func:`sweep`, with a
+    ``run.speed`` axis), computed by the same analysis as ``frw sweep``'s ``limits``.
+
+    ``ride_limit`` takes ``a_w`` (m/s² limits), ``absorbed_power`` (W, 6.0 in NRMM
+    practice) and ``position`` (``"seat"`` or ``"cg"``); ``shock_limit`` takes ``peak``
+    (g, 2.5). One dict per group of the other axes and limit (and per obstacle for the
+    shock): ``group`` (coordinates), ``criterion``, ``position``, ``obstacle``, ``limit``,
+    ``unit``, ``speed`` (m/s, or None), ``crossing`` (``at``, ``below_range`` or
+    ``not_reached``), ``speeds`` and ``values``.
+    """
+    ride = dict(ride_limit or {})
+    unknown = set(ride) - {"a_w", "absorbed_power", "position"}
+    if unknown:
+        raise InputError(f"unknown ride_limit key(s) {sorted(unknown)}: use a_w, absorbed_power, position")
+    shock = dict(shock_limit or {})
+    if set(shock) - {"peak"}:
+        raise InputError(f"unknown shock_limit key(s) {sorted(set(shock) - {'peak'})}: use peak")
+    position = str(ride.get("position", "seat"))
+    groups: list[str] = []
+    coords: dict[str, dict[str, Any]] = {}
+    speeds: list[float] = []
+    for r in rows:
+        c = dict(r["coordinates"])
+        if "run.speed" not in c:
+            raise InputError("limits need a speed axis (run.speed) in the sweep")
+        speeds.append(float(c.pop("run.speed")))
+        label = json.dumps(c, sort_keys=True)
+        groups.append(label)
+        coords[label] = c
+    place = "seat" if position == "seat" else "cg"
+    out = _frw.sweep_limits(
+        groups,
+        speeds,
+        [float(r["comfort"][place]["a_w"]) for r in rows],
+        [float(r["comfort"][place]["absorbed_power"]) for r in rows],
+        [[(s["shape"], s["at"], s["size"], s["peak_g"]) for s in r.get("shock", [])] for r in rows],
+        position,
+        [float(v) for v in ride.get("a_w", [])],
+        None if ride.get("absorbed_power") is None else float(ride["absorbed_power"]),
+        None if shock.get("peak") is None else float(shock["peak"]),
+    )
+    return [
+        {
+            "group": coords[g],
+            "criterion": crit,
+            "position": pos,
+            "obstacle": None if ob is None else {"shape": ob[0], "at": ob[1], "size": ob[2]},
+            "limit": limit,
+            "unit": unit,
+            "crossing": kind,
+            "speed": speed,
+            "speeds": sp,
+            "values": vals,
+        }
+        for g, crit, pos, ob, limit, unit, kind, speed, sp, vals in out
+    ]
