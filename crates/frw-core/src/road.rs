@@ -157,8 +157,8 @@ impl RoadSpec {
         Ok(())
     }
 
-    /// Synthesises `length` m of profile starting at x = 0.
-    pub fn synthesize(&self, length: f64) -> Result<Profile> {
+    /// Samples `length` m of profile take at this spacing, refused beyond [`MAX_SAMPLES`].
+    fn samples(&self, length: f64) -> Result<usize> {
         self.validate()?;
         require_positive("road length", length)?;
         let samples = (length / self.dx).ceil() + 1.0;
@@ -173,7 +173,17 @@ impl RoadSpec {
                 "shorten run.duration or lower run.speed, or use a coarser road.dx",
             ));
         }
-        let n = samples as usize;
+        Ok(samples as usize)
+    }
+
+    /// `length` m of level road starting at x = 0 (the shock course's).
+    pub fn flat(&self, length: f64) -> Result<Profile> {
+        Profile::new(0.0, self.dx, vec![0.0; self.samples(length)?])
+    }
+
+    /// Synthesises `length` m of profile starting at x = 0.
+    pub fn synthesize(&self, length: f64) -> Result<Profile> {
+        let n = self.samples(length)?;
         let mut rng = ChaCha20Rng::seed_from_u64(self.seed);
         let z = match self.method {
             Method::Fwn => fwn(self.gd_n0, self.cutoff, self.dx, n, &mut rng),

@@ -92,8 +92,7 @@ impl Simulation {
                 let spec = sc.road.spec();
                 let length = wheelbase + sc.run.speed * sc.run.duration + 1.0;
                 let mut p = if sc.road.flat {
-                    let n = (length / spec.dx).ceil() as usize + 1;
-                    Profile::new(0.0, spec.dx, vec![0.0; n])?
+                    spec.flat(length)?
                 } else {
                     spec.synthesize(length)?
                 };

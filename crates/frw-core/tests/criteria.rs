@@ -98,3 +98,19 @@ fn obstacles_need_a_rate_the_shock_filters_can_use() {
     let e = sc.validate().unwrap_err().to_string();
     assert!(e.contains("run.output_rate") && e.contains("500 Hz"), "{e}");
 }
+
+#[test]
+fn a_flat_road_too_fine_to_hold_is_refused_not_allocated() {
+    // 20 m/s for 3 h at 1 mm: 2.2e8 samples
+    let mut sc = shock_course(0.1, 20.0);
+    sc.road.dx = 0.001;
+    sc.run.duration = 11_000.0;
+    let e = Simulation::new(&sc, None)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("exceed the limit") && e.contains("road.dx"),
+        "{e}"
+    );
+}
