@@ -99,8 +99,8 @@ pub struct Accumulator {
     seat: Meter,
     seat_x: f64,
     shock: ShockFilter,
-    /// Each obstacle and its crossing window [start, end) (s), with the peak so far.
-    crossings: Vec<(Obstacle, [f64; 2], ShockRow)>,
+    /// Each obstacle's crossing, with the peak so far.
+    crossings: Vec<ShockRow>,
     dt: f64,
 }
 
@@ -159,20 +159,16 @@ impl Accumulator {
     pub fn with_obstacles(mut self, obstacles: &[Obstacle], speed: f64, wheelbase: f64) -> Self {
         self.crossings = obstacles
             .iter()
-            .map(|o| {
-                let window = [
+            .map(|o| ShockRow {
+                shape: o.shape().to_string(),
+                at: o.at(),
+                size: o.size(),
+                peak_g: f64::NEG_INFINITY,
+                t_peak: f64::NAN,
+                window: [
                     (o.at() / speed - 0.1).max(0.0),
                     (o.at() + o.length() + wheelbase) / speed + 1.5,
-                ];
-                let row = ShockRow {
-                    shape: o.shape().to_string(),
-                    at: o.at(),
-                    size: o.size(),
-                    peak_g: f64::NEG_INFINITY,
-                    t_peak: f64::NAN,
-                    window,
-                };
-                (*o, window, row)
+                ],
             })
             .collect();
         self
@@ -192,8 +188,8 @@ impl Accumulator {
             let g = self.shock.push(seat);
             // the sample's time from its index: the record starts at 0
             let t = (self.count - 1) as f64 * self.dt;
-            for (_, w, row) in &mut self.crossings {
-                if t >= w[0] && t < w[1] && g > row.peak_g {
+            for row in &mut self.crossings {
+                if t >= row.window[0] && t < row.window[1] && g > row.peak_g {
                     row.peak_g = g;
                     row.t_peak = t;
                 }
@@ -224,8 +220,7 @@ impl Accumulator {
             shock: self
                 .crossings
                 .into_iter()
-                .filter(|(_, _, r)| r.peak_g.is_finite())
-                .map(|(_, _, r)| r)
+                .filter(|r| r.peak_g.is_finite())
                 .collect(),
         })
     }

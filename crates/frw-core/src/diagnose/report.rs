@@ -320,7 +320,7 @@ pub(super) fn assemble(
     // the noise floor belongs to the measurement: the least of what each model's
     // prediction leaves incoherent
     verdict::share_floor(&mut [&mut ng.gap_holdout, &mut gap_null, &mut gap_after]);
-    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.fitted.sensors);
+    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.holdout);
     let unfit = verdict::unfit(&gap_after, opt.unexplained);
     let effects: Vec<String> = chosen
         .st

@@ -23,7 +23,7 @@
 //!   otherwise *sensor* when faults were found; otherwise *none*: recalibration leaves
 //!   every channel at its noise floor.
 
-use crate::diagnose::compare::{Case, FINE_DELAY, Sensor, compare};
+use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, Sensor, compare};
 use crate::diagnose::gap::{ChannelGap, Gap};
 use crate::diagnose::report::{SensorFault, Unfit, VerdictKind};
 use crate::spectra::nominal_center;
@@ -160,17 +160,17 @@ pub fn unfit(gap: &Gap, unexplained: f64) -> Vec<Unfit> {
     out
 }
 
-/// The sensor faults among `sensors` (fitted on the fit run) as they show on held-out
-/// `case` simulated by `sim`.
+/// The sensor faults among the sensors of `fitted` (the chosen model's comparison on
+/// held-out `case`, simulated by `sim`, with the sensors fitted on the fit run).
 pub fn sensor_faults(
     case: &Case,
     sim: &crate::channels::Channels,
-    sensors: &[Sensor],
+    fitted: &Comparison,
 ) -> Vec<SensorFault> {
+    let sensors = &fitted.sensors;
     let mut delays: Vec<f64> = sensors.iter().map(|s| s.delay).collect();
     delays.sort_by(f64::total_cmp);
     let median = delays[delays.len() / 2];
-    let fitted = compare(case, sim, Some(sensors));
     sensors
         .iter()
         .enumerate()
