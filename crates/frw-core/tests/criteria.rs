@@ -105,10 +105,10 @@ fn a_flat_road_too_fine_to_hold_is_refused_not_allocated() {
     let mut sc = shock_course(0.1, 20.0);
     sc.road.dx = 0.001;
     sc.run.duration = 11_000.0;
-    let e = Simulation::new(&sc, None)
-        .err()
-        .expect("refused")
-        .to_string();
+    let Err(e) = Simulation::new(&sc, None) else {
+        panic!("a 2.2e8-sample road was accepted")
+    };
+    let e = e.to_string();
     assert!(
         e.contains("exceed the limit") && e.contains("road.dx"),
         "{e}"
