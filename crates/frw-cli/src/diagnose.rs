@@ -77,7 +77,7 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         ..Options::default()
     };
     opt.validate()?;
-    let speed = Some(sf.scenario.run.speed);
+    let speed = sf.scenario.run.speed.constant("run.speed").ok();
     let fit = read_measured(&a.fit, speed)?;
     let holdout = a
         .holdout

@@ -124,6 +124,9 @@ pub struct Sample {
     pub contact: [f64; STATIONS],
     /// Road elevation under each station (m).
     pub road: [f64; STATIONS],
+    /// The travel `[x (m), v (m/s), a (m/s²)]` of the hull along the course; not a
+    /// dictionary channel, kept for the virtual sensors and the 3-D view.
+    pub travel: [f64; 3],
 }
 
 impl Sample {

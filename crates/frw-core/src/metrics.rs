@@ -154,9 +154,16 @@ impl Accumulator {
         })
     }
 
-    /// Also reports the shock criterion over each of `obstacles`, crossed at `speed`
-    /// (m/s) by a vehicle of `wheelbase` (m), front station to rear.
-    pub fn with_obstacles(mut self, obstacles: &[Obstacle], speed: f64, wheelbase: f64) -> Self {
+    /// Also reports the shock criterion over each of `obstacles`, crossed with `travel`
+    /// by a vehicle of `wheelbase` (m), front station to rear.
+    pub fn with_obstacles(
+        mut self,
+        obstacles: &[Obstacle],
+        travel: &crate::travel::Travel,
+        wheelbase: f64,
+    ) -> Self {
+        // the front station reaches an obstacle at `at` when the hull has gone that far
+        let when = |x: f64| travel.time_at(x, 1e7).unwrap_or(f64::INFINITY);
         self.crossings = obstacles
             .iter()
             .map(|o| ShockRow {
@@ -166,8 +173,8 @@ impl Accumulator {
                 peak_g: f64::NEG_INFINITY,
                 t_peak: f64::NAN,
                 window: [
-                    (o.at() / speed - 0.1).max(0.0),
-                    (o.at() + o.length() + wheelbase) / speed + 1.5,
+                    (when(o.at()) - 0.1).max(0.0),
+                    when(o.at() + o.length() + wheelbase) + 1.5,
                 ],
             })
             .collect();

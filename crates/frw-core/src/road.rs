@@ -330,6 +330,38 @@ impl Profile {
         Profile::new(x[0], dx, z.to_vec())
     }
 
+    /// A profile through points (x, z) (x increasing, spacing uniform or not), sampled
+    /// every `dx` m by linear interpolation: a measured course whose profilometer did
+    /// not log at a constant spacing.
+    pub fn through(x: &[f64], z: &[f64], dx: f64) -> Result<Self> {
+        if x.len() != z.len() || x.len() < 2 {
+            return Err(Error::InvalidInput(
+                "a road profile needs at least two (x, z) rows".into(),
+            ));
+        }
+        if let Some(k) = (1..x.len()).find(|&k| !(x[k] > x[k - 1])) {
+            return Err(Error::InvalidInput(format!(
+                "road x must be strictly increasing (data row {}: {} m after {} m)",
+                k + 1,
+                x[k],
+                x[k - 1]
+            )));
+        }
+        require_positive("road.dx", dx)?;
+        let n = ((x[x.len() - 1] - x[0]) / dx).floor() as usize + 1;
+        let mut out = Vec::with_capacity(n);
+        let mut k = 0;
+        for j in 0..n {
+            let xj = x[0] + j as f64 * dx;
+            while k + 2 < x.len() && x[k + 1] < xj {
+                k += 1;
+            }
+            let f = ((xj - x[k]) / (x[k + 1] - x[k])).clamp(0.0, 1.0);
+            out.push(z[k] + f * (z[k + 1] - z[k]));
+        }
+        Profile::new(x[0], dx, out)
+    }
+
     /// First sample position (m).
     pub fn x_start(&self) -> f64 {
         self.x0

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::effects::Effects;
 use crate::error::{Error, Result, require_positive};
 use crate::road::{DEFAULT_CUTOFF, Method, Obstacle, RoadClass, RoadSpec};
+use crate::travel::{Speed, Travel};
 use crate::vehicle::{Mode, Model, VehicleParams};
 use crate::wheel::{Contact, PAPER_K, PAPER_K1, PAPER_K2, WheelLaw};
 
@@ -141,8 +142,10 @@ impl RoadSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunSection {
-    /// Vehicle speed v (m/s), default 10.
-    pub speed: f64,
+    /// Vehicle speed: a number (m/s, default 10), a profile `{ t = [...], v = [...] }`
+    /// (s, m/s, linear between knots), or `{ file = "speed.csv" }` (columns `t, v`);
+    /// the road is read by travelled distance ([`crate::travel`]).
+    pub speed: Speed,
     /// Simulated time (s), default 30.
     pub duration: f64,
     /// RK4 step (s), default 5e-4.
@@ -154,7 +157,7 @@ pub struct RunSection {
 impl Default for RunSection {
     fn default() -> Self {
         RunSection {
-            speed: 10.0,
+            speed: Speed::Constant(10.0),
             duration: 30.0,
             dt: 5e-4,
             output_rate: 200.0,
@@ -224,6 +227,18 @@ impl Scenario {
         Ok(d as u64)
     }
 
+    /// The run's travel along the course, checked to cover `run.duration`.
+    pub fn travel(&self) -> Result<Travel> {
+        let tr = self.run.speed.travel("run.speed")?;
+        tr.covers(self.run.duration, "run.speed")?;
+        Ok(tr)
+    }
+
+    /// Distance the front station travels over the run (m).
+    pub fn distance(&self) -> Result<f64> {
+        Ok(self.travel()?.distance(self.run.duration))
+    }
+
     /// Number of integration steps.
     pub fn steps(&self) -> u64 {
         (self.run.duration / self.run.dt).round() as u64
@@ -233,8 +248,8 @@ impl Scenario {
     pub fn validate(&self) -> Result<()> {
         self.vehicle.validate()?;
         self.wheel.law()?.validate("wheel")?;
-        require_positive("run.speed", self.run.speed)?;
         require_positive("run.duration", self.run.duration)?;
+        self.travel()?;
         require_positive("run.dt", self.run.dt)?;
         require_positive("run.output_rate", self.run.output_rate)?;
         if self.run.dt > self.run.duration {
@@ -356,7 +371,7 @@ mod tests {
         );
         let s = Scenario {
             run: RunSection {
-                speed: 0.0,
+                speed: Speed::Constant(0.0),
                 ..Default::default()
             },
             ..Default::default()

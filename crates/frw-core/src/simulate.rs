@@ -9,6 +9,7 @@ use crate::integrate::{max_stable_step, rk4_step};
 use crate::modal::LinearModel;
 use crate::road::Profile;
 use crate::scenario::Scenario;
+use crate::travel::Travel;
 use crate::vehicle::{DOF, Model, STATE_LEN, STATE_NAMES, STATIONS, State};
 
 /// Where a run's samples go. Return `ControlFlow::Break(())` to stop the run early (the
@@ -63,8 +64,8 @@ pub struct Simulation {
     /// The road the wheels feel: `road` itself, or averaged over the contact patch
     /// ([`crate::effects::Patch`]).
     pub felt_road: Arc<Profile>,
-    /// Speed (m/s).
-    pub speed: f64,
+    /// Travel along the course: distance, speed and acceleration over time.
+    pub travel: Travel,
     /// RK4 step (s).
     pub dt: f64,
     /// Number of steps.
@@ -90,7 +91,7 @@ impl Simulation {
             None => {
                 sc.validate()?;
                 let spec = sc.road.spec();
-                let length = wheelbase + sc.run.speed * sc.run.duration + 1.0;
+                let length = wheelbase + sc.distance()? + 1.0;
                 let mut p = if sc.road.flat {
                     spec.flat(length)?
                 } else {
@@ -116,9 +117,10 @@ impl Simulation {
             _ => road.clone(),
         };
         let max_stable_dt = check_step(&model, sc.run.dt)?;
+        let travel = sc.travel()?;
         let l = model.params.stations;
         let x0 = road.x_start() - l[STATIONS - 1];
-        let need_to = x0 + l[0] + sc.run.speed * sc.run.duration;
+        let need_to = x0 + l[0] + travel.distance(sc.run.duration);
         if need_to > road.x_end() + 1e-9 {
             return Err(Error::RoadTooShort {
                 have_from: road.x_start(),
@@ -131,7 +133,7 @@ impl Simulation {
             model,
             road,
             felt_road,
-            speed: sc.run.speed,
+            travel,
             dt: sc.run.dt,
             steps: sc.steps(),
             decimation: sc.decimation()?,
@@ -156,11 +158,12 @@ impl Simulation {
     fn under_stations(&self, road: &Profile, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
         let mut z = [0.0; STATIONS];
         let mut v = [0.0; STATIONS];
-        let x = self.x0 + self.speed * t;
+        let (d, speed, _) = self.travel.at(t);
+        let x = self.x0 + d;
         for i in 0..STATIONS {
             let (zi, slope) = road.eval(x + self.model.params.stations[i]);
             z[i] = zi;
-            v[i] = self.speed * slope;
+            v[i] = speed * slope;
         }
         (z, v)
     }
@@ -187,6 +190,8 @@ impl Simulation {
             s.contact[i] = f64::from(u8::from(f.contact[i]));
             s.road[i] = recorded[i];
         }
+        let (x, v, a) = self.travel.at(t);
+        s.travel = [self.x0 + x, v, a];
         s
     }
 
@@ -248,7 +253,7 @@ impl Simulation {
         let l = self.model.params.stations;
         let mut acc = crate::metrics::Accumulator::new(self.output_rate(), seat_x)?.with_obstacles(
             &self.obstacles,
-            self.speed,
+            &self.travel,
             l[0] - l[STATIONS - 1],
         );
         self.run(&mut Tee(&mut acc, sink))?;

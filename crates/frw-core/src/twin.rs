@@ -363,7 +363,7 @@ fn configure(sc: &mut Scenario, (seed, speed): (u64, f64), opt: &TwinOptions) {
     sc.road.class = opt.class;
     sc.road.seed = seed;
     sc.road.profile = None;
-    sc.run.speed = speed;
+    sc.run.speed = speed.into();
     sc.run.duration = opt.duration;
     sc.run.dt = 1.0 / (OVERSAMPLE as f64 * opt.rate);
     sc.run.output_rate = OVERSAMPLE as f64 * opt.rate;

@@ -17,7 +17,7 @@ fn shock_course(height: f64, speed: f64) -> Scenario {
         height,
         diameter: None,
     }];
-    sc.run.speed = speed;
+    sc.run.speed = speed.into();
     sc.run.duration = (20.0 + 2.0 * height + 2.67) / speed + 3.0;
     sc.run.dt = 0.0005;
     sc.run.output_rate = 1000.0;
@@ -76,7 +76,7 @@ fn absorbed_power_rises_with_roughness_and_speed() {
     let power = |class: RoadClass, speed: f64| {
         let mut sc = Scenario::default();
         sc.road.class = class;
-        sc.run.speed = speed;
+        sc.run.speed = speed.into();
         sc.run.duration = 40.0;
         let sim = Simulation::new(&sc, None).unwrap();
         let s = sim

@@ -126,14 +126,19 @@ fn linear_model_time_rms_matches_the_analytic_frequency_domain_rms() {
     let lm = LinearModel::new(&sim.model);
     let spec = sc.road.spec();
     // Integrate to 4 image periods of the road sampling (v/dx each).
-    let fmax = 4.0 * sc.run.speed / spec.dx;
+    let fmax = 4.0 * sc.run.speed.constant("run.speed").unwrap() / spec.dx;
     let mut f: Vec<f64> = (1..=20_000).map(|k| k as f64 * 0.0025).collect();
     let mut x = 50.0;
     while x < fmax {
         x += 0.02;
         f.push(x);
     }
-    let analytic = response_rms(&lm, sc.run.speed, |n| spec.profile_psd(n), &f);
+    let analytic = response_rms(
+        &lm,
+        sc.run.speed.constant("run.speed").unwrap(),
+        |n| spec.profile_psd(n),
+        &f,
+    );
     let mut names = vec!["body_acc", "pitch_acc"];
     let extra: Vec<String> = (1..=5)
         .flat_map(|i| [format!("defl_{i}"), format!("dyn_load_{i}")])

@@ -37,7 +37,7 @@ fn scenario(p: VehicleParams, mode: Mode, law: LawKind, speed: f64, duration: f6
         ..Default::default()
     };
     sc.wheel.law = law;
-    sc.run.speed = speed;
+    sc.run.speed = speed.into();
     sc.run.duration = duration;
     sc
 }

@@ -398,8 +398,6 @@ impl LogWriter {
 /// Geometry the 3-D view needs.
 #[derive(Debug, Clone)]
 struct View {
-    x0: f64,
-    speed: f64,
     stations: [f64; STATIONS],
     road: Arc<Profile>,
 }
@@ -442,8 +440,6 @@ impl Messages {
             tf_every: ((1.0 / (TF_RATE * out_dt)).ceil() as u64).max(1) * sim.decimation,
             scene_every: ((SCENE_PERIOD / out_dt).round() as u64).max(1) * sim.decimation,
             view: View {
-                x0: sim.x0,
-                speed: sim.speed,
                 stations: sim.model.params.stations,
                 road: Arc::clone(&sim.road),
             },
@@ -492,7 +488,7 @@ impl Messages {
 
     /// A `foxglove.FrameTransforms` message: the hull and wheel frames in `world`.
     fn transforms(&self, s: &Sample, time: u64, out: &mut Vec<u8>) {
-        let x = self.view.x0 + self.view.speed * s.t;
+        let x = s.travel[0];
         let half = -0.5 * s.pitch[0];
         out.extend_from_slice(b"{\"transforms\":[");
         for k in 0..=STATIONS {
@@ -558,7 +554,7 @@ impl Messages {
             r#"{{"pose":{{"position":{{"x":0,"y":0,"z":0}},"orientation":{{"x":{r},"y":0,"z":0,"w":{r}}}}},"size":{{"x":{d},"y":{d},"z":0.25}},"bottom_scale":1,"top_scale":1,"color":{{"r":0.1,"g":0.1,"b":0.1,"a":1}}}}"#,
             d = 2.0 * VIEW_WHEEL_RADIUS
         );
-        let x = self.view.x0 + self.view.speed * s.t;
+        let x = s.travel[0];
         let mut pts = Vec::new();
         let mut xi = x - 10.0;
         while xi <= x + 20.0 {

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use frw_core::channels::levenshtein;
 use frw_core::road::Profile;
 use frw_core::scenario::Scenario;
+use frw_core::travel::Speed;
 
 use crate::csv::read_profile;
 use crate::error::{Error, Result};
@@ -44,7 +45,11 @@ impl ScenarioFile {
     /// Parses and validates TOML text; `path` is used in messages and to resolve
     /// `road.profile`.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
+        let mut scenario: Scenario =
+            toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
+        if let Speed::File(rel) = &scenario.run.speed {
+            scenario.run.speed = read_speed(text, path, rel)?;
+        }
         // Validation includes the model: static equilibrium and the RK4 step bound.
         let model = scenario.model().map_err(|e| core_error(text, path, e))?;
         frw_core::simulate::check_step(&model, scenario.run.dt)
@@ -94,6 +99,39 @@ impl ScenarioFile {
         frw_core::simulate::Simulation::new(&self.scenario, road)
             .map_err(|e| core_error(&self.text, &self.path, e))
     }
+}
+
+/// Reads `run.speed = { file = ... }`: a CSV with columns `t` (s) and `v` (m/s),
+/// relative to the scenario's directory.
+fn read_speed(text: &str, path: &Path, rel: &str) -> Result<Speed> {
+    let p = path.parent().unwrap_or(Path::new(".")).join(rel);
+    let (line, column) = locate(text, "run.speed");
+    let err = |message: String, hint: &str| Error::Scenario {
+        path: path.to_path_buf(),
+        line,
+        column,
+        message,
+        hint: Some(hint.into()),
+    };
+    if !p.exists() {
+        return Err(err(
+            format!("run.speed: file {} does not exist", p.display()),
+            "the path is relative to the scenario file's directory",
+        ));
+    }
+    let t = crate::csv::read_table(&p)?;
+    let col = |n: &str| {
+        t.get(n).map(<[f64]>::to_vec).ok_or_else(|| {
+            err(
+                format!("run.speed: {} has no `{n}` column", p.display()),
+                "give columns t (s) and v (m/s)",
+            )
+        })
+    };
+    Ok(Speed::Profile {
+        t: col("t")?,
+        v: col("v")?,
+    })
 }
 
 /// The scenario as TOML text, every key explicit.

@@ -168,12 +168,12 @@ enum RunArg<'py> {
     Path(PathBuf),
 }
 
-fn measured(arg: RunArg<'_>, label: &str, speed: f64) -> PyResult<MeasuredRun> {
+fn measured(arg: RunArg<'_>, label: &str, speed: Option<f64>) -> PyResult<MeasuredRun> {
     match arg {
-        RunArg::Path(p) => frw_io::measured::read_measured(&p, Some(speed)).map_err(io_err),
+        RunArg::Path(p) => frw_io::measured::read_measured(&p, speed).map_err(io_err),
         RunArg::Columns(names, cols) => {
             let cols: Vec<Vec<f64>> = cols.iter().map(vec).collect();
-            MeasuredRun::new(label, &names, &cols, Some(speed)).map_err(core_err)
+            MeasuredRun::new(label, &names, &cols, speed).map_err(core_err)
         }
     }
 }
@@ -192,7 +192,7 @@ fn diagnose(
     let sf = scenario_file(json, path)?;
     let opt: frw_core::diagnose::Options = serde_json::from_str(options)
         .map_err(|e| raise(Kind::Input, format!("diagnose options: {e}")))?;
-    let speed = sf.scenario.run.speed;
+    let speed = sf.scenario.run.speed.constant("run.speed").ok();
     let fit = measured(fit, "fit", speed)?;
     let holdout = holdout.map(|h| measured(h, "holdout", speed)).transpose()?;
     let d = py
@@ -564,7 +564,9 @@ fn frf<'py>(
     let speed = serde_json::from_str::<Scenario>(json)
         .map_err(json_err)?
         .run
-        .speed;
+        .speed
+        .constant("run.speed")
+        .map_err(core_err)?;
     let f = vec(&f);
     let cols = py.detach(|| {
         let mut cols = vec![Vec::with_capacity(f.len()); NAMES.len()];
@@ -596,7 +598,8 @@ fn response_psd<'py>(
     let sc: Scenario = serde_json::from_str(json).map_err(json_err)?;
     let spec = sc.road.spec();
     let f = vec(&f);
-    let cols = py.detach(|| model_psd(&lm, sc.run.speed, |n| spec.profile_psd(n), &f));
+    let speed = sc.run.speed.constant("run.speed").map_err(core_err)?;
+    let cols = py.detach(|| model_psd(&lm, speed, |n| spec.profile_psd(n), &f));
     Ok((
         NAMES.iter().map(|s| s.to_string()).collect(),
         columns(py, cols),

@@ -34,6 +34,7 @@ use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
 use crate::simulate::Simulation;
+use crate::travel::{Speed, Travel};
 
 /// Widest sensor delay looked for, either way (s).
 pub const MAX_DELAY: f64 = 0.5;
@@ -116,6 +117,22 @@ impl Default for Sensor {
     }
 }
 
+impl Sensor {
+    /// One sensor per channel from the comparisons of several runs: delay and gain
+    /// averaged (a sensor's own, the same in every run), offset and drift the first
+    /// run's (they are per run), at a bound if it was on any run.
+    pub fn pooled(cmps: &[Comparison]) -> Vec<Sensor> {
+        let n = cmps.len() as f64;
+        let mut out = cmps[0].sensors.clone();
+        for (c, s) in out.iter_mut().enumerate() {
+            s.delay = cmps.iter().map(|m| m.sensors[c].delay).sum::<f64>() / n;
+            s.gain = cmps.iter().map(|m| m.sensors[c].gain).sum::<f64>() / n;
+            s.delay_at_bound = cmps.iter().any(|m| m.sensors[c].delay_at_bound);
+        }
+        out
+    }
+}
+
 /// A channel's polarity and coarse delay, found once from the nominal model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Prior {
@@ -141,6 +158,10 @@ pub struct Case {
     pub run: Arc<MeasuredRun>,
     /// Its road.
     pub road: Arc<Profile>,
+    /// Position of the hull's centre of mass on `road` at the first sample (m).
+    pub x0: f64,
+    /// The road under the front station at every sample (m), for the coherence.
+    pub road_front: Vec<f64>,
     /// Samples that count (after the warm-up, before the tail).
     pub window: Range<usize>,
     /// Measured mean of each channel over the window (after the band limit).
@@ -172,7 +193,8 @@ impl Case {
         dt_max: f64,
         band: (f64, f64),
     ) -> Result<Self> {
-        let road = run.profile(stations)?;
+        let (road, x0) = run.profile(stations)?;
+        let road_front = run.road_front();
         let mut mean = Vec::new();
         let mut energy = Vec::new();
         let mut slope = Vec::new();
@@ -195,12 +217,14 @@ impl Case {
             slope.push(b);
             measured.push(c);
         }
-        let names: Vec<&str> = run.channels.iter().map(|(n, _)| n.as_str()).collect();
+        let names: Vec<&str> = run.sensors.iter().map(|s| s.family()).collect();
         Ok(Case {
             weights: weights(&names),
             priors: vec![Prior::default(); names.len()],
             run,
             road,
+            x0,
+            road_front,
             window,
             mean,
             energy,
@@ -216,23 +240,27 @@ impl Case {
         let run = &self.run;
         let mut sc = sc.clone();
         let sub = (1.0 / (run.fs * self.dt_max)).ceil().max(1.0);
-        sc.run.speed = run.speed;
+        sc.run.speed = match &run.travel {
+            Travel::Constant(v) => Speed::Constant(*v),
+            Travel::Profile(p) => Speed::Profile {
+                t: p.times().to_vec(),
+                v: p.speeds().to_vec(),
+            },
+        };
         sc.run.output_rate = run.fs;
         sc.run.dt = 1.0 / (run.fs * sub);
         sc.run.duration = run.duration();
         let mut sim = Simulation::on_road(&sc, self.road.clone())?;
-        // rear station over x = 0 at the first sample (see MeasuredRun::profile)
-        sim.x0 = -sc.vehicle.stations[4];
+        // where the run starts on its road (see MeasuredRun::profile)
+        sim.x0 = self.x0;
         sim.run_collect()
     }
 
-    /// Simulated channel `name` of `sim`, drift taken out and limited to the band as
-    /// the measured one is, with the slope taken out (unit/s).
-    pub fn simulated(&self, sim: &Channels, name: &str) -> (Vec<f64>, f64) {
-        let s = sim
-            .get(name)
-            .expect("measured channels are dictionary channels");
-        let (flat, b) = detrend(s, self.run.fs);
+    /// What sensor `c`'s virtual twin reads in simulation `sim`, drift taken out and
+    /// limited to the band as the measured channel is, with the slope taken out (unit/s).
+    pub fn simulated(&self, sim: &Channels, c: usize) -> (Vec<f64>, f64) {
+        let s = self.run.sensors[c].si_over(sim, &self.run.travel);
+        let (flat, b) = detrend(&s, self.run.fs);
         (shaped(&flat, 0.0, self.run.fs, Some(self.band)), b)
     }
 
@@ -240,7 +268,7 @@ impl Case {
     pub fn set_priors(&mut self, sim: &Channels) {
         self.priors = (0..self.measured.len())
             .map(|c| {
-                let (s, _) = self.simulated(sim, &self.run.channels[c].0);
+                let (s, _) = self.simulated(sim, c);
                 coarse(&self.measured[c], &s, &self.window, self.run.fs)
             })
             .collect();
@@ -517,12 +545,10 @@ pub fn compare(case: &Case, sim: &Channels, sensors: Option<&[Sensor]>) -> Compa
         nmse: vec![],
         weights: case.weights.clone(),
     };
-    for (c, (name, _)) in run.channels.iter().enumerate() {
+    for c in 0..run.channels.len() {
         let m = &case.measured[c];
-        let raw = sim
-            .get(name)
-            .expect("measured channels are dictionary channels");
-        let (s, slope) = detrend(raw, run.fs);
+        let raw = run.sensors[c].si_over(sim, &run.travel);
+        let (s, slope) = detrend(&raw, run.fs);
         let prior = case.priors[c];
         // m is band-limited, so its correlation with s is that with s's in-band part
         let (delay, delay_at_bound) = match sensors {

@@ -27,9 +27,12 @@ pub struct Fitted {
     pub sigma: Vec<f64>,
     /// Whether each ended at a bound.
     pub at_bound: Vec<bool>,
-    /// Cost on the fit run (mean NMSE).
+    /// Cost on the fit runs (the mean of their costs, each a weighted mean NMSE).
     pub cost: f64,
-    /// Sensor delays and gains fitted with it on the fit run.
+    /// Cost on each fit run.
+    pub costs: Vec<f64>,
+    /// Sensor delays and gains fitted with it on the fit runs (pooled over them: the
+    /// same sensors logged every run).
     pub sensors: Vec<Sensor>,
     /// Iterations taken.
     pub iterations: usize,
@@ -39,35 +42,50 @@ pub struct Fitted {
 
 struct Eval {
     cost: f64,
+    costs: Vec<f64>,
     residuals: Vec<f64>,
-    cmp: Comparison,
+    sensors: Vec<Sensor>,
 }
 
-fn evaluate(st: &Structure, sc: &Scenario, case: &Case, u: &[f64]) -> Option<Eval> {
+/// The model with unit coordinates `u` on every case: the cost is the mean of the
+/// cases' costs, and the residuals (each case's scaled by 1/√cases) are stacked, so
+/// their sum of squares is that mean.
+fn evaluate(st: &Structure, sc: &Scenario, cases: &[Case], u: &[f64]) -> Option<Eval> {
     let v: Vec<f64> = st
         .params
         .iter()
         .zip(u)
         .map(|(p, &u)| p.from_unit(u))
         .collect();
-    let sim = case.simulate(&st.scenario(sc, &v)).ok()?;
-    let cmp = compare(case, &sim, None);
-    let cost = cmp.cost();
+    let scenario = st.scenario(sc, &v);
+    let w = 1.0 / (cases.len() as f64).sqrt();
+    let mut residuals = Vec::new();
+    let mut costs = Vec::with_capacity(cases.len());
+    let mut cmps: Vec<Comparison> = Vec::with_capacity(cases.len());
+    for case in cases {
+        let sim = case.simulate(&scenario).ok()?;
+        let cmp = compare(case, &sim, None);
+        costs.push(cmp.cost());
+        residuals.extend(cmp.scaled_residuals(case).into_iter().map(|r| r * w));
+        cmps.push(cmp);
+    }
+    let cost = costs.iter().sum::<f64>() / costs.len() as f64;
     cost.is_finite().then(|| Eval {
         cost,
-        residuals: cmp.scaled_residuals(case),
-        cmp,
+        costs,
+        residuals,
+        sensors: Sensor::pooled(&cmps),
     })
 }
 
-/// Fits `st` on `case` from nominal scenario `sc`, the sensors' delays and gains with it
+/// Fits `st` on `cases` (jointly) from nominal scenario `sc`, the sensors' delays and gains with it
 /// (re-estimated at every evaluation: they are nuisance parameters, never physics).
 /// `recal` are starting recalibration factors (the null fit's), `bandwidth` (Hz) the
 /// analysed band, for the effective sample count.
 pub fn fit(
     st: &Structure,
     sc: &Scenario,
-    case: &Case,
+    cases: &[Case],
     recal: &[f64],
     bandwidth: f64,
 ) -> Option<Fitted> {
@@ -104,7 +122,7 @@ pub fn fit(
     let mut sims = starts.len();
     let (mut u, mut cur) = starts
         .into_par_iter()
-        .filter_map(|u| evaluate(st, sc, case, &u).map(|e| (u, e)))
+        .filter_map(|u| evaluate(st, sc, cases, &u).map(|e| (u, e)))
         .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))?;
     let mut lambda = 1e-2;
     let mut iterations = 0;
@@ -121,7 +139,7 @@ pub fn fit(
                 };
                 let mut uj = u.clone();
                 uj[j] += h;
-                match evaluate(st, sc, case, &uj) {
+                match evaluate(st, sc, cases, &uj) {
                     Some(e) => e
                         .residuals
                         .iter()
@@ -145,7 +163,7 @@ pub fn fit(
                 }
                 let step = m.lu().solve(&(-&g)).unwrap_or_else(|| DVector::zeros(n));
                 let ut: Vec<f64> = (0..n).map(|k| (u[k] + step[k]).clamp(0.0, 1.0)).collect();
-                let e = evaluate(st, sc, case, &ut);
+                let e = evaluate(st, sc, cases, &ut);
                 (lam, ut, e)
             })
             .collect();
@@ -174,7 +192,7 @@ pub fn fit(
     }
     // covariance in unit coordinates, inflated for correlated residuals
     let nres = cur.residuals.len() as f64;
-    let fs = case.run.fs;
+    let fs = cases[0].run.fs;
     let n_eff = (nres * (2.0 * bandwidth / fs).min(1.0)).max(n as f64 + 1.0);
     let s2 = cur.cost / (n_eff - n as f64);
     let mut a = jac.transpose() * &jac;
@@ -206,7 +224,8 @@ pub fn fit(
             .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
             .collect(),
         cost: cur.cost,
-        sensors: cur.cmp.sensors,
+        costs: cur.costs,
+        sensors: cur.sensors,
         iterations,
         simulations: sims,
     })

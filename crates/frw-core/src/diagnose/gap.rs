@@ -164,14 +164,6 @@ pub struct Gap {
     pub energy_start: f64,
 }
 
-fn station_of(name: &str) -> usize {
-    name.rsplit('_')
-        .next()
-        .and_then(|s| s.parse::<usize>().ok())
-        .filter(|&i| (1..=STATIONS).contains(&i))
-        .unwrap_or(0)
-}
-
 /// Where `cmp`'s gap lies on `case`. `sim` is the compared simulation (for the state
 /// conditions) and `static_load` the wheels' static loads (N) that "load near zero"
 /// refers to.
@@ -189,7 +181,7 @@ pub fn locate(
     let nperseg = bands.nperseg(fs).min(nw);
     let nseg = ((nw - nperseg / 2) / (nperseg - nperseg / 2)).max(2);
     let bound = 1.0 - 0.05f64.powf(1.0 / (nseg as f64 - 1.0));
-    let road = &run.road_front[w.clone()];
+    let road = &case.road_front[w.clone()];
     let total: f64 = cmp.nmse.iter().sum();
     let mut channels = Vec::new();
     let mut cells = Vec::new();
@@ -346,8 +338,8 @@ pub fn locate(
         .collect();
     let conditions = lifts(&masks, &energy_t);
     let mut stations = [0.0; STATIONS + 1];
-    for (c, (name, _)) in run.channels.iter().enumerate() {
-        stations[station_of(name)] += if total > 0.0 {
+    for (c, sensor) in run.sensors.iter().enumerate() {
+        stations[sensor.station()] += if total > 0.0 {
             cmp.nmse[c] / total
         } else {
             0.0

@@ -1,9 +1,12 @@
 //! A measured run (`MODEL.md`, "Measured runs"), checked and turned into the road the
 //! model drives over.
 //!
-//! Columns: `t` first (s, constant sample rate), the road under the front station
-//! `road_1` (m) or all five `road_i`, an optional constant `speed` (m/s), and any subset
-//! of the response channels of the dictionary, in SI units.
+//! In the ideal layout, columns are `t` first (s, constant sample rate), the road under
+//! the front station `road_1` (m) or all five `road_i`, an optional `speed` (m/s, which
+//! may vary), and any subset of the response channels of the dictionary, in SI units.
+//! A measurement description (frw-io's `measurement`) builds the same run from a
+//! logger's files: its sensors where they really are, in their own units, the course
+//! profile by distance and the speed from a channel.
 
 use std::sync::Arc;
 
@@ -11,6 +14,8 @@ use crate::channels::{Channels, NAMES, nearest};
 use crate::diagnose::compare::Case;
 use crate::error::{Error, Result};
 use crate::road::Profile;
+use crate::sensors::Sensor;
+use crate::travel::{SpeedProfile, Travel};
 use crate::vehicle::STATIONS;
 
 /// Response channels the diagnosis compares (the dictionary less `t`, the roads and the
@@ -19,31 +24,56 @@ pub fn is_response(name: &str) -> bool {
     name != "t" && !name.starts_with("road_") && !name.starts_with("contact_")
 }
 
-/// A measured run, validated.
+/// The road a measured run was driven over.
+#[derive(Debug, Clone)]
+pub enum RoadInput {
+    /// Sampled in time under the front station (one value per sample, m), and under the
+    /// rear one if it was measured (the ideal layout of `MODEL.md`).
+    Sampled {
+        /// Under the front station (m).
+        front: Vec<f64>,
+        /// Under the rear station (m).
+        rear: Option<Vec<f64>>,
+    },
+    /// A course profile z(x), with the front station at `start` (m along it) at the
+    /// run's first sample.
+    Course {
+        /// The course.
+        profile: Arc<Profile>,
+        /// The front station's position on the course at the first sample (m).
+        start: f64,
+    },
+}
+
+/// A measured run, validated: channels in SI on one uniform time grid, each with the
+/// sensor that read it.
 #[derive(Debug, Clone)]
 pub struct MeasuredRun {
-    /// Where it came from (file name), for messages.
+    /// Where it came from (file name, or run name and window), for messages.
     pub label: String,
-    /// Sample rate (Hz).
+    /// Sample rate of the grid (Hz).
     pub fs: f64,
+    /// Slowest rate any channel was logged at (Hz): the band must stay below it.
+    pub slowest: f64,
     /// Time of the first sample (s).
     pub t0: f64,
     /// Number of samples.
     pub len: usize,
-    /// Vehicle speed (m/s).
-    pub speed: f64,
-    /// Measured response channels, dictionary order.
+    /// The vehicle's travel, in time from the first sample.
+    pub travel: Travel,
+    /// Measured response channels (SI), named as the sensors are.
     pub channels: Vec<(String, Vec<f64>)>,
-    /// Road under the front station, one value per sample (m).
-    pub road_front: Vec<f64>,
-    /// Road under the rear station, if it was measured (m).
-    pub road_rear: Option<Vec<f64>>,
+    /// The sensor of each channel (what the model's virtual sensor reads to compare).
+    pub sensors: Vec<Sensor>,
+    /// The road.
+    pub road: RoadInput,
 }
 
 impl MeasuredRun {
-    /// Checks `names`/`columns` (as read from a CSV or MCAP file): time regular and
-    /// increasing, every value finite, every name known, a road present, a speed given
-    /// by a `speed` column or by `speed` (the scenario's).
+    /// Checks `names`/`columns` in the ideal layout of `MODEL.md` (as read from a CSV or
+    /// MCAP file): time regular and increasing, every value finite, every name known, a
+    /// road present, a speed given by a `speed` column (m/s, which may vary) or by
+    /// `speed` (the scenario's constant one).
     pub fn new(
         label: &str,
         names: &[String],
@@ -68,7 +98,7 @@ impl MeasuredRun {
         if !unknown.is_empty() {
             return Err(bad(
                 format!("unknown column(s) {}", unknown.join(", ")),
-                "name columns as in the channel dictionary of MODEL.md (t, body_acc, defl_1, road_1, speed, ...)",
+                "name columns as in the channel dictionary of MODEL.md (t, body_acc, defl_1, road_1, speed, ...), or describe the logger's names in a measurement description",
             ));
         }
         let col = |name: &str| names.iter().position(|n| n == name).map(|i| &columns[i]);
@@ -78,17 +108,10 @@ impl MeasuredRun {
                 "put the time (s) in a column named t",
             )
         })?;
-        let n = t.len();
-        if n < 3 {
-            return Err(bad(
-                format!("only {n} rows"),
-                "give at least a few seconds of data",
-            ));
-        }
         for (name, c) in names.iter().zip(columns) {
-            if c.len() != n {
+            if c.len() != t.len() {
                 return Err(bad(
-                    format!("column `{name}` has {} rows, `t` has {n}", c.len()),
+                    format!("column `{name}` has {} rows, `t` has {}", c.len(), t.len()),
                     "every column needs one value per row",
                 ));
             }
@@ -99,69 +122,28 @@ impl MeasuredRun {
                         k + 1,
                         t[k]
                     ),
-                    "remove or interpolate missing samples before the diagnosis; it does not guess",
+                    "remove or interpolate missing samples, or describe the run in a measurement description with [dropouts]",
                 ));
             }
         }
-        let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
-        if !(dt > 0.0) {
-            return Err(bad(
-                "time does not increase".into(),
-                "t must be increasing, in s",
-            ));
-        }
-        for k in 1..n {
-            let d = t[k] - t[k - 1];
-            if !(d > 0.0) {
-                return Err(bad(
-                    format!(
-                        "time is not increasing at data row {} (t = {} s after {} s)",
-                        k + 1,
-                        t[k],
-                        t[k - 1]
-                    ),
-                    "sort the rows by t and drop duplicates",
-                ));
-            }
-            if (d - dt).abs() > 1e-3 * dt {
-                return Err(bad(
-                    format!(
-                        "time step is irregular at data row {}: {d} s, the mean step is {dt} s",
-                        k + 1
-                    ),
-                    "resample the run to a constant rate",
-                ));
-            }
-        }
-        let speed = match col("speed") {
-            Some(v) => {
-                let (lo, hi) = v
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                        (a.min(x), b.max(x))
-                    });
-                if hi - lo > 1e-3 * hi.abs().max(1e-9) {
-                    return Err(bad(
-                        format!("speed varies from {lo} to {hi} m/s"),
-                        "the model needs a constant speed: split the run where it is steady",
-                    ));
+        let fs = regular_rate(label, t)?;
+        let n = t.len();
+        let travel = match col("speed") {
+            Some(v) => speed_travel(label, fs, v)?,
+            None => {
+                let v = speed.ok_or_else(|| {
+                    bad(
+                        "no `speed` column".into(),
+                        "add a speed column (m/s) or set run.speed in the scenario",
+                    )
+                })?;
+                if !(v > 0.0 && v < 100.0) {
+                    return Err(bad(format!("speed {v} m/s"), "give the speed in m/s, > 0"));
                 }
-                lo
+                Travel::Constant(v)
             }
-            None => speed.ok_or_else(|| {
-                bad(
-                    "no `speed` column".into(),
-                    "add a speed column (m/s) or set run.speed in the scenario",
-                )
-            })?,
         };
-        if !(speed > 0.0 && speed < 100.0) {
-            return Err(bad(
-                format!("speed {speed} m/s"),
-                "give the speed in m/s, > 0",
-            ));
-        }
-        let road_front = col("road_1")
+        let front = col("road_1")
             .ok_or_else(|| {
                 bad(
                     "no road column".into(),
@@ -169,12 +151,15 @@ impl MeasuredRun {
                 )
             })?
             .clone();
-        let road_rear = col(&format!("road_{STATIONS}")).cloned();
-        let channels: Vec<(String, Vec<f64>)> = NAMES
-            .iter()
-            .filter(|n| is_response(n))
-            .filter_map(|n| col(n).map(|c| (n.to_string(), c.clone())))
-            .collect();
+        let rear = col(&format!("road_{STATIONS}")).cloned();
+        let mut channels = Vec::new();
+        let mut sensors = Vec::new();
+        for name in NAMES.iter().filter(|n| is_response(n)) {
+            if let Some(c) = col(name) {
+                channels.push((name.to_string(), c.clone()));
+                sensors.push(Sensor::dictionary(name));
+            }
+        }
         if channels.is_empty() {
             return Err(bad(
                 "no response channel".into(),
@@ -183,13 +168,14 @@ impl MeasuredRun {
         }
         Ok(MeasuredRun {
             label: label.to_string(),
-            fs: 1.0 / dt,
+            fs,
+            slowest: fs,
             t0: t[0],
             len: n,
-            speed,
+            travel,
             channels,
-            road_front,
-            road_rear,
+            sensors,
+            road: RoadInput::Sampled { front, rear },
         })
     }
 
@@ -198,10 +184,10 @@ impl MeasuredRun {
         (self.len - 1) as f64 / self.fs
     }
 
-    /// The run brought to `rate` (Hz) when it was logged faster: every channel and the
-    /// road resampled band-limited ([`resample`]: low-passed at 0.45 of the new rate, N
-    /// samples becoming N′ = round(N·rate/fs), so the new rate is fs·N′/N, within one
-    /// part in N of `rate`). Runs logged at `rate` or slower come back as they are.
+    /// The run brought to `rate` (Hz) when it was logged faster: every channel and a
+    /// sampled road resampled band-limited ([`resample`]: low-passed at 0.45 of the new
+    /// rate, N samples becoming N′ = round(N·rate/fs), so the new rate is fs·N′/N, within
+    /// one part in N of `rate`). Runs logged at `rate` or slower come back as they are.
     pub fn at_analysis_rate(self, rate: f64) -> MeasuredRun {
         if self.fs <= rate * 1.01 {
             return self;
@@ -209,58 +195,198 @@ impl MeasuredRun {
         let n_new = (self.len as f64 * rate / self.fs).round() as usize;
         let fs = self.fs * n_new as f64 / self.len as f64;
         let cut = |x: &[f64]| resample(x, n_new, 0.45 * fs / self.fs);
+        let road = match &self.road {
+            RoadInput::Sampled { front, rear } => RoadInput::Sampled {
+                front: cut(front),
+                rear: rear.as_deref().map(cut),
+            },
+            course => course.clone(),
+        };
         MeasuredRun {
             label: self.label.clone(),
             fs,
+            slowest: self.slowest.min(fs),
             t0: self.t0,
             len: n_new,
-            speed: self.speed,
+            travel: self.travel.clone(),
             channels: self
                 .channels
                 .iter()
                 .map(|(n, c)| (n.clone(), cut(c)))
                 .collect(),
-            road_rear: self.road_rear.as_deref().map(cut),
-            road_front: cut(&self.road_front),
+            sensors: self.sensors.clone(),
+            road,
         }
     }
 
-    /// The road as a profile in x, for a vehicle with station positions `stations` (m).
-    ///
-    /// The rear station is at x = 0 at the first sample and the front one at
-    /// x = W (the wheelbase); sample k of `road_1` lies at x = W + k·v/fs. Ahead of the
-    /// front station's first sample the road is the rear station's record when there is
-    /// one, else the first front value held: a run's first W/v seconds then see an
-    /// invented road, which the diagnosis's warm-up leaves out. The samples are
-    /// interpolated band-limited (FFT zero padding, [`UPSAMPLE`] points per sample, the
-    /// line between the end values taken out first so the ends do not ring), so the
-    /// wheels see the measured road's content up to its Nyquist wavenumber unattenuated.
-    pub fn profile(&self, stations: &[f64; STATIONS]) -> Result<Arc<Profile>> {
-        let w = stations[0] - stations[STATIONS - 1];
-        let dx = self.speed / self.fs;
-        let before = (w / dx).ceil() as usize;
-        let mut z = Vec::with_capacity(before + self.len);
-        for j in (1..=before).rev() {
-            let x = w - j as f64 * dx;
-            let v = match &self.road_rear {
-                // the rear station was at x at time x / v
-                Some(r) => {
-                    let u = (x.max(0.0) / dx).min((self.len - 1) as f64);
-                    let k = (u as usize).min(self.len - 2);
-                    let f = u - k as f64;
-                    r[k] + f * (r[k + 1] - r[k])
-                }
-                None => self.road_front[0],
-            };
-            z.push(v);
+    /// The road under the front station at every sample (m).
+    pub fn road_front(&self) -> Vec<f64> {
+        match &self.road {
+            RoadInput::Sampled { front, .. } => front.clone(),
+            RoadInput::Course { profile, start } => (0..self.len)
+                .map(|k| {
+                    profile
+                        .eval(start + self.travel.distance(k as f64 / self.fs))
+                        .0
+                })
+                .collect(),
         }
-        z.extend_from_slice(&self.road_front);
-        Ok(Arc::new(Profile::new(
-            w - before as f64 * dx,
-            dx / UPSAMPLE as f64,
-            upsample(&z, UPSAMPLE),
-        )?))
     }
+
+    /// The road as a profile in x, and the position of the hull's centre of mass on it
+    /// at the first sample (m), for a vehicle with station positions `stations` (m).
+    ///
+    /// A course is used as it is. A sampled road is placed with the rear station at
+    /// x = 0 at the first sample and the front one at x = W (the wheelbase), sample k of
+    /// `road_1` at x = W + d(t_k), d the distance travelled. Ahead of the front
+    /// station's first sample the road is the rear station's record when there is one
+    /// (at constant speed), else the first front value held: a run's first W/v seconds
+    /// then see an invented road, which the diagnosis's warm-up leaves out. At constant
+    /// speed the samples are interpolated band-limited (FFT zero padding, [`UPSAMPLE`]
+    /// points per sample, the line between the end values taken out first so the ends do
+    /// not ring), so the wheels see the measured road's content up to its Nyquist
+    /// wavenumber unattenuated; at varying speed they are interpolated linearly onto a
+    /// grid [`UPSAMPLE`] times finer than the slowest sample spacing.
+    pub fn profile(&self, stations: &[f64; STATIONS]) -> Result<(Arc<Profile>, f64)> {
+        let w = stations[0] - stations[STATIONS - 1];
+        let (front, rear) = match &self.road {
+            RoadInput::Course { profile, start } => {
+                return Ok((profile.clone(), start - stations[0]));
+            }
+            RoadInput::Sampled { front, rear } => (front, rear),
+        };
+        let x0 = -stations[STATIONS - 1];
+        if let Travel::Constant(v) = self.travel {
+            let dx = v / self.fs;
+            let before = (w / dx).ceil() as usize;
+            let mut z = Vec::with_capacity(before + self.len);
+            for j in (1..=before).rev() {
+                let x = w - j as f64 * dx;
+                let v = match rear {
+                    // the rear station was at x at time x / v
+                    Some(r) => {
+                        let u = (x.max(0.0) / dx).min((self.len - 1) as f64);
+                        let k = (u as usize).min(self.len - 2);
+                        let f = u - k as f64;
+                        r[k] + f * (r[k + 1] - r[k])
+                    }
+                    None => front[0],
+                };
+                z.push(v);
+            }
+            z.extend_from_slice(front);
+            return Ok((
+                Arc::new(Profile::new(
+                    w - before as f64 * dx,
+                    dx / UPSAMPLE as f64,
+                    upsample(&z, UPSAMPLE),
+                )?),
+                x0,
+            ));
+        }
+        let xs: Vec<f64> = (0..self.len)
+            .map(|k| w + self.travel.distance(k as f64 / self.fs))
+            .collect();
+        let step = xs
+            .windows(2)
+            .map(|p| p[1] - p[0])
+            .filter(|d| *d > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        if !step.is_finite() {
+            return Err(Error::MeasuredData {
+                run: self.label.clone(),
+                reason: "the vehicle does not move".into(),
+                hint: "check the speed channel".into(),
+            });
+        }
+        let mut x = vec![0.0];
+        let mut z = vec![front[0]];
+        for (xk, zk) in xs.iter().zip(front) {
+            if *xk > x[x.len() - 1] {
+                x.push(*xk);
+                z.push(*zk);
+            }
+        }
+        Ok((
+            Arc::new(Profile::through(&x, &z, step / UPSAMPLE as f64)?),
+            x0,
+        ))
+    }
+}
+
+/// The constant sample rate of time stamps `t` (s), or an error naming the row.
+pub fn regular_rate(label: &str, t: &[f64]) -> Result<f64> {
+    let bad = |reason: String, hint: &str| Error::MeasuredData {
+        run: label.to_string(),
+        reason,
+        hint: hint.to_string(),
+    };
+    let n = t.len();
+    if n < 3 {
+        return Err(bad(
+            format!("only {n} rows"),
+            "give at least a few seconds of data",
+        ));
+    }
+    let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+    if !(dt > 0.0) {
+        return Err(bad(
+            "time does not increase".into(),
+            "t must be increasing, in s",
+        ));
+    }
+    for k in 1..n {
+        let d = t[k] - t[k - 1];
+        if !(d > 0.0) {
+            return Err(bad(
+                format!(
+                    "time is not increasing at data row {} (t = {} s after {} s)",
+                    k + 1,
+                    t[k],
+                    t[k - 1]
+                ),
+                "sort the rows by t and drop duplicates",
+            ));
+        }
+        if (d - dt).abs() > 1e-3 * dt {
+            return Err(bad(
+                format!(
+                    "time step is irregular at data row {}: {d} s, the mean step is {dt} s",
+                    k + 1
+                ),
+                "resample the run to a constant rate, or describe it in a measurement description (which handles gaps)",
+            ));
+        }
+    }
+    Ok(1.0 / dt)
+}
+
+/// The travel of a speed record `v` (m/s) sampled at `fs` Hz: constant when it does
+/// not vary (within 0.1 %), else a profile through its samples.
+pub fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let bad = |reason: String| Error::MeasuredData {
+        run: label.to_string(),
+        reason,
+        hint: "give the speed in m/s, >= 0, moving on average".into(),
+    };
+    if !(lo >= 0.0 && hi < 100.0) {
+        return Err(bad(format!("speed from {lo} to {hi} m/s")));
+    }
+    if hi - lo <= 1e-3 * hi.max(1e-9) {
+        if !(lo > 0.0) {
+            return Err(bad("speed 0 m/s".into()));
+        }
+        return Ok(Travel::Constant(0.5 * (lo + hi)));
+    }
+    let t: Vec<f64> = (0..v.len()).map(|k| k as f64 / fs).collect();
+    SpeedProfile::new(t, v.to_vec(), "speed")
+        .map(|p| Travel::Profile(Arc::new(p)))
+        .map_err(|e| bad(e.to_string()))
 }
 
 /// Points per measured road sample in the profile the model reads.
@@ -333,7 +459,7 @@ pub fn resample(x: &[f64], n_new: usize, cutoff: f64) -> Vec<f64> {
 /// physics.
 pub fn check_units(case: &Case, sim: &Channels) -> Result<()> {
     for (c, (name, _)) in case.run.channels.iter().enumerate() {
-        let (full, _) = case.simulated(sim, name);
+        let (full, _) = case.simulated(sim, c);
         let s = &full[case.window.clone()];
         let sm = s.iter().sum::<f64>() / s.len() as f64;
         let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();
@@ -362,7 +488,7 @@ pub fn check_units(case: &Case, sim: &Channels) -> Result<()> {
                 reason: format!(
                     "channel `{name}` has an RMS {ratio:.3} times the nominal model's; it looks {guess}"
                 ),
-                hint: "give every channel in SI units as MODEL.md's dictionary says".into(),
+                hint: "give every channel in SI units as MODEL.md's dictionary says, or its unit in the measurement description".into(),
             });
         }
     }
@@ -389,7 +515,8 @@ mod tests {
         let r = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap();
         assert!((r.fs - 200.0).abs() < 1e-9);
         assert_eq!(r.channels.len(), 1);
-        let p = r.profile(&[1.35, 0.69, 0.02, -0.66, -1.32]).unwrap();
+        let (p, x0) = r.profile(&[1.35, 0.69, 0.02, -0.66, -1.32]).unwrap();
+        assert_eq!(x0, 1.32);
         // the front station's first sample sits at x = W
         assert!((p.eval(2.67).0 - c[1][0]).abs() < 1e-12);
         assert!((p.eval(2.67 + 0.05 * 10.0).0 - c[1][10]).abs() < 1e-9);

@@ -177,14 +177,18 @@ impl Options {
     }
 }
 
-/// One fitted structure, judged on the held-out run.
+/// One fitted structure, judged on the held-out runs.
 struct Judged {
     st: Structure,
     fitted: Fitted,
     scenario: Scenario,
-    /// The fitted model's simulation of the held-out run, and its comparison.
+    /// The fitted model's simulation of the first held-out run, and its comparison.
     holdout_sim: Channels,
     holdout: Comparison,
+    /// Its comparison on every held-out run (the first is `holdout`'s run).
+    holdouts: Vec<Comparison>,
+    /// Mean held-out cost over the runs.
+    holdout_cost: f64,
     score: f64,
 }
 
@@ -208,8 +212,10 @@ struct Context<'a> {
     nominal: &'a Scenario,
     opt: &'a Options,
     bands: Bands,
-    fit: Case,
-    hold: Case,
+    /// Fit runs (windows); the first is the one whose gap is reported in detail.
+    fits: Vec<Case>,
+    /// Held-out runs; the first is the one whose gap is reported in detail.
+    holds: Vec<Case>,
     split: bool,
     static_load: [f64; STATIONS],
     sims: usize,
@@ -218,6 +224,9 @@ struct Context<'a> {
 /// Stage 2's result.
 struct NominalGap {
     hold_cmp: Comparison,
+    /// The nominal model's cost on each fit run and each held-out run.
+    fit_costs: Vec<f64>,
+    hold_costs: Vec<f64>,
     gap_fit: Gap,
     gap_holdout: Gap,
     defl_rms: f64,
@@ -256,7 +265,21 @@ pub fn diagnose(
     holdout: Option<MeasuredRun>,
     opt: &Options,
 ) -> Result<Diagnosis> {
-    let mut cx = prepare(nominal, fit_run, holdout, opt)?;
+    diagnose_runs(nominal, vec![fit_run], holdout.into_iter().collect(), opt)
+}
+
+/// Diagnoses `nominal` fitted on several runs jointly and judged on several held-out
+/// runs (one fit run and none held out: it is split in time). Every run must carry the
+/// same sensors. The gap is located in detail on the first fit and first held-out run;
+/// every run is scored, and [`Diagnosis::runs`] says on which held-out runs the verdict
+/// holds.
+pub fn diagnose_runs(
+    nominal: &Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &Options,
+) -> Result<Diagnosis> {
+    let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
     let ng = judge_gap(&mut cx)?;
     let fits = fit_candidates(&mut cx, &ng)?;
     let confidence = confidence(&cx, &fits);
@@ -279,15 +302,36 @@ fn f_high(opt: &Options, fs: f64) -> f64 {
 /// Stage 1: the band, the analysis rate, the scored windows.
 fn prepare<'a>(
     nominal: &'a Scenario,
-    fit_run: MeasuredRun,
-    holdout: Option<MeasuredRun>,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
     opt: &'a Options,
 ) -> Result<Context<'a>> {
     nominal.validate()?;
     opt.validate()?;
-    let slowest = holdout
-        .as_ref()
-        .map_or(fit_run.fs, |h| h.fs.min(fit_run.fs));
+    if fit_runs.is_empty() {
+        return Err(Error::InvalidInput(
+            "the diagnosis needs at least one fit run".into(),
+        ));
+    }
+    let names = |r: &MeasuredRun| r.channels.iter().map(|c| c.0.clone()).collect::<Vec<_>>();
+    let first = names(&fit_runs[0]);
+    if let Some(r) = fit_runs.iter().chain(&holdouts).find(|r| names(r) != first) {
+        return Err(Error::MeasuredData {
+            run: r.label.clone(),
+            reason: format!(
+                "its channels ({}) differ from {}'s ({})",
+                names(r).join(", "),
+                fit_runs[0].label,
+                first.join(", ")
+            ),
+            hint: "give every run the same sensors".into(),
+        });
+    }
+    let slowest = fit_runs
+        .iter()
+        .chain(&holdouts)
+        .map(|r| r.slowest)
+        .fold(f64::INFINITY, f64::min);
     let bands = Bands {
         f_low: opt.f_low,
         f_high: f_high(opt, slowest),
@@ -295,16 +339,16 @@ fn prepare<'a>(
     let upper = bands.f_high * 10f64.powf(0.05);
     let rate = RATE_OVER_BAND * bands.f_high;
     let check_run = |r: &MeasuredRun, start: usize, end: usize| -> Result<()> {
-        if upper >= r.fs / 2.0 {
+        if upper >= r.slowest / 2.0 {
             return Err(Error::MeasuredData {
                 run: r.label.clone(),
                 reason: format!(
                     "sampled at {:.1} Hz, too slow for bands up to {} Hz",
-                    r.fs, bands.f_high
+                    r.slowest, bands.f_high
                 ),
                 hint: format!(
                     "lower the highest band (f_high) below {:.1} Hz, or leave it unset to follow the rate",
-                    r.fs / 2.0 / 10f64.powf(0.05)
+                    r.slowest / 2.0 / 10f64.powf(0.05)
                 ),
             });
         }
@@ -322,8 +366,8 @@ fn prepare<'a>(
         }
         Ok(())
     };
-    for r in std::iter::once(&fit_run).chain(&holdout) {
-        if upper >= r.fs / 2.0 {
+    for r in fit_runs.iter().chain(&holdouts) {
+        if upper >= r.slowest / 2.0 {
             check_run(r, 0, r.len)?;
         }
     }
@@ -332,35 +376,46 @@ fn prepare<'a>(
     let edge = MAX_DELAY + FINE_DELAY;
     let warm = |r: &MeasuredRun| (opt.warmup.max(edge) * r.fs).ceil() as usize;
     let tail = |r: &MeasuredRun| ((edge * r.fs).ceil() as usize + 2).min(r.len);
-    let fit_run = Arc::new(fit_run.at_analysis_rate(rate));
     let stations = nominal.vehicle.stations;
-    let (fit, hold, split) = match holdout {
-        Some(h) => {
-            let h = Arc::new(h.at_analysis_rate(rate));
-            let (fw, hw) = (
-                warm(&fit_run)..fit_run.len - tail(&fit_run),
-                warm(&h)..h.len - tail(&h),
-            );
-            check_run(&fit_run, fw.start, fw.end)?;
-            check_run(&h, hw.start, hw.end)?;
-            (
-                Case::new(fit_run.clone(), &stations, fw, opt.dt_max, band)?,
-                Case::new(h, &stations, hw, opt.dt_max, band)?,
-                false,
-            )
-        }
-        None => {
-            let cut = (opt.split * fit_run.len as f64) as usize;
-            let fw = warm(&fit_run)..cut;
-            let hw = cut..fit_run.len - tail(&fit_run);
-            check_run(&fit_run, fw.start, fw.end)?;
-            check_run(&fit_run, hw.start, hw.end)?;
-            (
-                Case::new(fit_run.clone(), &stations, fw, opt.dt_max, band)?,
-                Case::new(fit_run.clone(), &stations, hw, opt.dt_max, band)?,
-                true,
-            )
-        }
+    let whole = |r: MeasuredRun| -> Result<Case> {
+        let r = Arc::new(r.at_analysis_rate(rate));
+        let w = warm(&r)..r.len - tail(&r);
+        check_run(&r, w.start, w.end)?;
+        Case::new(r, &stations, w, opt.dt_max, band)
+    };
+    let split = holdouts.is_empty() && fit_runs.len() == 1;
+    let (fits, holds) = if split {
+        let run = Arc::new(
+            fit_runs
+                .into_iter()
+                .next()
+                .expect("one run")
+                .at_analysis_rate(rate),
+        );
+        let cut = (opt.split * run.len as f64) as usize;
+        let fw = warm(&run)..cut;
+        let hw = cut..run.len - tail(&run);
+        check_run(&run, fw.start, fw.end)?;
+        check_run(&run, hw.start, hw.end)?;
+        (
+            vec![Case::new(run.clone(), &stations, fw, opt.dt_max, band)?],
+            vec![Case::new(run, &stations, hw, opt.dt_max, band)?],
+        )
+    } else if holdouts.is_empty() {
+        return Err(Error::InvalidInput(
+            "several fit runs need at least one held-out run".into(),
+        ));
+    } else {
+        (
+            fit_runs
+                .into_iter()
+                .map(whole)
+                .collect::<Result<Vec<_>>>()?,
+            holdouts
+                .into_iter()
+                .map(whole)
+                .collect::<Result<Vec<_>>>()?,
+        )
     };
     let static_load = OperatingPoint::solve(&nominal.vehicle, &[nominal.wheel.law()?; STATIONS])
         .map(|op| op.static_load)
@@ -369,8 +424,8 @@ fn prepare<'a>(
         nominal,
         opt,
         bands,
-        fit,
-        hold,
+        fits,
+        holds,
         split,
         static_load,
         sims: 0,
@@ -380,27 +435,68 @@ fn prepare<'a>(
 /// Stage 2: the nominal model on both runs, the sensors' polarity and coarse delay, and
 /// where the gap lies.
 fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
-    let fit_sim = cx.fit.simulate(cx.nominal)?;
-    let hold_sim = cx.hold.simulate(cx.nominal)?;
-    cx.sims += 2;
-    measured::check_units(&cx.fit, &fit_sim)?;
-    // polarity and delay belong to the sensor: found on the fit run, used on both
-    cx.fit.set_priors(&fit_sim);
-    cx.hold.priors = cx.fit.priors.clone();
-    let fit_cmp = compare(&cx.fit, &fit_sim, None);
-    let hold_cmp = compare(&cx.hold, &hold_sim, Some(&fit_cmp.sensors));
-    let gap_fit = locate(&cx.fit, &fit_cmp, &fit_sim, &cx.static_load, cx.bands)?;
-    let gap_holdout = locate(&cx.hold, &hold_cmp, &hold_sim, &cx.static_load, cx.bands)?;
+    let fit_sims = cx
+        .fits
+        .iter()
+        .map(|c| c.simulate(cx.nominal))
+        .collect::<Result<Vec<_>>>()?;
+    let hold_sims = cx
+        .holds
+        .iter()
+        .map(|c| c.simulate(cx.nominal))
+        .collect::<Result<Vec<_>>>()?;
+    cx.sims += fit_sims.len() + hold_sims.len();
+    for (case, sim) in cx.fits.iter().zip(&fit_sims) {
+        measured::check_units(case, sim)?;
+    }
+    // polarity and delay belong to the sensor: found on the first fit run, used on all
+    cx.fits[0].set_priors(&fit_sims[0]);
+    let priors = cx.fits[0].priors.clone();
+    for c in cx.fits.iter_mut().chain(cx.holds.iter_mut()) {
+        c.priors = priors.clone();
+    }
+    let fit_cmps: Vec<Comparison> = cx
+        .fits
+        .iter()
+        .zip(&fit_sims)
+        .map(|(c, s)| compare(c, s, None))
+        .collect();
+    let sensors = compare::Sensor::pooled(&fit_cmps);
+    let hold_cmps: Vec<Comparison> = cx
+        .holds
+        .iter()
+        .zip(&hold_sims)
+        .map(|(c, s)| compare(c, s, Some(&sensors)))
+        .collect();
+    let gap_fit = locate(
+        &cx.fits[0],
+        &fit_cmps[0],
+        &fit_sims[0],
+        &cx.static_load,
+        cx.bands,
+    )?;
+    let gap_holdout = locate(
+        &cx.holds[0],
+        &hold_cmps[0],
+        &hold_sims[0],
+        &cx.static_load,
+        cx.bands,
+    )?;
     let defl_rms = (1..=STATIONS)
         .map(|i| {
             crate::spectra::rms(
-                &fit_sim.get(&format!("defl_{i}")).expect("dictionary")[cx.fit.window.clone()],
+                &fit_sims[0].get(&format!("defl_{i}")).expect("dictionary")
+                    [cx.fits[0].window.clone()],
             )
         })
         .sum::<f64>()
         / STATIONS as f64;
+    let fit_costs = fit_cmps.iter().map(Comparison::cost).collect();
+    let hold_costs = hold_cmps.iter().map(Comparison::cost).collect();
     Ok(NominalGap {
-        hold_cmp,
+        hold_cmp: hold_cmps.into_iter().next().expect("one held-out run"),
+        fit_costs,
+        hold_costs,
         gap_fit,
         gap_holdout,
         defl_rms,
@@ -411,28 +507,41 @@ fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
 fn fit_candidates(cx: &mut Context, ng: &NominalGap) -> Result<Fits> {
     let (nominal, opt) = (cx.nominal, cx.opt);
     let bandwidth = cx.bands.f_high - cx.bands.f_low;
-    let (fit_case, hold_case) = (&cx.fit, &cx.hold);
+    let (fit_cases, hold_cases) = (&cx.fits, &cx.holds);
     let judge = |effects: &[Effect], recal: &[f64]| -> Option<Judged> {
         let st = Structure::new(nominal, effects, ng.defl_rms);
-        let fitted = fit(&st, nominal, fit_case, recal, bandwidth)?;
+        let fitted = fit(&st, nominal, fit_cases, recal, bandwidth)?;
         let scenario = st.scenario(nominal, &fitted.values);
-        let holdout_sim = hold_case.simulate(&scenario).ok()?;
-        let holdout = compare(hold_case, &holdout_sim, Some(&fitted.sensors));
+        let mut holdout_sim = None;
+        let mut holdouts = Vec::with_capacity(hold_cases.len());
+        for case in hold_cases {
+            let sim = case.simulate(&scenario).ok()?;
+            holdouts.push(compare(case, &sim, Some(&fitted.sensors)));
+            holdout_sim.get_or_insert(sim);
+        }
+        let holdout_cost =
+            holdouts.iter().map(Comparison::cost).sum::<f64>() / holdouts.len() as f64;
         let k = st.params.len() - st.n_recal;
-        let score = holdout.cost() * (1.0 + PENALTY * k as f64);
+        let score = holdout_cost * (1.0 + PENALTY * k as f64);
         Some(Judged {
             st,
             fitted,
             scenario,
-            holdout_sim,
-            holdout,
+            holdout_sim: holdout_sim?,
+            holdout: holdouts[0].clone(),
+            holdouts,
+            holdout_cost,
             score,
         })
     };
-    let spent = |js: &[Judged]| js.iter().map(|j| j.fitted.simulations + 1).sum::<usize>();
+    let spent = |js: &[Judged]| {
+        js.iter()
+            .map(|j| j.fitted.simulations + j.holdouts.len())
+            .sum::<usize>()
+    };
     let n_recal = candidates::recal_params(nominal).len();
     let null = judge(&[], &vec![1.0; n_recal]).ok_or_else(|| diverged("recalibration"))?;
-    let mut sims = null.fitted.simulations + 1;
+    let mut sims = spent(std::slice::from_ref(&null));
     let recal0: Vec<f64> = null.fitted.values[..n_recal].to_vec();
     let wanted = |e: &Effect| opt.only.is_empty() || opt.only.contains(e);
     let mut candidates = vec![row(&null, null.score)];
@@ -542,21 +651,32 @@ fn boot_cost(case: &Case, seg: &[Vec<(f64, f64)>], pick: &[usize]) -> f64 {
 /// first answer (the winner claimed, or nothing claimed) holds.
 fn confidence(cx: &Context, fits: &Fits) -> f64 {
     let opt = cx.opt;
-    let k = opt.segments.max(2);
-    let null_seg = seg_costs(&cx.hold, &fits.null.holdout, k);
+    let per_run = opt.segments.max(2);
+    // every held-out run's segments, pooled
+    let pooled = |j: &Judged| -> Vec<Vec<(f64, f64)>> {
+        let mut out: Vec<Vec<(f64, f64)>> = vec![vec![]; cx.holds[0].measured.len()];
+        for (case, cmp) in cx.holds.iter().zip(&j.holdouts) {
+            for (o, s) in out.iter_mut().zip(seg_costs(case, cmp, per_run)) {
+                o.extend(s);
+            }
+        }
+        out
+    };
+    let k = per_run * cx.holds.len();
+    let null_seg = pooled(&fits.null);
     let segs: Vec<_> = fits
         .ranked
         .iter()
-        .map(|j| (seg_costs(&cx.hold, &j.holdout, k), j.penalty()))
+        .map(|j| (pooled(j), j.penalty()))
         .collect();
     let mut rng = ChaCha20Rng::seed_from_u64(opt.seed);
     let mut agree = 0usize;
     for _ in 0..opt.bootstrap {
         let pick: Vec<usize> = (0..k).map(|_| rng.random_range(0..k)).collect();
-        let n0 = boot_cost(&cx.hold, &null_seg, &pick);
+        let n0 = boot_cost(&cx.holds[0], &null_seg, &pick);
         let best = segs
             .iter()
-            .map(|(s, p)| boot_cost(&cx.hold, s, &pick) * p)
+            .map(|(s, p)| boot_cost(&cx.holds[0], s, &pick) * p)
             .enumerate()
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, s)| (i, gain(s, n0)));
@@ -592,7 +712,7 @@ fn row(j: &Judged, base: f64) -> CandidateRow {
         name: j.st.name(),
         extra_params: j.extra_params(),
         fit_cost: j.fitted.cost,
-        holdout_cost: j.holdout.cost(),
+        holdout_cost: j.holdout_cost,
         score: j.score,
         gain: gain(j.score, base),
         params: rows(&j.st, &j.fitted),

@@ -68,6 +68,29 @@ pub struct SensorRow {
     pub delay_at_bound: bool,
 }
 
+/// One run's costs under the nominal, the null (recalibrated) and the chosen model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunRow {
+    /// Run label.
+    pub run: String,
+    /// `fit` or `holdout`.
+    pub role: String,
+    /// Scored times `[start, end]` (s).
+    pub window: [f64; 2],
+    /// Nominal model's cost.
+    pub nominal_cost: f64,
+    /// Recalibration's cost.
+    pub null_cost: f64,
+    /// Chosen model's cost.
+    pub chosen_cost: f64,
+    /// 1 − chosen·penalty / null: the chosen structure's gain on this run.
+    pub gain: f64,
+    /// Held-out runs: whether this run alone gives the same answer (the chosen
+    /// effects gain at least the threshold; or, when none was claimed, no candidate
+    /// does).
+    pub holds: Option<bool>,
+}
+
 /// The kind of answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -251,10 +274,14 @@ pub struct SpectrumRow {
 /// The whole answer.
 #[derive(Debug, Clone, Serialize)]
 pub struct Diagnosis {
-    /// Fit run label.
+    /// Fit run label (the first, when several were fitted jointly).
     pub fit_run: String,
-    /// Held-out run label.
+    /// Held-out run label (the first: the one whose gap is reported in detail).
     pub holdout_run: String,
+    /// Every run scored, fit and held out.
+    pub runs: Vec<RunRow>,
+    /// Whether the verdict holds on every held-out run.
+    pub holds_on_every_run: bool,
     /// Whether one run was split in time.
     pub split: bool,
     /// Scored times `[start, end]` (s) of the fit and held-out data.
@@ -302,7 +329,7 @@ pub(super) fn assemble(
     let opt = cx.opt;
     let chosen = fits.chosen();
     let null = &fits.null;
-    let (fit_case, hold_case) = (&cx.fit, &cx.hold);
+    let (fit_case, hold_case) = (&cx.fits[0], &cx.holds[0]);
     let mut gap_after = locate(
         hold_case,
         &chosen.holdout,
@@ -372,7 +399,7 @@ pub(super) fn assemble(
         let f2 = fit(
             &chosen.st,
             cx.nominal,
-            hold_case,
+            &cx.holds,
             &chosen.fitted.values[..n_recal],
             cx.bands.f_high - cx.bands.f_low,
         );
@@ -398,11 +425,12 @@ pub(super) fn assemble(
         })
     };
 
+    let nominal_cost = ng.hold_costs.iter().sum::<f64>() / ng.hold_costs.len() as f64;
     let shrink = Shrink {
-        nominal_cost: ng.hold_cmp.cost(),
-        null_cost: null.holdout.cost(),
-        chosen_cost: chosen.holdout.cost(),
-        total_fraction: 1.0 - chosen.holdout.cost() / ng.hold_cmp.cost(),
+        nominal_cost,
+        null_cost: null.holdout_cost,
+        chosen_cost: chosen.holdout_cost,
+        total_fraction: 1.0 - chosen.holdout_cost / nominal_cost,
         channels: ng
             .gap_holdout
             .channels
@@ -490,9 +518,50 @@ pub(super) fn assemble(
         })
         .collect();
     let t_of = |c: &Case, k: usize| c.run.t0 + k as f64 / c.run.fs;
+    let window = |c: &Case| [t_of(c, c.window.start), t_of(c, c.window.end)];
+    let pen = chosen.penalty();
+    let mut runs: Vec<RunRow> = cx
+        .fits
+        .iter()
+        .enumerate()
+        .map(|(i, c)| RunRow {
+            run: c.run.label.clone(),
+            role: "fit".into(),
+            window: window(c),
+            nominal_cost: ng.fit_costs[i],
+            null_cost: null.fitted.costs[i],
+            chosen_cost: chosen.fitted.costs[i],
+            gain: gain(chosen.fitted.costs[i] * pen, null.fitted.costs[i]),
+            holds: None,
+        })
+        .collect();
+    for (i, c) in cx.holds.iter().enumerate() {
+        let n = null.holdouts[i].cost();
+        let g = gain(chosen.holdouts[i].cost() * pen, n);
+        let holds = if fits.claimed {
+            g >= opt.threshold
+        } else {
+            fits.ranked
+                .iter()
+                .all(|j| gain(j.holdouts[i].cost() * j.penalty(), n) < opt.threshold)
+        };
+        runs.push(RunRow {
+            run: c.run.label.clone(),
+            role: "holdout".into(),
+            window: window(c),
+            nominal_cost: ng.hold_costs[i],
+            null_cost: n,
+            chosen_cost: chosen.holdouts[i].cost(),
+            gain: g,
+            holds: Some(holds),
+        });
+    }
+    let holds_on_every_run = runs.iter().all(|r| r.holds != Some(false));
     Ok(Diagnosis {
         fit_run: fit_case.run.label.clone(),
         holdout_run: hold_case.run.label.clone(),
+        runs,
+        holds_on_every_run,
         split: cx.split,
         windows: [
             [
