@@ -106,7 +106,7 @@ pub fn execute(
         mcap.map(|(p, encoding)| McapSink::create(p, &sim, encoding))
             .transpose()?,
     );
-    let mut table = Maybe(csv.map(CsvSink::create).transpose()?);
+    let mut table = Maybe(csv.map(|p| CsvSink::create(p, &sim.sensors)).transpose()?);
     let mut all = Maybe(keep.then(Channels::default));
     let total = sim.steps / sim.decimation + 1;
     let summary = {

@@ -7,9 +7,12 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use frw_core::diagnose::candidates::Effect;
 use frw_core::diagnose::{Diagnosis, Options, diagnose};
+use frw_core::measurement::{Role, RunPrep};
 use frw_core::road::RoadClass;
+use frw_core::twin::logger::make_logger_case;
 use frw_core::twin::{Hidden, TwinOptions, make_case};
-use frw_io::measured::{read_measured, write_twin_case};
+use frw_io::measured::{read_measured, write_logger_case, write_twin_case};
+use frw_io::measurement::MeasurementFile;
 use frw_io::scenario_file::{ScenarioFile, to_toml};
 use rayon::prelude::*;
 use serde_json::json;
@@ -19,15 +22,25 @@ use crate::plot::{Frame, Series, bars, heatmap, svg};
 /// The arguments of `frw diagnose`.
 #[derive(Debug, clap::Args)]
 pub struct DiagnoseArgs {
-    /// The nominal model (scenario TOML).
+    /// The nominal model (scenario TOML) [default: the measurement description's
+    /// `scenario`].
     #[arg(long)]
-    pub model: PathBuf,
-    /// Measured run to fit on (CSV or MCAP, MODEL.md "Measured runs").
-    #[arg(long)]
-    pub fit: PathBuf,
+    pub model: Option<PathBuf>,
+    /// Measured run to fit on, in the ideal layout (CSV or MCAP, MODEL.md "Measured
+    /// runs").
+    #[arg(
+        long,
+        required_unless_present = "measurement",
+        conflicts_with = "measurement"
+    )]
+    pub fit: Option<PathBuf>,
     /// Held-out measured run [default: the fit run's last 40 %].
-    #[arg(long)]
+    #[arg(long, conflicts_with = "measurement")]
     pub holdout: Option<PathBuf>,
+    /// A measurement description (TOML): a ride test's logger files, sensors, speed
+    /// source and course profile, fit and held-out runs (README "Real ride-test data").
+    #[arg(long)]
+    pub measurement: Option<PathBuf>,
     /// Write the gap map, PSD overlays, windows, candidates and fingerprint here.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -68,7 +81,22 @@ fn effects_from(names: &[String]) -> Result<Vec<Effect>> {
 
 /// Runs `frw diagnose`.
 pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
-    let sf = ScenarioFile::load(&a.model)?;
+    let mf = a
+        .measurement
+        .as_deref()
+        .map(MeasurementFile::load)
+        .transpose()?;
+    let model = match (
+        &a.model,
+        mf.as_ref().and_then(MeasurementFile::scenario_path),
+    ) {
+        (Some(m), _) => m.clone(),
+        (None, Some(m)) => m,
+        (None, None) => {
+            bail!("no nominal model: give --model, or `scenario` in the measurement description")
+        }
+    };
+    let sf = ScenarioFile::load(&model)?;
     let opt = Options {
         f_low: a.f_low,
         f_high: a.f_high,
@@ -77,24 +105,40 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         ..Options::default()
     };
     opt.validate()?;
-    let speed = sf.scenario.run.speed.constant("run.speed").ok();
-    let fit = read_measured(&a.fit, speed)?;
-    let holdout = a
-        .holdout
-        .as_deref()
-        .map(|p| read_measured(p, speed))
-        .transpose()?;
     let start = Instant::now();
-    let spinner = crate::progress::spinner("diagnosing (fitting every candidate)");
-    let d = diagnose(&sf.scenario, fit, holdout, &opt)
-        .with_context(|| format!("diagnosing {}", a.fit.display()))?;
-    if let Some(s) = spinner {
-        s.finish_and_clear();
-    }
+    let (d, prepared) = if let Some(mf) = &mf {
+        let spinner = crate::progress::spinner("aligning the runs and diagnosing");
+        let md = mf
+            .diagnose(&sf.scenario, &opt)
+            .with_context(|| format!("diagnosing {}", mf.path.display()))?;
+        if let Some(s) = spinner {
+            s.finish_and_clear();
+        }
+        (md.diagnosis, Some(md.runs))
+    } else {
+        let fit_path = a
+            .fit
+            .as_deref()
+            .expect("clap requires --fit without --measurement");
+        let speed = sf.scenario.run.speed.constant("run.speed").ok();
+        let fit = read_measured(fit_path, speed)?;
+        let holdout = a
+            .holdout
+            .as_deref()
+            .map(|p| read_measured(p, speed))
+            .transpose()?;
+        let spinner = crate::progress::spinner("diagnosing (fitting every candidate)");
+        let d = diagnose(&sf.scenario, fit, holdout, &opt)
+            .with_context(|| format!("diagnosing {}", fit_path.display()))?;
+        if let Some(s) = spinner {
+            s.finish_and_clear();
+        }
+        (d, None)
+    };
     let seconds = start.elapsed().as_secs_f64();
     let header = format!(
         "# frw diagnose: {} corrected ({}), fitted on {}, held out {}\n",
-        a.model.display(),
+        model.display(),
         if d.verdict.effects.is_empty() {
             "recalibration".to_string()
         } else {
@@ -115,8 +159,14 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         v["corrected_path"] = json!(a.corrected.display().to_string());
         v["report"] = json!(index.as_ref().map(|p| p.display().to_string()));
         v["seconds"] = json!(seconds);
+        if let Some(p) = &prepared {
+            v["measurement"] = serde_json::to_value(p)?;
+        }
         println!("{v}");
     } else {
+        if let Some(p) = &prepared {
+            print!("{}", measurement_summary(p));
+        }
         print!("{}", summary(&d));
         println!("corrected scenario: {}", a.corrected.display());
         if let Some(p) = index {
@@ -125,6 +175,52 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         println!("{} simulations in {seconds:.1} s", d.simulations);
     }
     Ok(())
+}
+
+/// How each run of a measurement description was placed and cut.
+pub fn measurement_summary(runs: &[RunPrep]) -> String {
+    let mut s = String::from("Runs (measurement description)\n");
+    let _ = writeln!(
+        s,
+        "  {:<10} {:<8} {:>10} {:>6} {:>17} {:>9}  segments used",
+        "run", "role", "start (m)", "corr", "speed (m/s)", "rate (Hz)"
+    );
+    for r in runs {
+        let _ = writeln!(
+            s,
+            "  {:<10} {:<8} {:>10.3} {:>6} {:>5.2} [{:.2}–{:.2}] {:>9.0}  {}",
+            r.name,
+            match r.role {
+                Role::Fit => "fit",
+                Role::Holdout => "holdout",
+            },
+            r.start,
+            r.correlation.map_or("given".into(), |c| format!("{c:.2}")),
+            r.speed[0],
+            r.speed[1],
+            r.speed[2],
+            r.rates[0],
+            r.segments
+                .iter()
+                .map(|w| format!("{:.1}–{:.1} s", w[0], w[1]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if let Some(f) = r.first_start {
+            let _ = writeln!(
+                s,
+                "             start {f:.3} m by the nominal model, moved by the chosen one"
+            );
+        }
+        for d in &r.dropouts {
+            let _ = writeln!(s, "             dropout {:.2}–{:.2} s", d[0], d[1]);
+        }
+        for n in &r.notes {
+            let _ = writeln!(s, "             {n}");
+        }
+    }
+    s.push('\n');
+    s
 }
 
 /// The readable summary of the three answers.
@@ -338,6 +434,34 @@ pub fn summary(d: &Diagnosis) -> String {
             x.key, x.fit, x.holdout, x.z
         );
     }
+    if d.runs.len() > 2 {
+        let _ = writeln!(
+            s,
+            "\n4. Per run (cost: nominal → recalibrated → chosen; gain of the chosen){}",
+            if d.holds_on_every_run {
+                ", the verdict holds on every held-out run"
+            } else {
+                ", the verdict does NOT hold on every held-out run"
+            }
+        );
+        for r in &d.runs {
+            let _ = writeln!(
+                s,
+                "  {:<28} {:<8} {:.4} → {:.4} → {:.4}  {:>+6.1} %{}",
+                r.run,
+                r.role,
+                r.nominal_cost,
+                r.null_cost,
+                r.chosen_cost,
+                100.0 * r.gain,
+                match r.holds {
+                    Some(true) => "  holds",
+                    Some(false) => "  does not hold",
+                    None => "",
+                }
+            );
+        }
+    }
     s
 }
 
@@ -506,6 +630,12 @@ pub struct TwinArgs {
     /// wheel_acc_1..5]; load_1..5 may be added.
     #[arg(long, value_delimiter = ',')]
     pub channels: Vec<String>,
+    /// `ideal` (dictionary names, SI, road in time) or `logger`: logger names and units,
+    /// a seat accelerometer with gravity, speed varying ±20 %, one course as z(x), 1 kHz,
+    /// a 2 s dropout, and the measurement description (the ideal copy goes to ideal/,
+    /// at --rate).
+    #[arg(long, default_value = "ideal", value_parser = ["ideal", "logger"])]
+    pub layout: String,
 }
 
 /// Runs `frw twin`.
@@ -561,6 +691,36 @@ pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
             )
         })
         .collect();
+    if a.layout == "logger" {
+        let written: Vec<(String, PathBuf)> = jobs
+            .par_iter()
+            .map(|(id, h, seed)| -> Result<(String, PathBuf)> {
+                let (answer, case) = make_logger_case(nominal, *h, *seed, &opt, id)
+                    .with_context(|| format!("making {id} ({})", h.name()))?;
+                Ok((id.clone(), write_logger_case(&a.out, id, &answer, &case)?))
+            })
+            .collect::<Result<_>>()?;
+        if json_out {
+            let cases: Vec<_> = written
+                .iter()
+                .map(|(id, p)| json!({"id": id, "measurement": p}))
+                .collect();
+            println!(
+                "{}",
+                json!({"model": a.model, "out": a.out, "layout": "logger", "cases": cases, "options": opt})
+            );
+        } else {
+            println!(
+                "{} logger-style cases in {} (runs/ with their measurement descriptions, the same runs in the ideal layout in ideal/, answers apart in answers/)",
+                written.len(),
+                a.out.display()
+            );
+            for (id, p) in &written {
+                println!("  {id}: {}", p.display());
+            }
+        }
+        return Ok(());
+    }
     let written: Vec<(String, [PathBuf; 3])> = jobs
         .par_iter()
         .map(|(id, h, seed)| -> Result<(String, [PathBuf; 3])> {

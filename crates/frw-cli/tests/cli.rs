@@ -755,3 +755,152 @@ fn the_shock_course_reports_the_peak_and_every_run_its_absorbed_power() {
     let v = json(&["run", &config("m113_frw.toml"), "--no-log"], dir.path());
     assert!(v["shock"].as_array().unwrap().is_empty());
 }
+
+#[test]
+fn virtual_sensors_in_a_scenario_become_log_channels_in_their_units() {
+    let d = tempfile::tempdir().unwrap();
+    let s = d.path().join("s.toml");
+    std::fs::write(
+        &s,
+        "[run]\nduration = 2.0\nspeed = { t = [0.0, 2.0], v = [8.0, 12.0] }\n\
+         [[sensors]]\nname = \"acc_seat_z\"\nkind = \"seat\"\nunit = \"g\"\ngravity = true\n\
+         [[sensors]]\nname = \"pot_3\"\nkind = \"deflection\"\nstation = 3\nunit = \"mm\"\n",
+    )
+    .unwrap();
+    let out = frw(
+        &["run", "s.toml", "--csv", "r.csv", "--log", "r.mcap"],
+        d.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(d.path().join("r.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (seat, pot) = (col("acc_seat_z"), col("pot_3"));
+    let (acc, pacc, defl) = (col("body_acc"), col("pitch_acc"), col("defl_3"));
+    for line in lines.skip(1).take(300) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        // the seat at comfort.seat_x = 0.5 m, in g with gravity; the pot in mm
+        let want = (v[acc] + 0.5 * v[pacc] + 9.80665) / 9.80665;
+        assert!(
+            (v[seat] - want).abs() < 1e-9 * want.abs().max(1.0),
+            "{line}"
+        );
+        assert!((v[pot] - 1e3 * v[defl]).abs() < 1e-9, "{line}");
+    }
+    // and in the MCAP log, on a topic of its own
+    let bytes = std::fs::read(d.path().join("r.mcap")).unwrap();
+    assert!(
+        bytes.windows(8).any(|w| w == b"/sensors"),
+        "no /sensors channel in the log"
+    );
+    // a scenario's sensor may not name a file column
+    std::fs::write(
+        &s,
+        "[[sensors]]\nname = \"a\"\nkind = \"pitch_rate\"\ncolumn = \"GYRO\"\n",
+    )
+    .unwrap();
+    fails(
+        &["run", "s.toml"],
+        d.path(),
+        &["s.toml:4", "sensors[0].column"],
+    );
+}
+
+#[test]
+fn a_logger_twin_is_described_and_bad_descriptions_are_refused_with_the_place() {
+    let d = tempfile::tempdir().unwrap();
+    let model = config("diagnose_nominal.toml");
+    let v = json(
+        &[
+            "twin",
+            "--model",
+            &model,
+            "--out",
+            "tw",
+            "--duration",
+            "30",
+            "--layout",
+            "logger",
+            "--effects",
+            "none",
+        ],
+        d.path(),
+    );
+    let m = PathBuf::from(v["cases"][0]["measurement"].as_str().unwrap());
+    let m = if m.is_absolute() { m } else { d.path().join(m) };
+    let runs = m.parent().unwrap();
+    let text = std::fs::read_to_string(&m).unwrap();
+    assert!(
+        text.contains("ACC_SEAT_Z") && text.contains("km/h"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(runs.join("case_000_fit.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.starts_with("TIME,VEH_SPEED,ACC_SEAT_Z,GYRO_PITCH,POT_1"),
+        "{header}"
+    );
+    // 1 kHz with a 2 s gap in the fit run
+    let t: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let gaps = t.windows(2).filter(|w| w[1] - w[0] > 1.5e-3).count();
+    assert_eq!(gaps, 1);
+    assert!(runs.join("case_000_course.csv").exists());
+    assert!(d.path().join("tw/ideal/case_000_fit.csv").exists());
+    // bad descriptions: each refused before any fit, naming what and where
+    let bad = |edit: &dyn Fn(&str) -> String, needles: &[&str]| {
+        let p = runs.join("bad.toml");
+        std::fs::write(&p, edit(&text)).unwrap();
+        fails(
+            &[
+                "diagnose",
+                "--model",
+                &model,
+                "--measurement",
+                p.to_str().unwrap(),
+            ],
+            d.path(),
+            needles,
+        );
+    };
+    bad(
+        &|t| t.replacen("column = \"POT_1\"", "column = \"POT_01\"", 1),
+        &["no column `POT_01`", "did you mean `POT_1`"],
+    );
+    bad(
+        &|t| t.replacen("unit = \"mm\"", "unit = \"deg\"", 1),
+        &["sensors[2].unit", "is not a unit of m", "mm"],
+    );
+    bad(
+        &|t| {
+            t.replacen(
+                "profile = \"case_000_course.csv\"",
+                "profile = \"nope.csv\"",
+                1,
+            )
+        },
+        &["course.profile", "does not exist"],
+    );
+    bad(
+        &|t| {
+            t.replacen(
+                "role = \"holdout\"",
+                "role = \"holdout\"\nwindows = [[0.0, 20.0], [10.0, 25.0]]",
+                1,
+            )
+        },
+        &["runs[1].windows[1]", "overlaps windows[0]"],
+    );
+    bad(
+        &|t| t.replacen("[align]", "[align]\nstart_at = 3.0", 1),
+        &["unknown field `start_at`"],
+    );
+}

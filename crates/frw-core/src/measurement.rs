@@ -33,8 +33,9 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::diagnose::compare::shaped;
-use crate::diagnose::measured::{MeasuredRun, RoadInput, resample, speed_travel};
+use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, shaped};
+use crate::diagnose::measured::{MeasuredRun, RoadInput, low_passed, resample, speed_travel};
+use crate::diagnose::{Diagnosis, Options, diagnose_runs};
 use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
@@ -517,6 +518,8 @@ pub struct RunPrep {
     pub start: f64,
     /// The alignment's mean correlation (`None` when the start was given).
     pub correlation: Option<f64>,
+    /// The start the nominal model's alignment found, when the chosen model's moved it.
+    pub first_start: Option<f64>,
     /// The grid's rate (Hz) and the slowest channel's (Hz).
     pub rates: [f64; 2],
     /// Mean and range of the speed (m/s).
@@ -538,6 +541,38 @@ pub struct Prepared {
     pub holdout: Vec<MeasuredRun>,
     /// How each run was prepared.
     pub runs: Vec<RunPrep>,
+    /// The run (index in `runs`) each fit segment comes from.
+    pub fit_owner: Vec<usize>,
+    /// The run each held-out segment comes from.
+    pub holdout_owner: Vec<usize>,
+}
+
+impl Prepared {
+    /// Moves run `i`'s start on the course by `delta` (m), in every segment.
+    fn shift(&mut self, i: usize, delta: f64) {
+        let segs = self
+            .fit
+            .iter_mut()
+            .zip(&self.fit_owner)
+            .chain(self.holdout.iter_mut().zip(&self.holdout_owner));
+        for (run, _) in segs.filter(|(_, o)| **o == i) {
+            if let RoadInput::Course { start, .. } = &mut run.road {
+                *start += delta;
+            }
+        }
+        self.runs[i].start += delta;
+    }
+
+    /// Run `i`'s segments.
+    fn segments(&self, i: usize) -> Vec<MeasuredRun> {
+        self.fit
+            .iter()
+            .zip(&self.fit_owner)
+            .chain(self.holdout.iter().zip(&self.holdout_owner))
+            .filter(|(_, o)| **o == i)
+            .map(|(r, _)| r.clone())
+            .collect()
+    }
 }
 
 /// A course profile from (x, z) as read, in the course's unit: uniform, or
@@ -577,8 +612,10 @@ pub fn prepare(
         fit: vec![],
         holdout: vec![],
         runs: vec![],
+        fit_owner: vec![],
+        holdout_owner: vec![],
     };
-    for (rs, rr) in spec.runs.iter().zip(raw) {
+    for (i, (rs, rr)) in spec.runs.iter().zip(raw).enumerate() {
         let (runs, prep) = prepare_run(
             spec,
             rs,
@@ -590,8 +627,14 @@ pub fn prepare(
             min_seconds,
         )?;
         match rs.role {
-            Role::Fit => out.fit.extend(runs),
-            Role::Holdout => out.holdout.extend(runs),
+            Role::Fit => {
+                out.fit_owner.extend(std::iter::repeat_n(i, runs.len()));
+                out.fit.extend(runs);
+            }
+            Role::Holdout => {
+                out.holdout_owner.extend(std::iter::repeat_n(i, runs.len()));
+                out.holdout.extend(runs);
+            }
         }
         out.runs.push(prep);
     }
@@ -643,6 +686,106 @@ fn median_step(run: &str, col: &str, t: &[f64]) -> Result<f64> {
     let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     d.sort_by(f64::total_cmp);
     Ok(d[d.len() / 2])
+}
+
+/// The diagnosis of a measurement, and how its runs were prepared.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeasurementDiagnosis {
+    /// The diagnosis over every usable segment of the runs.
+    pub diagnosis: Diagnosis,
+    /// How each run was prepared (alignment, dropouts, segments).
+    pub runs: Vec<RunPrep>,
+}
+
+/// The shortest segment the diagnosis can score under `opt` (s): the lowest band's
+/// five periods twice, the warm-up and the tail its delays need.
+pub fn min_seconds(opt: &Options) -> f64 {
+    let edge = MAX_DELAY + FINE_DELAY;
+    2.0 * 5.0 / opt.f_low + opt.warmup.max(edge) + edge + 0.1
+}
+
+/// Diagnoses `nominal` on the runs of `spec` (their data in `raw`, on `course`).
+///
+/// Runs aligned automatically are aligned twice: with the nominal model, then, after
+/// a first diagnosis, with the model it chose, whose phase is closer to the vehicle's.
+/// A start misplaced by δ is a time shift δ/v(t) that varies with the speed, which no
+/// sensor delay absorbs. When a start moves by more than 5 mm the runs are diagnosed
+/// again; the first starts are kept in [`RunPrep::first_start`].
+pub fn diagnose_measurement(
+    spec: &MeasurementSpec,
+    nominal: &Scenario,
+    course: Arc<Profile>,
+    raw: &[RawRun],
+    opt: &Options,
+) -> Result<MeasurementDiagnosis> {
+    opt.validate()?;
+    let min = min_seconds(opt);
+    let first = prepare(spec, nominal, course, raw, min)?;
+    let first_copy = first.clone();
+    let d = diagnose_runs(nominal, first.fit, first.holdout, opt)?;
+    if spec.align.method == AlignMethod::Given {
+        return Ok(MeasurementDiagnosis {
+            diagnosis: d,
+            runs: first.runs,
+        });
+    }
+    let mut second = first_copy;
+    let mut moved: f64 = 0.0;
+    for i in 0..second.runs.len() {
+        if second.runs[i].correlation.is_none() || second.segments(i).is_empty() {
+            continue;
+        }
+        let delta = realign(&second.segments(i), &d.corrected, opt)?;
+        if delta != 0.0 {
+            second.runs[i].first_start = Some(second.runs[i].start);
+            second.shift(i, delta);
+            moved = moved.max(delta.abs());
+        }
+    }
+    if moved < 0.005 {
+        return Ok(MeasurementDiagnosis {
+            diagnosis: d,
+            runs: second.runs,
+        });
+    }
+    let d = diagnose_runs(nominal, second.fit, second.holdout, opt)?;
+    Ok(MeasurementDiagnosis {
+        diagnosis: d,
+        runs: second.runs,
+    })
+}
+
+/// The shift (m) of a run's start, within ±[`REALIGN_SPAN`], that minimises the
+/// diagnosis's own cost of `model` on its segments `runs` (each sensor's delay and gain
+/// fitted at every shift): a grid of 2 cm steps, then 2 mm steps around the best.
+/// Unlike the correlation, this cost sees the part of a misplacement that no sensor
+/// delay can take up, a time shift that varies as 1/v(t).
+fn realign(runs: &[MeasuredRun], model: &Scenario, opt: &Options) -> Result<f64> {
+    let cost = |delta: f64| -> Result<f64> {
+        let mut total = 0.0;
+        for r in runs {
+            let mut r = r.clone();
+            if let RoadInput::Course { start, .. } = &mut r.road {
+                *start += delta;
+            }
+            total += crate::diagnose::run_cost(model, r, opt)?;
+        }
+        Ok(total)
+    };
+    let search = |centre: f64, half: f64, steps: usize| -> Result<(f64, f64)> {
+        let mut best = (centre, f64::INFINITY);
+        for k in 0..=steps {
+            let d = centre - half + 2.0 * half * k as f64 / steps as f64;
+            let c = cost(d)?;
+            if c < best.1 {
+                best = (d, c);
+            }
+        }
+        Ok(best)
+    };
+    let (coarse, _) = search(0.0, REALIGN_SPAN, 30)?;
+    let (fine, _) = search(coarse, REALIGN_SPAN / 15.0, 20)?;
+    Ok(fine)
 }
 
 /// A uniform time grid: `t0 + k/fs` for k < n.
@@ -866,7 +1009,8 @@ fn prepare_run(
     let (start, correlation) = match spec.align.method {
         AlignMethod::Given => (rs.start.or(spec.align.start).expect("validated"), None),
         AlignMethod::Auto => {
-            let (s, r) = align(&whole, &ok, nominal, course, spec.align.search)?;
+            let smooth = Arc::new(low_passed(course, 0.45 * ALIGN_RATE / vhi.max(1e-3))?);
+            let (s, r) = align(&whole, &ok, nominal, &smooth, spec.align.search)?;
             if r < spec.align.min_correlation {
                 return Err(bad(
                     &label,
@@ -957,6 +1101,7 @@ fn prepare_run(
         role: rs.role,
         start,
         correlation,
+        first_start: None,
         rates: [fs, slowest],
         speed: [mean_speed, vlo, vhi],
         dropouts,
@@ -969,6 +1114,8 @@ fn prepare_run(
 /// Sample rate of the alignment's distance-domain signals (samples per second of
 /// travel at the mean speed).
 const ALIGN_RATE: f64 = 200.0;
+/// How far a second alignment looks either way of the first (m).
+const REALIGN_SPAN: f64 = 0.3;
 /// The alignment's band (Hz at the mean speed).
 const ALIGN_BAND: (f64, f64) = (0.5, 10.0);
 
@@ -1039,7 +1186,11 @@ pub fn align(
         ));
     }
     let mut score = vec![0.0; s_len - m_len + 1];
+    let used = aligning(run);
     for (c, sensor) in run.sensors.iter().enumerate() {
+        if !used[c] {
+            continue;
+        }
         // band-limit before going to distance steps, so nothing aliases
         let x = &run.channels[c].1;
         let down = if run.fs > 2.0 * ALIGN_RATE {
@@ -1073,7 +1224,7 @@ pub fn align(
         for (lag, sc) in score.iter_mut().enumerate() {
             let d = (den_s[lag].max(0.0)).sqrt() * mn;
             if d > 0.0 {
-                *sc += (num[lag] / d).abs() / run.sensors.len() as f64;
+                *sc += (num[lag] / d).abs() / used.iter().filter(|u| **u).count() as f64;
             }
         }
     }
@@ -1103,7 +1254,148 @@ pub fn align(
     } else {
         0.0
     };
-    Ok((first + (best as f64 + frac) * h, score[best]))
+    let coarse = first + (best as f64 + frac) * h;
+    refine(run, ok, nominal, course, coarse, 4.0 * h)
+}
+
+/// The start within ±`span` m of `start` that best correlates the model driven with the
+/// run's own speed profile with the measured channels (time domain, 0.5–10 Hz, mean
+/// magnitude of the channels' correlations), on a grid of 33 starts and a parabola
+/// through the best: the constant-speed search above finds the peak to a few
+/// centimetres, as the response's phase lag in distance depends on the speed.
+fn refine(
+    run: &MeasuredRun,
+    ok: &[bool],
+    nominal: &Scenario,
+    course: &Arc<Profile>,
+    start: f64,
+    span: f64,
+) -> Result<(f64, f64)> {
+    let fs = ALIGN_RATE.min(run.fs);
+    let n2 = ((run.len as f64) * fs / run.fs).round() as usize;
+    let fs = run.fs * n2 as f64 / run.len as f64;
+    let cut = 0.45 * fs / run.fs;
+    let down = |x: &[f64]| {
+        if n2 == run.len {
+            x.to_vec()
+        } else {
+            resample(x, n2, cut)
+        }
+    };
+    let okf: Vec<f64> = ok.iter().map(|&b| f64::from(u8::from(b))).collect();
+    let mask: Vec<f64> = down(&okf)
+        .iter()
+        .map(|&m| if m > 0.999 { 1.0 } else { 0.0 })
+        .collect();
+    let band = Some(ALIGN_BAND);
+    let measured: Vec<Vec<f64>> = run
+        .channels
+        .iter()
+        .map(|(_, c)| {
+            let d = down(c);
+            let m = d.iter().zip(&mask).map(|(a, b)| a * b).sum::<f64>()
+                / mask.iter().sum::<f64>().max(1.0);
+            let x: Vec<f64> = d.iter().map(|v| v - m).collect();
+            shaped(&x, 0.0, fs, band)
+        })
+        .collect();
+    let mut sc = nominal.clone();
+    sc.run.speed = match &run.travel {
+        Travel::Constant(v) => Speed::Constant(*v),
+        Travel::Profile(p) => Speed::Profile {
+            t: p.times().to_vec(),
+            v: p.speeds().to_vec(),
+        },
+    };
+    sc.run.output_rate = fs;
+    let sub = (1.0 / (fs * 2.5e-3)).ceil();
+    sc.run.dt = 1.0 / (fs * sub);
+    sc.run.duration = (n2 - 1) as f64 / fs;
+    let base = Simulation::on_road(&sc, course.clone())?;
+    let l0 = nominal.vehicle.stations[0];
+    // leave the model's start from rest out of the score
+    let skip = (2.0 * fs) as usize;
+    let used = aligning(run);
+    let n_used = used.iter().filter(|u| **u).count() as f64;
+    let lags: isize = 0;
+    let score = |s: f64| -> Result<f64> {
+        let mut sim = base.clone();
+        sim.x0 = s - l0;
+        let ch = sim.run_collect()?;
+        let mut sum = vec![0.0; (2 * lags + 1) as usize];
+        let (from, end) = (skip + lags as usize, n2 - lags as usize);
+        for (c, sensor) in run.sensors.iter().enumerate() {
+            if !used[c] {
+                continue;
+            }
+            let p = sensor.si_over(&ch, &run.travel);
+            let pm = p[skip..].iter().sum::<f64>() / (p.len() - skip) as f64;
+            let p: Vec<f64> = p.iter().map(|v| v - pm).collect();
+            let p = shaped(&p, 0.0, fs, band);
+            let m = &measured[c];
+            let smm: f64 = (from..end).map(|k| (m[k] * mask[k]).powi(2)).sum();
+            for (j, lag) in (-lags..=lags).enumerate() {
+                let (mut smp, mut spp) = (0.0, 0.0);
+                for k in from..end {
+                    let q = p[(k as isize - lag) as usize] * mask[k];
+                    smp += m[k] * mask[k] * q;
+                    spp += q * q;
+                }
+                if smm > 0.0 && spp > 0.0 {
+                    sum[j] += (smp / (smm * spp).sqrt()).abs() / n_used;
+                }
+            }
+        }
+        let j = (0..sum.len())
+            .max_by(|&a, &b| sum[a].total_cmp(&sum[b]))
+            .expect("one lag");
+        if j == 0 || j + 1 == sum.len() {
+            return Ok(sum[j]);
+        }
+        let (a, b, c) = (sum[j - 1], sum[j], sum[j + 1]);
+        let den = a - 2.0 * b + c;
+        Ok(if den < 0.0 {
+            b - 0.125 * (a - c) * (a - c) / den
+        } else {
+            b
+        })
+    };
+    // a grid of starts (the objective is flat along δ + v·τ, so a bracketing search
+    // can stall), then a parabola through the best and its neighbours
+    let steps = 32;
+    let grid: Vec<f64> = (0..=steps)
+        .map(|k| start - span + 2.0 * span * k as f64 / steps as f64)
+        .collect();
+    let scores: Vec<f64> = grid.iter().map(|&s| score(s)).collect::<Result<_>>()?;
+    let k = (0..scores.len())
+        .max_by(|&a, &b| scores[a].total_cmp(&scores[b]))
+        .expect("grid");
+    let mut best = grid[k];
+    if k > 0 && k + 1 < scores.len() {
+        let (a, b, c) = (scores[k - 1], scores[k], scores[k + 1]);
+        let den = a - 2.0 * b + c;
+        if den < 0.0 {
+            best += (0.5 * (a - c) / den).clamp(-0.5, 0.5) * (grid[1] - grid[0]);
+        }
+    }
+    Ok((best, score(best)?))
+}
+
+/// The channels an alignment correlates: the road wheels' accelerometers when there
+/// are any (a wheel follows the road under it nearly in phase below its hop mode, so
+/// the model's errors in the hull's response, which shift the hull's phase, do not bias
+/// the start), else every channel.
+fn aligning(run: &MeasuredRun) -> Vec<bool> {
+    let wheel: Vec<bool> = run
+        .sensors
+        .iter()
+        .map(|s| s.family().starts_with("wheel_acc"))
+        .collect();
+    if wheel.iter().any(|w| *w) {
+        wheel
+    } else {
+        vec![true; run.sensors.len()]
+    }
 }
 
 /// Σ_j a_j·b_{j+lag} for lag = 0..=b.len() − a.len(), by FFT.

@@ -348,7 +348,8 @@ impl Profile {
             )));
         }
         require_positive("road.dx", dx)?;
-        let n = ((x[x.len() - 1] - x[0]) / dx).floor() as usize + 1;
+        // the grid reaches the last point (the last sample holds its value)
+        let n = ((x[x.len() - 1] - x[0]) / dx * (1.0 - 1e-12)).ceil() as usize + 1;
         let mut out = Vec::with_capacity(n);
         let mut k = 0;
         for j in 0..n {

@@ -201,6 +201,10 @@ pub struct Scenario {
     /// Mechanisms beyond the paper's model, all off by default.
     #[serde(skip_serializing_if = "Effects::is_none")]
     pub effects: Effects,
+    /// Virtual sensors (`[[sensors]]`): instruments where they really are, logged as
+    /// channels of their own names in their own units ([`crate::sensors`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<crate::sensors::SensorSpec>,
 }
 
 impl Scenario {
@@ -300,6 +304,7 @@ impl Scenario {
                 "give the seat position in m",
             ));
         }
+        self.virtual_sensors()?;
         if self.mode == Mode::Paper && self.wheel.contact == Some(Contact::Unilateral) {
             return Err(Error::param(
                 "wheel.contact",
@@ -309,6 +314,20 @@ impl Scenario {
             ));
         }
         Ok(())
+    }
+
+    /// The checked `[[sensors]]` (a scenario's sensors have no `column`: that belongs to
+    /// measurement descriptions).
+    pub fn virtual_sensors(&self) -> Result<Vec<crate::sensors::Sensor>> {
+        if let Some(i) = self.sensors.iter().position(|s| s.column.is_some()) {
+            return Err(Error::param(
+                &format!("sensors[{i}].column"),
+                "given",
+                "a scenario's sensors are simulated, not read from a file",
+                "remove it (columns belong in a measurement description)",
+            ));
+        }
+        crate::sensors::resolve_all(&self.sensors, self.comfort.seat_x)
     }
 
     /// The compiled model (static equilibrium solved in physical mode).

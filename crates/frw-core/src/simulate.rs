@@ -78,6 +78,8 @@ pub struct Simulation {
     pub max_stable_dt: f64,
     /// The scenario's obstacles, for the shock criterion (they are already in `road`).
     pub obstacles: Vec<crate::road::Obstacle>,
+    /// The scenario's virtual sensors, logged beside the dictionary channels.
+    pub sensors: Vec<crate::sensors::Sensor>,
 }
 
 impl Simulation {
@@ -140,6 +142,7 @@ impl Simulation {
             x0,
             max_stable_dt,
             obstacles: sc.road.obstacles.clone(),
+            sensors: sc.virtual_sensors()?,
         })
     }
 

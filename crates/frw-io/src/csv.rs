@@ -10,6 +10,7 @@ use std::path::Path;
 
 use frw_core::channels::{NAMES, Sample};
 use frw_core::road::Profile;
+use frw_core::sensors::Sensor;
 use frw_core::simulate::Sink;
 
 use crate::atomic::{Pending, open};
@@ -44,6 +45,16 @@ impl Table {
 
 /// Reads a numeric CSV table.
 pub fn read_table(path: &Path) -> Result<Table> {
+    read_table_with(path, false)
+}
+
+/// Reads a data logger's CSV table: as [`read_table`], but an empty cell or `NaN` is a
+/// missing value (NaN), for a measurement description's dropouts to handle.
+pub fn read_logger_table(path: &Path) -> Result<Table> {
+    read_table_with(path, true)
+}
+
+fn read_table_with(path: &Path, missing: bool) -> Result<Table> {
     let f = open(path)?;
     let len = f.metadata().map_err(|e| Error::io("read", path, e))?.len();
     if len > MAX_CSV_BYTES {
@@ -53,11 +64,15 @@ pub fn read_table(path: &Path) -> Result<Table> {
             format!("file is {len} bytes, over the {MAX_CSV_BYTES}-byte limit; split it"),
         ));
     }
-    parse_table(BufReader::new(f), path)
+    parse_with(BufReader::new(f), path, missing)
 }
 
 /// Parses a numeric CSV table from any buffered reader; `path` names it in errors.
-pub fn parse_table(mut reader: impl BufRead, path: &Path) -> Result<Table> {
+pub fn parse_table(reader: impl BufRead, path: &Path) -> Result<Table> {
+    parse_with(reader, path, false)
+}
+
+fn parse_with(mut reader: impl BufRead, path: &Path, missing: bool) -> Result<Table> {
     let mut raw = Vec::new();
     let mut table = Table::default();
     let mut lineno = 0;
@@ -119,6 +134,11 @@ pub fn parse_table(mut reader: impl BufRead, path: &Path) -> Result<Table> {
                 ));
             }
             let cell = cell.trim();
+            if missing && (cell.is_empty() || cell.eq_ignore_ascii_case("nan")) {
+                table.columns[j].push(f64::NAN);
+                count += 1;
+                continue;
+            }
             let v: f64 = cell.parse().map_err(|_| {
                 Error::csv(
                     path,
@@ -202,24 +222,31 @@ pub fn push_f64(out: &mut String, v: f64) {
     }
 }
 
-/// Streams a run to CSV (all channels, dictionary order), atomically.
+/// Streams a run to CSV (all channels, dictionary order, then the virtual sensors in
+/// their own units), atomically.
 #[derive(Debug)]
 pub struct CsvSink {
     pending: Option<Pending>,
     line: String,
     error: Option<std::io::Error>,
+    sensors: Vec<Sensor>,
 }
 
 impl CsvSink {
-    /// Starts `path`, writing the header.
-    pub fn create(path: &Path) -> Result<Self> {
+    /// Starts `path`, writing the header; `sensors` add columns of their names.
+    pub fn create(path: &Path, sensors: &[Sensor]) -> Result<Self> {
         let mut pending = Pending::create(path)?;
-        writeln!(pending.writer(), "{}", NAMES.join(","))
-            .map_err(|e| Error::io("write", path, e))?;
+        let mut header = NAMES.join(",");
+        for s in sensors {
+            header.push(',');
+            header.push_str(&s.name);
+        }
+        writeln!(pending.writer(), "{header}").map_err(|e| Error::io("write", path, e))?;
         Ok(CsvSink {
             pending: Some(pending),
             line: String::with_capacity(1024),
             error: None,
+            sensors: sensors.to_vec(),
         })
     }
 
@@ -240,6 +267,10 @@ impl Sink for CsvSink {
                 self.line.push(',');
             }
             push_f64(&mut self.line, v);
+        }
+        for sensor in &self.sensors {
+            self.line.push(',');
+            push_f64(&mut self.line, sensor.raw_of(s));
         }
         self.line.push('\n');
         let Some(p) = self.pending.as_mut() else {

@@ -65,6 +65,8 @@ impl Encoding {
 
 /// Topic of the dictionary channels.
 pub const STATE_TOPIC: &str = "/state";
+/// Topic of the virtual sensors (`[[sensors]]`), in their own units, JSON.
+pub const SENSORS_TOPIC: &str = "/sensors";
 
 /// Wheel radius drawn in the 3-D view (m); the model has no wheel radius of its own.
 pub const VIEW_WHEEL_RADIUS: f64 = 0.32;
@@ -182,7 +184,8 @@ impl std::fmt::Debug for McapSink {
 impl McapSink {
     /// Opens a log for `sim` at `path` (a temporary beside it until [`McapSink::finish`]).
     pub fn create(path: &Path, sim: &Simulation, encoding: Encoding) -> Result<Self> {
-        let (mut writer, channels) = LogWriter::create(path, encoding)?;
+        let names: Vec<String> = sim.sensors.iter().map(|s| s.name.clone()).collect();
+        let (mut writer, channels) = LogWriter::create(path, encoding, &names)?;
         let (queue, batches) = sync_channel::<Batch>(IN_FLIGHT);
         let (give_back, spent) = channel::<Batch>();
         let worker = std::thread::Builder::new()
@@ -283,6 +286,8 @@ struct Channels {
     state: u16,
     tf: u16,
     scene: u16,
+    /// `/sensors` (JSON, the virtual sensors in their units), when there are any.
+    sensors: Option<u16>,
 }
 
 /// The MCAP writer (runs on the writer thread).
@@ -295,7 +300,7 @@ struct LogWriter {
 
 impl LogWriter {
     /// Starts the temporary file with its schemas and channels.
-    fn create(path: &Path, encoding: Encoding) -> Result<(Self, Channels)> {
+    fn create(path: &Path, encoding: Encoding, sensors: &[String]) -> Result<(Self, Channels)> {
         let (file, _) = Pending::create(path)?.into_parts();
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -346,6 +351,17 @@ impl LogWriter {
                 "/scene",
                 json(&scene_update_schema()),
             )?,
+            sensors: if sensors.is_empty() {
+                None
+            } else {
+                let mut fields = vec!["t".to_string()];
+                fields.extend(sensors.iter().cloned());
+                Some(add(
+                    "frw.Sensors",
+                    SENSORS_TOPIC,
+                    json(&number_schema("frw.Sensors", &fields)),
+                )?)
+            },
         };
         let writer = LogWriter {
             writer: w,
@@ -407,6 +423,8 @@ struct View {
 struct Messages {
     channels: Channels,
     encoding: Encoding,
+    /// The scenario's virtual sensors.
+    sensors: Vec<frw_core::sensors::Sensor>,
     /// `{"t":`, `,"body_z":`, … (each key with its punctuation).
     keys: Vec<String>,
     /// Significant digits of each field; 0 for the 0/1 `contact_i` flags, written `0` or `1`.
@@ -423,6 +441,7 @@ impl Messages {
         Messages {
             channels,
             encoding,
+            sensors: sim.sensors.clone(),
             keys: NAMES
                 .iter()
                 .enumerate()
@@ -466,6 +485,17 @@ impl Messages {
             Encoding::Protobuf => proto::encode_state(&values, out),
         }
         batch.seal(self.channels.state, time);
+        if let Some(id) = self.channels.sensors {
+            let out = &mut batch.bytes;
+            out.extend_from_slice(b"{\"t\":");
+            push_sci(out, s.t, TIME_DIGITS);
+            for sensor in &self.sensors {
+                let _ = write!(out, ",\"{}\":", sensor.name);
+                push_sci(out, sensor.raw_of(s), DIGITS);
+            }
+            out.push(b'}');
+            batch.seal(id, time);
+        }
         if s.step.is_multiple_of(self.tf_every) {
             self.transforms(s, time, &mut batch.bytes);
             batch.seal(self.channels.tf, time);
@@ -717,7 +747,7 @@ pub fn parse_mcap(bytes: &[u8], path: &Path) -> Result<Log> {
 /// its record. The mcap crate allocates such fields by their declared length before
 /// checking it (found by fuzzing: a mutated header string length asked for 4 GB), so a
 /// damaged file must be refused before the crate parses it.
-fn verify_framing(bytes: &[u8]) -> std::result::Result<(), String> {
+pub(crate) fn verify_framing(bytes: &[u8]) -> std::result::Result<(), String> {
     const MAGIC: usize = 8;
     if bytes.len() < MAGIC + 9 || &bytes[..5] != b"\x89MCAP" {
         return Err("not an MCAP file (no magic)".into());
@@ -743,7 +773,7 @@ fn verify_framing(bytes: &[u8]) -> std::result::Result<(), String> {
 
 /// Checks that the length-prefixed strings and maps of one record (opcode `op`, body
 /// `body`) fit inside it, for the record kinds that get parsed.
-fn check_fields(op: u8, body: &[u8]) -> std::result::Result<(), String> {
+pub(crate) fn check_fields(op: u8, body: &[u8]) -> std::result::Result<(), String> {
     let bad = |what: &str| format!("{what} runs past the end of its record; the file is corrupt");
     let u32_at = |o: usize| {
         body.get(o..o + 4)
@@ -791,7 +821,7 @@ fn check_fields(op: u8, body: &[u8]) -> std::result::Result<(), String> {
 /// crate's sans-io reader with chunk and data-section CRCs validated and every record's
 /// length bounded (the crate's `MessageStream` sets no bound, so a corrupt length inside a
 /// chunk made it reserve terabytes; found by fuzzing).
-fn for_each_record(
+pub(crate) fn for_each_record(
     bytes: &[u8],
     mut f: impl FnMut(u8, &[u8]) -> std::result::Result<(), String>,
 ) -> std::result::Result<(), String> {

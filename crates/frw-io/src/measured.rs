@@ -58,3 +58,60 @@ pub fn write_twin_case(
     paths.push(p);
     Ok(paths.try_into().expect("three paths"))
 }
+
+/// Writes one logger-style twin case: the logger's runs `runs/<id>_fit.csv` and
+/// `runs/<id>_holdout.csv`, the course `runs/<id>_course.csv`, their description
+/// `runs/<id>_measurement.toml`, the same runs in the ideal layout under `ideal/`, and
+/// the answer apart in `answers/<id>.json`. Returns the description's path.
+pub fn write_logger_case(
+    dir: &Path,
+    id: &str,
+    answer: &Answer,
+    case: &frw_core::twin::logger::LoggerCase,
+) -> Result<PathBuf> {
+    let run_dir = dir.join("runs");
+    let ideal_dir = dir.join("ideal");
+    for d in [&run_dir, &ideal_dir] {
+        std::fs::create_dir_all(d).map_err(|source| Error::Io {
+            action: "create directory",
+            path: d.clone(),
+            source,
+        })?;
+    }
+    let table = |p: &Path, run: &TwinRun| {
+        let names: Vec<&str> = run.names.iter().map(String::as_str).collect();
+        let cols: Vec<&[f64]> = run.columns.iter().map(Vec::as_slice).collect();
+        crate::csv::write_table(p, &names, &cols)
+    };
+    for (tag, (run, ideal)) in ["fit", "holdout"]
+        .iter()
+        .zip(case.runs.iter().zip(&case.ideal))
+    {
+        table(&run_dir.join(format!("{id}_{tag}.csv")), run)?;
+        table(&ideal_dir.join(format!("{id}_{tag}.csv")), ideal)?;
+    }
+    crate::csv::write_table(
+        &run_dir.join(format!("{id}_course.csv")),
+        &["x", "z"],
+        &[&case.course.0, &case.course.1],
+    )?;
+    let text = format!(
+        "# frw twin --layout logger: what the files of case {id} hold (see the README's\n\
+         # \"Real ride-test data\"). Diagnose with:\n\
+         #   frw diagnose --model <nominal.toml> --measurement {id}_measurement.toml\n{}",
+        toml::to_string(&case.spec).expect("descriptions serialise")
+    );
+    let p = run_dir.join(format!("{id}_measurement.toml"));
+    crate::atomic::write_atomic(&p, |w| w.write_all(text.as_bytes()))?;
+    let ans_dir = dir.join("answers");
+    std::fs::create_dir_all(&ans_dir).map_err(|source| Error::Io {
+        action: "create directory",
+        path: ans_dir.clone(),
+        source,
+    })?;
+    let text = serde_json::to_string_pretty(answer).expect("answers serialise");
+    crate::atomic::write_atomic(&ans_dir.join(format!("{id}.json")), |w| {
+        w.write_all(text.as_bytes())
+    })?;
+    Ok(p)
+}

@@ -182,7 +182,7 @@ pub fn locate(text: &str, dotted: &str) -> (usize, usize) {
     (0, 0)
 }
 
-fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
+pub(crate) fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
     let (line, column) = e.span().map_or((0, 0), |s| line_col(text, s.start));
     let source_line = text
         .lines()

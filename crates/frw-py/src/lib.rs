@@ -201,6 +201,46 @@ fn diagnose(
     serde_json::to_string(&d).map_err(json_err)
 }
 
+/// A measurement description from Python: a TOML path, or the description as a dict
+/// with the directory its file names are relative to.
+#[derive(FromPyObject)]
+enum MeasurementArg<'py> {
+    Path(PathBuf),
+    Spec(Bound<'py, PyAny>, PathBuf),
+}
+
+/// The diagnosis of a measurement description (`frw diagnose --measurement`) → a dict
+/// {"diagnosis": ..., "runs": [...]}, built from the report types directly (no JSON
+/// text); `options` is a dict of the diagnosis options.
+#[pyfunction]
+#[pyo3(signature = (json, path, measurement, options))]
+fn diagnose_measurement<'py>(
+    py: Python<'py>,
+    json: &str,
+    path: &str,
+    measurement: MeasurementArg<'py>,
+    options: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let sf = scenario_file(json, path)?;
+    let opt: frw_core::diagnose::Options = pythonize::depythonize(options)
+        .map_err(|e| raise(Kind::Input, format!("diagnose options: {e}")))?;
+    opt.validate().map_err(core_err)?;
+    let mf = match measurement {
+        MeasurementArg::Path(p) => {
+            frw_io::measurement::MeasurementFile::load(&p).map_err(io_err)?
+        }
+        MeasurementArg::Spec(spec, base) => {
+            let spec: frw_core::measurement::MeasurementSpec = pythonize::depythonize(&spec)
+                .map_err(|e| raise(Kind::Input, format!("measurement: {e}")))?;
+            frw_io::measurement::MeasurementFile::from_spec(spec, &base).map_err(io_err)?
+        }
+    };
+    let md = py
+        .detach(|| mf.diagnose(&sf.scenario, &opt))
+        .map_err(io_err)?;
+    pythonize::pythonize(py, &md).map_err(|e| raise(Kind::Input, e.to_string()))
+}
+
 /// A twin case for Python: answer JSON, then the fit and held-out runs as (names, columns).
 type TwinCase<'py> = (
     String,
@@ -701,6 +741,7 @@ fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(comfort_wk, m)?)?;
     m.add_function(wrap_pyfunction!(wheel_fit, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose, m)?)?;
+    m.add_function(wrap_pyfunction!(diagnose_measurement, m)?)?;
     m.add_function(wrap_pyfunction!(twin_case, m)?)?;
     Ok(())
 }

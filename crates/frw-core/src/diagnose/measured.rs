@@ -219,6 +219,17 @@ impl MeasuredRun {
         }
     }
 
+    /// Lowest and highest speed of the run (m/s).
+    pub fn speed_range(&self) -> (f64, f64) {
+        match &self.travel {
+            Travel::Constant(v) => (*v, *v),
+            Travel::Profile(p) => p
+                .speeds()
+                .iter()
+                .fold((f64::INFINITY, 0.0), |(a, b), &v| (a.min(v), b.max(v))),
+        }
+    }
+
     /// The road under the front station at every sample (m).
     pub fn road_front(&self) -> Vec<f64> {
         match &self.road {
@@ -245,13 +256,18 @@ impl MeasuredRun {
     /// speed the samples are interpolated band-limited (FFT zero padding, [`UPSAMPLE`]
     /// points per sample, the line between the end values taken out first so the ends do
     /// not ring), so the wheels see the measured road's content up to its Nyquist
-    /// wavenumber unattenuated; at varying speed they are interpolated linearly onto a
-    /// grid [`UPSAMPLE`] times finer than the slowest sample spacing.
+    /// wavenumber unattenuated; at varying speed the same band-limited interpolation is
+    /// done in time, and its points are placed by the distance travelled (linear between
+    /// them, at the smallest spacing).
     pub fn profile(&self, stations: &[f64; STATIONS]) -> Result<(Arc<Profile>, f64)> {
         let w = stations[0] - stations[STATIONS - 1];
         let (front, rear) = match &self.road {
             RoadInput::Course { profile, start } => {
-                return Ok((profile.clone(), start - stations[0]));
+                // what the run's sampling resolves at its slowest, kept below what the
+                // model's steps (at least two per sample) resolve at its fastest
+                let (lo, hi) = self.speed_range();
+                let cut = (0.45 * self.fs / lo.max(0.1 * hi)).min(0.9 * self.fs / hi);
+                return Ok((Arc::new(low_passed(profile, cut)?), start - stations[0]));
             }
             RoadInput::Sampled { front, rear } => (front, rear),
         };
@@ -284,8 +300,10 @@ impl MeasuredRun {
                 x0,
             ));
         }
-        let xs: Vec<f64> = (0..self.len)
-            .map(|k| w + self.travel.distance(k as f64 / self.fs))
+        // band-limited in time first, then placed by the distance travelled
+        let z_up = upsample(front, UPSAMPLE);
+        let xs: Vec<f64> = (0..z_up.len())
+            .map(|j| w + self.travel.distance(j as f64 / (self.fs * UPSAMPLE as f64)))
             .collect();
         let step = xs
             .windows(2)
@@ -301,16 +319,13 @@ impl MeasuredRun {
         }
         let mut x = vec![0.0];
         let mut z = vec![front[0]];
-        for (xk, zk) in xs.iter().zip(front) {
+        for (xk, zk) in xs.iter().zip(&z_up) {
             if *xk > x[x.len() - 1] {
                 x.push(*xk);
                 z.push(*zk);
             }
         }
-        Ok((
-            Arc::new(Profile::through(&x, &z, step / UPSAMPLE as f64)?),
-            x0,
-        ))
+        Ok((Arc::new(Profile::through(&x, &z, step)?), x0))
     }
 }
 
@@ -387,6 +402,23 @@ pub fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
     SpeedProfile::new(t, v.to_vec(), "speed")
         .map(|p| Travel::Profile(Arc::new(p)))
         .map_err(|e| bad(e.to_string()))
+}
+
+/// Course profile `p` without wavenumbers above `cut` (cycles/m): the road a run at
+/// this sample rate resolves at its slowest (as a logger's anti-alias filter leaves a
+/// road measured in time), but never more than the model's steps resolve at its
+/// fastest. Without it the model, stepped at about twice the analysis rate, would alias
+/// a fine course's texture into the compared band (the vehicle, driven over the real
+/// road, does not), and that misfit reads as a contact patch. The record is mirrored
+/// first so its ends do not ring.
+pub fn low_passed(p: &Profile, cut: f64) -> Result<Profile> {
+    let z = p.z();
+    if !(cut * 2.0 * p.dx() < 1.0) {
+        return Ok(p.clone());
+    }
+    let mirrored: Vec<f64> = z.iter().chain(z.iter().rev()).copied().collect();
+    let f = crate::diagnose::compare::shaped(&mirrored, 0.0, 1.0 / p.dx(), Some((0.0, cut)));
+    Profile::new(p.x_start(), p.dx(), f[..z.len()].to_vec())
 }
 
 /// Points per measured road sample in the profile the model reads.

@@ -299,6 +299,29 @@ fn f_high(opt: &Options, fs: f64) -> f64 {
     })
 }
 
+/// The cost of `model` on `run` as the diagnosis scores it (its band and analysis
+/// rate, warm-up and tail left out, each sensor's polarity, delay and gain fitted):
+/// for placing a run on its course by the model's own fit.
+pub fn run_cost(model: &Scenario, run: MeasuredRun, opt: &Options) -> Result<f64> {
+    let f_high = f_high(opt, run.slowest);
+    let upper = f_high * 10f64.powf(0.05);
+    let band = (opt.f_low * 10f64.powf(-0.05), upper);
+    let run = Arc::new(run.at_analysis_rate(RATE_OVER_BAND * f_high));
+    let edge = MAX_DELAY + FINE_DELAY;
+    let warm = (opt.warmup.max(edge) * run.fs).ceil() as usize;
+    let tail = ((edge * run.fs).ceil() as usize + 2).min(run.len);
+    let mut case = Case::new(
+        run.clone(),
+        &model.vehicle.stations,
+        warm..run.len - tail,
+        opt.dt_max,
+        band,
+    )?;
+    let sim = case.simulate(model)?;
+    case.set_priors(&sim);
+    Ok(compare(&case, &sim, None).cost())
+}
+
 /// Stage 1: the band, the analysis rate, the scored windows.
 fn prepare<'a>(
     nominal: &'a Scenario,

@@ -8,7 +8,7 @@
 
 from . import comfort, modal, road, spectra, wheel
 from ._frw import CHANNELS, __version__
-from .diagnose import Diagnosis, diagnose, twin
+from .diagnose import Diagnosis, Measurement, diagnose, twin
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
 from .scenario import Scenario
@@ -17,6 +17,7 @@ from .sweep import limits, sweep
 __all__ = [
     "CHANNELS",
     "Diagnosis",
+    "Measurement",
     "FileError",
     "FrwError",
     "InputError",

@@ -1,4 +1,6 @@
 # Hand-written stubs of the compiled module frw._frw (see crates/frw-py/src/lib.rs).
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -54,6 +56,12 @@ def diagnose(
     holdout: str | tuple[list[str], list[_F]] | None,
     options: str,
 ) -> str: ...
+def diagnose_measurement(
+    json: str,
+    path: str,
+    measurement: str | tuple[dict[str, Any], str],
+    options: dict[str, Any],
+) -> dict[str, Any]: ...
 def twin_case(
     json: str, path: str, hidden: str, seed: int, duration: float
 ) -> tuple[str, tuple[list[str], list[_F]], tuple[list[str], list[_F]]]: ...

@@ -60,6 +60,12 @@ class Diagnosis:
         self.params: list[dict[str, Any]] = data["params"]
         self.drift: list[dict[str, Any]] = data["drift"]
         self.split: bool = data["split"]
+        #: every run scored: nominal, recalibrated and chosen cost, and whether the
+        #: verdict holds on each held-out run
+        self.runs: list[dict[str, Any]] = data["runs"]
+        self.holds_on_every_run: bool = data["holds_on_every_run"]
+        #: for a measurement description: how each run was aligned and cut
+        self.measurement: list[dict[str, Any]] = []
         self.corrected = Scenario._from(data["corrected"], "<corrected>")
         self.spectra: dict[str, dict[str, Array]] = {
             s["channel"]: {k: np.asarray(s[k], dtype=np.float64) for k in ("f", "measured", "nominal", "corrected")}
@@ -85,10 +91,41 @@ class Diagnosis:
         return f"Diagnosis({v['kind']}: {effects}, confidence {v['confidence']:.2f})"
 
 
+class Measurement:
+    """A measurement description: a ride test's logger files, sensors, speed source and
+    course profile (README "Real ride-test data"). Either a TOML file
+    (:meth:`load`, errors name its lines) or built in code from the same keys, its file
+    names relative to ``base``:
+
+    >>> m = frw.Measurement({"course": {"profile": "course.csv"}, ...}, base="data")
+    """
+
+    def __init__(self, spec: Mapping[str, Any], base: str | os.PathLike[str] = ".") -> None:
+        self.spec: dict[str, Any] = dict(spec)
+        self.base = os.fspath(base)
+        self.path: str | None = None
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Measurement:
+        """The description in TOML file ``path`` (read and checked by the library)."""
+        import tomllib
+
+        with open(path, "rb") as f:
+            spec = tomllib.load(f)
+        m = cls(spec, os.path.dirname(os.fspath(path)) or ".")
+        m.path = os.fspath(path)
+        return m
+
+    def _arg(self) -> str | tuple[dict[str, Any], str]:
+        return self.path if self.path is not None else (self.spec, self.base)
+
+
 def diagnose(
     model: Scenario,
-    fit: MeasuredLike,
+    fit: MeasuredLike | None = None,
     holdout: MeasuredLike | None = None,
+    *,
+    measurement: Measurement | str | os.PathLike[str] | None = None,
     **options: Any,
 ) -> Diagnosis:
     """Diagnoses ``model`` against a measured ``fit`` run and a ``holdout`` run (or the

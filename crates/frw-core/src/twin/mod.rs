@@ -15,6 +15,8 @@
 //! low-pass at 20 Hz) of 2 % of the channel's RMS. A case is a fit run and a held-out
 //! run on different roads (seeds) and speeds. The answer is kept apart from the runs.
 
+pub mod logger;
+
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 use serde::Serialize;
@@ -222,6 +224,17 @@ pub fn bending_shape(x: f64, len: f64) -> f64 {
 /// Hull length for the bending mode (m): an M113-class hull.
 pub const HULL_LENGTH: f64 = 4.9;
 
+/// A case's truth and its sensors, before any run is made.
+struct Truth {
+    answer: Answer,
+    /// Indices in [`RECORDABLE`] of the channels recorded.
+    picked: Vec<usize>,
+    /// Each recorded channel's sensor (delay s, gain).
+    sensors: Vec<(f64, f64)>,
+    extra: Extra,
+    rng: ChaCha20Rng,
+}
+
 /// Builds case `seed`: the truth, then its two runs.
 pub fn make_case(
     nominal: &Scenario,
@@ -229,6 +242,28 @@ pub fn make_case(
     seed: u64,
     opt: &TwinOptions,
 ) -> Result<(Answer, [TwinRun; 2])> {
+    let Truth {
+        answer,
+        picked,
+        sensors,
+        extra,
+        mut rng,
+    } = draw_truth(nominal, hidden, seed, opt)?;
+    let mut out = Vec::new();
+    for &(road_seed, speed) in &answer.runs {
+        let mut sc = answer.truth.clone();
+        configure(&mut sc, (road_seed, speed), opt);
+        let sim = Simulation::new(&sc, None)?;
+        let clean = simulate_truth(&sim, extra, 0.0)?;
+        out.push(measure(clean, &picked, &sensors, opt, speed, &mut rng));
+    }
+    let [a, b]: [TwinRun; 2] = out.try_into().expect("two runs");
+    Ok((answer, [a, b]))
+}
+
+/// The truth of case `seed`: base-parameter errors, the hidden effect's magnitude, the
+/// sensors, and the two runs' road seeds and speeds.
+fn draw_truth(nominal: &Scenario, hidden: Hidden, seed: u64, opt: &TwinOptions) -> Result<Truth> {
     nominal.validate()?;
     let effects = hidden.effects();
     for (k, e) in effects.iter().enumerate() {
@@ -331,13 +366,6 @@ pub fn make_case(
         Hidden::QuadraticWheelDamper => Extra::WheelDamper(draws[0]),
         _ => Extra::None,
     };
-    let mut out = Vec::new();
-    for &(road_seed, speed) in &runs_spec {
-        let mut sc = truth.clone();
-        configure(&mut sc, (road_seed, speed), opt);
-        let clean = simulate_truth(&sc, extra)?;
-        out.push(measure(clean, &picked, &channels, opt, speed, &mut rng));
-    }
     let answer = Answer {
         effect: hidden.name(),
         magnitude,
@@ -355,8 +383,13 @@ pub fn make_case(
         runs: runs_spec.to_vec(),
         truth,
     };
-    let [a, b]: [TwinRun; 2] = out.try_into().expect("two runs");
-    Ok((answer, [a, b]))
+    Ok(Truth {
+        answer,
+        picked,
+        sensors: channels,
+        extra,
+        rng,
+    })
 }
 
 fn configure(sc: &mut Scenario, (seed, speed): (u64, f64), opt: &TwinOptions) {
@@ -380,7 +413,7 @@ fn anti_alias(x: &[f64], fs_file: f64) -> Vec<f64> {
 }
 
 /// Clean truth channels at every step: times (s), road under the front station (m),
-/// [`RECORDABLE`] columns.
+/// [`RECORDABLE`] columns, then the vertical acceleration at the seat (m/s²).
 type Clean = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
 
 /// A mechanism of the truth outside the scenario's reach.
@@ -404,8 +437,7 @@ enum Extra {
 /// hull accelerometer at the centre of mass by φ(0)·q. With [`Extra::WheelDamper`], each
 /// wheel also feels `c2·δ̇·|δ̇|` (upward, δ̇ the tyre compression rate), and its load
 /// includes it.
-fn simulate_truth(sc: &Scenario, extra: Extra) -> Result<Clean> {
-    let sim = Simulation::new(sc, None)?;
+fn simulate_truth(sim: &Simulation, extra: Extra, seat_x: f64) -> Result<Clean> {
     let (f, zeta, on) = match extra {
         Extra::Bending(f, z) => (f, z, true),
         _ => (1.0, 0.0, false),
@@ -452,9 +484,11 @@ fn simulate_truth(sc: &Scenario, extra: Extra) -> Result<Clean> {
     let mut road = Vec::with_capacity(n);
     // velocities whose differences are the accelerations: hull at the sensor, wheels
     let mut vel: Vec<Vec<f64>> = (0..=STATIONS).map(|_| Vec::with_capacity(n)).collect();
-    let mut cols: Vec<Vec<f64>> = (0..RECORDABLE.len())
+    let mut cols: Vec<Vec<f64>> = (0..=RECORDABLE.len())
         .map(|_| Vec::with_capacity(n))
         .collect();
+    let phi_seat = bending_shape(seat_x, HULL_LENGTH);
+    let mut seat_vel = Vec::with_capacity(n);
     for step in 0..n {
         let t = step as f64 * sim.dt;
         let mut dy = [0.0; N];
@@ -462,6 +496,7 @@ fn simulate_truth(sc: &Scenario, extra: Extra) -> Result<Clean> {
         t_out.push(t);
         road.push(sim.road_under(t)[0]);
         vel[0].push(y[DOF] + phi0 * y[STATE_LEN + 1]);
+        seat_vel.push(y[DOF] + seat_x * y[DOF + 1] + phi_seat * y[STATE_LEN + 1]);
         cols[1].push(y[DOF + 1]);
         for i in 0..STATIONS {
             cols[2 + i].push(sf.defl[i]);
@@ -494,10 +529,50 @@ fn simulate_truth(sc: &Scenario, extra: Extra) -> Result<Clean> {
             .collect()
     };
     cols[0] = diff(&vel[0]);
+    cols[RECORDABLE.len()] = diff(&seat_vel);
     for i in 0..STATIONS {
         cols[2 + STATIONS + i] = diff(&vel[1 + i]);
     }
     Ok((t_out, road, cols))
+}
+
+/// What a sensor with `delay` (s) and `gain` logs of clean signal `x` (at `fs_in` Hz)
+/// at `fs` Hz: anti-aliased and decimated, delayed, scaled, with an offset and coloured
+/// noise of `noise` times its RMS below `band` Hz (the same band whatever the logging
+/// rate, so a faster logger is not noisier in the analysed band).
+fn record(
+    x: &[f64],
+    (fs_in, fs, band): (f64, f64, f64),
+    (delay, gain): (f64, f64),
+    noise: f64,
+    rng: &mut ChaCha20Rng,
+) -> Vec<f64> {
+    let factor = (fs_in / fs).round() as usize;
+    let rms = if band < 0.4 * fs {
+        crate::spectra::rms(&decimate(x, factor, fs_in, band))
+    } else {
+        0.0
+    };
+    let x = decimate(x, factor, fs_in, 0.4 * fs);
+    let a = (-2.0 * std::f64::consts::PI * 20.0 / fs).exp();
+    let rms = if band < 0.4 * fs {
+        rms
+    } else {
+        crate::spectra::rms(&x)
+    };
+    let mut coloured: Vec<f64> = Vec::with_capacity(x.len());
+    let mut s = 0.0;
+    for _ in 0..x.len() {
+        s = a * s + (1.0 - a) * rng.sample::<f64, _>(rand_distr::StandardNormal);
+        coloured.push(s);
+    }
+    let nr = crate::spectra::rms(&coloured).max(1e-300);
+    let offset = 0.01 * rms * rng.sample::<f64, _>(rand_distr::StandardNormal);
+    delayed(&x, delay, fs)
+        .iter()
+        .zip(&coloured)
+        .map(|(v, n)| gain * v + noise * rms * n / nr + offset)
+        .collect()
 }
 
 fn measure(
@@ -509,30 +584,14 @@ fn measure(
     rng: &mut ChaCha20Rng,
 ) -> TwinRun {
     let fs = opt.rate;
-    let a = (-2.0 * std::f64::consts::PI * 20.0 / fs).exp();
     let t: Vec<f64> = t.into_iter().step_by(OVERSAMPLE).collect();
     let mut names = vec!["t".to_string(), "speed".into(), "road_1".into()];
     let mut columns = vec![t.clone(), vec![speed; t.len()], anti_alias(&road, fs)];
-    for (&k, &(delay, gain)) in picked.iter().zip(sensors) {
-        let (name, x) = (RECORDABLE[k], std::mem::take(&mut clean[k]));
-        let x = anti_alias(&x, fs);
-        let rms = crate::spectra::rms(&x);
-        let mut noise: Vec<f64> = Vec::with_capacity(x.len());
-        let mut s = 0.0;
-        for _ in 0..x.len() {
-            s = a * s + (1.0 - a) * rng.sample::<f64, _>(rand_distr::StandardNormal);
-            noise.push(s);
-        }
-        let nr = crate::spectra::rms(&noise).max(1e-300);
-        let offset = 0.01 * rms * rng.sample::<f64, _>(rand_distr::StandardNormal);
-        let xd = delayed(&x, delay, fs);
-        columns.push(
-            xd.iter()
-                .zip(&noise)
-                .map(|(v, n)| gain * v + opt.noise * rms * n / nr + offset)
-                .collect(),
-        );
-        names.push(name.to_string());
+    for (&k, &sensor) in picked.iter().zip(sensors) {
+        let x = std::mem::take(&mut clean[k]);
+        let rates = (OVERSAMPLE as f64 * fs, fs, 0.4 * fs);
+        columns.push(record(&x, rates, sensor, opt.noise, rng));
+        names.push(RECORDABLE[k].to_string());
     }
     TwinRun { names, columns }
 }

@@ -1,0 +1,357 @@
+//! Measurement descriptions: a TOML file that says what a ride test's files hold
+//! (`frw_core::measurement`), read with errors that name the file, line and key, and the
+//! files it names read into the runs the diagnosis takes.
+//!
+//! ```toml
+//! scenario = "m113.toml"            # the nominal model
+//! [course]
+//! profile = "course.csv"            # z(x) from the profilometer (x, z in m)
+//! [speed]
+//! source = "speed"                  # constant | speed | distance | gnss
+//! column = "VEH_SPEED"
+//! unit = "km/h"
+//! [[sensors]]
+//! name = "seat_z"
+//! column = "ACC_SEAT_Z"             # CSV column, or "/topic.field" in an MCAP
+//! kind = "seat"                     # vertical_acc | seat | longitudinal_acc | pitch_rate | ...
+//! x = 0.5
+//! unit = "g"
+//! gravity = true
+//! [[runs]]
+//! name = "r1"
+//! file = "run1.csv"
+//! role = "fit"                      # fit | holdout
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use frw_core::diagnose::Options;
+use frw_core::measurement::{
+    MeasurementDiagnosis, MeasurementSpec, RawRun, Series, course_profile, diagnose_measurement,
+};
+use frw_core::road::Profile;
+use frw_core::scenario::Scenario;
+
+use crate::error::{Error, Result};
+use crate::scenario_file::locate;
+
+/// Measurement descriptions larger than this are refused (they are hand-written text).
+pub const MAX_DESCRIPTION_BYTES: u64 = 1 << 20;
+
+/// A measurement description with the text and path it came from.
+#[derive(Debug, Clone)]
+pub struct MeasurementFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// The TOML text.
+    pub text: String,
+    /// The parsed description.
+    pub spec: MeasurementSpec,
+}
+
+impl MeasurementFile {
+    /// Reads and parses a description (unknown keys refused, with the nearest valid one).
+    pub fn load(path: &Path) -> Result<Self> {
+        let bytes = crate::atomic::read_limited(path, MAX_DESCRIPTION_BYTES)?;
+        let text = String::from_utf8(bytes).map_err(|_| Error::Scenario {
+            path: path.to_path_buf(),
+            line: 0,
+            column: 0,
+            message: "not UTF-8 text".into(),
+            hint: Some("save the description as UTF-8".into()),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses TOML text; `path` is used in messages and to resolve the files.
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let spec: MeasurementSpec =
+            toml::from_str(text).map_err(|e| crate::scenario_file::toml_error(text, path, &e))?;
+        let me = MeasurementFile {
+            path: path.to_path_buf(),
+            text: text.to_string(),
+            spec,
+        };
+        me.spec.validate(0.5).map_err(|e| me.located(e))?;
+        Ok(me)
+    }
+
+    /// A description built in code, its file names relative to directory `base`.
+    pub fn from_spec(spec: MeasurementSpec, base: &Path) -> Result<Self> {
+        let me = MeasurementFile {
+            path: base.join("<measurement>"),
+            text: toml::to_string(&spec).unwrap_or_default(),
+            spec,
+        };
+        me.spec.validate(0.5).map_err(|e| me.located(e))?;
+        Ok(me)
+    }
+
+    /// A file named in the description, resolved against its directory.
+    pub fn resolve(&self, rel: &str) -> PathBuf {
+        self.path.parent().unwrap_or(Path::new(".")).join(rel)
+    }
+
+    /// The scenario the description names, if any.
+    pub fn scenario_path(&self) -> Option<PathBuf> {
+        self.spec.scenario.as_deref().map(|s| self.resolve(s))
+    }
+
+    /// A core error with the key's line in this file.
+    fn located(&self, e: frw_core::Error) -> Error {
+        if let frw_core::Error::InvalidParameter {
+            key,
+            value,
+            reason,
+            hint,
+        } = &e
+        {
+            let (line, column) = locate_entry(&self.text, key);
+            return Error::Scenario {
+                path: self.path.clone(),
+                line,
+                column,
+                message: format!("invalid value for `{key}`: {value} ({reason})"),
+                hint: Some(hint.clone()),
+            };
+        }
+        Error::Core(e)
+    }
+
+    /// Reads the course profile and every run's file.
+    pub fn data(&self) -> Result<(Arc<Profile>, Vec<RawRun>)> {
+        let spec = &self.spec;
+        let cpath = self.resolve(&spec.course.profile);
+        let missing = |what: &str, key: &str, p: &Path| {
+            let (line, column) = locate_entry(&self.text, key);
+            Error::Scenario {
+                path: self.path.clone(),
+                line,
+                column,
+                message: format!("{what} {} does not exist", p.display()),
+                hint: Some("paths are relative to the description's directory".into()),
+            }
+        };
+        if !cpath.exists() {
+            return Err(missing("the course profile", "course.profile", &cpath));
+        }
+        let table = crate::csv::read_table(&cpath)?;
+        let col = |n: &str| {
+            table.get(n).ok_or_else(|| {
+                Error::csv(
+                    &cpath,
+                    1,
+                    format!(
+                        "the course needs a column `{n}`; found {}",
+                        table.names.join(", ")
+                    ),
+                )
+            })
+        };
+        let course = course_profile(
+            &spec.course,
+            col(&spec.course.x_column)?,
+            col(&spec.course.z_column)?,
+        )
+        .map_err(|e| Error::csv(&cpath, 0, e.to_string()))?;
+        let columns: Vec<String> = spec
+            .sensors
+            .iter()
+            .map(|s| s.column.clone().expect("validated"))
+            .chain(
+                spec.speed_columns()
+                    .map_err(|e| self.located(e))?
+                    .into_iter()
+                    .map(|c| c.0),
+            )
+            .collect();
+        let mut raw = Vec::with_capacity(spec.runs.len());
+        for (i, r) in spec.runs.iter().enumerate() {
+            let p = self.resolve(&r.file);
+            if !p.exists() {
+                return Err(missing("the run file", &format!("runs[{i}].file"), &p));
+            }
+            raw.push(RawRun {
+                file: p.display().to_string(),
+                series: self.read_run(&p, &columns)?,
+            });
+        }
+        Ok((Arc::new(course), raw))
+    }
+
+    /// Diagnoses `nominal` on the described runs (`frw_core::measurement::diagnose_measurement`).
+    pub fn diagnose(&self, nominal: &Scenario, opt: &Options) -> Result<MeasurementDiagnosis> {
+        self.spec
+            .validate(nominal.comfort.seat_x)
+            .map_err(|e| self.located(e))?;
+        let (course, raw) = self.data()?;
+        diagnose_measurement(&self.spec, nominal, course, &raw, opt).map_err(|e| self.located(e))
+    }
+
+    /// One file's series for `columns` (CSV with the time column, or MCAP fields).
+    fn read_run(&self, p: &Path, columns: &[String]) -> Result<Vec<Series>> {
+        let is_mcap = p
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+        if is_mcap {
+            return crate::mcap_fields::read_fields(p, columns);
+        }
+        let t = crate::csv::read_logger_table(p)?;
+        let scale = self.spec.time.scale().map_err(|e| self.located(e))?;
+        let get = |n: &str| {
+            t.get(n).ok_or_else(|| {
+                let near = frw_core::channels::nearest(n, t.names.iter().map(String::as_str))
+                    .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+                Error::csv(
+                    p,
+                    1,
+                    format!("no column `{n}`{near}; the file has {}", t.names.join(", ")),
+                )
+            })
+        };
+        let time: Vec<f64> = get(&self.spec.time.column)?
+            .iter()
+            .map(|v| v * scale)
+            .collect();
+        if let Some(k) = time.iter().position(|v| !v.is_finite()) {
+            return Err(Error::csv(
+                p,
+                k + 2,
+                format!("the time column `{}` is empty", self.spec.time.column),
+            ));
+        }
+        columns
+            .iter()
+            .map(|c| {
+                Ok(Series {
+                    t: time.clone(),
+                    v: get(c)?.to_vec(),
+                })
+            })
+            .collect()
+    }
+}
+
+/// (line, column) of a key such as `sensors[2].unit` or `runs[0].windows[1]` (the k-th
+/// `[[array]]` table, then the key in it), or any dotted key as [`locate`] finds it.
+pub fn locate_entry(text: &str, key: &str) -> (usize, usize) {
+    let Some((array, rest)) = key.split_once('[') else {
+        return locate(text, key);
+    };
+    let Some((idx, field)) = rest.split_once("].") else {
+        return locate(text, array);
+    };
+    let Ok(idx) = idx.parse::<usize>() else {
+        return (0, 0);
+    };
+    let field = field.split('[').next().unwrap_or(field);
+    let header = format!("[[{array}]]");
+    let mut seen = 0usize;
+    let mut inside = false;
+    let mut table_line = (0, 0);
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.starts_with('[') {
+            if line.starts_with(&header) {
+                inside = seen == idx;
+                if inside {
+                    table_line = (i + 1, 1);
+                }
+                seen += 1;
+            } else {
+                inside = false;
+            }
+            continue;
+        }
+        if inside
+            && let Some((k, _)) = line.split_once('=')
+            && k.trim().trim_matches('"') == field
+        {
+            return (i + 1, raw.find(field).map_or(1, |c| c + 1));
+        }
+    }
+    table_line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[course]
+profile = "course.csv"
+[speed]
+source = "speed"
+column = "V"
+unit = "km/h"
+[[sensors]]
+name = "seat"
+column = "A"
+kind = "seat"
+unit = "g"
+gravity = true
+[[sensors]]
+name = "pot"
+column = "P"
+kind = "deflection"
+station = 2
+unit = "mm"
+[[runs]]
+name = "r1"
+file = "r1.csv"
+role = "fit"
+"#;
+
+    fn err(text: &str) -> String {
+        MeasurementFile::parse(text, Path::new("m.toml"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn the_bundled_example_parses() {
+        let p =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/measurement_example.toml");
+        let m = MeasurementFile::load(&p).unwrap();
+        assert_eq!(m.spec.sensors.len(), 4);
+        assert!(
+            m.scenario_path()
+                .unwrap()
+                .ends_with("diagnose_nominal.toml")
+        );
+    }
+
+    #[test]
+    fn a_good_description_parses() {
+        let m = MeasurementFile::parse(GOOD, Path::new("d/m.toml")).unwrap();
+        assert_eq!(m.spec.sensors.len(), 2);
+        assert_eq!(m.resolve("r1.csv"), Path::new("d/r1.csv"));
+    }
+
+    #[test]
+    fn bad_descriptions_name_the_line_and_key() {
+        let e = err(&GOOD.replace("unit = \"mm\"", "unit = \"g\""));
+        assert!(
+            e.contains("m.toml:19") && e.contains("sensors[1].unit"),
+            "{e}"
+        );
+        assert!(e.contains("mm"), "{e}");
+        let e = err(&GOOD.replace("station = 2", "statoin = 2"));
+        assert!(
+            e.contains("m.toml:18") && e.contains("did you mean `station`"),
+            "{e}"
+        );
+        let e = err(&GOOD.replace(
+            "role = \"fit\"",
+            "role = \"fit\"\nwindows = [[0.0, 10.0], [5.0, 20.0]]",
+        ));
+        assert!(
+            e.contains("runs[0].windows[1]") && e.contains("overlaps windows[0]"),
+            "{e}"
+        );
+        let e = err(&GOOD.replace("column = \"V\"\n", ""));
+        assert!(e.contains("speed.column"), "{e}");
+    }
+}
