@@ -2,14 +2,17 @@
 
     .venv/bin/python benches/twin.py [--per-effect 4] [--seed 1] [--duration 60] [--class E]
         [--rate 200] [--channels body_acc,pitch_rate,...] [--effects none,sensor_delay,...]
+        [--layout logger]
 
 `frw twin` makes the cases from configs/diagnose_nominal.toml (one hidden effect each: by
 default none, every library effect that applies, and a hull bending mode outside the
 library; `--effects` adds quadratic_wheel_damper, sensor_delay, sensor_polarity) and keeps
 the answers in a separate directory. `--rate` sets the logger's rate and `--channels` the
 channels recorded (load_1..5 may be added). Each case is then diagnosed by
-`frw diagnose --json` in its own process, which sees the two run files only. The script
-scores the answers:
+`frw diagnose --json` in its own process, which sees the two run files only. With `--layout logger` every case is written as a data logger writes it
+(`frw twin --layout logger`) and diagnosed from its measurement description, and its
+ideal-layout copy is diagnosed too: both tables are printed, with each case's verdicts
+side by side and the ratio of their held-out costs. The script scores the answers:
 
 - top-1 accuracy over the in-library effects, with the confusion matrix;
 - the null cases called none (nothing claimed, every channel at its noise floor);
@@ -67,6 +70,10 @@ def main() -> int:
     ap.add_argument("--channels", help="channels recorded, comma-separated (frw twin --channels)")
     ap.add_argument("--effects", help="hidden effects, comma-separated (frw twin --effects)")
     ap.add_argument("--keep", type=Path, help="keep the cases and diagnoses in this directory")
+    ap.add_argument(
+        "--layout", choices=["ideal", "logger"], default="ideal",
+        help="logger: diagnose each case from its logger files and measurement description, and its ideal-layout copy, and compare",
+    )
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -78,7 +85,10 @@ def main() -> int:
             "--class", a.road_class, "--rate", str(a.rate),
             *(["--channels", a.channels] if a.channels else []),
             *(["--effects", a.effects] if a.effects else []),
+            *(["--layout", "logger"] if a.layout == "logger" else []),
         )
+        if a.layout == "logger":
+            return logger_layout(made, work)
         rows = []
         for case in made["cases"]:
             start = time.perf_counter()
@@ -103,6 +113,38 @@ def main() -> int:
                 flush=True,
             )
     return report(rows)
+
+
+def logger_layout(made: dict[str, Any], work: Path) -> int:
+    """Each logger case diagnosed from its description and from its ideal-layout copy:
+    both tables, and per case whether the verdicts agree and the held-out costs' ratio."""
+    rows: dict[str, list[tuple[str, dict[str, Any], dict[str, Any], float]]] = {"logger": [], "ideal": []}
+    for case in made["cases"]:
+        cid = case["id"]
+        answer = json.loads((work / "twin" / "answers" / f"{cid}.json").read_text())
+        for layout in ("logger", "ideal"):
+            start = time.perf_counter()
+            runs = (
+                ["--measurement", case["measurement"]]
+                if layout == "logger"
+                else ["--fit", str(work / "twin" / "ideal" / f"{cid}_fit.csv"),
+                      "--holdout", str(work / "twin" / "ideal" / f"{cid}_holdout.csv")]
+            )
+            d = frw("diagnose", "--model", str(MODEL), *runs, "--corrected", str(work / f"{cid}_{layout}.toml"))
+            rows[layout].append((cid, answer, d, time.perf_counter() - start))
+        (_, _, dl, tl), (_, _, di, ti) = rows["logger"][-1], rows["ideal"][-1]
+        same = (dl["verdict"]["kind"], dl["verdict"]["effects"]) == (di["verdict"]["kind"], di["verdict"]["effects"])
+        ratio = dl["shrink"]["chosen_cost"] / di["shrink"]["chosen_cost"]
+        print(
+            f"{cid}  truth {answer['effect']:<22} logger {dl['verdict']['kind']:<8} {'+'.join(dl['verdict']['effects']) or '-':<20}"
+            f" ideal {di['verdict']['kind']:<8} {'+'.join(di['verdict']['effects']) or '-':<20}"
+            f" {'same' if same else 'DIFFERENT'}  held-out cost ×{ratio:.2f}  {tl:5.1f} s / {ti:5.1f} s",
+            flush=True,
+        )
+    print("\n== logger layout")
+    worst = report(rows["logger"])
+    print("\n== ideal layout (the same truths)")
+    return max(worst, report(rows["ideal"]))
 
 
 def outside_hit(answer: dict[str, Any], d: dict[str, Any]) -> bool:

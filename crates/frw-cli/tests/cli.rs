@@ -768,7 +768,7 @@ fn virtual_sensors_in_a_scenario_become_log_channels_in_their_units() {
     )
     .unwrap();
     let out = frw(
-        &["run", "s.toml", "--csv", "r.csv", "--log", "r.mcap"],
+        &["run", "s.toml", "--csv", "r.csv", "-o", "r.mcap"],
         d.path(),
     );
     assert!(
@@ -887,7 +887,11 @@ fn a_logger_twin_is_described_and_bad_descriptions_are_refused_with_the_place() 
                 1,
             )
         },
-        &["course.profile", "does not exist"],
+        &[
+            "bad.toml:5",
+            "the course profile",
+            "nope.csv does not exist",
+        ],
     );
     bad(
         &|t| {

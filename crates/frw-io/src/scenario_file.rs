@@ -230,7 +230,7 @@ pub fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
             reason,
             hint,
         } => {
-            let (line, column) = locate(text, key);
+            let (line, column) = crate::measurement::locate_entry(text, key);
             Error::Scenario {
                 path: path.to_path_buf(),
                 line,

@@ -203,7 +203,10 @@ pub fn make_logger_case(
         }
         if k == 0 {
             // the fit run drops out for 2 s late in the run
-            let t0 = opt.duration * (0.72 + 0.08 * rng.random::<f64>());
+            // (after the 24 s a default diagnosis needs, so the part before it is used)
+            let t0 = (opt.duration * (0.72 + 0.08 * rng.random::<f64>()))
+                .max(25.0)
+                .min(opt.duration - DROPOUT - 0.5);
             let keep: Vec<bool> = tl.iter().map(|&t| !(t > t0 && t < t0 + DROPOUT)).collect();
             for c in &mut cols {
                 *c = c

@@ -136,7 +136,22 @@ def diagnose(
     ``unexplained``, ``segments``; they are checked by the library, as for the CLI. The
     verdict's ``kind`` is ``effect``, ``none``, ``sensor`` or ``unexplained``, with the
     channels left above their noise floor in ``unfit`` and the faulty sensors in
-    ``sensor_faults``. The GIL is released while it runs."""
+    ``sensor_faults``. The GIL is released while it runs.
+
+    With ``measurement`` (a :class:`Measurement` or the path of its TOML file) instead
+    of ``fit``/``holdout``, the runs come from a ride test's files as described there,
+    exactly as ``frw diagnose --measurement``; ``Diagnosis.measurement`` then says how
+    each run was aligned to the course and cut."""
+    if measurement is not None:
+        if fit is not None or holdout is not None:
+            raise ValueError("give either fit/holdout runs or a measurement description, not both")
+        m = measurement if isinstance(measurement, Measurement) else Measurement.load(measurement)
+        res = _frw.diagnose_measurement(json.dumps(model.to_dict()), model.path, m._arg(), options)
+        d = Diagnosis(res["diagnosis"])
+        d.measurement = res["runs"]
+        return d
+    if fit is None:
+        raise ValueError("give a fit run, or a measurement description (measurement=...)")
     out = _frw.diagnose(
         json.dumps(model.to_dict()),
         model.path,
