@@ -211,6 +211,22 @@ pub struct Sensor {
 }
 
 impl SensorSpec {
+    /// An entry of `kind` named `name`, every other key unset.
+    pub fn new(name: &str, kind: Kind) -> Self {
+        SensorSpec {
+            name: name.to_string(),
+            kind,
+            x: None,
+            station: None,
+            channel: None,
+            gravity: false,
+            unit: None,
+            scale: None,
+            offset: None,
+            column: None,
+        }
+    }
+
     /// Checks the entry (`key`, e.g. `sensors[2]`, names it in messages); `seat_x` is the
     /// seat's default position (m).
     pub fn resolve(&self, key: &str, seat_x: f64) -> Result<Sensor> {
@@ -516,18 +532,7 @@ mod tests {
     use super::*;
 
     fn spec(kind: Kind) -> SensorSpec {
-        SensorSpec {
-            name: "s".into(),
-            kind,
-            x: None,
-            station: None,
-            channel: None,
-            gravity: false,
-            unit: None,
-            scale: None,
-            offset: None,
-            column: None,
-        }
+        SensorSpec::new("s", kind)
     }
 
     #[test]

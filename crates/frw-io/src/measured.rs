@@ -109,7 +109,10 @@ pub fn write_logger_case(
         path: ans_dir.clone(),
         source,
     })?;
-    let text = serde_json::to_string_pretty(answer).expect("answers serialise");
+    let mut value = serde_json::to_value(answer).expect("answers serialise");
+    // where each run really started on the course (front station, m), for scoring
+    value["course_starts"] = serde_json::json!(case.starts);
+    let text = serde_json::to_string_pretty(&value).expect("answers serialise");
     crate::atomic::write_atomic(&ans_dir.join(format!("{id}.json")), |w| {
         w.write_all(text.as_bytes())
     })?;

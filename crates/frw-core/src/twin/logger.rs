@@ -60,16 +60,8 @@ pub struct LoggerCase {
 /// channel.
 fn logger_sensor(name: &str) -> (String, SensorSpec) {
     let spec = |name: &str, kind: Kind| SensorSpec {
-        name: name.to_lowercase(),
-        kind,
-        x: None,
-        station: None,
-        channel: None,
-        gravity: false,
-        unit: None,
-        scale: None,
-        offset: None,
         column: Some(name.to_string()),
+        ..SensorSpec::new(&name.to_lowercase(), kind)
     };
     let station = name
         .rsplit('_')

@@ -1,0 +1,590 @@
+//! Runs as read, put on one grid and cut into segments, each placed on the course.
+
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use super::align::{ALIGN_RATE, align};
+use super::{AlignMethod, CourseSpec, Dropouts, MeasurementSpec, Role, RunSpec, SpeedKind};
+use crate::diagnose::measured::{MeasuredRun, RoadInput, low_passed, speed_travel};
+use crate::error::{Error, Result};
+use crate::road::Profile;
+use crate::scenario::Scenario;
+use crate::sensors::{Sensor, unit};
+use crate::vehicle::STATIONS;
+
+/// One column as read: its time stamps (s) and raw values (NaN where missing).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Series {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Values (raw unit).
+    pub v: Vec<f64>,
+}
+
+/// One run's data as read: a series per sensor (in the description's order), then the
+/// speed source's columns ([`MeasurementSpec::speed_columns`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawRun {
+    /// The run's file, for messages.
+    pub file: String,
+    /// Sensor series, then speed series.
+    pub series: Vec<Series>,
+}
+
+/// How one run was prepared.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunPrep {
+    /// Run name.
+    pub name: String,
+    /// `fit` or `holdout`.
+    pub role: Role,
+    /// The front station's position on the course at the run's first sample (m).
+    pub start: f64,
+    /// The alignment's mean correlation (`None` when the start was given).
+    pub correlation: Option<f64>,
+    /// The start the nominal model's alignment found, when the chosen model's moved it.
+    pub first_start: Option<f64>,
+    /// The grid's rate (Hz) and the slowest channel's (Hz).
+    pub rates: [f64; 2],
+    /// Mean and range of the speed (m/s).
+    pub speed: [f64; 3],
+    /// Dropouts found `[t0, t1]` (s), each longer than `max_gap`.
+    pub dropouts: Vec<[f64; 2]>,
+    /// The segments used `[t0, t1]` (s).
+    pub segments: Vec<[f64; 2]>,
+    /// What was left out and why.
+    pub notes: Vec<String>,
+}
+
+/// The runs a description yields, ready for the diagnosis.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// Fit runs (segments).
+    pub fit: Vec<MeasuredRun>,
+    /// Held-out runs (segments).
+    pub holdout: Vec<MeasuredRun>,
+    /// How each run was prepared.
+    pub runs: Vec<RunPrep>,
+    /// The run (index in `runs`) each fit segment comes from.
+    pub fit_owner: Vec<usize>,
+    /// The run each held-out segment comes from.
+    pub holdout_owner: Vec<usize>,
+}
+
+impl Prepared {
+    /// Moves run `i`'s start on the course by `delta` (m), in every segment.
+    pub(super) fn shift(&mut self, i: usize, delta: f64) {
+        let segs = self
+            .fit
+            .iter_mut()
+            .zip(&self.fit_owner)
+            .chain(self.holdout.iter_mut().zip(&self.holdout_owner));
+        for (run, _) in segs.filter(|(_, o)| **o == i) {
+            if let RoadInput::Course { start, .. } = &mut run.road {
+                *start += delta;
+            }
+        }
+        self.runs[i].start += delta;
+    }
+
+    /// Run `i`'s segments.
+    pub(super) fn segments(&self, i: usize) -> Vec<MeasuredRun> {
+        self.fit
+            .iter()
+            .zip(&self.fit_owner)
+            .chain(self.holdout.iter().zip(&self.holdout_owner))
+            .filter(|(_, o)| **o == i)
+            .map(|(r, _)| r.clone())
+            .collect()
+    }
+}
+
+/// A course profile from (x, z) as read, in the course's unit: uniform, or
+/// interpolated to `dx` (default the median spacing).
+pub fn course_profile(spec: &CourseSpec, x: &[f64], z: &[f64]) -> Result<Profile> {
+    let f = if spec.unit == "mm" { 1e-3 } else { 1.0 };
+    let x: Vec<f64> = x.iter().map(|v| v * f).collect();
+    let z: Vec<f64> = z.iter().map(|v| v * f).collect();
+    if let Ok(p) = Profile::from_samples(&x, &z)
+        && spec.dx.is_none()
+    {
+        return Ok(p);
+    }
+    let dx = match spec.dx {
+        Some(d) => d,
+        None => {
+            let mut d: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+            d.sort_by(f64::total_cmp);
+            d.get(d.len() / 2).copied().unwrap_or(0.0)
+        }
+    };
+    Profile::through(&x, &z, dx)
+}
+
+/// Prepares every run of `spec` (data in `raw`, one per `spec.runs`) on `course` for
+/// the nominal model `nominal`. `min_seconds` is the shortest segment worth keeping.
+pub fn prepare(
+    spec: &MeasurementSpec,
+    nominal: &Scenario,
+    course: Arc<Profile>,
+    raw: &[RawRun],
+    min_seconds: f64,
+) -> Result<Prepared> {
+    let sensors = spec.validate(nominal.comfort.seat_x)?;
+    let speed_cols = spec.speed_columns()?;
+    let mut out = Prepared {
+        fit: vec![],
+        holdout: vec![],
+        runs: vec![],
+        fit_owner: vec![],
+        holdout_owner: vec![],
+    };
+    for (i, (rs, rr)) in spec.runs.iter().zip(raw).enumerate() {
+        let (runs, prep) = prepare_run(
+            spec,
+            rs,
+            rr,
+            &sensors,
+            &speed_cols,
+            nominal,
+            &course,
+            min_seconds,
+        )?;
+        match rs.role {
+            Role::Fit => {
+                out.fit_owner.extend(std::iter::repeat_n(i, runs.len()));
+                out.fit.extend(runs);
+            }
+            Role::Holdout => {
+                out.holdout_owner.extend(std::iter::repeat_n(i, runs.len()));
+                out.holdout.extend(runs);
+            }
+        }
+        out.runs.push(prep);
+    }
+    if out.fit.is_empty() {
+        return Err(Error::InvalidInput(
+            "no fit run has a usable segment (see the notes on dropouts and windows)".into(),
+        ));
+    }
+    Ok(out)
+}
+
+/// A series on the grid: values and whether each grid point is backed by data.
+struct Gridded {
+    v: Vec<f64>,
+    ok: Vec<bool>,
+    rate: f64,
+    dropouts: Vec<[f64; 2]>,
+}
+
+pub(super) fn bad(run: &str, reason: String, hint: &str) -> Error {
+    Error::MeasuredData {
+        run: run.to_string(),
+        reason,
+        hint: hint.to_string(),
+    }
+}
+
+/// Median step of increasing times `t`, or an error naming the first row that is not.
+fn median_step(run: &str, col: &str, t: &[f64]) -> Result<f64> {
+    if t.len() < 3 {
+        return Err(bad(
+            run,
+            format!("column `{col}` has only {} samples", t.len()),
+            "give at least a few seconds of data",
+        ));
+    }
+    if let Some(k) = (1..t.len()).find(|&k| !(t[k] > t[k - 1])) {
+        return Err(bad(
+            run,
+            format!(
+                "column `{col}`: time does not increase at sample {} (t = {} s after {} s)",
+                k + 1,
+                t[k],
+                t[k - 1]
+            ),
+            "sort the samples by time and drop duplicates",
+        ));
+    }
+    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    d.sort_by(f64::total_cmp);
+    Ok(d[d.len() / 2])
+}
+
+/// A uniform time grid: `t0 + k/fs` for k < n.
+#[derive(Debug, Clone, Copy)]
+struct Grid {
+    t0: f64,
+    fs: f64,
+    n: usize,
+}
+
+/// Puts `s` on grid `g`, bridging gaps up to `max_gap` s (or all gaps with
+/// `bridge_all`).
+fn grid(
+    run: &str,
+    col: &str,
+    s: &Series,
+    g: Grid,
+    max_gap: f64,
+    bridge_all: bool,
+) -> Result<Gridded> {
+    let Grid { t0, fs, n } = g;
+    let step = median_step(run, col, &s.t)?;
+    // the samples that are there
+    let (t, v): (Vec<f64>, Vec<f64>) =
+        s.t.iter()
+            .zip(&s.v)
+            .filter(|(_, v)| v.is_finite())
+            .map(|(a, b)| (*a, *b))
+            .unzip();
+    if t.len() < 2 {
+        return Err(bad(
+            run,
+            format!("column `{col}` has no finite values"),
+            "check the column, or leave the sensor out",
+        ));
+    }
+    let mut dropouts = Vec::new();
+    for w in t.windows(2) {
+        if w[1] - w[0] > 1.5 * step && w[1] - w[0] > max_gap {
+            dropouts.push([w[0], w[1]]);
+        }
+    }
+    let mut out = Gridded {
+        v: vec![0.0; n],
+        ok: vec![false; n],
+        rate: 1.0 / step,
+        dropouts,
+    };
+    let mut j = 0;
+    for k in 0..n {
+        let tk = t0 + k as f64 / fs;
+        while j + 2 < t.len() && t[j + 1] < tk {
+            j += 1;
+        }
+        let (ta, tb) = (t[j], t[j + 1]);
+        if tk < ta - 1e-9 || tk > tb + 1e-9 {
+            continue;
+        }
+        let f = ((tk - ta) / (tb - ta)).clamp(0.0, 1.0);
+        out.v[k] = v[j] + f * (v[j + 1] - v[j]);
+        out.ok[k] = bridge_all || !(tb - ta > 1.5 * step && tb - ta > max_gap);
+    }
+    Ok(out)
+}
+
+/// Centred moving average over `w` samples (odd), shrinking at the ends.
+fn smooth(x: &[f64], w: usize) -> Vec<f64> {
+    if w <= 1 {
+        return x.to_vec();
+    }
+    let h = w / 2;
+    let mut cum = vec![0.0; x.len() + 1];
+    for (k, v) in x.iter().enumerate() {
+        cum[k + 1] = cum[k] + v;
+    }
+    (0..x.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(h), (k + h + 1).min(x.len()));
+            (cum[b] - cum[a]) / (b - a) as f64
+        })
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prepare_run(
+    spec: &MeasurementSpec,
+    rs: &RunSpec,
+    rr: &RawRun,
+    sensors: &[Sensor],
+    speed_cols: &[(String, f64)],
+    nominal: &Scenario,
+    course: &Arc<Profile>,
+    min_seconds: f64,
+) -> Result<(Vec<MeasuredRun>, RunPrep)> {
+    let label = format!("{} ({})", rs.name, rr.file);
+    let ns = sensors.len();
+    assert_eq!(
+        rr.series.len(),
+        ns + speed_cols.len(),
+        "one series per column"
+    );
+    // the grid: the fastest channel's rate, over the span every channel covers
+    let mut fs: f64 = 0.0;
+    let (mut t_lo, mut t_hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (s, name) in rr.series.iter().zip(
+        spec.sensors
+            .iter()
+            .map(|s| s.column.clone().unwrap_or_default())
+            .chain(speed_cols.iter().map(|c| c.0.clone())),
+    ) {
+        let step = median_step(&label, &name, &s.t)?;
+        fs = fs.max(1.0 / step);
+        t_lo = t_lo.max(s.t[0]);
+        t_hi = t_hi.min(*s.t.last().expect("checked"));
+    }
+    let n = ((t_hi - t_lo) * fs * (1.0 + 1e-9)).floor() as usize + 1;
+    let gr = Grid { t0: t_lo, fs, n };
+    let dp = &spec.dropouts;
+    let bridge_all = dp.handle == Dropouts::Interpolate;
+    let mut channels = Vec::with_capacity(ns);
+    let mut ok = vec![true; n];
+    let mut slowest = f64::INFINITY;
+    let mut dropouts: Vec<[f64; 2]> = Vec::new();
+    for (i, s) in rr.series[..ns].iter().enumerate() {
+        let col = spec.sensors[i].column.as_deref().unwrap_or_default();
+        let g = grid(&label, col, s, gr, dp.max_gap, bridge_all)?;
+        if dp.handle == Dropouts::Refuse
+            && let Some(d) = g.dropouts.first()
+        {
+            return Err(bad(
+                &label,
+                format!("column `{col}` drops out from t = {} s to {} s", d[0], d[1]),
+                "set dropouts.handle = \"split\" to use the data around it, or \"interpolate\"",
+            ));
+        }
+        slowest = slowest.min(g.rate);
+        dropouts.extend(&g.dropouts);
+        for (o, k) in ok.iter_mut().zip(&g.ok) {
+            *o &= *k;
+        }
+        let sensor = &sensors[i];
+        channels.push((
+            sensor.name.clone(),
+            g.v.iter().map(|&r| sensor.to_si(r)).collect::<Vec<f64>>(),
+        ));
+    }
+    dropouts.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    dropouts.dedup();
+    // the speed on the grid (its own gaps always bridged)
+    let smooth_n = ((spec.speed.smoothing * fs).round() as usize) | 1;
+    let speed: Vec<f64> = match spec.speed.source {
+        SpeedKind::Constant => {
+            let f = spec
+                .speed
+                .unit
+                .as_deref()
+                .map_or(Ok(1.0), |u| unit(u, "speed.unit").map(|u| u.1))?;
+            vec![spec.speed.value.expect("validated") * f; n]
+        }
+        SpeedKind::Speed => {
+            let g = grid(&label, &speed_cols[0].0, &rr.series[ns], gr, 0.0, true)?;
+            smooth(&g.v, smooth_n)
+                .iter()
+                .map(|v| (v * speed_cols[0].1).max(0.0))
+                .collect()
+        }
+        SpeedKind::Distance | SpeedKind::Gnss => {
+            let d: Vec<f64> = if spec.speed.source == SpeedKind::Distance {
+                let g = grid(&label, &speed_cols[0].0, &rr.series[ns], gr, 0.0, true)?;
+                g.v.iter().map(|v| v * speed_cols[0].1).collect()
+            } else {
+                let lat = grid(&label, &speed_cols[0].0, &rr.series[ns], gr, 0.0, true)?;
+                let lon = grid(&label, &speed_cols[1].0, &rr.series[ns + 1], gr, 0.0, true)?;
+                let r = 6_371_000.0f64;
+                let mut d = vec![0.0; n];
+                for k in 1..n {
+                    let la = (lat.v[k] + lat.v[k - 1]).to_radians() / 2.0;
+                    let dy = (lat.v[k] - lat.v[k - 1]).to_radians() * r;
+                    let dx = (lon.v[k] - lon.v[k - 1]).to_radians() * r * la.cos();
+                    d[k] = d[k - 1] + dx.hypot(dy);
+                }
+                d
+            };
+            let d = smooth(&d, smooth_n);
+            let mut v: Vec<f64> = (0..n)
+                .map(|k| {
+                    let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                    (d[b] - d[a]) * fs / (b - a) as f64
+                })
+                .collect();
+            v = smooth(&v, smooth_n);
+            v.iter().map(|x| x.max(0.0)).collect()
+        }
+    };
+    let travel = speed_travel(&label, fs, &speed)?;
+    let duration = (n - 1) as f64 / fs;
+    let total = travel.distance(duration);
+    let mean_speed = total / duration;
+    let (vlo, vhi) = speed
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    // the whole run, as the alignment sees it
+    let whole = MeasuredRun {
+        label: label.clone(),
+        fs,
+        slowest,
+        t0: t_lo,
+        len: n,
+        travel: travel.clone(),
+        channels,
+        sensors: sensors.to_vec(),
+        road: RoadInput::Course {
+            profile: course.clone(),
+            start: 0.0,
+        },
+    };
+    let l = nominal.vehicle.stations;
+    let wheelbase = l[0] - l[STATIONS - 1];
+    let (start, correlation) = match spec.align.method {
+        AlignMethod::Given => (rs.start.or(spec.align.start).expect("validated"), None),
+        AlignMethod::Auto => {
+            let smooth = Arc::new(low_passed(course, 0.45 * ALIGN_RATE / vhi.max(1e-3))?);
+            let (s, r) = align(&whole, &ok, nominal, &smooth, spec.align.search)?;
+            if r < spec.align.min_correlation {
+                return Err(bad(
+                    &label,
+                    format!(
+                        "its best alignment to the course (start = {s:.2} m) correlates only {r:.2}, below align.min_correlation = {}",
+                        spec.align.min_correlation
+                    ),
+                    "check that the run was driven on this course and the sensors' columns, or give the start (align.method = \"given\")",
+                ));
+            }
+            (s, Some(r))
+        }
+    };
+    let (need_from, need_to) = (start - wheelbase, start + total);
+    if need_from < course.x_start() - 1e-9 || need_to > course.x_end() + 1e-9 {
+        return Err(bad(
+            &label,
+            format!(
+                "the run needs the course from {need_from:.1} m to {need_to:.1} m (start {start:.1} m, {total:.1} m travelled, wheelbase {wheelbase:.2} m), the profile covers {:.1} m to {:.1} m",
+                course.x_start(),
+                course.x_end()
+            ),
+            "give a longer course profile, or check the run's start and speed",
+        ));
+    }
+    // usable samples: in a window, not excluded, backed by data
+    let t_of = |k: usize| t_lo + k as f64 / fs;
+    for (k, o) in ok.iter_mut().enumerate() {
+        let t = t_of(k);
+        let inside = rs.windows.is_empty() || rs.windows.iter().any(|w| t >= w[0] && t <= w[1]);
+        let out = rs.exclude.iter().any(|w| t >= w[0] && t <= w[1]);
+        *o &= inside && !out;
+    }
+    let mut segments: Vec<(usize, usize)> = Vec::new();
+    let mut k = 0;
+    while k < n {
+        if !ok[k] {
+            k += 1;
+            continue;
+        }
+        let a = k;
+        while k < n && ok[k] {
+            k += 1;
+        }
+        segments.push((a, k));
+    }
+    let mut notes = Vec::new();
+    let mut runs = Vec::new();
+    let mut used = Vec::new();
+    for &(a, b) in &segments {
+        let secs = (b - a - 1) as f64 / fs;
+        if secs < min_seconds {
+            notes.push(format!(
+                "{:.2}–{:.2} s left out: {secs:.1} s is shorter than the {min_seconds:.0} s the diagnosis needs",
+                t_of(a),
+                t_of(b - 1)
+            ));
+            continue;
+        }
+        let seg_travel = speed_travel(&label, fs, &speed[a..b])?;
+        let tag = if segments.len() > 1 || a > 0 || b < n {
+            format!("{} [{:.1}–{:.1} s]", rs.name, t_of(a), t_of(b - 1))
+        } else {
+            rs.name.clone()
+        };
+        runs.push(MeasuredRun {
+            label: tag,
+            fs,
+            slowest,
+            t0: t_of(a),
+            len: b - a,
+            travel: seg_travel,
+            channels: whole
+                .channels
+                .iter()
+                .map(|(n, c)| (n.clone(), c[a..b].to_vec()))
+                .collect(),
+            sensors: sensors.to_vec(),
+            road: RoadInput::Course {
+                profile: course.clone(),
+                start: start + travel.distance(a as f64 / fs),
+            },
+        });
+        used.push([t_of(a), t_of(b - 1)]);
+    }
+    let prep = RunPrep {
+        name: rs.name.clone(),
+        role: rs.role,
+        start,
+        correlation,
+        first_start: None,
+        rates: [fs, slowest],
+        speed: [mean_speed, vlo, vhi],
+        dropouts,
+        segments: used,
+        notes,
+    };
+    Ok((runs, prep))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_are_bridged_up_to_max_gap_and_marked_beyond() {
+        // 100 Hz, a NaN stretch of 0.03 s and a gap of 1 s in time
+        let mut t: Vec<f64> = (0..300).map(|k| k as f64 / 100.0).collect();
+        t.extend((400..600).map(|k| k as f64 / 100.0));
+        let mut v: Vec<f64> = t.iter().map(|t| t * 2.0).collect();
+        v[50] = f64::NAN;
+        v[51] = f64::NAN;
+        let s = Series { t, v };
+        let g = grid(
+            "r",
+            "c",
+            &s,
+            Grid {
+                t0: 0.0,
+                fs: 100.0,
+                n: 600,
+            },
+            0.05,
+            false,
+        )
+        .unwrap();
+        assert!(g.ok[50] && (g.v[50] - 1.0).abs() < 1e-9);
+        assert!(!g.ok[350] && g.ok[299] && g.ok[400]);
+        assert_eq!(g.dropouts, vec![[2.99, 4.0]]);
+        let all = grid(
+            "r",
+            "c",
+            &s,
+            Grid {
+                t0: 0.0,
+                fs: 100.0,
+                n: 600,
+            },
+            0.05,
+            true,
+        )
+        .unwrap();
+        assert!(all.ok[350] && (all.v[350] - 7.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn smoothing_keeps_a_line() {
+        let x: Vec<f64> = (0..50).map(|k| k as f64).collect();
+        let y = smooth(&x, 5);
+        assert!((y[20] - 20.0).abs() < 1e-12);
+    }
+}
