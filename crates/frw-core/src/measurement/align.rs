@@ -308,7 +308,16 @@ mod tests {
 
     #[test]
     fn xcorr_finds_a_shift() {
-        let b: Vec<f64> = (0..500).map(|k| ((k * 7919) % 101) as f64 - 50.0).collect();
+        // a linear congruential sequence: no period within the record
+        let mut x: u64 = 12345;
+        let b: Vec<f64> = (0..500)
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (x >> 33) as f64 / (1u64 << 31) as f64 - 0.5
+            })
+            .collect();
         let a = b[123..323].to_vec();
         let r = xcorr(&a, &b);
         let best = (0..r.len()).max_by(|&i, &j| r[i].total_cmp(&r[j])).unwrap();

@@ -271,7 +271,9 @@ fn grid(
         }
         let f = ((tk - ta) / (tb - ta)).clamp(0.0, 1.0);
         out.v[k] = v[j] + f * (v[j + 1] - v[j]);
-        out.ok[k] = bridge_all || !(tb - ta > 1.5 * step && tb - ta > max_gap);
+        // a grid point on a sample is backed by it, whatever gap follows or precedes it
+        let on_sample = (tk - ta).abs() < 1e-9 || (tk - tb).abs() < 1e-9;
+        out.ok[k] = bridge_all || on_sample || !(tb - ta > 1.5 * step && tb - ta > max_gap);
     }
     Ok(out)
 }
