@@ -11,7 +11,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
     if let Ok(sf) = frw_io::scenario_file::ScenarioFile::parse(text, Path::new("fuzz.toml")) {
         let s = &sf.scenario;
-        if s.road.profile.is_none() && s.steps() < 20_000 && s.run.speed * s.run.duration < 2_000.0 {
+        if s.road.profile.is_none() && s.steps() < 20_000 && s.distance().is_ok_and(|d| d < 2_000.0) {
             let _ = sf.simulation().and_then(|sim| Ok(sim.run_collect()?));
         }
     }
