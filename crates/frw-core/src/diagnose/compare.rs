@@ -532,11 +532,65 @@ impl Comparison {
     }
 }
 
-/// Compares simulation `sim` with `case` in its band. With `sensors` given (from the fit
-/// run) their delays and gains are kept; without, each channel's delay is fitted near its
-/// prior's and its gain by least squares, its magnitude within [`GAIN_RANGE`] and its
-/// sign the prior's polarity.
-pub fn compare(case: &Case, sim: &Channels, sensors: Option<&[Sensor]>) -> Comparison {
+/// The median of `v` (the upper of the middle two of an even count); 0 for none.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// What [`compare`] keeps from earlier comparisons instead of fitting it.
+#[derive(Debug, Clone, Copy)]
+pub enum Held<'a> {
+    /// Nothing: each channel's delay is fitted near its prior's, its gain by least
+    /// squares.
+    Nothing,
+    /// Each channel's delay (s); the gains are fitted.
+    Delays(&'a [f64]),
+    /// Each channel's delay and gain (from the fit run).
+    Sensors(&'a [Sensor]),
+}
+
+/// [`compare`] with `held`'s delays all shifted by one delay common to every channel,
+/// fitted: the median over the channels of each one's own best delay less its held
+/// one. For a run placed on its course by a start found from the data, a delay that
+/// every channel shares cannot be told from the placement (a start off by δ delays all
+/// channels by about δ/v̄), so it is the run's, not the sensors'.
+pub fn compare_shifted(case: &Case, sim: &Channels, held: Held) -> Comparison {
+    let free = compare(case, sim, Held::Nothing);
+    let common = |delays: &mut dyn Iterator<Item = f64>| {
+        median(
+            free.sensors
+                .iter()
+                .zip(delays)
+                .map(|(s, d)| s.delay - d)
+                .collect(),
+        )
+    };
+    match held {
+        Held::Nothing => free,
+        Held::Delays(d) => {
+            let c = common(&mut d.iter().copied());
+            let shifted: Vec<f64> = d.iter().map(|x| x + c).collect();
+            compare(case, sim, Held::Delays(&shifted))
+        }
+        Held::Sensors(sn) => {
+            let c = common(&mut sn.iter().map(|s| s.delay));
+            let shifted: Vec<Sensor> = sn
+                .iter()
+                .map(|s| Sensor {
+                    delay: s.delay + c,
+                    ..*s
+                })
+                .collect();
+            compare(case, sim, Held::Sensors(&shifted))
+        }
+    }
+}
+
+/// Compares simulation `sim` with `case` in its band. What is not `held`, is fitted:
+/// each channel's delay near its prior's, its gain by least squares, its magnitude
+/// within [`GAIN_RANGE`] and its sign the prior's polarity.
+pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
     let run = &case.run;
     let w = &case.window;
     let mut out = Comparison {
@@ -551,16 +605,17 @@ pub fn compare(case: &Case, sim: &Channels, sensors: Option<&[Sensor]>) -> Compa
         let (s, slope) = detrend(&raw, run.fs);
         let prior = case.priors[c];
         // m is band-limited, so its correlation with s is that with s's in-band part
-        let (delay, delay_at_bound) = match sensors {
-            Some(sn) => (sn[c].delay, sn[c].delay_at_bound),
-            None => estimate_delay(m, &s, w, run.fs, prior),
+        let (delay, delay_at_bound) = match held {
+            Held::Sensors(sn) => (sn[c].delay, sn[c].delay_at_bound),
+            Held::Delays(d) => (d[c], false),
+            Held::Nothing => estimate_delay(m, &s, w, run.fs, prior),
         };
         let sd = shaped(&s, delay, run.fs, Some(case.band));
         let nw = w.len() as f64;
         let sm = sd[w.clone()].iter().sum::<f64>() / nw;
-        let gain = match sensors {
-            Some(sn) => sn[c].gain,
-            None => {
+        let gain = match held {
+            Held::Sensors(sn) => sn[c].gain,
+            Held::Delays(_) | Held::Nothing => {
                 let (mut sxy, mut sxx) = (0.0, 0.0);
                 for k in w.clone() {
                     sxy += (sd[k] - sm) * (m[k] - case.mean[c]);

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::diagnose::candidates::Structure;
-use crate::diagnose::compare::{Case, Comparison, Sensor, compare};
+use crate::diagnose::compare::{Case, Comparison, Held, Sensor, compare};
 use crate::scenario::Scenario;
 
 /// Forward-difference step in the unit coordinates.
@@ -64,7 +64,7 @@ fn evaluate(st: &Structure, sc: &Scenario, cases: &[Case], u: &[f64]) -> Option<
     let mut cmps: Vec<Comparison> = Vec::with_capacity(cases.len());
     for case in cases {
         let sim = case.simulate(&scenario).ok()?;
-        let cmp = compare(case, &sim, None);
+        let cmp = compare(case, &sim, Held::Nothing);
         costs.push(cmp.cost());
         residuals.extend(cmp.scaled_residuals(case).into_iter().map(|r| r * w));
         cmps.push(cmp);

@@ -45,10 +45,12 @@ use serde::Serialize;
 
 use crate::channels::Channels;
 use crate::diagnose::candidates::{Effect, Structure};
-use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, MAX_DELAY, compare};
+use crate::diagnose::compare::{
+    Case, Comparison, FINE_DELAY, Held, MAX_DELAY, compare, compare_shifted,
+};
 use crate::diagnose::fit::{Fitted, fit};
 use crate::diagnose::gap::{Bands, Gap, locate};
-use crate::diagnose::measured::MeasuredRun;
+use crate::diagnose::measured::{MeasuredRun, RoadInput};
 pub use crate::diagnose::report::*;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -300,9 +302,17 @@ fn f_high(opt: &Options, fs: f64) -> f64 {
 }
 
 /// The cost of `model` on `run` as the diagnosis scores it (its band and analysis
-/// rate, warm-up and tail left out, each sensor's polarity, delay and gain fitted):
-/// for placing a run on its course by the model's own fit.
-pub fn run_cost(model: &Scenario, run: MeasuredRun, opt: &Options) -> Result<f64> {
+/// rate, warm-up and tail left out, each sensor's polarity and gain fitted): for
+/// placing a run on its course by the model's own fit. Without `relative`, each
+/// channel's delay is fitted on its own; with `relative` (s, one per channel), each is
+/// held at its relative delay plus one delay common to all, the median of the channels'
+/// own best delays less their relative ones ([`compare_shifted`]).
+pub fn run_cost(
+    model: &Scenario,
+    run: MeasuredRun,
+    opt: &Options,
+    relative: Option<&[f64]>,
+) -> Result<f64> {
     let f_high = f_high(opt, run.slowest);
     let upper = f_high * 10f64.powf(0.05);
     let band = (opt.f_low * 10f64.powf(-0.05), upper);
@@ -319,7 +329,18 @@ pub fn run_cost(model: &Scenario, run: MeasuredRun, opt: &Options) -> Result<f64
     )?;
     let sim = case.simulate(model)?;
     case.set_priors(&sim);
-    Ok(compare(&case, &sim, None).cost())
+    let held = relative.map_or(Held::Nothing, Held::Delays);
+    Ok(compare_shifted(&case, &sim, held).cost())
+}
+
+/// A held-out run compared with its simulation, the sensors as fitted on the fit runs:
+/// with their delays shifted by one common delay when the run was placed on a course
+/// ([`compare_shifted`]), as they are.
+fn held_out(case: &Case, sim: &Channels, sensors: &[compare::Sensor]) -> Comparison {
+    match case.run.road {
+        RoadInput::Course { .. } => compare_shifted(case, sim, Held::Sensors(sensors)),
+        RoadInput::Sampled { .. } => compare(case, sim, Held::Sensors(sensors)),
+    }
 }
 
 /// Stage 1: the band, the analysis rate, the scored windows.
@@ -482,14 +503,14 @@ fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
         .fits
         .iter()
         .zip(&fit_sims)
-        .map(|(c, s)| compare(c, s, None))
+        .map(|(c, s)| compare(c, s, Held::Nothing))
         .collect();
     let sensors = compare::Sensor::pooled(&fit_cmps);
     let hold_cmps: Vec<Comparison> = cx
         .holds
         .iter()
         .zip(&hold_sims)
-        .map(|(c, s)| compare(c, s, Some(&sensors)))
+        .map(|(c, s)| held_out(c, s, &sensors))
         .collect();
     let gap_fit = locate(
         &cx.fits[0],
@@ -539,7 +560,7 @@ fn fit_candidates(cx: &mut Context, ng: &NominalGap) -> Result<Fits> {
         let mut holdouts = Vec::with_capacity(hold_cases.len());
         for case in hold_cases {
             let sim = case.simulate(&scenario).ok()?;
-            holdouts.push(compare(case, &sim, Some(&fitted.sensors)));
+            holdouts.push(held_out(case, &sim, &fitted.sensors));
             holdout_sim.get_or_insert(sim);
         }
         let holdout_cost =

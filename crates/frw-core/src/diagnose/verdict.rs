@@ -23,7 +23,7 @@
 //!   otherwise *sensor* when faults were found; otherwise *none*: recalibration leaves
 //!   every channel at its noise floor.
 
-use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, Sensor, compare};
+use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, Held, Sensor, compare, median};
 use crate::diagnose::gap::{ChannelGap, Gap};
 use crate::diagnose::report::{SensorFault, Unfit, VerdictKind};
 use crate::spectra::nominal_center;
@@ -168,9 +168,7 @@ pub fn sensor_faults(
     fitted: &Comparison,
 ) -> Vec<SensorFault> {
     let sensors = &fitted.sensors;
-    let mut delays: Vec<f64> = sensors.iter().map(|s| s.delay).collect();
-    delays.sort_by(f64::total_cmp);
-    let median = delays[delays.len() / 2];
+    let median = median(sensors.iter().map(|s| s.delay).collect());
     sensors
         .iter()
         .enumerate()
@@ -191,7 +189,7 @@ pub fn sensor_faults(
                 gain: s.gain.abs(),
                 ..*s
             };
-            let before = compare(case, sim, Some(&normal)).nmse[c];
+            let before = compare(case, sim, Held::Sensors(&normal)).nmse[c];
             let after = fitted.nmse[c];
             if before <= FLOOR_FACTOR * after + FLOOR_MARGIN {
                 return None;

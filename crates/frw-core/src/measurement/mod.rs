@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 use self::align::REALIGN_SPAN;
 pub use self::align::align;
 pub use self::prepare::{Prepared, RawRun, RunPrep, Series, course_profile, prepare};
-use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY};
+use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, median};
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
 use crate::diagnose::{Diagnosis, Options, diagnose_runs};
 use crate::error::{Error, Result};
@@ -510,7 +510,8 @@ pub fn min_seconds(opt: &Options) -> f64 {
 /// Diagnoses `nominal` on the runs of `spec` (their data in `raw`, on `course`).
 ///
 /// Runs aligned automatically are placed first with the nominal model, then, after a
-/// diagnosis, where the model it chose fits them best (each sensor's delay free), and
+/// diagnosis, where the model it chose fits them best, each sensor's delay held at
+/// what the diagnosis found less the channels' median ([`relative_delays`]), and
 /// diagnosed again when a start moved by 1 mm or more. A start misplaced by δ is a
 /// time shift δ/v(t) that varies with the speed, which no sensor delay absorbs: on a
 /// 60 s logger twin 7 mm raised the held-out cost 2.7×. The first starts are kept in
@@ -539,11 +540,12 @@ pub fn diagnose_measurement(
     let mut prep = first_copy;
     let mut d = d;
     let mut moved: f64 = 0.0;
+    let delays = relative_delays(&d);
     for i in 0..prep.runs.len() {
         if prep.runs[i].correlation.is_none() || prep.segments(i).is_empty() {
             continue;
         }
-        let delta = realign(&prep.segments(i), &d.corrected, opt, REALIGN_SPAN)?;
+        let delta = realign(&prep.segments(i), &d.corrected, opt, &delays, REALIGN_SPAN)?;
         if delta != 0.0 {
             prep.runs[i].first_start = Some(prep.runs[i].start);
             prep.shift(i, delta);
@@ -559,13 +561,32 @@ pub fn diagnose_measurement(
     })
 }
 
+/// Each channel's delay (s) in diagnosis `d` less the median over the channels: what
+/// a sensor has apart from the others (a fault) stays with it, and what all share is
+/// left to [`crate::diagnose::run_cost`] to find at each trial start.
+fn relative_delays(d: &Diagnosis) -> Vec<f64> {
+    let m = median(d.sensors.iter().map(|s| s.delay).collect());
+    d.sensors.iter().map(|s| s.delay - m).collect()
+}
+
 /// The shift (m) of a run's start, within ±`half`, that minimises the diagnosis's own
-/// cost of `model` on its segments `runs` (each sensor's delay and gain fitted at every
-/// shift): a grid of 30 steps, then one of 1 mm steps around the best, then a
-/// parabola through the best three (the cost rises a few times over from 1 cm off).
-/// Unlike the correlation, this cost sees the part of a misplacement that no sensor
-/// delay can take up, a time shift that varies as 1/v(t).
-fn realign(runs: &[MeasuredRun], model: &Scenario, opt: &Options, half: f64) -> Result<f64> {
+/// cost of `model` on its segments `runs`, each channel's delay held at `delays` plus
+/// the common delay that fits best at that shift, its gain fitted: a grid of 30 steps,
+/// then golden-section search to 0.5 mm within a step of the best (the cost rises a
+/// few times over from 1 cm off).
+///
+/// A start misplaced by δ delays every channel by δ/v(t). With each channel's delay
+/// free, they take up most of it between them and the start is seen only through the
+/// speed's variation (on a 60 s logger twin the starts came out 7 mm off and the
+/// held-out cost was 5× the ideal layout's); with one common delay, only its mean
+/// δ/v̄ can be taken up.
+fn realign(
+    runs: &[MeasuredRun],
+    model: &Scenario,
+    opt: &Options,
+    delays: &[f64],
+    half: f64,
+) -> Result<f64> {
     let cost = |delta: f64| -> Result<f64> {
         let mut total = 0.0;
         for r in runs {
@@ -573,29 +594,48 @@ fn realign(runs: &[MeasuredRun], model: &Scenario, opt: &Options, half: f64) -> 
             if let RoadInput::Course { start, .. } = &mut r.road {
                 *start += delta;
             }
-            total += crate::diagnose::run_cost(model, r, opt)?;
+            total += crate::diagnose::run_cost(model, r, opt, Some(delays))?;
         }
         Ok(total)
     };
-    let search = |centre: f64, half: f64, steps: usize| -> Result<(f64, f64)> {
-        let mut best = (centre, f64::INFINITY);
-        for k in 0..=steps {
-            let d = centre - half + 2.0 * half * k as f64 / steps as f64;
-            let c = cost(d)?;
-            if c < best.1 {
-                best = (d, c);
-            }
+    // the coarse grid in parallel (the cost has a minimum every wavelength of the
+    // highest band, a few tens of cm), then golden-section search within a step of
+    // its best to 0.5 mm (the cost is one smooth valley there)
+    use rayon::prelude::*;
+    const STEPS: usize = 30;
+    let step = 2.0 * half / STEPS as f64;
+    let grid: Vec<(f64, f64)> = (0..=STEPS)
+        .into_par_iter()
+        .map(|k| {
+            let d = -half + step * k as f64;
+            cost(d).map(|c| (d, c))
+        })
+        .collect::<Result<_>>()?;
+    let coarse = grid
+        .iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0.0, |b| b.0);
+    golden(cost, coarse - step, coarse + step, 5e-4)
+}
+
+/// The minimum of `f` over [`lo`, `hi`] by golden-section search, to within `tol`.
+fn golden(f: impl Fn(f64) -> Result<f64>, lo: f64, hi: f64, tol: f64) -> Result<f64> {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (lo, hi);
+    let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
+    let (mut f1, mut f2) = (f(x1)?, f(x2)?);
+    while b - a > tol {
+        if f1 <= f2 {
+            b = x2;
+            (x2, f2) = (x1, f1);
+            x1 = b - r * (b - a);
+            f1 = f(x1)?;
+        } else {
+            a = x1;
+            (x1, f1) = (x2, f2);
+            x2 = a + r * (b - a);
+            f2 = f(x2)?;
         }
-        Ok(best)
-    };
-    let (coarse, _) = search(0.0, half, 30)?;
-    let step = half / 15.0;
-    let (fine, c0) = search(coarse, step, (2.0 * step / 1e-3).round().max(2.0) as usize)?;
-    let (cm, cp) = (cost(fine - 1e-3)?, cost(fine + 1e-3)?);
-    let den = cm - 2.0 * c0 + cp;
-    Ok(if den > 0.0 {
-        fine + 1e-3 * (0.5 * (cm - cp) / den).clamp(-1.0, 1.0)
-    } else {
-        fine
-    })
+    }
+    Ok(if f1 <= f2 { x1 } else { x2 })
 }
