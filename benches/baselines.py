@@ -122,13 +122,16 @@ def main() -> None:
             mb = peak_rss_mb([str(FRW_BIN), "run", str(p), "-o", str(log)])
             size = log.stat().st_size / 1e6
             print(f"peak memory, {dur:>6.0f} s run streaming to MCAP: {mb:7.1f} MB (log {size:.1f} MB)")
-            runs = {"none": ["--no-log"], "json": ["-o", str(log)], "protobuf": ["-o", str(log), "--encoding", "protobuf"]}
-            cli_t = {k: timed(partial(subprocess.run, [str(FRW_BIN), "run", str(p), *a], check=True, capture_output=True), repeat=5)[0] for k, a in runs.items()}
-            pb_size = log.stat().st_size / 1e6
-            for enc in ("json", "protobuf"):
+            runs = {"none": ["--no-log"], "protobuf": ["-o", str(log)], "json": ["-o", str(log), "--encoding", "json"]}
+            cli_t: dict[str, float] = {}
+            sizes: dict[str, float] = {}
+            for k, a in runs.items():
+                cli_t[k] = timed(partial(subprocess.run, [str(FRW_BIN), "run", str(p), *a], check=True, capture_output=True), repeat=5)[0]
+                sizes[k] = log.stat().st_size / 1e6 if k != "none" else 0.0
+            for enc in ("protobuf", "json"):
                 print(
-                    f"frw run, {dur:>6.0f} s, {enc:>8} log: {cli_t[enc]:.3f} s against {cli_t['none']:.3f} s without: "
-                    f"logging adds {100 * (cli_t[enc] / cli_t['none'] - 1):.0f} % (target < 50 %)" + (f"; log {pb_size:.1f} MB" if enc == "protobuf" else "")
+                    f"frw run, {dur:>6.0f} s, {enc:>8} log{' (default)' if enc == 'protobuf' else ''}: {cli_t[enc]:.3f} s against {cli_t['none']:.3f} s without: "
+                    f"logging adds {100 * (cli_t[enc] / cli_t['none'] - 1):.0f} % (target < 50 %); log {sizes[enc]:.1f} MB"
                 )
         spec = Path(d) / "sweep.toml"
         spec.write_text(f'base = "{ROOT / "configs" / "m113_frw.toml"}"\n[axes]\nspeed = [5.0, 7.5, 10.0, 12.5]\nclass = ["B", "C", "D", "E"]\nseed = [1, 2]\n')

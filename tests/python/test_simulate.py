@@ -21,7 +21,7 @@ def _cli(frw_bin: Path, *args: str) -> dict:  # type: ignore[type-arg]
 def test_simulate_equals_the_cli_log_read_with_the_mcap_package(frw_bin: Path, root: Path, tmp_path: Path) -> None:
     cfg = root / "configs" / "m113_frw.toml"
     log = tmp_path / "run.mcap"
-    cli = _cli(frw_bin, "run", str(cfg), "-o", str(log))
+    cli = _cli(frw_bin, "run", str(cfg), "-o", str(log), "--encoding", "json")
     run = frw.simulate(frw.Scenario.from_file(cfg))
     cols: dict[str, list[float]] = {}
     with open(log, "rb") as f:
@@ -57,8 +57,8 @@ def test_a_protobuf_log_decodes_with_the_mcap_protobuf_package(frw_bin: Path, ro
 
     cfg = root / "configs" / "m113_frw.toml"
     log = tmp_path / "run.mcap"
-    cli = _cli(frw_bin, "run", str(cfg), "-o", str(log), "--encoding", "protobuf")
-    assert cli["outputs"]["encoding"] == "protobuf"
+    cli = _cli(frw_bin, "run", str(cfg), "-o", str(log))
+    assert cli["outputs"]["encoding"] == "protobuf"  # the default
     run = frw.simulate(frw.Scenario.from_file(cfg))
     cols: dict[str, list[float]] = {}
     with open(log, "rb") as f:

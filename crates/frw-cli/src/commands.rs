@@ -19,7 +19,7 @@ use frw_io::scenario_file::ScenarioFile;
 use serde_json::{Value, json};
 
 use crate::progress::Progress;
-use crate::{Command, LogEncoding, MethodArg, report, tables};
+use crate::{Command, MethodArg, report, tables};
 
 pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
     match cmd {
@@ -31,11 +31,7 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
             csv,
             report,
         } => {
-            let encoding = match encoding {
-                LogEncoding::Json => Encoding::Json,
-                LogEncoding::Protobuf => Encoding::Protobuf,
-            };
-            let log = (!no_log).then_some((output, encoding));
+            let log = (!no_log).then_some((output, encoding.encoding()));
             run(&scenario, log, csv, report, json_out)
         }
         Command::Compare { a, b, report } => compare_cmd(&a, &b, report, json_out),
@@ -268,6 +264,10 @@ fn run(
         csv.as_deref(),
         report_dir.is_some(),
     )?;
+    let layout = log
+        .as_ref()
+        .map(|(p, _)| crate::write_layout(p))
+        .transpose()?;
     let stem = scenario
         .file_stem()
         .and_then(|s| s.to_str())
@@ -295,6 +295,7 @@ fn run(
             "shock": out.shock,
             "outputs": {
                 "mcap": log.as_ref().map(|(p, _)| p),
+                "layout": layout,
                 "encoding": log.as_ref().map(|(_, e)| e.name()),
                 "csv": csv,
                 "report": index,
@@ -312,12 +313,16 @@ fn run(
         if !out.shock.is_empty() {
             println!("{}", tables::shock_table(&out.shock));
         }
-        if let Some((p, e)) = &log {
+        if let (Some((p, e)), Some(l)) = (&log, &layout) {
             println!(
-                "log: {} ({} messages, {}; open it in Foxglove: Plot /state.body_acc, 3D panel)",
+                "log: {} ({} messages, {})",
                 p.display(),
                 out.messages,
                 e.name()
+            );
+            println!(
+                "layout: {} (in Foxglove: open the log, then Layouts → Import from file)",
+                l.display()
             );
         }
         if let Some(p) = &csv {

@@ -60,6 +60,14 @@ pub struct DiagnoseArgs {
     /// Least relative held-out improvement that counts as evidence.
     #[arg(long, default_value_t = 0.1)]
     pub threshold: f64,
+    /// Write the held-out run, measured and as the nominal, recalibrated and corrected
+    /// models predict it, and the residual, as an MCAP log for Foxglove (with the
+    /// layout beside it).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Encoding of the `--log` messages.
+    #[arg(long, value_enum, default_value_t = crate::LogEncoding::Protobuf, requires = "log")]
+    pub encoding: crate::LogEncoding,
 }
 
 fn effects_from(names: &[String]) -> Result<Vec<Effect>> {
@@ -154,9 +162,18 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         .as_deref()
         .map(|dir| write_report(dir, &d))
         .transpose()?;
+    let log = match &a.log {
+        Some(p) => {
+            frw_io::diagnosis_log::write(p, &d, a.encoding.encoding())?;
+            Some((p.clone(), crate::write_layout(p)?))
+        }
+        None => None,
+    };
     if json_out {
         let mut v = serde_json::to_value(&d)?;
         v["corrected_path"] = json!(a.corrected.display().to_string());
+        v["log"] = json!(log.as_ref().map(|(p, _)| p.display().to_string()));
+        v["layout"] = json!(log.as_ref().map(|(_, l)| l.display().to_string()));
         v["report"] = json!(index.as_ref().map(|p| p.display().to_string()));
         v["seconds"] = json!(seconds);
         if let Some(p) = &prepared {
@@ -171,6 +188,13 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         println!("corrected scenario: {}", a.corrected.display());
         if let Some(p) = index {
             println!("report: {}", p.display());
+        }
+        if let Some((p, l)) = &log {
+            println!(
+                "log: {} (the held-out run: /measured, /nominal, /recalibrated, /corrected, /residual)",
+                p.display()
+            );
+            println!("layout: {} (its Diagnosis tab overlays them)", l.display());
         }
         println!("{} simulations in {seconds:.1} s", d.simulations);
     }

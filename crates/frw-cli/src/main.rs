@@ -33,14 +33,39 @@ pub enum MethodArg {
     Harmonic,
 }
 
-/// Encoding of the `/state` channel of an MCAP log.
+/// Encoding of an MCAP log's messages.
 #[derive(Debug, Clone, Copy, ValueEnum)]
-enum LogEncoding {
-    /// JSON with a JSON Schema: readable as text, 5.3 MB per 100 s at 200 Hz.
-    Json,
-    /// Protobuf (`frw.State`, single precision): 4.9 MB per 100 s and a quarter of
-    /// the compression work.
+pub(crate) enum LogEncoding {
+    /// Protobuf: frw's records in single precision and Foxglove's own descriptors, a
+    /// quarter of JSON's compression work.
     Protobuf,
+    /// JSON with JSON Schemas (Foxglove's published ones for the 3-D view): readable
+    /// with a text tool.
+    Json,
+}
+
+impl LogEncoding {
+    pub(crate) fn encoding(self) -> frw_io::mcap_log::Encoding {
+        match self {
+            LogEncoding::Protobuf => frw_io::mcap_log::Encoding::Protobuf,
+            LogEncoding::Json => frw_io::mcap_log::Encoding::Json,
+        }
+    }
+}
+
+/// The Foxglove layout shipped in `configs/`, written beside each log.
+pub(crate) const LAYOUT: &str = include_str!("../../../configs/foxglove_layout.json");
+
+/// Writes [`LAYOUT`] as `foxglove_layout.json` in the directory of `log` (atomically)
+/// and returns its path.
+pub(crate) fn write_layout(log: &std::path::Path) -> anyhow::Result<PathBuf> {
+    let dir = log.parent().filter(|d| !d.as_os_str().is_empty());
+    let path = dir.map_or_else(
+        || PathBuf::from("foxglove_layout.json"),
+        |d| d.join("foxglove_layout.json"),
+    );
+    frw_io::atomic::write_atomic(&path, |w| w.write_all(LAYOUT.as_bytes()))?;
+    Ok(path)
 }
 
 #[derive(Debug, Subcommand)]
@@ -55,8 +80,8 @@ enum Command {
         /// Do not write an MCAP log.
         #[arg(long, conflicts_with = "output")]
         no_log: bool,
-        /// Encoding of the log's `/state` messages.
-        #[arg(long, value_enum, default_value_t = LogEncoding::Json, conflicts_with = "no_log")]
+        /// Encoding of the log's messages.
+        #[arg(long, value_enum, default_value_t = LogEncoding::Protobuf, conflicts_with = "no_log")]
         encoding: LogEncoding,
         /// Also write every channel as CSV.
         #[arg(long)]

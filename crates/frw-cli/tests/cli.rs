@@ -106,10 +106,18 @@ fn run_writes_a_log_and_prints_the_documented_keys() {
     }
 }
 
+/// Checks a run's log: time stamps rising and sequence numbers counting 1, 2, … on
+/// each channel; `/state` holds every sample; `/tf`, `/scene` and `/track` decode as
+/// Foxglove's messages (protobuf, with the `foxglove` crate's own descriptors) or
+/// carry Foxglove's published JSON schemas; the wheels spin.
 fn check_log(path: &Path, samples: u64) {
+    use foxglove::Encode as _;
+    use foxglove::schemas::{FrameTransforms, SceneUpdate};
+    use prost::Message as _;
     let bytes = std::fs::read(path).unwrap();
     let mut counts = std::collections::BTreeMap::<String, u64>::new();
     let mut last = std::collections::BTreeMap::<String, u64>::new();
+    let mut spin = vec![];
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
         let topic = msg.channel.topic.clone();
@@ -118,32 +126,78 @@ fn check_log(path: &Path, samples: u64) {
             prev.is_none_or(|p| p < msg.log_time),
             "{topic}: time stamps not increasing"
         );
-        *counts.entry(topic).or_default() += 1;
+        let n = counts.entry(topic.clone()).or_default();
+        *n += 1;
+        assert_eq!(
+            u64::from(msg.sequence),
+            *n,
+            "{topic}: sequence numbers per channel"
+        );
         let schema = msg.channel.schema.as_ref().unwrap();
+        let official = match topic.as_str() {
+            "/tf" => Some(FrameTransforms::get_schema().unwrap()),
+            "/scene" | "/track" => Some(SceneUpdate::get_schema().unwrap()),
+            _ => None,
+        };
         if schema.encoding == "protobuf" {
-            assert_eq!(
-                (msg.channel.topic.as_str(), schema.name.as_str()),
-                ("/state", "frw.State")
-            );
             assert_eq!(msg.channel.message_encoding, "protobuf");
-            let fields = frw_io::proto::decode_state(&msg.data).unwrap();
-            assert_eq!(fields.len(), frw_core::channels::N_CHANNELS);
+            match official {
+                Some(o) => {
+                    assert_eq!(schema.name, o.name, "{topic}");
+                    assert_eq!(schema.data.as_ref(), o.data.as_ref(), "{topic}: schema");
+                    if topic == "/tf" {
+                        let tf = FrameTransforms::decode(msg.data.as_ref()).unwrap();
+                        assert_eq!(tf.transforms.len(), 6);
+                        spin.push(tf.transforms[1].rotation.unwrap().y);
+                    } else {
+                        let scene = SceneUpdate::decode(msg.data.as_ref()).unwrap();
+                        assert!(!scene.entities.is_empty(), "{topic}: no entities");
+                    }
+                }
+                None => {
+                    if topic == "/state" {
+                        assert_eq!(schema.name, "frw.State");
+                        let fields = frw_io::proto::decode_state(&msg.data).unwrap();
+                        assert_eq!(fields.len(), frw_core::channels::N_CHANNELS);
+                    }
+                }
+            }
             continue;
         }
         assert_eq!(schema.encoding, "jsonschema");
         let s: Value = serde_json::from_slice(&schema.data).unwrap();
         assert_eq!(s["type"], "object");
+        match topic.as_str() {
+            "/tf" => assert_eq!(
+                schema.data.as_ref(),
+                frw_io::mcap_log::FRAME_TRANSFORMS_JSON_SCHEMA.as_bytes()
+            ),
+            "/scene" | "/track" => assert_eq!(
+                schema.data.as_ref(),
+                frw_io::mcap_log::SCENE_UPDATE_JSON_SCHEMA.as_bytes()
+            ),
+            _ => {}
+        }
         let m: Value = serde_json::from_slice(&msg.data).unwrap();
-        for req in s["required"].as_array().unwrap() {
+        for req in s["required"].as_array().into_iter().flatten() {
             assert!(
                 m.get(req.as_str().unwrap()).is_some(),
                 "{}: message lacks required {req}",
                 schema.name
             );
         }
+        if topic == "/tf" {
+            spin.push(m["transforms"][1]["rotation"]["y"].as_f64().unwrap());
+        }
     }
     assert_eq!(counts["/state"], samples);
-    assert!(counts["/tf"] > 0 && counts["/scene"] > 0);
+    assert!(counts["/tf"] > 1 && counts["/track"] == counts["/tf"]);
+    // the road strip is re-sent by distance, far less often than the frames
+    assert!(counts["/scene"] >= 1 && counts["/scene"] * 10 < counts["/tf"]);
+    assert!(
+        spin.windows(2).any(|w| (w[1] - w[0]).abs() > 1e-3),
+        "the wheels do not spin"
+    );
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     assert!(
         summary
@@ -168,6 +222,8 @@ fn a_protobuf_log_holds_the_run_of_the_json_log_at_single_precision() {
             &cfg,
             "-o",
             json_log.to_str().unwrap(),
+            "--encoding",
+            "json",
             "--csv",
             csv.to_str().unwrap(),
         ],
@@ -192,6 +248,7 @@ fn a_protobuf_log_holds_the_run_of_the_json_log_at_single_precision() {
         (Some("json"), Some("protobuf"))
     );
     check_log(&pb_log, b["samples"].as_u64().unwrap());
+    check_log(&json_log, a["samples"].as_u64().unwrap());
     let exact = frw_io::mcap_log::read_log(&csv).unwrap();
     let (j, p) = (
         frw_io::mcap_log::read_log(&json_log).unwrap(),

@@ -7,6 +7,7 @@
 pub mod atomic;
 pub mod csv;
 pub mod decimal;
+pub mod diagnosis_log;
 pub mod error;
 pub mod mcap_fields;
 pub mod mcap_log;
@@ -15,5 +16,6 @@ pub mod measurement;
 pub mod proto;
 pub mod scenario_file;
 pub mod sweep;
+pub mod view;
 
 pub use error::{Error, Result};

@@ -358,7 +358,7 @@ mod tests {
         values[k] = 0.25;
         values[0] = 1.5;
         let mut wire = Vec::new();
-        crate::proto::encode_state(&values, &mut wire);
+        crate::proto::encode_record(&values, &mut wire);
         let v = proto_value(&wire, &nums, ty).unwrap().unwrap();
         assert!((v - 0.25).abs() < 1e-7);
         let (nt, tt) = proto_path("frw.State", &desc, &["t".to_string()]).unwrap();

@@ -1,10 +1,12 @@
-//! The `/state` message in protobuf, for logs that must be small and cheap to write.
+//! frw's own messages in protobuf: flat records of numbers, small and cheap to write.
 //!
-//! Message `frw.State`: field 1 is `t` (`double`, s); fields 2..=42 are the other
-//! dictionary channels in [`NAMES`] order (`float`, SI units), so field numbers follow the
-//! CSV columns. Every field is written in every message, zeros included, which keeps the
-//! messages one length. The schema record holds the `FileDescriptorSet` that Foxglove and
-//! the `mcap-protobuf-support` decoder build the message type from.
+//! A record's field 1 is `t` (`double`, s) and fields 2.. are its channels in order
+//! (`float`). Message `frw.State` (`/state`) has the dictionary channels in [`NAMES`]
+//! order (SI units), so field numbers follow the CSV columns; `frw.Sensors` and the
+//! diagnosis log's records have their own lists. Every field is written in every
+//! message, zeros included, which keeps the messages one length. The schema record
+//! holds the `FileDescriptorSet` that Foxglove and the `mcap-protobuf-support` decoder
+//! build the message type from.
 
 use frw_core::channels::{N_CHANNELS, NAMES};
 use prost::Message as _;
@@ -20,6 +22,15 @@ const FIXED32: u8 = 5;
 
 /// The serialized `FileDescriptorSet` of `frw/state.proto`.
 pub fn state_descriptor() -> Vec<u8> {
+    record_descriptor(STATE_MESSAGE, &NAMES)
+}
+
+/// The serialized `FileDescriptorSet` of record `frw.<name>` (`full_name` =
+/// `frw.<name>`) with `fields` (`t` first, then the channels), in `frw/<name>.proto`.
+/// Field names must be protobuf identifiers (letters, digits and `_`), as channel and
+/// sensor names are.
+pub fn record_descriptor(full_name: &str, fields: &[&str]) -> Vec<u8> {
+    let name = full_name.strip_prefix("frw.").unwrap_or(full_name);
     let field = |k: usize, name: &str| FieldDescriptorProto {
         name: Some(name.to_string()),
         number: Some(k as i32 + 1),
@@ -29,11 +40,15 @@ pub fn state_descriptor() -> Vec<u8> {
         ..Default::default()
     };
     let file = FileDescriptorProto {
-        name: Some("frw/state.proto".into()),
+        name: Some(format!("frw/{}.proto", name.to_lowercase())),
         package: Some("frw".into()),
         message_type: vec![DescriptorProto {
-            name: Some("State".into()),
-            field: NAMES.iter().enumerate().map(|(k, n)| field(k, n)).collect(),
+            name: Some(name.into()),
+            field: fields
+                .iter()
+                .enumerate()
+                .map(|(k, n)| field(k, n))
+                .collect(),
             ..Default::default()
         }],
         syntax: Some("proto3".into()),
@@ -51,8 +66,9 @@ fn push_varint(out: &mut Vec<u8>, mut v: u64) {
     out.push(v as u8);
 }
 
-/// Appends the wire form of one `frw.State` (values in [`NAMES`] order).
-pub fn encode_state(values: &[f64; N_CHANNELS], out: &mut Vec<u8>) {
+/// Appends the wire form of one record (values in its fields' order: `frw.State`'s are
+/// in [`NAMES`] order).
+pub fn encode_record(values: &[f64], out: &mut Vec<u8>) {
     for (k, &v) in values.iter().enumerate() {
         let number = k as u64 + 1;
         if k == 0 {
@@ -152,7 +168,7 @@ mod tests {
             *v = (k as f64 - 20.0) * 1.234_567_89e-3 + if k == 0 { 1e3 } else { 0.0 };
         }
         let mut wire = Vec::new();
-        encode_state(&values, &mut wire);
+        encode_record(&values, &mut wire);
         // Tags: fields 1..=15 take one byte, 16..=42 two.
         assert_eq!(N_CHANNELS, 42);
         assert_eq!(wire.len(), 1 + 8 + 14 * 5 + 27 * 6);

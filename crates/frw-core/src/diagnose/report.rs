@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::{Context, Fits, NominalGap, gain, rows, verdict};
 use crate::diagnose::Options;
-use crate::diagnose::compare::{Case, GAIN_RANGE};
+use crate::diagnose::compare::{Case, Comparison, GAIN_RANGE};
 use crate::diagnose::fit::fit;
 use crate::diagnose::gap::{Gap, locate};
 use crate::error::Result;
@@ -317,6 +317,57 @@ pub struct Diagnosis {
     pub spectra: Vec<SpectrumRow>,
     /// Simulations run in all.
     pub simulations: usize,
+    /// The held-out run over its scored window, measured and as each model predicts it
+    /// (for a log; left out of the serialised report).
+    #[serde(skip)]
+    pub traces: Traces,
+}
+
+/// The first held-out run over its scored window, measured and predicted, as the cost
+/// compares them: in the analysed band, at the analysis rate, each channel's sensor
+/// model (delay, gain, offset) applied to the predictions, in the channel's units.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Traces {
+    /// Run label.
+    pub run: String,
+    /// Time (s) of each sample.
+    pub t: Vec<f64>,
+    /// Channel names.
+    pub channels: Vec<String>,
+    /// Measured, one row per channel.
+    pub measured: Vec<Vec<f64>>,
+    /// The nominal model's prediction.
+    pub nominal: Vec<Vec<f64>>,
+    /// The recalibrated model's (the null hypothesis: base parameters refitted, no effect).
+    pub recalibrated: Vec<Vec<f64>>,
+    /// The chosen (corrected) model's.
+    pub corrected: Vec<Vec<f64>>,
+}
+
+impl Traces {
+    /// The traces of `case` over its window from the comparisons of the three models.
+    fn of(
+        case: &Case,
+        nominal: &Comparison,
+        recalibrated: &Comparison,
+        corrected: &Comparison,
+    ) -> Self {
+        let w = case.window.clone();
+        let cut = |rows: &[Vec<f64>]| -> Vec<Vec<f64>> {
+            rows.iter().map(|r| r[w.clone()].to_vec()).collect()
+        };
+        Traces {
+            run: case.run.label.clone(),
+            t: w.clone()
+                .map(|k| case.run.t0 + k as f64 / case.run.fs)
+                .collect(),
+            channels: case.run.channels.iter().map(|c| c.0.clone()).collect(),
+            measured: cut(&case.measured),
+            nominal: cut(&nominal.predicted),
+            recalibrated: cut(&recalibrated.predicted),
+            corrected: cut(&corrected.predicted),
+        }
+    }
 }
 
 /// Stage 6: the verdict, the shrink, the evidence, the drift and the spectra.
@@ -500,6 +551,7 @@ pub(super) fn assemble(
             })
         })
         .collect::<Result<Vec<_>>>()?;
+    let traces = Traces::of(hold_case, &ng.hold_cmp, &null.holdout, &chosen.holdout);
     let sensors = fit_case
         .run
         .channels
@@ -588,5 +640,6 @@ pub(super) fn assemble(
         corrected: chosen.scenario.clone(),
         spectra,
         simulations: cx.sims,
+        traces,
     })
 }

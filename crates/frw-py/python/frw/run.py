@@ -112,6 +112,6 @@ def read_log(path: str | os.PathLike[str]) -> Run:
     info: dict[str, Any] = {"metadata": md}
     if "static_loads" in md:
         sl = md["static_loads"]
-        info["static_load"] = [float(sl[f"W_{i}"]) for i in range(1, 6)]
-        info["delta0"] = [float(sl[f"delta0_{i}"]) for i in range(1, 6)]
+        info["static_load"] = [float(sl[f"static_load.{i}"]) for i in range(1, 6)]
+        info["delta0"] = [float(sl[f"static_deflection.{i}"]) for i in range(1, 6)]
     return Run(dict(zip(names, cols, strict=True)), info, scenario)
