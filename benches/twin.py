@@ -12,7 +12,8 @@ channels recorded (load_1..5 may be added). Each case is then diagnosed by
 `frw diagnose --json` in its own process, which sees the two run files only. With `--layout logger` every case is written as a data logger writes it
 (`frw twin --layout logger`) and diagnosed from its measurement description, and its
 ideal-layout copy is diagnosed too: both tables are printed, with each case's verdicts
-side by side and the ratio of their held-out costs. The script scores the answers:
+side by side and the ratio of their held-out costs (the logger's channel names are
+mapped to the dictionary channels their sensors stand for before scoring). The script scores the answers:
 
 - top-1 accuracy over the in-library effects, with the confusion matrix;
 - the null cases called none (nothing claimed, every channel at its noise floor);
@@ -35,6 +36,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import tomllib
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -131,6 +133,8 @@ def logger_layout(made: dict[str, Any], work: Path) -> int:
                       "--holdout", str(work / "twin" / "ideal" / f"{cid}_holdout.csv")]
             )
             d = frw("diagnose", "--model", str(MODEL), *runs, "--corrected", str(work / f"{cid}_{layout}.toml"))
+            if layout == "logger":
+                dictionary_names(d, Path(case["measurement"]))
             rows[layout].append((cid, answer, d, time.perf_counter() - start))
         (_, _, dl, tl), (_, _, di, ti) = rows["logger"][-1], rows["ideal"][-1]
         same = (dl["verdict"]["kind"], dl["verdict"]["effects"]) == (di["verdict"]["kind"], di["verdict"]["effects"])
@@ -145,6 +149,28 @@ def logger_layout(made: dict[str, Any], work: Path) -> int:
     worst = report(rows["logger"])
     print("\n== ideal layout (the same truths)")
     return max(worst, report(rows["ideal"]))
+
+
+def dictionary_names(d: dict[str, Any], description: Path) -> None:
+    """Renames the logger's channels in diagnosis `d` (unfit channels, sensor faults) to
+    the dictionary channel each sensor stands for, by the measurement description: a seat
+    or hull accelerometer is the hull's `body_acc`, a potentiometer at station i is
+    `defl_i`, a load cell `load_i`, a `channel` sensor its channel."""
+    with open(description, "rb") as f:
+        sensors = tomllib.load(f).get("sensors", [])
+    kinds = {"seat": "body_acc", "vertical_acc": "body_acc", "pitch_rate": "pitch_rate", "pitch": "pitch"}
+    names = {}
+    for s in sensors:
+        k = s["kind"]
+        names[s["name"]] = (
+            s["channel"] if k == "channel"
+            else f"defl_{s['station']}" if k == "deflection"
+            else f"load_{s['station']}" if k == "wheel_load"
+            else kinds.get(k, s["name"])
+        )
+    v = d["verdict"]
+    for row in [*v["unfit"], *v["sensor_faults"]]:
+        row["channel"] = names.get(row["channel"], row["channel"])
 
 
 def outside_hit(answer: dict[str, Any], d: dict[str, Any]) -> bool:

@@ -53,11 +53,14 @@ const SPROCKET: (f64, f64, f64) = (-0.5, 0.3, 0.26);
 /// Points on each of the idler's and sprocket's arcs.
 const ARC_POINTS: usize = 5;
 
-/// The geometry the view needs.
+/// The geometry the view needs, and the `/tf` and `/track` messages, built once and
+/// updated in place for every frame (no allocation per frame).
 #[derive(Debug, Clone)]
 pub struct View {
     stations: [f64; STATIONS],
     road: Arc<Profile>,
+    tf: FrameTransforms,
+    belt: SceneUpdate,
 }
 
 /// A time stamp from a log time (ns).
@@ -114,34 +117,61 @@ impl View {
     /// The view of a vehicle with wheel stations `stations` (m, ahead of the centre of
     /// mass positive) on `road`.
     pub fn new(stations: [f64; STATIONS], road: Arc<Profile>) -> Self {
-        View { stations, road }
-    }
-
-    /// Hull and wheel frames in `world` (`foxglove.FrameTransforms`).
-    pub fn transforms(&self, s: &Sample, time: u64) -> FrameTransforms {
-        let x = s.travel[0];
-        let frame = |child: String, t: Vector3, q: Quaternion| FrameTransform {
-            timestamp: Some(stamp(time)),
+        let frame = |child: String| FrameTransform {
+            timestamp: Some(stamp(0)),
             parent_frame_id: "world".into(),
             child_frame_id: child,
-            translation: Some(t),
-            rotation: Some(q),
+            translation: Some(vec3(0.0, 0.0, 0.0)),
+            rotation: Some(about_y(0.0)),
         };
-        let spin = about_y(x / VIEW_WHEEL_RADIUS);
-        let mut transforms = Vec::with_capacity(STATIONS + 1);
-        transforms.push(frame(
-            "hull".into(),
-            vec3(x, 0.0, VIEW_WHEEL_RADIUS + VIEW_HULL_HEIGHT + s.body[0]),
-            about_y(-s.pitch[0]),
-        ));
-        for (i, st) in self.stations.iter().enumerate() {
-            transforms.push(frame(
-                format!("wheel_{}", i + 1),
-                vec3(x + st, 0.0, VIEW_WHEEL_RADIUS + s.wheel_z[i]),
-                spin,
-            ));
+        let mut transforms = vec![frame("hull".into())];
+        transforms.extend((1..=STATIONS).map(|i| frame(format!("wheel_{i}"))));
+        let mut belt = entity(0, "world", "track", false);
+        belt.lines.push(LinePrimitive {
+            r#type: line_primitive::Type::LineLoop as i32,
+            pose: identity(),
+            thickness: 0.05,
+            scale_invariant: false,
+            points: vec![point(0.0, 0.0); STATIONS + 2 * ARC_POINTS],
+            color: color(0.15, 0.15, 0.15, 1.0),
+            colors: vec![],
+            indices: vec![],
+        });
+        View {
+            stations,
+            road,
+            tf: FrameTransforms { transforms },
+            belt: SceneUpdate {
+                deletions: vec![],
+                entities: vec![belt],
+            },
         }
-        FrameTransforms { transforms }
+    }
+
+    /// Hull and wheel frames in `world` (`foxglove.FrameTransforms`) at sample `s`.
+    pub fn transforms(&mut self, s: &Sample, time: u64) -> &FrameTransforms {
+        let x = s.travel[0];
+        let spin = about_y(x / VIEW_WHEEL_RADIUS);
+        for (k, f) in self.tf.transforms.iter_mut().enumerate() {
+            let (t, q) = match k {
+                0 => (
+                    vec3(x, 0.0, VIEW_WHEEL_RADIUS + VIEW_HULL_HEIGHT + s.body[0]),
+                    about_y(-s.pitch[0]),
+                ),
+                _ => (
+                    vec3(
+                        x + self.stations[k - 1],
+                        0.0,
+                        VIEW_WHEEL_RADIUS + s.wheel_z[k - 1],
+                    ),
+                    spin,
+                ),
+            };
+            f.timestamp = Some(stamp(time));
+            f.translation = Some(t);
+            f.rotation = Some(q);
+        }
+        &self.tf
     }
 
     /// A point (a, c) of the hull frame (m) in `world`.
@@ -152,20 +182,11 @@ impl View {
         (s.travel[0] + a * cs + c * sn, z0 - a * sn + c * cs)
     }
 
-    /// The track belt (`foxglove.SceneUpdate` with the entity `track`): a closed line
-    /// strip under the wheels, around the idler and the sprocket, and along the top.
-    pub fn track(&self, s: &Sample, time: u64) -> SceneUpdate {
+    /// The track belt (`foxglove.SceneUpdate` with the entity `track`) at sample `s`: a
+    /// closed line strip under the wheels, around the idler and the sprocket, and along
+    /// the top.
+    pub fn track(&mut self, s: &Sample, time: u64) -> &SceneUpdate {
         let x = s.travel[0];
-        let mut points = Vec::with_capacity(STATIONS + 2 * ARC_POINTS);
-        // an arc of the wheel at hull-frame centre (a, c) and radius rho, from angle a0
-        // to a1 (rad, measured from +x towards +z)
-        let arc = |points: &mut Vec<Point3>, (a, c, rho): (f64, f64, f64), a0: f64, a1: f64| {
-            for k in 0..ARC_POINTS {
-                let u = a0 + (a1 - a0) * k as f64 / (ARC_POINTS - 1) as f64;
-                let (px, pz) = Self::hull_point(s, a + rho * u.cos(), c + rho * u.sin());
-                points.push(point(px, pz));
-            }
-        };
         let front = (
             self.stations[0] + IDLER.0,
             -VIEW_HULL_HEIGHT + IDLER.1,
@@ -176,28 +197,31 @@ impl View {
             -VIEW_HULL_HEIGHT + SPROCKET.1,
             SPROCKET.2,
         );
+        let belt = &mut self.belt.entities[0];
+        belt.timestamp = Some(stamp(time));
+        let points = &mut belt.lines[0].points;
+        // an arc of the wheel at hull-frame centre (a, c) and radius rho, from angle a0
+        // to a1 (rad, measured from +x towards +z)
+        let arc = |points: &mut [Point3], (a, c, rho): (f64, f64, f64), a0: f64, a1: f64| {
+            for (k, p) in points.iter_mut().enumerate() {
+                let u = a0 + (a1 - a0) * k as f64 / (ARC_POINTS - 1) as f64;
+                let (px, pz) = Self::hull_point(s, a + rho * u.cos(), c + rho * u.sin());
+                *p = point(px, pz);
+            }
+        };
         // over the idler from the top, forward and down
-        arc(&mut points, front, 0.5 * PI, -0.5 * PI);
+        arc(&mut points[..ARC_POINTS], front, 0.5 * PI, -0.5 * PI);
         for (i, st) in self.stations.iter().enumerate() {
-            points.push(point(x + st, s.wheel_z[i]));
+            points[ARC_POINTS + i] = point(x + st, s.wheel_z[i]);
         }
         // around the sprocket from the bottom, back and up
-        arc(&mut points, rear, -0.5 * PI, -1.5 * PI);
-        let mut belt = entity(time, "world", "track", false);
-        belt.lines.push(LinePrimitive {
-            r#type: line_primitive::Type::LineLoop as i32,
-            pose: identity(),
-            thickness: 0.05,
-            scale_invariant: false,
-            points,
-            color: color(0.15, 0.15, 0.15, 1.0),
-            colors: vec![],
-            indices: vec![],
-        });
-        SceneUpdate {
-            deletions: vec![],
-            entities: vec![belt],
-        }
+        arc(
+            &mut points[ARC_POINTS + STATIONS..],
+            rear,
+            -0.5 * PI,
+            -1.5 * PI,
+        );
+        &self.belt
     }
 
     /// Whether `/scene` is due at distance `x` (m) when it was last sent at `last`:
@@ -311,10 +335,10 @@ mod tests {
 
     #[test]
     fn a_wheel_turns_through_x_over_r_as_it_rolls() {
-        let v = view();
+        let mut v = view();
         // a quarter turn of the drawn wheel
         let x = 0.5 * PI * VIEW_WHEEL_RADIUS;
-        let tf = v.transforms(&at(x), 0);
+        let tf = v.transforms(&at(x), 0).clone();
         assert_eq!(tf.transforms.len(), STATIONS + 1);
         let q = tf.transforms[1].rotation.unwrap();
         assert!((q.y - (PI / 4.0).sin()).abs() < 1e-12 && (q.w - (PI / 4.0).cos()).abs() < 1e-12);
@@ -327,10 +351,10 @@ mod tests {
 
     #[test]
     fn the_belt_runs_under_every_wheel_and_around_both_ends() {
-        let v = view();
+        let mut v = view();
         let mut s = at(3.0);
         s.wheel_z = [0.01, -0.02, 0.0, 0.03, 0.0];
-        let belt = &v.track(&s, 0).entities[0].lines[0];
+        let belt = v.track(&s, 0).entities[0].lines[0].clone();
         assert_eq!(belt.r#type, line_primitive::Type::LineLoop as i32);
         assert_eq!(belt.points.len(), STATIONS + 2 * ARC_POINTS);
         // the lower run touches each wheel's bottom

@@ -348,21 +348,6 @@ impl Messages {
         }
     }
 
-    /// Appends one of Foxglove's messages in the log's encoding.
-    fn official<T: foxglove::Encode + serde::Serialize>(&self, msg: &T, out: &mut Vec<u8>) {
-        match self.encoding {
-            Encoding::Protobuf => {
-                // a Vec grows as needed: encoding into it cannot fail
-                let _ = msg.encode(out);
-            }
-            Encoding::Json => {
-                let mut v = serde_json::to_value(msg).unwrap_or_default();
-                numbered_enums(&mut v);
-                let _ = serde_json::to_writer(out, &v);
-            }
-        }
-    }
-
     /// Appends the messages of one output sample to `batch`.
     fn sample(&mut self, s: &Sample, batch: &mut Batch) {
         let time = s.step * self.dt_ns;
@@ -377,38 +362,53 @@ impl Messages {
         }
         if View::scene_due(self.scene_at, s.travel[0]) {
             self.scene_at = Some(s.travel[0]);
-            self.official(&self.view.scene(s, time), &mut batch.bytes);
+            official(self.encoding, &self.view.scene(s, time), &mut batch.bytes);
             batch.seal(self.channels.scene, time);
         }
         if s.step.is_multiple_of(self.tf_every) {
-            self.official(&self.view.transforms(s, time), &mut batch.bytes);
+            official(
+                self.encoding,
+                self.view.transforms(s, time),
+                &mut batch.bytes,
+            );
             batch.seal(self.channels.tf, time);
-            self.official(&self.view.track(s, time), &mut batch.bytes);
+            official(self.encoding, self.view.track(s, time), &mut batch.bytes);
             batch.seal(self.channels.track, time);
         }
         batch.samples += 1;
     }
 }
 
-/// Foxglove's JSON schemas give an enum as its number (`"type": 0`), where the
-/// `foxglove` crate's serde writes its name (`"LINE_STRIP"`): the names of the enums frw
-/// writes (the line primitives' `type`) become their numbers.
-fn numbered_enums(v: &mut serde_json::Value) {
+/// Appends one of Foxglove's messages in `encoding`. In JSON, the `foxglove` crate's
+/// serde writes an enum by its name (`"type":"LINE_STRIP"`), where Foxglove's JSON
+/// schemas give its number (`"type":0`): the line primitives' types, the only enums frw
+/// writes, are put back to their numbers.
+fn official<T: foxglove::Encode + serde::Serialize>(
+    encoding: Encoding,
+    msg: &T,
+    out: &mut Vec<u8>,
+) {
     use foxglove::schemas::line_primitive::Type;
-    match v {
-        serde_json::Value::Object(map) => {
-            for (k, x) in map.iter_mut() {
-                match (k.as_str(), &*x) {
-                    ("type", serde_json::Value::String(name)) => {
-                        if let Some(t) = Type::from_str_name(name) {
-                            *x = serde_json::Value::from(t as i32);
-                        }
-                    }
-                    _ => numbered_enums(x),
-                }
-            }
+    match encoding {
+        Encoding::Protobuf => {
+            // a Vec grows as needed: encoding into it cannot fail
+            let _ = msg.encode(out);
         }
-        serde_json::Value::Array(items) => items.iter_mut().for_each(numbered_enums),
-        _ => {}
+        Encoding::Json => {
+            let start = out.len();
+            let _ = serde_json::to_writer(&mut *out, msg);
+            if !out[start..].windows(8).any(|w| w == b"\"type\":\"") {
+                return;
+            }
+            let mut text = String::from_utf8_lossy(&out[start..]).into_owned();
+            for t in [Type::LineStrip, Type::LineLoop, Type::LineList] {
+                text = text.replace(
+                    &format!("\"type\":\"{}\"", t.as_str_name()),
+                    &format!("\"type\":{}", t as i32),
+                );
+            }
+            out.truncate(start);
+            out.extend_from_slice(text.as_bytes());
+        }
     }
 }
