@@ -38,7 +38,7 @@ pub struct DiagnoseArgs {
     #[arg(long, conflicts_with = "measurement")]
     pub holdout: Option<PathBuf>,
     /// A measurement description (TOML): a ride test's logger files, sensors, speed
-    /// source and course profile, fit and held-out runs (README "Real ride-test data").
+    /// source and course profile, fit and held-out runs (docs/ride-test-data.md).
     #[arg(long)]
     pub measurement: Option<PathBuf>,
     /// Write the gap map, PSD overlays, windows, candidates and fingerprint here.

@@ -96,8 +96,8 @@ pub fn write_logger_case(
         &[&case.course.0, &case.course.1],
     )?;
     let text = format!(
-        "# frw twin --layout logger: what the files of case {id} hold (see the README's\n\
-         # \"Real ride-test data\"). Diagnose with:\n\
+        "# frw twin --layout logger: what the files of case {id} hold (see frw's\n\
+         # docs/ride-test-data.md). Diagnose with:\n\
          #   frw diagnose --model <nominal.toml> --measurement {id}_measurement.toml\n{}",
         toml::to_string(&case.spec).expect("descriptions serialise")
     );

@@ -93,7 +93,7 @@ class Diagnosis:
 
 class Measurement:
     """A measurement description: a ride test's logger files, sensors, speed source and
-    course profile (README "Real ride-test data"). Either a TOML file
+    course profile (docs/ride-test-data.md). Either a TOML file
     (:meth:`load`, errors name its lines) or built in code from the same keys, its file
     names relative to ``base``:
 
