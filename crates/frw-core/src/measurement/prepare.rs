@@ -551,35 +551,19 @@ mod tests {
         v[50] = f64::NAN;
         v[51] = f64::NAN;
         let s = Series { t, v };
-        let g = grid(
-            "r",
-            "c",
-            &s,
-            Grid {
+        let on_grid = |bridge_all: bool| {
+            let g = Grid {
                 t0: 0.0,
                 fs: 100.0,
                 n: 600,
-            },
-            0.05,
-            false,
-        )
-        .unwrap();
+            };
+            grid("r", "c", &s, g, 0.05, bridge_all).unwrap()
+        };
+        let g = on_grid(false);
         assert!(g.ok[50] && (g.v[50] - 1.0).abs() < 1e-9);
         assert!(!g.ok[350] && g.ok[299] && g.ok[400]);
         assert_eq!(g.dropouts, vec![[2.99, 4.0]]);
-        let all = grid(
-            "r",
-            "c",
-            &s,
-            Grid {
-                t0: 0.0,
-                fs: 100.0,
-                n: 600,
-            },
-            0.05,
-            true,
-        )
-        .unwrap();
+        let all = on_grid(true);
         assert!(all.ok[350] && (all.v[350] - 7.0).abs() < 1e-9);
     }
 
