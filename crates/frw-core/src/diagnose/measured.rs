@@ -8,7 +8,7 @@
 //! logger's files: its sensors where they really are, in their own units, the course
 //! profile by distance and the speed from a channel.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use crate::channels::{Channels, NAMES, nearest};
 use crate::diagnose::compare::Case;
@@ -38,11 +38,58 @@ pub enum RoadInput {
     /// A course profile z(x), with the front station at `start` (m along it) at the
     /// run's first sample.
     Course {
-        /// The course.
-        profile: Arc<Profile>,
+        /// The course, shared by the runs driven on it.
+        course: Arc<Course>,
         /// The front station's position on the course at the first sample (m).
         start: f64,
     },
+}
+
+/// A course profile z(x) and the roads the model has read from it ([`course_road`], one
+/// per cut-off and spacing), kept so that the runs placed on it, and placed again while
+/// they are aligned, build each only once.
+#[derive(Debug)]
+pub struct Course {
+    profile: Arc<Profile>,
+    roads: Mutex<Vec<([u64; 2], Arc<Profile>)>>,
+}
+
+impl Course {
+    /// Course `profile`, with no road read from it yet.
+    pub fn new(profile: Arc<Profile>) -> Arc<Course> {
+        Arc::new(Course {
+            profile,
+            roads: Mutex::new(Vec::new()),
+        })
+    }
+
+    /// The profile as given.
+    pub fn profile(&self) -> &Arc<Profile> {
+        &self.profile
+    }
+
+    /// [`course_road`] of the profile at `cut` (cycles/m) and spacing `fine` (m), built
+    /// on first use.
+    pub fn road(&self, cut: f64, fine: f64) -> Result<Arc<Profile>> {
+        let key = [cut.to_bits(), fine.to_bits()];
+        let find = |roads: &[([u64; 2], Arc<Profile>)]| {
+            roads
+                .iter()
+                .find(|(k, _)| *k == key)
+                .map(|(_, r)| r.clone())
+        };
+        if let Some(r) = find(&self.roads.lock().unwrap_or_else(|e| e.into_inner())) {
+            return Ok(r);
+        }
+        // built outside the lock: two threads may both build one, and the first kept
+        let r = Arc::new(course_road(&self.profile, cut, fine)?);
+        let mut roads = self.roads.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(r) = find(&roads) {
+            return Ok(r);
+        }
+        roads.push((key, r.clone()));
+        Ok(r)
+    }
 }
 
 /// A measured run, validated: channels in SI on one uniform time grid, each with the
@@ -234,9 +281,10 @@ impl MeasuredRun {
     pub fn road_front(&self) -> Vec<f64> {
         match &self.road {
             RoadInput::Sampled { front, .. } => front.clone(),
-            RoadInput::Course { profile, start } => (0..self.len)
+            RoadInput::Course { course, start } => (0..self.len)
                 .map(|k| {
-                    profile
+                    course
+                        .profile
                         .eval(start + self.travel.distance(k as f64 / self.fs))
                         .0
                 })
@@ -247,7 +295,13 @@ impl MeasuredRun {
     /// The road as a profile in x, and the position of the hull's centre of mass on it
     /// at the first sample (m), for a vehicle with station positions `stations` (m).
     ///
-    /// A course is used as it is. A sampled road is placed with the rear station at
+    /// A course is read by [`Course::road`]: its linear interpolant without the images,
+    /// cut at what the run's sampling resolves at its slowest (as a logger's anti-alias
+    /// filter leaves a road measured in time) but never above what the model's output
+    /// samples resolve at its fastest, since they are taken without an anti-alias filter
+    /// and would fold a fine course's texture into the compared band (which the
+    /// vehicle, driven over the real road, does not; that misfit reads as a contact
+    /// patch). A sampled road is placed with the rear station at
     /// x = 0 at the first sample and the front one at x = W (the wheelbase), sample k of
     /// `road_1` at x = W + d(t_k), d the distance travelled. Ahead of the front
     /// station's first sample the road is the rear station's record when there is one
@@ -262,12 +316,13 @@ impl MeasuredRun {
     pub fn profile(&self, stations: &[f64; STATIONS]) -> Result<(Arc<Profile>, f64)> {
         let w = stations[0] - stations[STATIONS - 1];
         let (front, rear) = match &self.road {
-            RoadInput::Course { profile, start } => {
+            RoadInput::Course { course, start } => {
                 // what the run's sampling resolves at its slowest, kept below what the
                 // model's steps (at least two per sample) resolve at its fastest
                 let (lo, hi) = self.speed_range();
                 let cut = (0.45 * self.fs / lo.max(0.1 * hi)).min(0.9 * self.fs / hi);
-                return Ok((Arc::new(low_passed(profile, cut)?), start - stations[0]));
+                let fine = COURSE_SPACING * lo.max(0.1 * hi) / self.fs;
+                return Ok((course.road(cut, fine)?, start - stations[0]));
             }
             RoadInput::Sampled { front, rear } => (front, rear),
         };
@@ -404,13 +459,9 @@ pub fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
         .map_err(|e| bad(e.to_string()))
 }
 
-/// Course profile `p` without wavenumbers above `cut` (cycles/m): the road a run at
-/// this sample rate resolves at its slowest (as a logger's anti-alias filter leaves a
-/// road measured in time), but never more than the model's steps resolve at its
-/// fastest. Without it the model, stepped at about twice the analysis rate, would alias
-/// a fine course's texture into the compared band (the vehicle, driven over the real
-/// road, does not), and that misfit reads as a contact patch. The record is mirrored
-/// first so its ends do not ring.
+/// Course profile `p` without wavenumbers above `cut` (cycles/m), on its own samples:
+/// the road the alignment's model drives, whose band ends far below the course's
+/// texture. The record is mirrored first so its ends do not ring.
 pub fn low_passed(p: &Profile, cut: f64) -> Result<Profile> {
     let z = p.z();
     if !(cut * 2.0 * p.dx() < 1.0) {
@@ -419,6 +470,66 @@ pub fn low_passed(p: &Profile, cut: f64) -> Result<Profile> {
     let mirrored: Vec<f64> = z.iter().chain(z.iter().rev()).copied().collect();
     let f = crate::diagnose::compare::shaped(&mirrored, 0.0, 1.0 / p.dx(), Some((0.0, cut)));
     Profile::new(p.x_start(), p.dx(), f[..z.len()].to_vec())
+}
+
+/// The spacing of the road the model reads from a course, as a fraction of the
+/// distance travelled per analysis sample at the slowest speed: the slope of its
+/// linear interpolant, which the model reads as the road's rate, then departs from
+/// the band-limited one by about `COURSE_SPACING`·f/fs of its amplitude at f Hz, fs the
+/// analysis rate (under 2 % up to the band's top edge of 0.28·fs). Finer costs more
+/// than it gains: the road grows by the same factor, and each model run reads it.
+pub const COURSE_SPACING: f64 = 1.0 / 16.0;
+
+/// The road the model reads from course `p`: the course's linear interpolant (what a
+/// z(x) file means between its samples, as vehicle simulators read it), its content
+/// above `cut` (cycles/m) removed, resampled band-limited at a spacing of `fine` (m)
+/// or the course's own, whichever is finer.
+///
+/// Between its samples a linear interpolant carries the in-band content at
+/// sinc²(π·κ·Δx) of the samples' (κ in cycles/m, Δx the course spacing), and images of
+/// it about multiples of 1/Δx. Its slope is a staircase: read at the model's steps, an
+/// image 1/Δx − κ aliases into the band (at 10 m/s, 2.5 ms steps and a 2.5 cm course,
+/// one at 35 cycles/m lands on 50 Hz with 14 % of the slope's amplitude at 5 cycles/m),
+/// which a damper across the tyre turns into a wheel acceleration the vehicle does not
+/// have. So the sinc² is kept and the images are dropped. The record is mirrored first
+/// so its ends do not ring.
+pub fn course_road(p: &Profile, cut: f64, fine: f64) -> Result<Profile> {
+    use num_complex::Complex64;
+    let z = p.z();
+    let n = z.len();
+    let dx = p.dx();
+    let factor = ((dx / fine).ceil() as usize).max(1);
+    let big = 2 * n;
+    let m = big * factor;
+    let mut planner = rustfft::FftPlanner::<f64>::new();
+    let mut buf: Vec<Complex64> = z
+        .iter()
+        .chain(z.iter().rev())
+        .map(|&v| Complex64::new(v, 0.0))
+        .collect();
+    planner.plan_fft_forward(big).process(&mut buf);
+    let mut out = vec![Complex64::new(0.0, 0.0); m];
+    let dk = 1.0 / (big as f64 * dx);
+    // below the samples' Nyquist only (the bin at it, if any, dropped with the images)
+    for k in 0..big.div_ceil(2) {
+        let kappa = k as f64 * dk;
+        if kappa > cut {
+            break;
+        }
+        let a = std::f64::consts::PI * kappa * dx;
+        let h = if a == 0.0 { 1.0 } else { (a.sin() / a).powi(2) };
+        out[k] = buf[k] * h;
+        if k > 0 {
+            out[m - k] = buf[big - k] * h;
+        }
+    }
+    planner.plan_fft_inverse(m).process(&mut out);
+    let len = (n - 1) * factor + 1;
+    Profile::new(
+        p.x_start(),
+        dx / factor as f64,
+        out[..len].iter().map(|c| c.re / big as f64).collect(),
+    )
 }
 
 /// Points per measured road sample in the profile the model reads.
@@ -568,6 +679,61 @@ mod tests {
         for k in 0..n {
             assert!((u[4 * k] - z[k]).abs() < 2e-2);
         }
+    }
+
+    #[test]
+    fn a_course_road_is_its_linear_interpolant_without_the_images() {
+        // 5 and 12 cycles/m on a 2.5 cm course: the linear interpolant carries each at
+        // sinc²(π·κ·Δx) of its samples', and a slope with no staircase
+        use std::f64::consts::PI;
+        let dx = 0.025;
+        let n = 8000;
+        let wave = |x: f64, a: f64| {
+            (2.0 * PI * 5.0 * x).sin() * a + 0.3 * (2.0 * PI * 12.0 * x + 0.4).cos()
+        };
+        let z: Vec<f64> = (0..n).map(|k| wave(k as f64 * dx, 1.0)).collect();
+        let p = Profile::new(0.0, dx, z).unwrap();
+        let h = |kappa: f64| ((PI * kappa * dx).sin() / (PI * kappa * dx)).powi(2);
+        let expect = |x: f64| {
+            h(5.0) * (2.0 * PI * 5.0 * x).sin() + h(12.0) * 0.3 * (2.0 * PI * 12.0 * x + 0.4).cos()
+        };
+        let slope = |x: f64| {
+            h(5.0) * 2.0 * PI * 5.0 * (2.0 * PI * 5.0 * x).cos()
+                - h(12.0) * 0.3 * 2.0 * PI * 12.0 * (2.0 * PI * 12.0 * x + 0.4).sin()
+        };
+        let r = course_road(&p, 1e9, dx / 16.0).unwrap();
+        assert!((r.dx() - dx / 16.0).abs() < 1e-12);
+        let (mut worst_z, mut worst_s) = (0.0f64, 0.0f64);
+        for j in 0..20_000 {
+            let x = 20.0 + j as f64 * 0.00731;
+            let (zz, ss) = r.eval(x);
+            worst_z = worst_z.max((zz - expect(x)).abs());
+            worst_s = worst_s.max((ss - slope(x)).abs());
+        }
+        // a staircase of the fine spacing Δx' is off by at most Σ a·k²·Δx'/2 (2.1 here,
+        // of a slope of amplitude 31)
+        let bound: f64 = [(1.0, 5.0), (0.3, 12.0)]
+            .iter()
+            .map(|(a, kappa)| a * (2.0 * PI * kappa).powi(2) * r.dx() / 2.0)
+            .sum();
+        assert!(worst_z < 2e-3, "elevation off by {worst_z}");
+        assert!(
+            worst_s < 1.05 * bound,
+            "slope off by {worst_s}, bound {bound}"
+        );
+        // the course's own staircase, 16 times as coarse, departs from it by far more
+        let stair = (0..20_000)
+            .map(|j| 20.0 + j as f64 * 0.00731)
+            .map(|x| (p.eval(x).1 - slope(x)).abs())
+            .fold(0.0f64, f64::max);
+        assert!(stair > 10.0 * worst_s, "{stair} vs {worst_s}");
+        // and above the cut nothing is left
+        let cut = course_road(&p, 8.0, dx / 16.0).unwrap();
+        let off = (0..20_000)
+            .map(|j| 20.0 + j as f64 * 0.00731)
+            .map(|x| (cut.eval(x).0 - h(5.0) * (2.0 * PI * 5.0 * x).sin()).abs())
+            .fold(0.0f64, f64::max);
+        assert!(off < 2e-3, "{off}");
     }
 
     #[test]

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::align::{ALIGN_RATE, align};
 use super::{AlignMethod, CourseSpec, Dropouts, MeasurementSpec, Role, RunSpec, SpeedKind};
-use crate::diagnose::measured::{MeasuredRun, RoadInput, low_passed, speed_travel};
+use crate::diagnose::measured::{Course, MeasuredRun, RoadInput, low_passed, speed_travel};
 use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
@@ -133,6 +133,7 @@ pub fn prepare(
 ) -> Result<Prepared> {
     let sensors = spec.validate(nominal.comfort.seat_x)?;
     let speed_cols = spec.speed_columns()?;
+    let shared = Course::new(course);
     let mut out = Prepared {
         fit: vec![],
         holdout: vec![],
@@ -140,17 +141,28 @@ pub fn prepare(
         fit_owner: vec![],
         holdout_owner: vec![],
     };
-    for (i, (rs, rr)) in spec.runs.iter().zip(raw).enumerate() {
-        let (runs, prep) = prepare_run(
-            spec,
-            rs,
-            rr,
-            &sensors,
-            &speed_cols,
-            nominal,
-            &course,
-            min_seconds,
-        )?;
+    // each run on its own (aligning one simulates the whole course), in parallel; the
+    // first run's error in the description's order is the one reported
+    use rayon::prelude::*;
+    let prepared: Vec<Result<(Vec<MeasuredRun>, RunPrep)>> = spec
+        .runs
+        .par_iter()
+        .zip(raw)
+        .map(|(rs, rr)| {
+            prepare_run(
+                spec,
+                rs,
+                rr,
+                &sensors,
+                &speed_cols,
+                nominal,
+                &shared,
+                min_seconds,
+            )
+        })
+        .collect();
+    for (i, (rs, done)) in spec.runs.iter().zip(prepared).enumerate() {
+        let (runs, prep) = done?;
         match rs.role {
             Role::Fit => {
                 out.fit_owner.extend(std::iter::repeat_n(i, runs.len()));
@@ -304,9 +316,10 @@ fn prepare_run(
     sensors: &[Sensor],
     speed_cols: &[(String, f64)],
     nominal: &Scenario,
-    course: &Arc<Profile>,
+    shared: &Arc<Course>,
     min_seconds: f64,
 ) -> Result<(Vec<MeasuredRun>, RunPrep)> {
+    let course = shared.profile();
     let label = format!("{} ({})", rs.name, rr.file);
     let ns = sensors.len();
     assert_eq!(
@@ -427,7 +440,7 @@ fn prepare_run(
         channels,
         sensors: sensors.to_vec(),
         road: RoadInput::Course {
-            profile: course.clone(),
+            course: shared.clone(),
             start: 0.0,
         },
     };
@@ -517,7 +530,7 @@ fn prepare_run(
                 .collect(),
             sensors: sensors.to_vec(),
             road: RoadInput::Course {
-                profile: course.clone(),
+                course: shared.clone(),
                 start: start + travel.distance(a as f64 / fs),
             },
         });
