@@ -183,6 +183,9 @@ pub struct SpeedProfile {
     v: Vec<f64>,
     /// Distance travelled at each knot from t = 0 (m).
     x: Vec<f64>,
+    /// The first knot and the spacing (s) when the knots are evenly spaced (a speed
+    /// channel's samples), so a time's segment is found by division, not a search.
+    even: Option<(f64, f64)>,
 }
 
 impl SpeedProfile {
@@ -239,7 +242,12 @@ impl SpeedProfile {
             x[k] + v[k] * tau + 0.5 * a * tau * tau
         };
         x.iter_mut().for_each(|xk| *xk -= x_at_0);
-        Ok(SpeedProfile { t, v, x })
+        let h = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
+        let even = t
+            .windows(2)
+            .all(|p| ((p[1] - p[0]) - h).abs() <= 1e-6 * h)
+            .then_some((t[0], h));
+        Ok(SpeedProfile { t, v, x, even })
     }
 
     /// Last time the profile covers (s).
@@ -257,12 +265,26 @@ impl SpeedProfile {
         &self.v
     }
 
+    /// The segment holding t: the number of knots at or before t, less one, kept
+    /// within the table. For even knots the division's guess is corrected against the
+    /// knots themselves, so it is the search's answer to the bit.
     #[inline]
     fn segment(&self, t: f64) -> usize {
-        self.t
-            .partition_point(|&tk| tk <= t)
-            .clamp(1, self.t.len() - 1)
-            - 1
+        let n = self.t.len();
+        let at_or_before = match self.even {
+            Some((t0, h)) => {
+                let mut c = ((t - t0) / h + 1.0).floor().clamp(0.0, n as f64) as usize;
+                while c < n && self.t[c] <= t {
+                    c += 1;
+                }
+                while c > 0 && self.t[c - 1] > t {
+                    c -= 1;
+                }
+                c
+            }
+            None => self.t.partition_point(|&tk| tk <= t),
+        };
+        at_or_before.clamp(1, n - 1) - 1
     }
 
     /// (x, v, a) at time t (m, m/s, m/s²); held at the last knot's speed past the end.
@@ -358,6 +380,27 @@ impl Travel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn even_knots_find_the_segment_the_search_finds() {
+        // a speed channel at 200 Hz from t = -0.1 s (knot times as a logger's grid makes
+        // them: k/fs, not sums of steps)
+        let t: Vec<f64> = (0..2001).map(|k| -0.1 + k as f64 / 200.0).collect();
+        let v: Vec<f64> = t.iter().map(|t| 10.0 + (0.7 * t).sin()).collect();
+        let p = SpeedProfile::new(t.clone(), v, "speed").unwrap();
+        assert!(p.even.is_some());
+        let searched = |x: f64| t.partition_point(|&tk| tk <= x).clamp(1, t.len() - 1) - 1;
+        let mut probes: Vec<f64> = t.clone();
+        probes.extend(t.iter().map(|x| x.next_up()));
+        probes.extend(t.iter().map(|x| x.next_down()));
+        probes.extend((0..5000).map(|k| -1.0 + k as f64 * 0.00237));
+        for x in probes {
+            assert_eq!(p.segment(x), searched(x), "t = {x}");
+        }
+        // uneven knots keep the search
+        let q = SpeedProfile::new(vec![0.0, 1.0, 3.0], vec![1.0, 2.0, 2.0], "speed").unwrap();
+        assert!(q.even.is_none());
+    }
 
     #[test]
     fn a_profile_integrates_the_speed_exactly() {
