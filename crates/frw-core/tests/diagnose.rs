@@ -4,7 +4,10 @@
 //! by a case of its kind.
 
 use frw_core::diagnose::compare::delayed;
-use frw_core::diagnose::{Diagnosis, Options, VerdictKind, diagnose, measured::MeasuredRun};
+use frw_core::diagnose::fit::MAX_ITERATIONS;
+use frw_core::diagnose::{
+    Diagnosis, Options, VerdictKind, diagnose, diagnose_again, diagnose_runs, measured::MeasuredRun,
+};
 use frw_core::scenario::Scenario;
 use frw_core::twin::{Answer, Hidden, RECORDABLE, TwinOptions, TwinRun, make_case};
 use frw_core::wheel::Contact;
@@ -98,6 +101,60 @@ fn a_hidden_bump_stop_is_named_its_travel_recovered_and_the_gap_closed() {
         .expect("bump stop in the corrected scenario");
     assert_eq!(stop.compression, fitted);
     d.corrected.validate().unwrap();
+}
+
+#[test]
+fn a_diagnosis_continued_from_its_own_fits_keeps_them_for_fewer_simulations() {
+    let (_, [a, b]) = make_case(
+        &nominal(),
+        Hidden::parse("damper_asymmetry").unwrap(),
+        13,
+        &TwinOptions {
+            duration: 30.0,
+            ..TwinOptions::default()
+        },
+    )
+    .unwrap();
+    let fit = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
+    let hold = MeasuredRun::new("holdout.csv", &b.names, &b.columns, None).unwrap();
+    let opt = Options::default();
+    let first = diagnose_runs(&nominal(), vec![fit.clone()], vec![hold.clone()], &opt).unwrap();
+    let again = diagnose_again(
+        &nominal(),
+        vec![fit],
+        vec![hold],
+        &opt,
+        &first.candidates,
+        MAX_ITERATIONS,
+    )
+    .unwrap();
+    assert_eq!(
+        again.verdict.kind, first.verdict.kind,
+        "{:?}",
+        again.verdict
+    );
+    assert_eq!(again.verdict.effects, first.verdict.effects);
+    // each fit starts where the first ended, on the same runs: it can only go down
+    for row in &again.candidates {
+        let before = first
+            .candidates
+            .iter()
+            .find(|r| r.name == row.name)
+            .unwrap_or_else(|| panic!("{} was not fitted the first time", row.name));
+        assert!(
+            row.fit_cost <= before.fit_cost,
+            "{}: {} after {}",
+            row.name,
+            row.fit_cost,
+            before.fit_cost
+        );
+    }
+    assert!(
+        2 * again.simulations < first.simulations,
+        "{} simulations continued, {} the first time",
+        again.simulations,
+        first.simulations
+    );
 }
 
 #[test]

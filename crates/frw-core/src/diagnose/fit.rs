@@ -12,8 +12,14 @@ use crate::scenario::Scenario;
 
 /// Forward-difference step in the unit coordinates.
 const FD_STEP: f64 = 1e-3;
-/// Most Levenberg–Marquardt iterations.
-const MAX_ITERATIONS: usize = 12;
+/// Most Levenberg–Marquardt iterations of a fit from its own starts.
+pub const MAX_ITERATIONS: usize = 12;
+/// Most iterations from a warm start. A fit from its starts gains most in its first
+/// few iterations, then crawls (0.05–0.1 % an iteration) along the nearly flat valley
+/// of the recalibration, masses and stiffnesses scaled together, until
+/// [`MAX_ITERATIONS`]; continued on runs that have moved by millimetres it needs a few
+/// more steps, not the whole crawl again.
+pub const WARM_ITERATIONS: usize = 3;
 /// A coordinate this close to 0 or 1 counts as at its bound.
 const AT_BOUND: f64 = 0.005;
 
@@ -81,15 +87,28 @@ fn evaluate(st: &Structure, sc: &Scenario, cases: &[Case], u: &[f64]) -> Option<
 /// Fits `st` on `cases` (jointly) from nominal scenario `sc`, the sensors' delays and gains with it
 /// (re-estimated at every evaluation: they are nuisance parameters, never physics).
 /// `recal` are starting recalibration factors (the null fit's), `bandwidth` (Hz) the
-/// analysed band, for the effective sample count.
+/// analysed band, for the effective sample count, `iterations` the most it takes. With
+/// `warm` (every parameter's value, physical) the fit starts from there alone, for at
+/// most [`WARM_ITERATIONS`]: an earlier fit of the same structure on nearly the same
+/// runs, whose starts were all tried then.
 pub fn fit(
     st: &Structure,
     sc: &Scenario,
     cases: &[Case],
     recal: &[f64],
     bandwidth: f64,
+    warm: Option<&[f64]>,
+    iterations: usize,
 ) -> Option<Fitted> {
     let n = st.params.len();
+    if let Some(w) = warm.filter(|w| w.len() == n) {
+        let u: Vec<f64> = w
+            .iter()
+            .zip(&st.params)
+            .map(|(&v, p)| p.to_unit(v))
+            .collect();
+        return descend(st, sc, cases, vec![u], bandwidth, WARM_ITERATIONS);
+    }
     // starting points: the recalibration given and the nominal one (factors of 1: the
     // given one may already lean on the very mechanism the effect models), each with
     // every combination of the effect parameters' starts
@@ -119,6 +138,19 @@ pub fn fit(
             })
             .collect();
     }
+    descend(st, sc, cases, starts, bandwidth, iterations)
+}
+
+/// Levenberg–Marquardt from the best of `starts` (unit coordinates).
+fn descend(
+    st: &Structure,
+    sc: &Scenario,
+    cases: &[Case],
+    starts: Vec<Vec<f64>>,
+    bandwidth: f64,
+    max_iterations: usize,
+) -> Option<Fitted> {
+    let n = st.params.len();
     let mut sims = starts.len();
     let (mut u, mut cur) = starts
         .into_par_iter()
@@ -127,7 +159,7 @@ pub fn fit(
     let mut lambda = 1e-2;
     let mut iterations = 0;
     let mut jac = DMatrix::<f64>::zeros(0, 0);
-    for _ in 0..MAX_ITERATIONS {
+    for _ in 0..max_iterations {
         iterations += 1;
         let cols: Vec<Vec<f64>> = (0..n)
             .into_par_iter()

@@ -48,7 +48,7 @@ use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::{
     Case, Comparison, FINE_DELAY, Held, MAX_DELAY, compare, compare_shifted,
 };
-use crate::diagnose::fit::{Fitted, fit};
+use crate::diagnose::fit::{Fitted, MAX_ITERATIONS, fit};
 use crate::diagnose::gap::{Bands, Gap, locate};
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
 pub use crate::diagnose::report::*;
@@ -281,9 +281,26 @@ pub fn diagnose_runs(
     holdouts: Vec<MeasuredRun>,
     opt: &Options,
 ) -> Result<Diagnosis> {
+    diagnose_again(nominal, fit_runs, holdouts, opt, &[], MAX_ITERATIONS)
+}
+
+/// As [`diagnose_runs`], each structure's fit from its own starts taking at most
+/// `iterations`, and started from its row in `earlier` (the candidates of a diagnosis
+/// of nearly the same runs, [`Diagnosis::candidates`]) alone where it has one: the
+/// continuation of that diagnosis once its runs were placed again on their course
+/// ([`fit`] with a warm start). A first pass of fewer iterations and a continued one
+/// together cost about what one diagnosis does.
+pub fn diagnose_again(
+    nominal: &Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &Options,
+    earlier: &[CandidateRow],
+    iterations: usize,
+) -> Result<Diagnosis> {
     let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
     let ng = judge_gap(&mut cx)?;
-    let fits = fit_candidates(&mut cx, &ng)?;
+    let fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
     let confidence = confidence(&cx, &fits);
     assemble(cx, ng, fits, confidence)
 }
@@ -301,6 +318,14 @@ fn f_high(opt: &Options, fs: f64) -> f64 {
     })
 }
 
+/// `run` at the rate the diagnosis analyses it under `opt` ([`RATE_OVER_BAND`] times
+/// its highest band): to resample once a run that [`run_cost`] scores many times (it
+/// takes it as it is when it is at that rate already).
+pub fn at_analysis_rate(run: MeasuredRun, opt: &Options) -> MeasuredRun {
+    let rate = RATE_OVER_BAND * f_high(opt, run.slowest);
+    run.at_analysis_rate(rate)
+}
+
 /// The cost of `model` on `run` as the diagnosis scores it (its band and analysis
 /// rate, warm-up and tail left out, each sensor's polarity and gain fitted): for
 /// placing a run on its course by the model's own fit. Without `relative`, each
@@ -316,7 +341,7 @@ pub fn run_cost(
     let f_high = f_high(opt, run.slowest);
     let upper = f_high * 10f64.powf(0.05);
     let band = (opt.f_low * 10f64.powf(-0.05), upper);
-    let run = Arc::new(run.at_analysis_rate(RATE_OVER_BAND * f_high));
+    let run = Arc::new(at_analysis_rate(run, opt));
     let edge = MAX_DELAY + FINE_DELAY;
     let warm = (opt.warmup.max(edge) * run.fs).ceil() as usize;
     let tail = ((edge * run.fs).ceil() as usize + 2).min(run.len);
@@ -548,13 +573,34 @@ fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
 }
 
 /// Stage 3: the null, every single candidate, then combinations on top of the winner.
-fn fit_candidates(cx: &mut Context, ng: &NominalGap) -> Result<Fits> {
+fn fit_candidates(
+    cx: &mut Context,
+    ng: &NominalGap,
+    earlier: &[CandidateRow],
+    iterations: usize,
+) -> Result<Fits> {
     let (nominal, opt) = (cx.nominal, cx.opt);
     let bandwidth = cx.bands.f_high - cx.bands.f_low;
     let (fit_cases, hold_cases) = (&cx.fits, &cx.holds);
     let judge = |effects: &[Effect], recal: &[f64]| -> Option<Judged> {
         let st = Structure::new(nominal, effects, ng.defl_rms);
-        let fitted = fit(&st, nominal, fit_cases, recal, bandwidth)?;
+        let warm: Option<Vec<f64>> = earlier
+            .iter()
+            .find(|r| r.name == st.name())
+            .filter(|r| {
+                r.params.len() == st.params.len()
+                    && r.params.iter().zip(&st.params).all(|(a, b)| a.key == b.key)
+            })
+            .map(|r| r.params.iter().map(|p| p.value).collect());
+        let fitted = fit(
+            &st,
+            nominal,
+            fit_cases,
+            recal,
+            bandwidth,
+            warm.as_deref(),
+            iterations,
+        )?;
         let scenario = st.scenario(nominal, &fitted.values);
         let mut holdout_sim = None;
         let mut holdouts = Vec::with_capacity(hold_cases.len());

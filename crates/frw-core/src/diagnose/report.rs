@@ -6,7 +6,7 @@ use serde::Serialize;
 use super::{Context, Fits, NominalGap, gain, rows, verdict};
 use crate::diagnose::Options;
 use crate::diagnose::compare::{Case, Comparison, GAIN_RANGE};
-use crate::diagnose::fit::fit;
+use crate::diagnose::fit::{MAX_ITERATIONS, fit};
 use crate::diagnose::gap::{Gap, locate};
 use crate::error::Result;
 use crate::scenario::Scenario;
@@ -453,6 +453,8 @@ pub(super) fn assemble(
             &cx.holds,
             &chosen.fitted.values[..n_recal],
             cx.bands.f_high - cx.bands.f_low,
+            None,
+            MAX_ITERATIONS,
         );
         cx.sims += f2.as_ref().map_or(0, |f| f.simulations);
         f2.map_or_else(Vec::new, |f2| {
