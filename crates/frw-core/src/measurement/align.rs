@@ -2,6 +2,8 @@
 
 use std::sync::Arc;
 
+use rayon::prelude::*;
+
 use super::prepare::bad;
 use crate::diagnose::compare::shaped;
 use crate::diagnose::measured::{MeasuredRun, resample};
@@ -250,7 +252,7 @@ fn refine(
     let grid: Vec<f64> = (0..=steps)
         .map(|k| start - span + 2.0 * span * k as f64 / steps as f64)
         .collect();
-    let scores: Vec<f64> = grid.iter().map(|&s| score(s)).collect::<Result<_>>()?;
+    let scores: Vec<f64> = grid.par_iter().map(|&s| score(s)).collect::<Result<_>>()?;
     let k = (0..scores.len())
         .max_by(|&a, &b| scores[a].total_cmp(&scores[b]))
         .expect("grid");

@@ -40,8 +40,9 @@ use self::align::REALIGN_SPAN;
 pub use self::align::align;
 pub use self::prepare::{Prepared, RawRun, RunPrep, Series, course_profile, prepare};
 use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, median};
+use crate::diagnose::fit::MAX_ITERATIONS;
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
-use crate::diagnose::{Diagnosis, Options, diagnose_runs};
+use crate::diagnose::{Diagnosis, Options, diagnose_again, diagnose_runs};
 use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
@@ -514,8 +515,10 @@ pub fn min_seconds(opt: &Options) -> f64 {
 /// what the diagnosis found less the channels' median ([`relative_delays`]), and
 /// diagnosed again when a start moved by 1 mm or more. A start misplaced by δ is a
 /// time shift δ/v(t) that varies with the speed, which no sensor delay absorbs: on a
-/// 60 s logger twin 7 mm raised the held-out cost 2.7×. The first starts are kept in
-/// [`RunPrep::first_start`].
+/// 60 s logger twin 7 mm raised the held-out cost 2.7×. The first diagnosis's fits
+/// take at most [`FIRST_PASS`] iterations, and the second one continues each from
+/// where it ended ([`diagnose_again`]). The first starts are
+/// kept in [`RunPrep::first_start`].
 pub fn diagnose_measurement(
     spec: &MeasurementSpec,
     nominal: &Scenario,
@@ -527,13 +530,13 @@ pub fn diagnose_measurement(
     let min = min_seconds(opt);
     let first = prepare(spec, nominal, course, raw, min)?;
     let first_copy = first.clone();
-    let d = diagnose_runs(nominal, first.fit, first.holdout, opt)?;
     if spec.align.method == AlignMethod::Given {
         return Ok(MeasurementDiagnosis {
-            diagnosis: d,
+            diagnosis: diagnose_runs(nominal, first.fit, first.holdout, opt)?,
             runs: first.runs,
         });
     }
+    let d = diagnose_again(nominal, first.fit, first.holdout, opt, &[], FIRST_PASS)?;
     // the chosen model places the runs better (a second pass, placing them by the model
     // fitted after the first, did not bring the held-out cost down on a 60 s logger twin,
     // and each pass costs a diagnosis)
@@ -553,7 +556,14 @@ pub fn diagnose_measurement(
         }
     }
     if moved >= 0.001 {
-        d = diagnose_runs(nominal, prep.fit.clone(), prep.holdout.clone(), opt)?;
+        d = diagnose_again(
+            nominal,
+            prep.fit.clone(),
+            prep.holdout.clone(),
+            opt,
+            &d.candidates,
+            MAX_ITERATIONS,
+        )?;
     }
     Ok(MeasurementDiagnosis {
         diagnosis: d,
@@ -569,11 +579,20 @@ fn relative_delays(d: &Diagnosis) -> Vec<f64> {
     d.sensors.iter().map(|s| s.delay - m).collect()
 }
 
+/// Most iterations of each fit in the first diagnosis of runs placed automatically:
+/// half a diagnosis's own, as its fits are continued once the runs are placed again.
+const FIRST_PASS: usize = MAX_ITERATIONS / 2;
+
+/// How far either way of the first start [`realign`] looks first (m): the first
+/// alignment, by correlation below 10 Hz, has put the twins' runs within 4 mm.
+const NEAR: f64 = 0.06;
+
 /// The shift (m) of a run's start, within ±`half`, that minimises the diagnosis's own
 /// cost of `model` on its segments `runs`, each channel's delay held at `delays` plus
-/// the common delay that fits best at that shift, its gain fitted: a grid of 30 steps,
-/// then golden-section search to 0.5 mm within a step of the best (the cost rises a
-/// few times over from 1 cm off).
+/// the common delay that fits best at that shift, its gain fitted: a grid of 1 cm
+/// steps over ±[`NEAR`] (of 30 steps over ±`half` when its best is at an edge), then
+/// golden-section search to 0.5 mm within a step of the best (the cost rises a few
+/// times over from 1 cm off).
 ///
 /// A start misplaced by δ delays every channel by δ/v(t). With each channel's delay
 /// free, they take up most of it between them and the start is seen only through the
@@ -587,9 +606,14 @@ fn realign(
     delays: &[f64],
     half: f64,
 ) -> Result<f64> {
+    // resampled once, not at every trial
+    let runs: Vec<MeasuredRun> = runs
+        .iter()
+        .map(|r| crate::diagnose::at_analysis_rate(r.clone(), opt))
+        .collect();
     let cost = |delta: f64| -> Result<f64> {
         let mut total = 0.0;
-        for r in runs {
+        for r in &runs {
             let mut r = r.clone();
             if let RoadInput::Course { start, .. } = &mut r.road {
                 *start += delta;
@@ -598,24 +622,33 @@ fn realign(
         }
         Ok(total)
     };
-    // the coarse grid in parallel (the cost has a minimum every wavelength of the
-    // highest band, a few tens of cm), then golden-section search within a step of
-    // its best to 0.5 mm (the cost is one smooth valley there)
+    // a coarse grid in parallel (the cost has a minimum every wavelength of the
+    // highest band, a few tens of cm), near the first start in 1 cm steps, and across
+    // all of ±half only when the best of those is at its edge; then golden-section
+    // search within a step of its best to 0.5 mm (the cost is one smooth valley there)
     use rayon::prelude::*;
-    const STEPS: usize = 30;
-    let step = 2.0 * half / STEPS as f64;
-    let grid: Vec<(f64, f64)> = (0..=STEPS)
-        .into_par_iter()
-        .map(|k| {
-            let d = -half + step * k as f64;
-            cost(d).map(|c| (d, c))
-        })
-        .collect::<Result<_>>()?;
-    let coarse = grid
-        .iter()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(0.0, |b| b.0);
-    golden(cost, coarse - step, coarse + step, 5e-4)
+    let grid = |reach: f64, steps: usize| -> Result<(f64, f64, bool)> {
+        let step = 2.0 * reach / steps as f64;
+        let pts: Vec<(f64, f64)> = (0..=steps)
+            .into_par_iter()
+            .map(|k| {
+                let d = -reach + step * k as f64;
+                cost(d).map(|c| (d, c))
+            })
+            .collect::<Result<_>>()?;
+        let (k, _) = pts
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.1.total_cmp(&b.1.1))
+            .expect("a grid has points");
+        Ok((pts[k].0, step, k == 0 || k == steps))
+    };
+    let near = NEAR.min(half);
+    let (mut best, mut step, edge) = grid(near, (2.0 * near / 0.01).round() as usize)?;
+    if edge && half > near {
+        (best, step, _) = grid(half, 30)?;
+    }
+    golden(cost, best - step, best + step, 5e-4)
 }
 
 /// The minimum of `f` over [`lo`, `hi`] by golden-section search, to within `tol`.
