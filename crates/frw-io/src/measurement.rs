@@ -328,6 +328,19 @@ role = "fit"
         let m = MeasurementFile::parse(GOOD, Path::new("d/m.toml")).unwrap();
         assert_eq!(m.spec.sensors.len(), 2);
         assert_eq!(m.resolve("r1.csv"), Path::new("d/r1.csv"));
+        assert_eq!(
+            m.spec.course.between,
+            frw_core::measurement::Between::Linear
+        );
+        let bl = GOOD.replace(
+            "profile = \"course.csv\"",
+            "profile = \"course.csv\"\nbetween = \"band-limited\"",
+        );
+        let m = MeasurementFile::parse(&bl, Path::new("d/m.toml")).unwrap();
+        assert_eq!(
+            m.spec.course.between,
+            frw_core::measurement::Between::BandLimited
+        );
     }
 
     #[test]
@@ -353,5 +366,10 @@ role = "fit"
         );
         let e = err(&GOOD.replace("column = \"V\"\n", ""));
         assert!(e.contains("speed.column"), "{e}");
+        let e = err(&GOOD.replace(
+            "profile = \"course.csv\"",
+            "profile = \"course.csv\"\nbetween = \"cubic\"",
+        ));
+        assert!(e.contains("m.toml:4") && e.contains("band-limited"), "{e}");
     }
 }

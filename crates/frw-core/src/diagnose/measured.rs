@@ -46,19 +46,40 @@ pub enum RoadInput {
 }
 
 /// A course profile z(x) and the roads the model has read from it ([`course_road`], one
-/// per cut-off and spacing), kept so that the runs placed on it, and placed again while
-/// they are aligned, build each only once.
+/// per cut-off, spacing and stretch), kept so that the runs placed on it, and placed
+/// again while they are aligned, build each only once.
 #[derive(Debug)]
 pub struct Course {
     profile: Arc<Profile>,
-    roads: Mutex<Vec<([u64; 2], Arc<Profile>)>>,
+    between: Between,
+    roads: Mutex<Vec<([u64; 4], Arc<Profile>)>>,
 }
 
+/// What a course is between its samples, as the diagnosis's model reads it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Between {
+    /// Its linear interpolant: how `frw run` and most vehicle simulators read a z(x)
+    /// file, and so how a simulated truth drove it (the default).
+    #[default]
+    Linear,
+    /// The band-limited signal through the samples: a profilometer that low-passed the
+    /// road before sampling it.
+    BandLimited,
+}
+
+/// A stretch of course read for a run reaches this far past the run's ends (m)...
+const STRETCH_MARGIN: f64 = 10.0;
+/// ...and its ends are rounded out to multiples of this (m), so that the trial starts
+/// of an alignment share one stretch.
+const STRETCH_GRID: f64 = 50.0;
+
 impl Course {
-    /// Course `profile`, with no road read from it yet.
-    pub fn new(profile: Arc<Profile>) -> Arc<Course> {
+    /// Course `profile`, read as `between` says, with no road read from it yet.
+    pub fn new(profile: Arc<Profile>, between: Between) -> Arc<Course> {
         Arc::new(Course {
             profile,
+            between,
             roads: Mutex::new(Vec::new()),
         })
     }
@@ -68,11 +89,19 @@ impl Course {
         &self.profile
     }
 
-    /// [`course_road`] of the profile at `cut` (cycles/m) and spacing `fine` (m), built
-    /// on first use.
-    pub fn road(&self, cut: f64, fine: f64) -> Result<Arc<Profile>> {
-        let key = [cut.to_bits(), fine.to_bits()];
-        let find = |roads: &[([u64; 2], Arc<Profile>)]| {
+    /// [`course_road`] of the profile at `cut` (cycles/m) and spacing `fine` (m), over
+    /// the stretch from `from` to `to` (m along the course) with [`STRETCH_MARGIN`] either
+    /// side, rounded out to [`STRETCH_GRID`] and kept within the course: a long course
+    /// is not resampled whole for each run. Built on first use.
+    pub fn road(&self, cut: f64, fine: f64, from: f64, to: f64) -> Result<Arc<Profile>> {
+        let p = &self.profile;
+        let last = p.z().len() - 1;
+        let index = |x: f64| ((x - p.x_start()) / p.dx()).clamp(0.0, last as f64) as usize;
+        let snap = |x: f64, round: fn(f64) -> f64| round(x / STRETCH_GRID) * STRETCH_GRID;
+        let i0 = index(snap(from - STRETCH_MARGIN, f64::floor)).min(last - 1);
+        let i1 = index(snap(to + STRETCH_MARGIN, f64::ceil)).max(i0 + 1);
+        let key = [cut.to_bits(), fine.to_bits(), i0 as u64, i1 as u64];
+        let find = |roads: &[([u64; 4], Arc<Profile>)]| {
             roads
                 .iter()
                 .find(|(k, _)| *k == key)
@@ -82,7 +111,12 @@ impl Course {
             return Ok(r);
         }
         // built outside the lock: two threads may both build one, and the first kept
-        let r = Arc::new(course_road(&self.profile, cut, fine)?);
+        let stretch = Profile::new(
+            p.x_start() + i0 as f64 * p.dx(),
+            p.dx(),
+            p.z()[i0..=i1].to_vec(),
+        )?;
+        let r = Arc::new(course_road(&stretch, cut, fine, self.between)?);
         let mut roads = self.roads.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(r) = find(&roads) {
             return Ok(r);
@@ -322,7 +356,8 @@ impl MeasuredRun {
                 let (lo, hi) = self.speed_range();
                 let cut = (0.45 * self.fs / lo.max(0.1 * hi)).min(0.9 * self.fs / hi);
                 let fine = COURSE_SPACING * lo.max(0.1 * hi) / self.fs;
-                return Ok((course.road(cut, fine)?, start - stations[0]));
+                let to = start + self.travel.distance(self.duration());
+                return Ok((course.road(cut, fine, start - w, to)?, start - stations[0]));
             }
             RoadInput::Sampled { front, rear } => (front, rear),
         };
@@ -480,10 +515,10 @@ pub fn low_passed(p: &Profile, cut: f64) -> Result<Profile> {
 /// than it gains: the road grows by the same factor, and each model run reads it.
 pub const COURSE_SPACING: f64 = 1.0 / 16.0;
 
-/// The road the model reads from course `p`: the course's linear interpolant (what a
-/// z(x) file means between its samples, as vehicle simulators read it), its content
-/// above `cut` (cycles/m) removed, resampled band-limited at a spacing of `fine` (m)
-/// or the course's own, whichever is finer.
+/// The road the model reads from course `p`: the course as `between` says it is
+/// between its samples, its content above `cut` (cycles/m) removed, resampled
+/// band-limited at a spacing of `fine` (m) or the course's own, whichever is finer.
+/// [`Between::BandLimited`] leaves out the sinc² below.
 ///
 /// Between its samples a linear interpolant carries the in-band content at
 /// sinc²(π·κ·Δx) of the samples' (κ in cycles/m, Δx the course spacing), and images of
@@ -493,7 +528,7 @@ pub const COURSE_SPACING: f64 = 1.0 / 16.0;
 /// which a damper across the tyre turns into a wheel acceleration the vehicle does not
 /// have. So the sinc² is kept and the images are dropped. The record is mirrored first
 /// so its ends do not ring.
-pub fn course_road(p: &Profile, cut: f64, fine: f64) -> Result<Profile> {
+pub fn course_road(p: &Profile, cut: f64, fine: f64, between: Between) -> Result<Profile> {
     use num_complex::Complex64;
     let z = p.z();
     let n = z.len();
@@ -517,7 +552,11 @@ pub fn course_road(p: &Profile, cut: f64, fine: f64) -> Result<Profile> {
             break;
         }
         let a = std::f64::consts::PI * kappa * dx;
-        let h = if a == 0.0 { 1.0 } else { (a.sin() / a).powi(2) };
+        let h = if a == 0.0 || between == Between::BandLimited {
+            1.0
+        } else {
+            (a.sin() / a).powi(2)
+        };
         out[k] = buf[k] * h;
         if k > 0 {
             out[m - k] = buf[big - k] * h;
@@ -701,7 +740,7 @@ mod tests {
             h(5.0) * 2.0 * PI * 5.0 * (2.0 * PI * 5.0 * x).cos()
                 - h(12.0) * 0.3 * 2.0 * PI * 12.0 * (2.0 * PI * 12.0 * x + 0.4).sin()
         };
-        let r = course_road(&p, 1e9, dx / 16.0).unwrap();
+        let r = course_road(&p, 1e9, dx / 16.0, Between::Linear).unwrap();
         assert!((r.dx() - dx / 16.0).abs() < 1e-12);
         let (mut worst_z, mut worst_s) = (0.0f64, 0.0f64);
         for j in 0..20_000 {
@@ -727,13 +766,54 @@ mod tests {
             .map(|x| (p.eval(x).1 - slope(x)).abs())
             .fold(0.0f64, f64::max);
         assert!(stair > 10.0 * worst_s, "{stair} vs {worst_s}");
+        // read band-limited, the samples' own content is kept whole
+        let bl = course_road(&p, 1e9, dx / 16.0, Between::BandLimited).unwrap();
+        let off = (0..20_000)
+            .map(|j| 20.0 + j as f64 * 0.00731)
+            .map(|x| (bl.eval(x).0 - wave(x, 1.0)).abs())
+            .fold(0.0f64, f64::max);
+        assert!(off < 2e-3, "{off}");
         // and above the cut nothing is left
-        let cut = course_road(&p, 8.0, dx / 16.0).unwrap();
+        let cut = course_road(&p, 8.0, dx / 16.0, Between::Linear).unwrap();
         let off = (0..20_000)
             .map(|j| 20.0 + j as f64 * 0.00731)
             .map(|x| (cut.eval(x).0 - h(5.0) * (2.0 * PI * 5.0 * x).sin()).abs())
             .fold(0.0f64, f64::max);
         assert!(off < 2e-3, "{off}");
+    }
+
+    #[test]
+    fn a_course_reads_the_stretch_a_run_drives_and_keeps_it() {
+        use std::f64::consts::PI;
+        // 2 km at 2.5 cm: 1, 3 and 7 cycles/m
+        let dx = 0.025;
+        let z: Vec<f64> = (0..80_001)
+            .map(|k| {
+                let x = k as f64 * dx;
+                (2.0 * PI * x).sin() + 0.2 * (6.0 * PI * x).cos() + 0.05 * (14.0 * PI * x).sin()
+            })
+            .collect();
+        let p = Arc::new(Profile::new(-100.0, dx, z).unwrap());
+        let course = Course::new(p.clone(), Between::Linear);
+        let r = course.road(8.0, dx / 8.0, 512.3, 1105.7).unwrap();
+        // 10 m either side, out to 50 m
+        assert!((r.x_start() - 500.0).abs() < 1e-9, "{}", r.x_start());
+        assert!((r.x_end() - 1150.0).abs() < 1e-6, "{}", r.x_end());
+        // a trial start a centimetre on shares it
+        let again = course.road(8.0, dx / 8.0, 512.31, 1105.71).unwrap();
+        assert!(Arc::ptr_eq(&r, &again));
+        // within the run's stretch it is the whole course's road, but for the ripple of
+        // the stretch's mirrored ends, which falls off as 1/distance (2.4e-4 of the
+        // amplitude 12 m in, by numpy; the diagnosis's warm-up covers 15 m and more)
+        let whole = course_road(&p, 8.0, dx / 8.0, Between::Linear).unwrap();
+        let worst = (0..50_000)
+            .map(|j| 512.3 + j as f64 * 0.0118)
+            .map(|x| (r.eval(x).0 - whole.eval(x).0).abs())
+            .fold(0.0f64, f64::max);
+        assert!(worst < 5e-4, "{worst}");
+        // and a stretch past the course's ends is kept within it
+        let end = course.road(8.0, dx / 8.0, 1880.0, 1899.0).unwrap();
+        assert!((end.x_end() - p.x_end()).abs() < 1e-6);
     }
 
     #[test]

@@ -41,6 +41,7 @@ pub use self::align::align;
 pub use self::prepare::{Prepared, RawRun, RunPrep, Series, course_profile, prepare};
 use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, median};
 use crate::diagnose::fit::MAX_ITERATIONS;
+pub use crate::diagnose::measured::Between;
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
 use crate::diagnose::{Diagnosis, Options, diagnose_again, diagnose_runs};
 use crate::error::{Error, Result};
@@ -115,6 +116,11 @@ pub struct CourseSpec {
     /// (default: the median spacing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dx: Option<f64>,
+    /// What the course is between its samples: `linear` (its linear interpolant, as
+    /// `frw run` reads it; the default) or `band-limited` (a profilometer's anti-aliased
+    /// samples).
+    #[serde(default)]
+    pub between: Between,
 }
 
 fn default_x() -> String {

@@ -133,7 +133,7 @@ pub fn prepare(
 ) -> Result<Prepared> {
     let sensors = spec.validate(nominal.comfort.seat_x)?;
     let speed_cols = spec.speed_columns()?;
-    let shared = Course::new(course);
+    let shared = Course::new(course, spec.course.between);
     let mut out = Prepared {
         fit: vec![],
         holdout: vec![],

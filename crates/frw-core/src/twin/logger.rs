@@ -23,8 +23,8 @@ use super::{
 use crate::diagnose::compare::decimate;
 use crate::error::{Error, Result};
 use crate::measurement::{
-    AlignSpec, CourseSpec, DropoutSpec, MeasurementSpec, Role, RunSpec, SpeedKind, SpeedSpec,
-    TimeSpec,
+    AlignSpec, Between, CourseSpec, DropoutSpec, MeasurementSpec, Role, RunSpec, SpeedKind,
+    SpeedSpec, TimeSpec,
 };
 use crate::scenario::Scenario;
 use crate::sensors::{G, Kind, SensorSpec};
@@ -249,6 +249,8 @@ pub fn make_logger_case(
             z_column: "z".into(),
             unit: "m".into(),
             dx: None,
+            // the truth drove the course's linear interpolant
+            between: Between::Linear,
         },
         speed: SpeedSpec {
             source: SpeedKind::Speed,
