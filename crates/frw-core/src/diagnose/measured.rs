@@ -537,12 +537,7 @@ pub fn course_road(p: &Profile, cut: f64, fine: f64, between: Between) -> Result
     let big = 2 * n;
     let m = big * factor;
     let mut planner = rustfft::FftPlanner::<f64>::new();
-    let mut buf: Vec<Complex64> = z
-        .iter()
-        .chain(z.iter().rev())
-        .map(|&v| Complex64::new(v, 0.0))
-        .collect();
-    planner.plan_fft_forward(big).process(&mut buf);
+    let buf = mirrored_spectrum(&mut planner, z);
     let mut out = vec![Complex64::new(0.0, 0.0); m];
     let dk = 1.0 / (big as f64 * dx);
     // below the samples' Nyquist only (the bin at it, if any, dropped with the images)
@@ -607,6 +602,21 @@ fn upsample(z: &[f64], factor: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The spectrum of `x` followed by itself reversed (2N bins): periodic without a jump at
+/// its ends, so filtering it does not ring there.
+fn mirrored_spectrum(
+    planner: &mut rustfft::FftPlanner<f64>,
+    x: &[f64],
+) -> Vec<num_complex::Complex64> {
+    let mut buf: Vec<num_complex::Complex64> = x
+        .iter()
+        .chain(x.iter().rev())
+        .map(|&v| num_complex::Complex64::new(v, 0.0))
+        .collect();
+    planner.plan_fft_forward(buf.len()).process(&mut buf);
+    buf
+}
+
 /// `x` resampled band-limited to `n_new` samples over the same span, content above
 /// `cutoff` (a fraction of the old rate, below half the new one) removed. The record is
 /// mirrored first, so its ends do not wrap into each other: the mirrored record of 2N
@@ -617,12 +627,7 @@ pub fn resample(x: &[f64], n_new: usize, cutoff: f64) -> Vec<f64> {
     let n = x.len();
     let (big, small) = (2 * n, 2 * n_new);
     let mut planner = rustfft::FftPlanner::<f64>::new();
-    let mut buf: Vec<Complex64> = x
-        .iter()
-        .chain(x.iter().rev())
-        .map(|&v| Complex64::new(v, 0.0))
-        .collect();
-    planner.plan_fft_forward(big).process(&mut buf);
+    let buf = mirrored_spectrum(&mut planner, x);
     let keep = ((cutoff * big as f64).floor() as usize).min(small / 2 - 1);
     let mut out = vec![Complex64::new(0.0, 0.0); small];
     out[0] = buf[0];
