@@ -409,15 +409,7 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
 fn modes(scenario: &Path, k: Option<f64>, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(scenario)?;
     let model = sf.scenario.model()?;
-    let lm = match k {
-        Some(k) => {
-            if !(k.is_finite() && k > 0.0) {
-                bail!("--wheel-stiffness must be a positive number of N/m, got {k}");
-            }
-            LinearModel::with_wheel_stiffness(&model, [k; STATIONS])
-        }
-        None => LinearModel::new(&model),
-    };
+    let lm = LinearModel::at(&model, k)?;
     let und = undamped_modes(&lm);
     let dmp = damped_modes(&lm);
     if json_out {
@@ -466,17 +458,12 @@ fn road(
     }
     let pass = check.max_band_deviation_db <= 1.5;
     if json_out {
-        let bands: Vec<Value> = check
-            .bands
-            .iter()
-            .map(|b| json!({"n": b.0, "measured": b.1, "target": b.2, "deviation_db": b.3}))
-            .collect();
         println!(
             "{}",
             serde_json::to_string_pretty(&json!({
                 "class": class, "gd_n0": class.gd_n0(), "method": method, "seed": seed, "dx": dx, "length": length,
                 "samples": profile.z().len(), "rms": frw_core::spectra::rms(profile.z()),
-                "band": check.band, "bands": bands, "max_band_deviation_db": check.max_band_deviation_db, "within_1_5_db": pass,
+                "band": check.band, "bands": check.bands, "max_band_deviation_db": check.max_band_deviation_db, "within_1_5_db": pass,
                 "output": output,
             }))?
         );
@@ -497,7 +484,7 @@ fn road(
         for b in &check.bands {
             println!(
                 "  {:>10.4} {:>13.4e} {:>13.4e} {:>+8.2}",
-                b.0, b.1, b.2, b.3
+                b.n, b.measured, b.target, b.deviation_db
             );
         }
         println!(

@@ -11,6 +11,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::channels::{N_CHANNELS, index};
+use crate::error::{Error, Result};
 use crate::vehicle::{DOF, Model, STATE_LEN, STATIONS};
 
 type Mat = SMatrix<f64, DOF, DOF>;
@@ -38,6 +39,22 @@ impl LinearModel {
     /// friction).
     pub fn new(model: &Model) -> Self {
         Self::with_wheel_stiffness(model, model.tangent_wheel_stiffness())
+    }
+
+    /// `model` linearised with every wheel's stiffness `k` (N/m) when given, else at its
+    /// operating point ([`LinearModel::new`]): the one check of `frw modes
+    /// --wheel-stiffness` and `frw.modes(wheel_stiffness=…)`, `k` finite and > 0.
+    pub fn at(model: &Model, k: Option<f64>) -> Result<Self> {
+        match k {
+            Some(k) if !(k.is_finite() && k > 0.0) => Err(Error::param(
+                "wheel_stiffness",
+                k,
+                "must be finite and > 0",
+                "give one wheel stiffness in N/m for every station (Table 3 uses 6.24e5)",
+            )),
+            Some(k) => Ok(Self::with_wheel_stiffness(model, [k; STATIONS])),
+            None => Ok(Self::new(model)),
+        }
     }
 
     /// Linearises `model` with the given wheel stiffness (N/m) per station (Table 3 uses
@@ -399,6 +416,24 @@ pub fn response_rms(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_wheel_stiffness_is_checked_once_for_every_front_end() {
+        let model = crate::scenario::Scenario::default().model().unwrap();
+        for bad in [0.0, -6.24e5, f64::NAN, f64::INFINITY] {
+            let e = LinearModel::at(&model, Some(bad)).unwrap_err().to_string();
+            assert!(e.contains("`wheel_stiffness`") && e.contains("N/m"), "{e}");
+        }
+        let given = LinearModel::at(&model, Some(6.24e5)).unwrap();
+        assert_eq!(
+            given,
+            LinearModel::with_wheel_stiffness(&model, [6.24e5; STATIONS])
+        );
+        assert_eq!(
+            LinearModel::at(&model, None).unwrap(),
+            LinearModel::new(&model)
+        );
+    }
     use crate::vehicle::{Mode as OpMode, VehicleParams};
     use crate::wheel::{Contact, WheelLaw};
 

@@ -677,6 +677,19 @@ impl Profile {
     }
 }
 
+/// One 1/3-octave band of a [`PsdCheck`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BandCheck {
+    /// Band centre (cycles/m).
+    pub n: f64,
+    /// Measured band power (m²).
+    pub measured: f64,
+    /// Gd(n)'s band power (m²).
+    pub target: f64,
+    /// 10·log10(measured/target) (dB).
+    pub deviation_db: f64,
+}
+
 /// The Welch PSD of a profile against the class target, in the spec's test band.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PsdCheck {
@@ -686,8 +699,8 @@ pub struct PsdCheck {
     pub measured: Vec<f64>,
     /// Gd(n) (m³).
     pub target: Vec<f64>,
-    /// Band levels: 1/3-octave centre (cycles/m), measured and target band power (m²), deviation (dB).
-    pub bands: Vec<(f64, f64, f64, f64)>,
+    /// The 1/3-octave band levels.
+    pub bands: Vec<BandCheck>,
     /// Largest |deviation| of the 1/3-octave band levels (dB) over the band.
     pub max_band_deviation_db: f64,
     /// The band checked (cycles/m).
@@ -714,16 +727,17 @@ pub fn psd_check(profile: &Profile, gd_n0: f64) -> Result<PsdCheck> {
         .iter()
         .zip(&targ)
         .filter(|(m, t)| m.power > 0.0 && t.power > 0.0)
-        .map(|(m, t)| {
-            (
-                m.center,
-                m.power,
-                t.power,
-                10.0 * (m.power / t.power).log10(),
-            )
+        .map(|(m, t)| BandCheck {
+            n: m.center,
+            measured: m.power,
+            target: t.power,
+            deviation_db: 10.0 * (m.power / t.power).log10(),
         })
         .collect();
-    let max_dev = bands.iter().map(|b| b.3.abs()).fold(0.0, f64::max);
+    let max_dev = bands
+        .iter()
+        .map(|b| b.deviation_db.abs())
+        .fold(0.0, f64::max);
     let (n, measured, target) =
         w.f.iter()
             .zip(&w.p)

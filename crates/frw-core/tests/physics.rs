@@ -98,10 +98,10 @@ fn road_psd_matches_gd_for_every_class_and_method() {
                 let spec = RoadSpec::class(class, method, 100 + seed, 0.025);
                 let check = psd_check(&spec.synthesize(2000.0).unwrap(), class.gd_n0()).unwrap();
                 if sum.is_empty() {
-                    sum = check.bands.iter().map(|b| (b.0, 0.0, b.2)).collect();
+                    sum = check.bands.iter().map(|b| (b.n, 0.0, b.target)).collect();
                 }
                 for (s, b) in sum.iter_mut().zip(&check.bands) {
-                    s.1 += b.1 / seeds as f64;
+                    s.1 += b.measured / seeds as f64;
                 }
             }
             assert!(sum.len() >= 19, "{} bands", sum.len());

@@ -18,7 +18,6 @@ use frw_core::modal::{
 use frw_core::road::{Method, RoadClass, RoadSpec};
 use frw_core::scenario::Scenario;
 use frw_core::spectra;
-use frw_core::vehicle::STATIONS;
 use frw_io::scenario_file::ScenarioFile;
 use num_complex::Complex64;
 use numpy::{PyArray1, PyReadonlyArray1};
@@ -559,29 +558,13 @@ fn road_psd_check(z: PyReadonlyArray1<'_, f64>, dx: f64, class: &str) -> PyResul
     let class = RoadClass::parse(class).map_err(core_err)?;
     let p = frw_core::road::Profile::new(0.0, dx, vec(&z)).map_err(core_err)?;
     let c = frw_core::road::psd_check(&p, class.gd_n0()).map_err(core_err)?;
-    let bands: Vec<_> = c
-        .bands
-        .iter()
-        .map(|b| serde_json::json!({"n": b.0, "measured": b.1, "target": b.2, "deviation_db": b.3}))
-        .collect();
-    Ok(serde_json::json!({"class": class, "gd_n0": class.gd_n0(), "band": c.band, "bands": bands, "max_band_deviation_db": c.max_band_deviation_db, "within_1_5_db": c.max_band_deviation_db <= 1.5}).to_string())
+    Ok(serde_json::json!({"class": class, "gd_n0": class.gd_n0(), "band": c.band, "bands": c.bands, "max_band_deviation_db": c.max_band_deviation_db, "within_1_5_db": c.max_band_deviation_db <= 1.5}).to_string())
 }
 
 fn linear(json: &str, path: &str, k: Option<f64>) -> PyResult<LinearModel> {
     let sf = scenario_file(json, path)?;
     let model = sf.scenario.model().map_err(core_err)?;
-    Ok(match k {
-        Some(k) if k.is_finite() && k > 0.0 => {
-            LinearModel::with_wheel_stiffness(&model, [k; STATIONS])
-        }
-        Some(k) => {
-            return Err(raise(
-                Kind::Input,
-                format!("wheel_stiffness must be a positive number of N/m, got {k}"),
-            ));
-        }
-        None => LinearModel::new(&model),
-    })
+    LinearModel::at(&model, k).map_err(core_err)
 }
 
 /// Undamped and damped modes → JSON {wheel_stiffness, undamped, damped} (as `frw modes --json`).
