@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use frw_core::channels::{Channels, NAMES};
 use frw_core::comfort::Comfort;
 use frw_core::metrics::{ChannelStats, compare};
-use frw_core::modal::{LinearModel, damped_modes, undamped_modes};
+use frw_core::modal::{LinearModel, ModesReport};
 use frw_core::road::{Method, RoadClass, RoadSpec, psd_check};
 use frw_core::simulate::{Simulation, Sink, Tee};
 use frw_core::spectra::{band_levels, find_peaks, welch};
@@ -409,23 +409,18 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
 fn modes(scenario: &Path, k: Option<f64>, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(scenario)?;
     let model = sf.scenario.model()?;
-    let lm = LinearModel::at(&model, k)?;
-    let und = undamped_modes(&lm);
-    let dmp = damped_modes(&lm);
+    let report = ModesReport::of(&LinearModel::at(&model, k)?);
     if json_out {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(
-                &json!({"scenario": scenario, "wheel_stiffness": lm.wheel_stiffness, "undamped": und, "damped": dmp})
-            )?
-        );
+        let mut v = serde_json::to_value(&report)?;
+        v["scenario"] = json!(scenario);
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
             "{}\nwheel stiffness used: {:.4e} N/m (tangent at the operating point unless overridden)\n",
             describe(&sf),
-            lm.wheel_stiffness[0]
+            report.wheel_stiffness[0]
         );
-        print!("{}", tables::modes_table(&und, &dmp));
+        print!("{}", tables::modes_table(&report.undamped, &report.damped));
     }
     Ok(())
 }

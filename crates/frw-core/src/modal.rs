@@ -217,6 +217,29 @@ pub struct Mode {
     pub shape: [f64; DOF],
 }
 
+/// The modes of a linearised model, as `frw modes --json` and `frw.modal.modes` report
+/// them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModesReport {
+    /// The wheel stiffness used at each station (N/m).
+    pub wheel_stiffness: [f64; STATIONS],
+    /// Undamped modes, by frequency.
+    pub undamped: Vec<Mode>,
+    /// Damped modes, by frequency.
+    pub damped: Vec<DampedMode>,
+}
+
+impl ModesReport {
+    /// Both sets of modes of `lm`.
+    pub fn of(lm: &LinearModel) -> Self {
+        ModesReport {
+            wheel_stiffness: lm.wheel_stiffness,
+            undamped: undamped_modes(lm),
+            damped: damped_modes(lm),
+        }
+    }
+}
+
 /// Undamped natural frequencies and shapes, lowest first: the generalised symmetric
 /// eigenproblem K φ = ω² M φ solved through M^(−1/2) K M^(−1/2).
 pub fn undamped_modes(lm: &LinearModel) -> Vec<Mode> {

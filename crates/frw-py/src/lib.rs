@@ -12,9 +12,7 @@ use frw_core::channels::{Channels, NAMES};
 use frw_core::comfort;
 use frw_core::diagnose::measured::MeasuredRun;
 use frw_core::metrics::{ChannelStats, channel_stats};
-use frw_core::modal::{
-    LinearModel, damped_modes, frf as model_frf, response_psd as model_psd, undamped_modes,
-};
+use frw_core::modal::{LinearModel, ModesReport, frf as model_frf, response_psd as model_psd};
 use frw_core::road::{Method, RoadClass, RoadSpec};
 use frw_core::scenario::Scenario;
 use frw_core::spectra;
@@ -572,7 +570,7 @@ fn linear(json: &str, path: &str, k: Option<f64>) -> PyResult<LinearModel> {
 #[pyo3(signature = (json, path, wheel_stiffness=None))]
 fn modes(json: &str, path: &str, wheel_stiffness: Option<f64>) -> PyResult<String> {
     let lm = linear(json, path, wheel_stiffness)?;
-    Ok(serde_json::json!({"wheel_stiffness": lm.wheel_stiffness, "undamped": undamped_modes(&lm), "damped": damped_modes(&lm)}).to_string())
+    Ok(serde_json::to_string(&ModesReport::of(&lm)).expect("a report serialises"))
 }
 
 /// Linear FRFs from the road under station 1 → (names, complex columns over f).
