@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use frw_core::channels::{Channels, NAMES};
 use frw_core::comfort::Comfort;
-use frw_core::metrics::{ChannelStats, compare};
+use frw_core::metrics::{ChannelStats, variations};
 use frw_core::modal::{LinearModel, ModesReport};
 use frw_core::road::{Method, RoadClass, RoadSpec, psd_check};
 use frw_core::simulate::{Simulation, Sink, Tee};
@@ -348,7 +348,7 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
     let keep = report_dir.is_some();
     let ra = execute(&sa, sim_a, None, None, keep)?;
     let rb = execute(&sb, sim_b, None, None, keep)?;
-    let rows = compare(&ra.stats, &rb.stats);
+    let rows = variations(&ra.stats, &rb.stats);
     let name = |p: &Path| {
         p.file_stem()
             .and_then(|s| s.to_str())

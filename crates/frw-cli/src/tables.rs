@@ -3,7 +3,7 @@
 use frw_core::channels::unit;
 use frw_core::comfort::Comfort;
 use frw_core::metrics::{ChannelStats, ComparisonRow, TABLE5, TABLE6, TABLE7, paper_label};
-use frw_core::modal::{DampedMode, Mode};
+use frw_core::modal::{DampedMode, NormalMode};
 
 /// The three groups of Tables 5–7.
 pub const GROUPS: [(&str, &[&str]); 3] = [
@@ -107,7 +107,7 @@ pub fn shock_table(rows: &[frw_core::metrics::ShockRow]) -> String {
 }
 
 /// Table 3 layout plus damped modes.
-pub fn modes_table(undamped: &[Mode], damped: &[DampedMode]) -> String {
+pub fn modes_table(undamped: &[NormalMode], damped: &[DampedMode]) -> String {
     let mut out = format!(
         "Undamped natural frequencies (Table 3 layout)\n  {:<5} {:>10}  {}\n",
         "mode", "f (Hz)", "vibration mode"

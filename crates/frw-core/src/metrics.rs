@@ -255,8 +255,10 @@ pub struct ComparisonRow {
     pub rms_variation_pct: f64,
 }
 
-/// Compares run B against run A (the paper: A = linear model, B = nonlinear model).
-pub fn compare(a: &[ChannelStats], b: &[ChannelStats]) -> Vec<ComparisonRow> {
+/// Run B's variation against run A per channel (the paper: A = linear model, B =
+/// nonlinear model; `frw compare`). Named apart from the diagnosis's
+/// [`crate::diagnose::compare::compare`], which compares a simulation with a measurement.
+pub fn variations(a: &[ChannelStats], b: &[ChannelStats]) -> Vec<ComparisonRow> {
     let var = |x: f64, y: f64| {
         if x != 0.0 {
             100.0 * (y - x) / x
@@ -303,7 +305,7 @@ mod tests {
                 ..c.clone()
             })
             .collect();
-        let rows = compare(&s, &half);
+        let rows = variations(&s, &half);
         let r = rows.iter().find(|r| r.name == "body_acc").unwrap();
         assert!(
             (r.max_variation_pct + 50.0).abs() < 1e-12

@@ -204,7 +204,7 @@ fn labels(groups: &[Group]) -> Vec<String> {
 
 /// An undamped normal mode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Mode {
+pub struct NormalMode {
     /// Natural frequency (Hz).
     pub freq_hz: f64,
     /// "hull bounce", "hull pitch", "wheel 1st bounce", …
@@ -224,7 +224,7 @@ pub struct ModesReport {
     /// The wheel stiffness used at each station (N/m).
     pub wheel_stiffness: [f64; STATIONS],
     /// Undamped modes, by frequency.
-    pub undamped: Vec<Mode>,
+    pub undamped: Vec<NormalMode>,
     /// Damped modes, by frequency.
     pub damped: Vec<DampedMode>,
 }
@@ -242,7 +242,7 @@ impl ModesReport {
 
 /// Undamped natural frequencies and shapes, lowest first: the generalised symmetric
 /// eigenproblem K φ = ω² M φ solved through M^(−1/2) K M^(−1/2).
-pub fn undamped_modes(lm: &LinearModel) -> Vec<Mode> {
+pub fn undamped_modes(lm: &LinearModel) -> Vec<NormalMode> {
     let s = lm.m.diagonal().map(|v| 1.0 / v.sqrt());
     let sm = Mat::from_diagonal(&s);
     let eig = (sm * lm.k * sm).symmetric_eigen();
@@ -268,7 +268,7 @@ pub fn undamped_modes(lm: &LinearModel) -> Vec<Mode> {
     let names = labels(&raw.iter().map(|r| r.3).collect::<Vec<_>>());
     raw.into_iter()
         .zip(names)
-        .map(|((freq_hz, shape, energy, _, st), label)| Mode {
+        .map(|((freq_hz, shape, energy, _, st), label)| NormalMode {
             freq_hz,
             label,
             dominant_station: st,
@@ -457,7 +457,7 @@ mod tests {
             LinearModel::new(&model)
         );
     }
-    use crate::vehicle::{Mode as OpMode, VehicleParams};
+    use crate::vehicle::{Mode, VehicleParams};
     use crate::wheel::{Contact, WheelLaw};
 
     fn table3_model() -> LinearModel {
@@ -465,7 +465,7 @@ mod tests {
             VehicleParams::default(),
             WheelLaw::Linear { k: 6.24e5 },
             Contact::Bilateral,
-            OpMode::Paper,
+            Mode::Paper,
         )
         .unwrap();
         LinearModel::new(&m)

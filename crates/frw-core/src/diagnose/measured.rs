@@ -90,9 +90,9 @@ impl Course {
     }
 
     /// [`course_road`] of the profile at `cut` (cycles/m) and spacing `fine` (m), over
-    /// the stretch from `from` to `to` (m along the course) with [`STRETCH_MARGIN`] either
-    /// side, rounded out to [`STRETCH_GRID`] and kept within the course: a long course
-    /// is not resampled whole for each run. Built on first use.
+    /// the stretch from `from` to `to` (m along the course) with 10 m either side,
+    /// rounded out to multiples of 50 m and kept within the course: a long course is not
+    /// resampled whole for each run. Built on first use.
     pub fn road(&self, cut: f64, fine: f64, from: f64, to: f64) -> Result<Arc<Profile>> {
         let p = &self.profile;
         let last = p.z().len() - 1;

@@ -12,7 +12,7 @@
 //!    by channel, band, window and state ([`gap`]), with each channel's noise floor.
 //! 3. **Fit candidates.** Every candidate of [`candidates::Effect`] that applies is
 //!    fitted on the fit run by simulation error together with the recalibration of the
-//!    base parameters ([`fit`]); recalibration alone is the null hypothesis. The cost
+//!    base parameters ([`fit()`]); recalibration alone is the null hypothesis. The cost
 //!    weighs each physical group of channels equally ([`compare::weights`]).
 //! 4. **Select.** Candidates are ranked by their **held-out** cost with a parsimony
 //!    penalty, `score = cost_holdout·(1 + PENALTY·k)` for k effect parameters (an AIC
@@ -288,7 +288,7 @@ pub fn diagnose_runs(
 /// `iterations`, and started from its row in `earlier` (the candidates of a diagnosis
 /// of nearly the same runs, [`Diagnosis::candidates`]) alone where it has one: the
 /// continuation of that diagnosis once its runs were placed again on their course
-/// ([`fit`] with a warm start). A first pass of fewer iterations and a continued one
+/// ([`fit()`] with a warm start). A first pass of fewer iterations and a continued one
 /// together cost about what one diagnosis does.
 pub fn diagnose_again(
     nominal: &Scenario,

@@ -518,13 +518,12 @@ pub fn min_seconds(opt: &Options) -> f64 {
 ///
 /// Runs aligned automatically are placed first with the nominal model, then, after a
 /// diagnosis, where the model it chose fits them best, each sensor's delay held at
-/// what the diagnosis found less the channels' median ([`relative_delays`]), and
-/// diagnosed again when a start moved by 1 mm or more. A start misplaced by δ is a
-/// time shift δ/v(t) that varies with the speed, which no sensor delay absorbs: on a
-/// 60 s logger twin 7 mm raised the held-out cost 2.7×. The first diagnosis's fits
-/// take at most [`FIRST_PASS`] iterations, and the second one continues each from
-/// where it ended ([`diagnose_again`]). The first starts are
-/// kept in [`RunPrep::first_start`].
+/// what the diagnosis found less the channels' median, and diagnosed again when a
+/// start moved by 1 mm or more. A start misplaced by δ is a time shift δ/v(t) that
+/// varies with the speed, which no sensor delay absorbs: on a 60 s logger twin 7 mm
+/// raised the held-out cost 2.7×. The first diagnosis's fits take at most 6 iterations
+/// (half a diagnosis's own), and the second one continues each from where it ended
+/// ([`diagnose_again`]). The first starts are kept in [`RunPrep::first_start`].
 pub fn diagnose_measurement(
     spec: &MeasurementSpec,
     nominal: &Scenario,
