@@ -589,7 +589,7 @@ fn relative_delays(d: &Diagnosis) -> Vec<f64> {
 const FIRST_PASS: usize = MAX_ITERATIONS / 2;
 
 /// How far either way of the first start [`realign`] looks first (m): the first
-/// alignment, by correlation below 10 Hz, has put the twins' runs within 4 mm.
+/// alignment, by correlation below 10 Hz, has put the logger twins' runs within 2.5 cm.
 const NEAR: f64 = 0.06;
 
 /// The shift (m) of a run's start, within ±`half`, that minimises the diagnosis's own
