@@ -78,7 +78,17 @@ pub fn index(name: &str) -> Option<usize> {
 
 /// The valid name nearest to `name` by edit distance, for "did you mean" hints.
 pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    candidates.into_iter().min_by_key(|c| levenshtein(name, c))
+    // At equal distance, a candidate that holds the name's letters in order wins: a
+    // dropped letter (`sped` for `speed`, not `seed`) is the commonest slip.
+    candidates
+        .into_iter()
+        .min_by_key(|c| (levenshtein(name, c), !is_subsequence(name, c)))
+}
+
+/// Whether `a`'s characters appear in `b` in order.
+fn is_subsequence(a: &str, b: &str) -> bool {
+    let mut rest = b.chars();
+    a.chars().all(|ca| rest.any(|cb| cb == ca))
 }
 
 /// Levenshtein edit distance between two strings.
@@ -233,5 +243,8 @@ mod tests {
     fn nearest_name_suggests_a_fix() {
         assert_eq!(nearest("body_ac", NAMES), Some("body_acc"));
         assert_eq!(levenshtein("kitten", "sitting"), 3);
+        // one edit from both; the dropped letter wins whichever comes first
+        assert_eq!(nearest("sped", ["seed", "speed"]), Some("speed"));
+        assert_eq!(nearest("sped", ["speed", "seed"]), Some("speed"));
     }
 }

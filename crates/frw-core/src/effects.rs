@@ -125,7 +125,7 @@ impl Effects {
 
     /// Whether any mechanism acts inside the equations of motion (the patch acts on the
     /// road instead).
-    pub fn in_equations(&self) -> bool {
+    pub(crate) fn in_equations(&self) -> bool {
         self.bump_stop.is_some()
             || self.damper.is_some()
             || self.friction.is_some()
@@ -182,7 +182,7 @@ impl Effects {
     /// rate `v` (m/s, compression positive) and the nominal damping `c_s` (N·s/m); the
     /// nominal `k_s·defl + c_s·v` is not included.
     #[inline]
-    pub fn suspension_force(&self, defl: f64, v: f64, c_s: f64) -> f64 {
+    pub(crate) fn suspension_force(&self, defl: f64, v: f64, c_s: f64) -> f64 {
         let mut f = 0.0;
         if let Some(b) = &self.bump_stop {
             f += b.force(defl);
@@ -200,7 +200,7 @@ impl Effects {
 
     /// Track-coupling force on each wheel (N, upward) for wheel heights `zw` (m).
     #[inline]
-    pub fn track_forces<const N: usize>(&self, zw: &[f64; N]) -> [f64; N] {
+    pub(crate) fn track_forces<const N: usize>(&self, zw: &[f64; N]) -> [f64; N] {
         let mut out = [0.0; N];
         if let Some(t) = &self.track {
             for i in 0..N {

@@ -101,7 +101,7 @@ impl Error {
 }
 
 /// Checks that `value` is finite and strictly positive.
-pub fn require_positive(key: &str, value: f64) -> Result<()> {
+pub(crate) fn require_positive(key: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
@@ -115,7 +115,7 @@ pub fn require_positive(key: &str, value: f64) -> Result<()> {
 }
 
 /// Checks that `value` is finite and not negative.
-pub fn require_non_negative(key: &str, value: f64) -> Result<()> {
+pub(crate) fn require_non_negative(key: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {

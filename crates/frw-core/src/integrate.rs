@@ -37,14 +37,14 @@ pub fn rk4_step<const N: usize>(
 }
 
 /// RK4's amplification factor R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 for z = λ·dt.
-pub fn amplification(z: Complex64) -> Complex64 {
+pub(crate) fn amplification(z: Complex64) -> Complex64 {
     1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
 }
 
 /// The largest step for which RK4 is stable (|R(λ·dt)| ≤ 1) on every eigenvalue `lambdas`
 /// of the linearised model, with the eigenvalue that sets it. Eigenvalues with Re λ > 0
 /// (an unstable model) and λ = 0 do not limit the step.
-pub fn max_stable_step(lambdas: &[Complex64]) -> (f64, Complex64) {
+pub(crate) fn max_stable_step(lambdas: &[Complex64]) -> (f64, Complex64) {
     let mut best = (f64::INFINITY, Complex64::new(0.0, 0.0));
     for &lam in lambdas {
         let r = lam.norm();

@@ -14,6 +14,8 @@
 //! assert_eq!(run.len(), 201); // 200 Hz output, t = 0 included
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod channels;
 pub mod comfort;
 pub mod diagnose;

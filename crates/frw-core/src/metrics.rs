@@ -1,7 +1,7 @@
 //! Maximum and RMS of each channel (the layout of the paper's Tables 5–7), and the
 //! comparison of two runs with a Variation column in per cent.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use std::ops::ControlFlow;
 
@@ -51,7 +51,7 @@ pub struct ChannelStats {
 }
 
 /// max |x| and RMS of one channel, as the JSON outputs show them.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MaxRms {
     /// max |x| (channel unit).
     pub max: f64,
@@ -105,7 +105,7 @@ pub struct Accumulator {
 }
 
 /// The shock criterion over one obstacle crossing ([`crate::comfort::ShockFilter`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShockRow {
     /// `half_round`, `trapezoid`, `step` or `pothole`.
     pub shape: String,
@@ -156,7 +156,7 @@ impl Accumulator {
 
     /// Also reports the shock criterion over each of `obstacles`, crossed with `travel`
     /// by a vehicle of `wheelbase` (m), front station to rear.
-    pub fn with_obstacles(
+    pub(crate) fn with_obstacles(
         mut self,
         obstacles: &[Obstacle],
         travel: &crate::travel::Travel,

@@ -59,7 +59,7 @@ impl LinearModel {
 
     /// Linearises `model` with the given wheel stiffness (N/m) per station (Table 3 uses
     /// K = 6.24e5 N/m, see `MODEL.md`).
-    pub fn with_wheel_stiffness(model: &Model, kt: [f64; STATIONS]) -> Self {
+    pub(crate) fn with_wheel_stiffness(model: &Model, kt: [f64; STATIONS]) -> Self {
         let p = &model.params;
         let mut m = Mat::zeros();
         let mut k = Mat::zeros();
@@ -101,7 +101,7 @@ impl LinearModel {
     }
 
     /// The first-order state matrix A = [[0, I], [−M⁻¹K, −M⁻¹C]].
-    pub fn state_matrix(&self) -> SMatrix<f64, STATE_LEN, STATE_LEN> {
+    pub(crate) fn state_matrix(&self) -> SMatrix<f64, STATE_LEN, STATE_LEN> {
         let minv = Mat::from_diagonal(&self.m.diagonal().map(|v| 1.0 / v));
         let mut a = SMatrix::<f64, STATE_LEN, STATE_LEN>::zeros();
         a.fixed_view_mut::<DOF, DOF>(0, DOF).fill_with_identity();
@@ -297,7 +297,7 @@ pub struct DampedMode {
 
 /// Damped modes (one per conjugate pair, each real eigenvalue on its own), ordered by
 /// natural frequency; labels from inverse iteration on the state matrix.
-pub fn damped_modes(lm: &LinearModel) -> Vec<DampedMode> {
+pub(crate) fn damped_modes(lm: &LinearModel) -> Vec<DampedMode> {
     let a = lm.state_matrix();
     let ac: SMatrix<Complex<f64>, STATE_LEN, STATE_LEN> = a.map(|v| Complex::new(v, 0.0));
     let mut lams: Vec<Complex64> = lm

@@ -318,7 +318,7 @@ impl Scenario {
 
     /// The checked `[[sensors]]` (a scenario's sensors have no `column`: that belongs to
     /// measurement descriptions).
-    pub fn virtual_sensors(&self) -> Result<Vec<crate::sensors::Sensor>> {
+    pub(crate) fn virtual_sensors(&self) -> Result<Vec<crate::sensors::Sensor>> {
         if let Some(i) = self.sensors.iter().position(|s| s.column.is_some()) {
             return Err(Error::param(
                 &format!("sensors[{i}].column"),

@@ -70,7 +70,7 @@ pub enum Quantity {
 
 impl Quantity {
     /// The SI unit.
-    pub fn si(self) -> &'static str {
+    pub(crate) fn si(self) -> &'static str {
         match self {
             Quantity::Acceleration => "m/s^2",
             Quantity::Length => "m",
@@ -413,7 +413,7 @@ impl SensorSpec {
 }
 
 /// The TOML name of a kind.
-pub fn kind_name(k: Kind) -> &'static str {
+pub(crate) fn kind_name(k: Kind) -> &'static str {
     match k {
         Kind::VerticalAcc => "vertical_acc",
         Kind::Seat => "seat",
@@ -427,7 +427,7 @@ pub fn kind_name(k: Kind) -> &'static str {
 }
 
 /// Checks a list of entries, refusing repeated names.
-pub fn resolve_all(specs: &[SensorSpec], seat_x: f64) -> Result<Vec<Sensor>> {
+pub(crate) fn resolve_all(specs: &[SensorSpec], seat_x: f64) -> Result<Vec<Sensor>> {
     let mut out: Vec<Sensor> = Vec::with_capacity(specs.len());
     for (i, s) in specs.iter().enumerate() {
         let sensor = s.resolve(&format!("sensors[{i}]"), seat_x)?;
@@ -482,7 +482,7 @@ impl Sensor {
 
     /// Reading in SI from one sample.
     #[inline]
-    pub fn si_of(&self, s: &Sample) -> f64 {
+    pub(crate) fn si_of(&self, s: &Sample) -> f64 {
         match self.reads {
             Reads::Vertical { x } => {
                 s.body[2] + x * s.pitch[2] + if self.gravity { G } else { 0.0 }
@@ -500,13 +500,13 @@ impl Sensor {
 
     /// A raw measured value in SI.
     #[inline]
-    pub fn to_si(&self, raw: f64) -> f64 {
+    pub(crate) fn to_si(&self, raw: f64) -> f64 {
         self.scale * (raw - self.offset)
     }
 
     /// The SI reading over a collected run `ch` driven with `travel` (time from `ch`'s
     /// `t`).
-    pub fn si_over(&self, ch: &Channels, travel: &Travel) -> Vec<f64> {
+    pub(crate) fn si_over(&self, ch: &Channels, travel: &Travel) -> Vec<f64> {
         let get = |n: &str| ch.get(n).expect("dictionary");
         match self.reads {
             Reads::Vertical { x } => {

@@ -148,12 +148,12 @@ impl Simulation {
 
     /// Road elevation (m) and rate (m/s) the wheel at each station feels at time t.
     #[inline]
-    pub fn road_at(&self, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
+    pub(crate) fn road_at(&self, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
         self.under_stations(&self.felt_road, t)
     }
 
     /// Road elevation (m) under each station at time t, as recorded.
-    pub fn road_under(&self, t: f64) -> [f64; STATIONS] {
+    pub(crate) fn road_under(&self, t: f64) -> [f64; STATIONS] {
         self.under_stations(&self.road, t).0
     }
 

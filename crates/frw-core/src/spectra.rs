@@ -64,7 +64,7 @@ fn check(x: &[f64], y: &[f64], fs: f64, nperseg: usize) -> Result<()> {
 }
 
 /// The periodic Hann window (`scipy.signal.get_window("hann", n)`).
-pub fn hann(n: usize) -> Vec<f64> {
+pub(crate) fn hann(n: usize) -> Vec<f64> {
     (0..n)
         .map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos())
         .collect()

@@ -330,14 +330,9 @@ impl Travel {
         self.at(t).0
     }
 
-    /// Mean speed over [0, duration] (m/s).
-    pub fn mean_speed(&self, duration: f64) -> f64 {
-        self.distance(duration) / duration
-    }
-
     /// First time (s) the distance reaches `x` (m), by bisection (the distance never
     /// decreases); `None` if it is not reached by `t_max`.
-    pub fn time_at(&self, x: f64, t_max: f64) -> Option<f64> {
+    pub(crate) fn time_at(&self, x: f64, t_max: f64) -> Option<f64> {
         if let Travel::Constant(v) = self {
             let t = x / v;
             return (t <= t_max).then_some(t.max(0.0));
@@ -358,7 +353,7 @@ impl Travel {
     }
 
     /// Refuses a profile that ends before `duration` (s), naming the distances.
-    pub fn covers(&self, duration: f64, key: &str) -> Result<()> {
+    pub(crate) fn covers(&self, duration: f64, key: &str) -> Result<()> {
         if let Travel::Profile(p) = self
             && p.end() < duration - 1e-9
         {

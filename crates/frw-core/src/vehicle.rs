@@ -212,7 +212,7 @@ pub enum Mode {
 
 impl Mode {
     /// The contact model a mode uses unless the scenario says otherwise.
-    pub fn default_contact(self) -> Contact {
+    pub(crate) fn default_contact(self) -> Contact {
         match self {
             Mode::Paper => Contact::Bilateral,
             Mode::Physical => Contact::Unilateral,
@@ -254,7 +254,7 @@ impl OperatingPoint {
     ///
     /// Unknowns: `z_b, θ, z_w1..5` measured from the unloaded reference, where every spring
     /// is at free length and each wheel just touches the road (δ_i = −z_wi).
-    pub fn solve(p: &VehicleParams, laws: &[WheelLaw; STATIONS]) -> Result<Self> {
+    pub(crate) fn solve(p: &VehicleParams, laws: &[WheelLaw; STATIONS]) -> Result<Self> {
         let g = p.gravity;
         let k = p.suspension_stiffness.0;
         let l = p.stations;
@@ -384,7 +384,7 @@ impl Model {
     }
 
     /// The same model with `effects` switched on (validated).
-    pub fn with_effects(mut self, effects: Effects) -> Result<Self> {
+    pub(crate) fn with_effects(mut self, effects: Effects) -> Result<Self> {
         effects.validate()?;
         let beta = effects.rubber.map_or(0.0, |r| r.loss_time);
         for w in &mut self.wheels {
@@ -395,7 +395,7 @@ impl Model {
     }
 
     /// Tangent wheel stiffness at the operating point (N/m), per station.
-    pub fn tangent_wheel_stiffness(&self) -> [f64; STATIONS] {
+    pub(crate) fn tangent_wheel_stiffness(&self) -> [f64; STATIONS] {
         std::array::from_fn(|i| self.wheels[i].law.tangent(self.op.delta0[i]))
     }
 
@@ -415,7 +415,7 @@ impl Model {
     /// As [`Model::derivatives`], with the hull surface above station i displaced by
     /// `hull[0][i]` (m) moving at `hull[1][i]` (m/s) beyond its rigid-body motion: a
     /// flexible hull's deformation, which the rigid model does not have.
-    pub fn derivatives_deformed(
+    pub(crate) fn derivatives_deformed(
         &self,
         y: &State,
         zr: &[f64; STATIONS],

@@ -231,7 +231,7 @@ pub struct Param {
 
 impl Param {
     /// Value → fit coordinate in [0, 1].
-    pub fn to_unit(&self, v: f64) -> f64 {
+    pub(crate) fn to_unit(&self, v: f64) -> f64 {
         let u = if self.log {
             (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln())
         } else {
@@ -257,7 +257,7 @@ impl Param {
 }
 
 /// The recalibration factors of `sc`'s base parameters.
-pub fn recal_params(sc: &Scenario) -> Vec<Param> {
+pub(crate) fn recal_params(sc: &Scenario) -> Vec<Param> {
     let f = |key| Param {
         key,
         unit: "factor",
@@ -284,7 +284,7 @@ pub fn recal_params(sc: &Scenario) -> Vec<Param> {
 }
 
 /// Applies recalibration factors `v` (in [`recal_params`] order) to `sc`.
-pub fn apply_recal(sc: &mut Scenario, v: &[f64]) {
+pub(crate) fn apply_recal(sc: &mut Scenario, v: &[f64]) {
     let scale = |p: &mut PerStation, f: f64| p.0.iter_mut().for_each(|x| *x *= f);
     let veh = &mut sc.vehicle;
     veh.hull_mass *= v[0];

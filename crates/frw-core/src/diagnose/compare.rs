@@ -21,6 +21,9 @@
 //! same, shared equally among the group's channels, so that five load cells do not
 //! outvote the one hull accelerometer and the answer does not depend on how many
 //! channels of one kind were measured.
+//!
+//! (Over 600 lines on purpose: the sensor model and the cost are one computation, each
+//! sensor's parameters fitted inside the cost; its tests are in `compare/tests.rs`.)
 
 use std::ops::Range;
 use std::sync::Arc;
@@ -78,7 +81,7 @@ impl Group {
 
 /// Each channel's weight in the cost (they add up to one): groups weigh the same, and a
 /// group's weight is shared equally among its channels.
-pub fn weights(names: &[&str]) -> Vec<f64> {
+pub(crate) fn weights(names: &[&str]) -> Vec<f64> {
     let groups: Vec<Group> = names.iter().map(|n| Group::of(n)).collect();
     let count = |g: Group| groups.iter().filter(|&&h| h == g).count();
     let present = Group::ALL.iter().filter(|&&g| count(g) > 0).count();
@@ -121,7 +124,7 @@ impl Sensor {
     /// One sensor per channel from the comparisons of several runs: delay and gain
     /// averaged (a sensor's own, the same in every run), offset and drift the first
     /// run's (they are per run), at a bound if it was on any run.
-    pub fn pooled(cmps: &[Comparison]) -> Vec<Sensor> {
+    pub(crate) fn pooled(cmps: &[Comparison]) -> Vec<Sensor> {
         let n = cmps.len() as f64;
         let mut out = cmps[0].sensors.clone();
         for (c, s) in out.iter_mut().enumerate() {
@@ -265,7 +268,7 @@ impl Case {
     }
 
     /// Sets each channel's polarity and coarse delay from simulation `sim` ([`coarse`]).
-    pub fn set_priors(&mut self, sim: &Channels) {
+    pub(crate) fn set_priors(&mut self, sim: &Channels) {
         self.priors = (0..self.measured.len())
             .map(|c| {
                 let (s, _) = self.simulated(sim, c);
@@ -304,7 +307,7 @@ pub fn detrend(x: &[f64], fs: f64) -> (Vec<f64>, f64) {
 /// Hz, limited to that band: a phase shift and a mask of its spectrum (exact for a
 /// band-limited signal; the first and last few samples wrap around, which the scored
 /// window leaves out).
-pub fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> Vec<f64> {
+pub(crate) fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> Vec<f64> {
     if tau == 0.0 && band.is_none() {
         return x.to_vec();
     }
@@ -455,7 +458,7 @@ pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
 /// over `w` given the polarity: the peak of their cross-correlation, refined by a
 /// parabola through the best lag and its neighbours; and whether the peak sat at the
 /// edge of the search.
-pub fn estimate_delay(
+pub(crate) fn estimate_delay(
     m: &[f64],
     s: &[f64],
     w: &Range<usize>,
@@ -518,7 +521,7 @@ impl Comparison {
 
     /// Residuals over the window scaled so that their sum of squares is the cost: what
     /// the least-squares fit minimises.
-    pub fn scaled_residuals(&self, case: &Case) -> Vec<f64> {
+    pub(crate) fn scaled_residuals(&self, case: &Case) -> Vec<f64> {
         let mut out = Vec::with_capacity(case.window.len() * self.nmse.len());
         for (c, m) in case.measured.iter().enumerate() {
             let s = (self.weights[c] / case.energy[c]).sqrt();
@@ -555,7 +558,7 @@ pub enum Held<'a> {
 /// one. For a run placed on its course by a start found from the data, a delay that
 /// every channel shares cannot be told from the placement (a start off by δ delays all
 /// channels by about δ/v̄), so it is the run's, not the sensors'.
-pub fn compare_shifted(case: &Case, sim: &Channels, held: Held) -> Comparison {
+pub(crate) fn compare_shifted(case: &Case, sim: &Channels, held: Held) -> Comparison {
     let free = compare(case, sim, Held::Nothing);
     let common = |delays: &mut dyn Iterator<Item = f64>| {
         median(
@@ -641,68 +644,4 @@ pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
     out
 }
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_delayed_sine_lines_up_again() {
-        let fs = 200.0;
-        let x: Vec<f64> = (0..2000)
-            .map(|k| (2.0 * std::f64::consts::PI * 3.0 * k as f64 / fs).sin())
-            .collect();
-        let tau = 0.0037;
-        let y = delayed(&x, tau, fs);
-        // y(t) = x(t − tau)
-        for k in 100..1900 {
-            let t = k as f64 / fs - tau;
-            let expect = (2.0 * std::f64::consts::PI * 3.0 * t).sin();
-            assert!((y[k] - expect).abs() < 1e-3, "{k}: {} vs {expect}", y[k]);
-        }
-        let (est, at_bound) = estimate_delay(&y, &x, &(100..1900), fs, Prior::default());
-        assert!((est - tau).abs() < 5e-4 && !at_bound, "{est}");
-    }
-
-    #[test]
-    fn each_physical_group_weighs_the_same() {
-        let w = weights(&["body_acc", "load_1", "load_2", "load_3", "load_4", "load_5"]);
-        assert_eq!(w, [0.5, 0.1, 0.1, 0.1, 0.1, 0.1]);
-        let w = weights(&["pitch_rate", "defl_1", "wheel_acc_1", "dyn_load_2"]);
-        assert_eq!(w, [0.25; 4]);
-        assert!(
-            (weights(&["body_acc", "pitch_rate", "defl_2"])
-                .iter()
-                .sum::<f64>()
-                - 1.0)
-                .abs()
-                < 1e-15
-        );
-    }
-
-    #[test]
-    fn the_coarse_search_finds_a_long_delay_and_a_flip_but_keeps_a_normal_sensor() {
-        // broadband: a sum of incommensurate sines from 0.7 to 31 Hz
-        let fs = 200.0;
-        let x: Vec<f64> = (0..12000)
-            .map(|k| {
-                let t = k as f64 / fs;
-                [0.7, 1.9, 4.3, 9.1, 17.3, 31.0]
-                    .iter()
-                    .enumerate()
-                    .map(|(j, f)| (2.0 * std::f64::consts::PI * f * t + j as f64).sin())
-                    .sum()
-            })
-            .collect();
-        let w = 200..11800;
-        let far = delayed(&x, 0.137, fs);
-        let p = coarse(&far, &x, &w, fs);
-        assert!((p.delay - 0.137).abs() < 1e-3 && p.polarity == 1.0, "{p:?}");
-        let flipped: Vec<f64> = delayed(&x, 0.003, fs).iter().map(|v| -v).collect();
-        let p = coarse(&flipped, &x, &w, fs);
-        assert!(
-            p.polarity == -1.0 && (p.delay - 0.003).abs() < 1e-3,
-            "{p:?}"
-        );
-        let normal = delayed(&x, 0.004, fs);
-        assert_eq!(coarse(&normal, &x, &w, fs), Prior::default());
-    }
-}
+mod tests;

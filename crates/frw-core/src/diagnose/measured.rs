@@ -8,7 +8,7 @@
 //! logger's files: its sensors where they really are, in their own units, the course
 //! profile by distance and the speed from a channel.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use crate::channels::{Channels, NAMES, nearest};
 use crate::diagnose::compare::Case;
@@ -18,9 +18,12 @@ use crate::sensors::Sensor;
 use crate::travel::{SpeedProfile, Travel};
 use crate::vehicle::STATIONS;
 
+pub use super::course::{Between, COURSE_SPACING, Course};
+pub(crate) use super::course::{low_passed, resample};
+
 /// Response channels the diagnosis compares (the dictionary less `t`, the roads and the
 /// 0/1 contact flags).
-pub fn is_response(name: &str) -> bool {
+pub(crate) fn is_response(name: &str) -> bool {
     name != "t" && !name.starts_with("road_") && !name.starts_with("contact_")
 }
 
@@ -43,87 +46,6 @@ pub enum RoadInput {
         /// The front station's position on the course at the first sample (m).
         start: f64,
     },
-}
-
-/// A course profile z(x) and the roads the model has read from it ([`course_road`], one
-/// per cut-off, spacing and stretch), kept so that the runs placed on it, and placed
-/// again while they are aligned, build each only once.
-#[derive(Debug)]
-pub struct Course {
-    profile: Arc<Profile>,
-    between: Between,
-    roads: Mutex<Vec<([u64; 4], Arc<Profile>)>>,
-}
-
-/// What a course is between its samples, as the diagnosis's model reads it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Between {
-    /// Its linear interpolant: how `frw run` and most vehicle simulators read a z(x)
-    /// file, and so how a simulated truth drove it (the default).
-    #[default]
-    Linear,
-    /// The band-limited signal through the samples: a profilometer that low-passed the
-    /// road before sampling it.
-    BandLimited,
-}
-
-/// A stretch of course read for a run reaches this far past the run's ends (m)...
-const STRETCH_MARGIN: f64 = 10.0;
-/// ...and its ends are rounded out to multiples of this (m), so that the trial starts
-/// of an alignment share one stretch.
-const STRETCH_GRID: f64 = 50.0;
-
-impl Course {
-    /// Course `profile`, read as `between` says, with no road read from it yet.
-    pub fn new(profile: Arc<Profile>, between: Between) -> Arc<Course> {
-        Arc::new(Course {
-            profile,
-            between,
-            roads: Mutex::new(Vec::new()),
-        })
-    }
-
-    /// The profile as given.
-    pub fn profile(&self) -> &Arc<Profile> {
-        &self.profile
-    }
-
-    /// [`course_road`] of the profile at `cut` (cycles/m) and spacing `fine` (m), over
-    /// the stretch from `from` to `to` (m along the course) with 10 m either side,
-    /// rounded out to multiples of 50 m and kept within the course: a long course is not
-    /// resampled whole for each run. Built on first use.
-    pub fn road(&self, cut: f64, fine: f64, from: f64, to: f64) -> Result<Arc<Profile>> {
-        let p = &self.profile;
-        let last = p.z().len() - 1;
-        let index = |x: f64| ((x - p.x_start()) / p.dx()).clamp(0.0, last as f64) as usize;
-        let snap = |x: f64, round: fn(f64) -> f64| round(x / STRETCH_GRID) * STRETCH_GRID;
-        let i0 = index(snap(from - STRETCH_MARGIN, f64::floor)).min(last - 1);
-        let i1 = index(snap(to + STRETCH_MARGIN, f64::ceil)).max(i0 + 1);
-        let key = [cut.to_bits(), fine.to_bits(), i0 as u64, i1 as u64];
-        let find = |roads: &[([u64; 4], Arc<Profile>)]| {
-            roads
-                .iter()
-                .find(|(k, _)| *k == key)
-                .map(|(_, r)| r.clone())
-        };
-        if let Some(r) = find(&self.roads.lock().unwrap_or_else(|e| e.into_inner())) {
-            return Ok(r);
-        }
-        // built outside the lock: two threads may both build one, and the first kept
-        let stretch = Profile::new(
-            p.x_start() + i0 as f64 * p.dx(),
-            p.dx(),
-            p.z()[i0..=i1].to_vec(),
-        )?;
-        let r = Arc::new(course_road(&stretch, cut, fine, self.between)?);
-        let mut roads = self.roads.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(r) = find(&roads) {
-            return Ok(r);
-        }
-        roads.push((key, r.clone()));
-        Ok(r)
-    }
 }
 
 /// A measured run, validated: channels in SI on one uniform time grid, each with the
@@ -269,7 +191,7 @@ impl MeasuredRun {
     /// sampled road resampled band-limited ([`resample`]: low-passed at 0.45 of the new
     /// rate, N samples becoming N′ = round(N·rate/fs), so the new rate is fs·N′/N, within
     /// one part in N of `rate`). Runs logged at `rate` or slower come back as they are.
-    pub fn at_analysis_rate(self, rate: f64) -> MeasuredRun {
+    pub(crate) fn at_analysis_rate(self, rate: f64) -> MeasuredRun {
         if self.fs <= rate * 1.01 {
             return self;
         }
@@ -301,7 +223,7 @@ impl MeasuredRun {
     }
 
     /// Lowest and highest speed of the run (m/s).
-    pub fn speed_range(&self) -> (f64, f64) {
+    pub(crate) fn speed_range(&self) -> (f64, f64) {
         match &self.travel {
             Travel::Constant(v) => (*v, *v),
             Travel::Profile(p) => p
@@ -312,13 +234,13 @@ impl MeasuredRun {
     }
 
     /// The road under the front station at every sample (m).
-    pub fn road_front(&self) -> Vec<f64> {
+    pub(crate) fn road_front(&self) -> Vec<f64> {
         match &self.road {
             RoadInput::Sampled { front, .. } => front.clone(),
             RoadInput::Course { course, start } => (0..self.len)
                 .map(|k| {
                     course
-                        .profile
+                        .profile()
                         .eval(start + self.travel.distance(k as f64 / self.fs))
                         .0
                 })
@@ -420,7 +342,7 @@ impl MeasuredRun {
 }
 
 /// The constant sample rate of time stamps `t` (s), or an error naming the row.
-pub fn regular_rate(label: &str, t: &[f64]) -> Result<f64> {
+pub(crate) fn regular_rate(label: &str, t: &[f64]) -> Result<f64> {
     let bad = |reason: String, hint: &str| Error::MeasuredData {
         run: label.to_string(),
         reason,
@@ -468,7 +390,7 @@ pub fn regular_rate(label: &str, t: &[f64]) -> Result<f64> {
 
 /// The travel of a speed record `v` (m/s) sampled at `fs` Hz: constant when it does
 /// not vary (within 0.1 %), else a profile through its samples.
-pub fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
+pub(crate) fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
     let (lo, hi) = v
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
@@ -492,78 +414,6 @@ pub fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
     SpeedProfile::new(t, v.to_vec(), "speed")
         .map(|p| Travel::Profile(Arc::new(p)))
         .map_err(|e| bad(e.to_string()))
-}
-
-/// Course profile `p` without wavenumbers above `cut` (cycles/m), on its own samples:
-/// the road the alignment's model drives, whose band ends far below the course's
-/// texture. The record is mirrored first so its ends do not ring.
-pub fn low_passed(p: &Profile, cut: f64) -> Result<Profile> {
-    let z = p.z();
-    if !(cut * 2.0 * p.dx() < 1.0) {
-        return Ok(p.clone());
-    }
-    let mirrored: Vec<f64> = z.iter().chain(z.iter().rev()).copied().collect();
-    let f = crate::diagnose::compare::shaped(&mirrored, 0.0, 1.0 / p.dx(), Some((0.0, cut)));
-    Profile::new(p.x_start(), p.dx(), f[..z.len()].to_vec())
-}
-
-/// The spacing of the road the model reads from a course, as a fraction of the
-/// distance travelled per analysis sample at the slowest speed: the slope of its
-/// linear interpolant, which the model reads as the road's rate, then departs from
-/// the band-limited one by about `COURSE_SPACING`·f/fs of its amplitude at f Hz, fs the
-/// analysis rate (under 2 % up to the band's top edge of 0.28·fs). Finer costs more
-/// than it gains: the road grows by the same factor, and each model run reads it.
-pub const COURSE_SPACING: f64 = 1.0 / 16.0;
-
-/// The road the model reads from course `p`: the course as `between` says it is
-/// between its samples, its content above `cut` (cycles/m) removed, resampled
-/// band-limited at a spacing of `fine` (m) or the course's own, whichever is finer.
-/// [`Between::BandLimited`] leaves out the sinc² below.
-///
-/// Between its samples a linear interpolant carries the in-band content at
-/// sinc²(π·κ·Δx) of the samples' (κ in cycles/m, Δx the course spacing), and images of
-/// it about multiples of 1/Δx. Its slope is a staircase: read at the model's steps, an
-/// image 1/Δx − κ aliases into the band (at 10 m/s, 2.5 ms steps and a 2.5 cm course,
-/// one at 35 cycles/m lands on 50 Hz with 14 % of the slope's amplitude at 5 cycles/m),
-/// which a damper across the tyre turns into a wheel acceleration the vehicle does not
-/// have. So the sinc² is kept and the images are dropped. The record is mirrored first
-/// so its ends do not ring.
-pub fn course_road(p: &Profile, cut: f64, fine: f64, between: Between) -> Result<Profile> {
-    use num_complex::Complex64;
-    let z = p.z();
-    let n = z.len();
-    let dx = p.dx();
-    let factor = ((dx / fine).ceil() as usize).max(1);
-    let big = 2 * n;
-    let m = big * factor;
-    let mut planner = rustfft::FftPlanner::<f64>::new();
-    let buf = mirrored_spectrum(&mut planner, z);
-    let mut out = vec![Complex64::new(0.0, 0.0); m];
-    let dk = 1.0 / (big as f64 * dx);
-    // below the samples' Nyquist only (the bin at it, if any, dropped with the images)
-    for k in 0..big.div_ceil(2) {
-        let kappa = k as f64 * dk;
-        if kappa > cut {
-            break;
-        }
-        let a = std::f64::consts::PI * kappa * dx;
-        let h = if a == 0.0 || between == Between::BandLimited {
-            1.0
-        } else {
-            (a.sin() / a).powi(2)
-        };
-        out[k] = buf[k] * h;
-        if k > 0 {
-            out[m - k] = buf[big - k] * h;
-        }
-    }
-    planner.plan_fft_inverse(m).process(&mut out);
-    let len = (n - 1) * factor + 1;
-    Profile::new(
-        p.x_start(),
-        dx / factor as f64,
-        out[..len].iter().map(|c| c.re / big as f64).collect(),
-    )
 }
 
 /// Points per measured road sample in the profile the model reads.
@@ -602,49 +452,12 @@ fn upsample(z: &[f64], factor: usize) -> Vec<f64> {
         .collect()
 }
 
-/// The spectrum of `x` followed by itself reversed (2N bins): periodic without a jump at
-/// its ends, so filtering it does not ring there.
-fn mirrored_spectrum(
-    planner: &mut rustfft::FftPlanner<f64>,
-    x: &[f64],
-) -> Vec<num_complex::Complex64> {
-    let mut buf: Vec<num_complex::Complex64> = x
-        .iter()
-        .chain(x.iter().rev())
-        .map(|&v| num_complex::Complex64::new(v, 0.0))
-        .collect();
-    planner.plan_fft_forward(buf.len()).process(&mut buf);
-    buf
-}
-
-/// `x` resampled band-limited to `n_new` samples over the same span, content above
-/// `cutoff` (a fraction of the old rate, below half the new one) removed. The record is
-/// mirrored first, so its ends do not wrap into each other: the mirrored record of 2N
-/// samples is periodic, and its spectrum truncated to 2N′ bins is exactly the same
-/// signal sampled at N′/N of the rate.
-pub fn resample(x: &[f64], n_new: usize, cutoff: f64) -> Vec<f64> {
-    use num_complex::Complex64;
-    let n = x.len();
-    let (big, small) = (2 * n, 2 * n_new);
-    let mut planner = rustfft::FftPlanner::<f64>::new();
-    let buf = mirrored_spectrum(&mut planner, x);
-    let keep = ((cutoff * big as f64).floor() as usize).min(small / 2 - 1);
-    let mut out = vec![Complex64::new(0.0, 0.0); small];
-    out[0] = buf[0];
-    for k in 1..=keep {
-        out[k] = buf[k];
-        out[small - k] = buf[big - k];
-    }
-    planner.plan_fft_inverse(small).process(&mut out);
-    out.iter().take(n_new).map(|c| c.re / big as f64).collect()
-}
-
 /// Refuses a channel whose RMS in the compared band is far from the nominal model's
 /// (outside ×1/8–8, beyond any model error worth fitting; a hull bending mode makes the
 /// hull accelerometer read up to about 4.5× the rigid model): most likely a unit
 /// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
 /// physics.
-pub fn check_units(case: &Case, sim: &Channels) -> Result<()> {
+pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
     for (c, (name, _)) in case.run.channels.iter().enumerate() {
         let (full, _) = case.simulated(sim, c);
         let s = &full[case.window.clone()];
@@ -683,201 +496,4 @@ pub fn check_units(case: &Case, sim: &Channels) -> Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn cols(n: usize, dt: f64) -> (Vec<String>, Vec<Vec<f64>>) {
-        let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
-        let road: Vec<f64> = t.iter().map(|t| 0.01 * t.sin()).collect();
-        let acc: Vec<f64> = t.iter().map(|t| t.cos()).collect();
-        (
-            vec!["t".into(), "road_1".into(), "body_acc".into()],
-            vec![t, road, acc],
-        )
-    }
-
-    #[test]
-    fn a_good_run_is_read() {
-        let (n, c) = cols(100, 0.005);
-        let r = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap();
-        assert!((r.fs - 200.0).abs() < 1e-9);
-        assert_eq!(r.channels.len(), 1);
-        let (p, x0) = r.profile(&[1.35, 0.69, 0.02, -0.66, -1.32]).unwrap();
-        assert_eq!(x0, 1.32);
-        // the front station's first sample sits at x = W
-        assert!((p.eval(2.67).0 - c[1][0]).abs() < 1e-12);
-        assert!((p.eval(2.67 + 0.05 * 10.0).0 - c[1][10]).abs() < 1e-9);
-    }
-
-    #[test]
-    fn upsampling_keeps_samples_and_interpolates_a_band_limited_signal() {
-        let n = 400;
-        let f = |k: f64| (2.0 * std::f64::consts::PI * 7.0 * k / n as f64).sin() + 0.01 * k;
-        let z: Vec<f64> = (0..n).map(|k| f(k as f64)).collect();
-        let u = upsample(&z, 4);
-        assert_eq!(u.len(), (n - 1) * 4 + 1);
-        for j in 40..u.len() - 40 {
-            let x = j as f64 / 4.0;
-            assert!((u[j] - f(x)).abs() < 2e-2, "{j}: {} vs {}", u[j], f(x));
-        }
-        for k in 0..n {
-            assert!((u[4 * k] - z[k]).abs() < 2e-2);
-        }
-    }
-
-    #[test]
-    fn a_course_road_is_its_linear_interpolant_without_the_images() {
-        // 5 and 12 cycles/m on a 2.5 cm course: the linear interpolant carries each at
-        // sinc²(π·κ·Δx) of its samples', and a slope with no staircase
-        use std::f64::consts::PI;
-        let dx = 0.025;
-        let n = 8000;
-        let wave = |x: f64, a: f64| {
-            (2.0 * PI * 5.0 * x).sin() * a + 0.3 * (2.0 * PI * 12.0 * x + 0.4).cos()
-        };
-        let z: Vec<f64> = (0..n).map(|k| wave(k as f64 * dx, 1.0)).collect();
-        let p = Profile::new(0.0, dx, z).unwrap();
-        let h = |kappa: f64| ((PI * kappa * dx).sin() / (PI * kappa * dx)).powi(2);
-        let expect = |x: f64| {
-            h(5.0) * (2.0 * PI * 5.0 * x).sin() + h(12.0) * 0.3 * (2.0 * PI * 12.0 * x + 0.4).cos()
-        };
-        let slope = |x: f64| {
-            h(5.0) * 2.0 * PI * 5.0 * (2.0 * PI * 5.0 * x).cos()
-                - h(12.0) * 0.3 * 2.0 * PI * 12.0 * (2.0 * PI * 12.0 * x + 0.4).sin()
-        };
-        let r = course_road(&p, 1e9, dx / 16.0, Between::Linear).unwrap();
-        assert!((r.dx() - dx / 16.0).abs() < 1e-12);
-        let (mut worst_z, mut worst_s) = (0.0f64, 0.0f64);
-        for j in 0..20_000 {
-            let x = 20.0 + j as f64 * 0.00731;
-            let (zz, ss) = r.eval(x);
-            worst_z = worst_z.max((zz - expect(x)).abs());
-            worst_s = worst_s.max((ss - slope(x)).abs());
-        }
-        // a staircase of the fine spacing Δx' is off by at most Σ a·k²·Δx'/2 (2.1 here,
-        // of a slope of amplitude 31)
-        let bound: f64 = [(1.0, 5.0), (0.3, 12.0)]
-            .iter()
-            .map(|(a, kappa)| a * (2.0 * PI * kappa).powi(2) * r.dx() / 2.0)
-            .sum();
-        assert!(worst_z < 2e-3, "elevation off by {worst_z}");
-        assert!(
-            worst_s < 1.05 * bound,
-            "slope off by {worst_s}, bound {bound}"
-        );
-        // the course's own staircase, 16 times as coarse, departs from it by far more
-        let stair = (0..20_000)
-            .map(|j| 20.0 + j as f64 * 0.00731)
-            .map(|x| (p.eval(x).1 - slope(x)).abs())
-            .fold(0.0f64, f64::max);
-        assert!(stair > 10.0 * worst_s, "{stair} vs {worst_s}");
-        // read band-limited, the samples' own content is kept whole
-        let bl = course_road(&p, 1e9, dx / 16.0, Between::BandLimited).unwrap();
-        let off = (0..20_000)
-            .map(|j| 20.0 + j as f64 * 0.00731)
-            .map(|x| (bl.eval(x).0 - wave(x, 1.0)).abs())
-            .fold(0.0f64, f64::max);
-        assert!(off < 2e-3, "{off}");
-        // and above the cut nothing is left
-        let cut = course_road(&p, 8.0, dx / 16.0, Between::Linear).unwrap();
-        let off = (0..20_000)
-            .map(|j| 20.0 + j as f64 * 0.00731)
-            .map(|x| (cut.eval(x).0 - h(5.0) * (2.0 * PI * 5.0 * x).sin()).abs())
-            .fold(0.0f64, f64::max);
-        assert!(off < 2e-3, "{off}");
-    }
-
-    #[test]
-    fn a_course_reads_the_stretch_a_run_drives_and_keeps_it() {
-        use std::f64::consts::PI;
-        // 2 km at 2.5 cm: 1, 3 and 7 cycles/m
-        let dx = 0.025;
-        let z: Vec<f64> = (0..80_001)
-            .map(|k| {
-                let x = k as f64 * dx;
-                (2.0 * PI * x).sin() + 0.2 * (6.0 * PI * x).cos() + 0.05 * (14.0 * PI * x).sin()
-            })
-            .collect();
-        let p = Arc::new(Profile::new(-100.0, dx, z).unwrap());
-        let course = Course::new(p.clone(), Between::Linear);
-        let r = course.road(8.0, dx / 8.0, 512.3, 1105.7).unwrap();
-        // 10 m either side, out to 50 m
-        assert!((r.x_start() - 500.0).abs() < 1e-9, "{}", r.x_start());
-        assert!((r.x_end() - 1150.0).abs() < 1e-6, "{}", r.x_end());
-        // a trial start a centimetre on shares it
-        let again = course.road(8.0, dx / 8.0, 512.31, 1105.71).unwrap();
-        assert!(Arc::ptr_eq(&r, &again));
-        // within the run's stretch it is the whole course's road, but for the ripple of
-        // the stretch's mirrored ends, which falls off as 1/distance (2.4e-4 of the
-        // amplitude 12 m in, by numpy; the diagnosis's warm-up covers 15 m and more)
-        let whole = course_road(&p, 8.0, dx / 8.0, Between::Linear).unwrap();
-        let worst = (0..50_000)
-            .map(|j| 512.3 + j as f64 * 0.0118)
-            .map(|x| (r.eval(x).0 - whole.eval(x).0).abs())
-            .fold(0.0f64, f64::max);
-        assert!(worst < 5e-4, "{worst}");
-        // and a stretch past the course's ends is kept within it
-        let end = course.road(8.0, dx / 8.0, 1880.0, 1899.0).unwrap();
-        assert!((end.x_end() - p.x_end()).abs() < 1e-6);
-    }
-
-    #[test]
-    fn resampling_keeps_a_band_limited_signal() {
-        // 7.3 Hz and 31 Hz at 500 Hz, to 200 Hz: both below the 90 Hz cut-off
-        let f = |t: f64| {
-            (2.0 * std::f64::consts::PI * 7.3 * t).sin()
-                + 0.5 * (2.0 * std::f64::consts::PI * 31.0 * t + 0.4).cos()
-        };
-        let x: Vec<f64> = (0..5000).map(|k| f(k as f64 / 500.0)).collect();
-        let y = resample(&x, 2000, 0.45 * 200.0 / 500.0);
-        assert_eq!(y.len(), 2000);
-        for (k, v) in y.iter().enumerate().skip(100).take(1800) {
-            let want = f(k as f64 / 200.0);
-            assert!((v - want).abs() < 5e-3, "{k}: {v} vs {want}");
-        }
-        // content above the cut-off is removed: 120 Hz is gone
-        let z: Vec<f64> = (0..5000)
-            .map(|k| (2.0 * std::f64::consts::PI * 120.0 * k as f64 / 500.0).sin())
-            .collect();
-        let r = resample(&z, 2000, 0.45 * 200.0 / 500.0);
-        assert!(crate::spectra::rms(&r[100..1900]) < 1e-3);
-    }
-
-    #[test]
-    fn bad_runs_are_refused_with_the_place() {
-        let (mut n, mut c) = cols(100, 0.005);
-        c[2][40] = f64::NAN;
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("body_acc") && e.contains("row 41"), "{e}");
-        c[2][40] = 0.0;
-        c[0][50] = c[0][49];
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("row 51"), "{e}");
-        c[0][50] = 50.0 * 0.005 + 0.002;
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("irregular"), "{e}");
-        let (_, c) = cols(100, 0.005);
-        n[2] = "body_ac".into();
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("did you mean `body_acc`"), "{e}");
-        n[2] = "body_acc".into();
-        n[1] = "pitch".into();
-        let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("road_1"), "{e}");
-        n[1] = "road_1".into();
-        let e = MeasuredRun::new("a.csv", &n, &c, None)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("speed"), "{e}");
-    }
-}
+mod tests;

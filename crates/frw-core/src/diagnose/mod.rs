@@ -27,9 +27,13 @@
 //! 6. **Report.** The held-out gap before (nominal) and after (chosen model), per channel
 //!    and band, the fitted parameters with uncertainties and bound flags, their drift
 //!    when refitted on the held-out run, and the corrected scenario.
+//!
+//! (Over 600 lines on purpose: the six stages above share one private context, in the
+//! order they run; split across files, their context types would have to be crate-wide.)
 
 pub mod candidates;
 pub mod compare;
+pub mod course;
 pub mod fit;
 pub mod gap;
 pub mod measured;
@@ -321,7 +325,7 @@ fn f_high(opt: &Options, fs: f64) -> f64 {
 /// `run` at the rate the diagnosis analyses it under `opt` ([`RATE_OVER_BAND`] times
 /// its highest band): to resample once a run that [`run_cost`] scores many times (it
 /// takes it as it is when it is at that rate already).
-pub fn at_analysis_rate(run: MeasuredRun, opt: &Options) -> MeasuredRun {
+pub(crate) fn at_analysis_rate(run: MeasuredRun, opt: &Options) -> MeasuredRun {
     let rate = RATE_OVER_BAND * f_high(opt, run.slowest);
     run.at_analysis_rate(rate)
 }
@@ -332,7 +336,7 @@ pub fn at_analysis_rate(run: MeasuredRun, opt: &Options) -> MeasuredRun {
 /// channel's delay is fitted on its own; with `relative` (s, one per channel), each is
 /// held at its relative delay plus one delay common to all, the median of the channels'
 /// own best delays less their relative ones ([`compare_shifted`]).
-pub fn run_cost(
+pub(crate) fn run_cost(
     model: &Scenario,
     run: MeasuredRun,
     opt: &Options,

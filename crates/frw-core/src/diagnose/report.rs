@@ -1,5 +1,8 @@
 //! The diagnosis's report: every row type of [`Diagnosis`], serialisable as it is, and
 //! the last stage, which assembles it.
+//!
+//! (Over 600 lines on purpose: every row type of `frw diagnose --json` in one file, the
+//! report's schema read in one place.)
 
 use serde::Serialize;
 

@@ -51,7 +51,7 @@ pub fn fits(ch: &ChannelGap, unexplained: f64) -> bool {
 
 /// Gives every gap in `gaps` (one run, one channel list) the least floor of each channel
 /// among them.
-pub fn share_floor(gaps: &mut [&mut Gap]) {
+pub(crate) fn share_floor(gaps: &mut [&mut Gap]) {
     let n = gaps[0].channels.len();
     for c in 0..n {
         let least = gaps
@@ -65,7 +65,7 @@ pub fn share_floor(gaps: &mut [&mut Gap]) {
 }
 
 /// A model's excess over the fit level on `gap`, channels weighted as in the cost.
-pub fn excess(gap: &Gap, weights: &[f64]) -> f64 {
+pub(crate) fn excess(gap: &Gap, weights: &[f64]) -> f64 {
     gap.channels
         .iter()
         .zip(weights)
@@ -223,7 +223,7 @@ pub fn sensor_faults(
 /// The verdict's kind and sentence. `claimed` holds the effects claimed, their gain over
 /// the null and the share of the null's excess they remove; `at_bound` whether a claimed
 /// effect's parameter sits at a bound.
-pub fn decide(
+pub(crate) fn decide(
     claimed: Option<(&[String], f64, f64)>,
     unfit: &[Unfit],
     faults: &[SensorFault],

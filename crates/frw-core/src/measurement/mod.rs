@@ -28,6 +28,10 @@
 //!    dropouts) become runs of their own, each with its speed profile and its start on
 //!    the course, so no sample is guessed. Stretches too short for the diagnosis are
 //!    left out and said so.
+//!
+//! (Over 600 lines on purpose: the description's types and the one pipeline that reads
+//! them, place, align and diagnose, are kept together so the keys and their use are read
+//! side by side.)
 
 mod align;
 mod prepare;
@@ -38,7 +42,8 @@ use serde::{Deserialize, Serialize};
 
 use self::align::REALIGN_SPAN;
 pub use self::align::align;
-pub use self::prepare::{Prepared, RawRun, RunPrep, Series, course_profile, prepare};
+pub(crate) use self::prepare::prepare;
+pub use self::prepare::{Prepared, RawRun, RunPrep, Series, course_profile};
 use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, median};
 use crate::diagnose::fit::MAX_ITERATIONS;
 pub use crate::diagnose::measured::Between;
@@ -509,7 +514,7 @@ pub struct MeasurementDiagnosis {
 
 /// The shortest segment the diagnosis can score under `opt` (s): the lowest band's
 /// five periods twice, the warm-up and the tail its delays need.
-pub fn min_seconds(opt: &Options) -> f64 {
+pub(crate) fn min_seconds(opt: &Options) -> f64 {
     let edge = MAX_DELAY + FINE_DELAY;
     2.0 * 5.0 / opt.f_low + opt.warmup.max(edge) + edge + 0.1
 }

@@ -124,7 +124,7 @@ pub fn course_profile(spec: &CourseSpec, x: &[f64], z: &[f64]) -> Result<Profile
 
 /// Prepares every run of `spec` (data in `raw`, one per `spec.runs`) on `course` for
 /// the nominal model `nominal`. `min_seconds` is the shortest segment worth keeping.
-pub fn prepare(
+pub(crate) fn prepare(
     spec: &MeasurementSpec,
     nominal: &Scenario,
     course: Arc<Profile>,

@@ -121,7 +121,7 @@ impl Hidden {
 
     /// Default magnitude ranges: (parameter, low, high, unit). Stop travels are in
     /// multiples of the truth model's RMS suspension deflection without stops.
-    pub fn ranges(self) -> Vec<(&'static str, f64, f64, &'static str)> {
+    pub(crate) fn ranges(self) -> Vec<(&'static str, f64, f64, &'static str)> {
         match self {
             Hidden::Pair(a, b) => [Hidden::Effect(a).ranges(), Hidden::Effect(b).ranges()].concat(),
             Hidden::None
@@ -215,7 +215,7 @@ pub struct Answer {
 
 /// The free–free first bending mode shape of a uniform beam of length `len` centred on
 /// the centre of mass, at `x` ahead of it, scaled to 1 at the ends.
-pub fn bending_shape(x: f64, len: f64) -> f64 {
+pub(crate) fn bending_shape(x: f64, len: f64) -> f64 {
     let (b, s) = (4.730_040_745, 0.982_502_215);
     let u = b * (x / len + 0.5);
     0.5 * (u.cosh() + u.cos() - s * (u.sinh() + u.sin()))

@@ -15,6 +15,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result, require_positive};
 use crate::spectra;
 
+mod obstacle;
+pub use obstacle::Obstacle;
+
 /// Reference spatial frequency n0 (cycles/m).
 pub const N0: f64 = 0.1;
 /// Waviness exponent w.
@@ -194,7 +197,7 @@ impl RoadSpec {
 
     /// The one-sided PSD (m³) of the *sampled* process at wavenumber n (cycles/m), folded into
     /// [0, 1/(2dx)]: the exact AR(1) spectrum for `fwn`, Gd(n) above the cut-off for `harmonic`.
-    pub fn sampled_psd(&self, n: f64) -> f64 {
+    pub(crate) fn sampled_psd(&self, n: f64) -> f64 {
         let nyq = 0.5 / self.dx;
         let period = 2.0 * nyq;
         let mut nf = n.rem_euclid(period);
@@ -237,7 +240,7 @@ fn sinc(x: f64) -> f64 {
 /// AR(1) coefficient `a = exp(−2π n_c dx)` and stationary variance (m²) of the OU road
 /// `dz/dx = −2π n_c z + b ξ(x)` with `b² = 2π² Gd(n0) n0²`, whose one-sided PSD is
 /// `Gd(n0)·n0² / (n_c² + n²)` → Gd(n0)·(n0/n)² for n ≫ n_c.
-pub fn ou_coefficients(gd_n0: f64, cutoff: f64, dx: f64) -> (f64, f64) {
+pub(crate) fn ou_coefficients(gd_n0: f64, cutoff: f64, dx: f64) -> (f64, f64) {
     let alpha = 2.0 * PI * cutoff;
     let b2 = 2.0 * PI * PI * gd_n0 * N0 * N0;
     ((-alpha * dx).exp(), b2 / (2.0 * alpha))
@@ -444,7 +447,7 @@ impl Profile {
 
     /// Multiplies the profile by a raised-cosine ramp: zero for x < `start`, rising to one at
     /// `start + length`, so a run can begin at rest on level ground.
-    pub fn fade_in(&mut self, start: f64, length: f64) {
+    pub(crate) fn fade_in(&mut self, start: f64, length: f64) {
         for (k, z) in self.z.iter_mut().enumerate() {
             let x = self.x0 + k as f64 * self.dx;
             let w = if x <= start {
@@ -455,224 +458,6 @@ impl Profile {
                 0.5 * (1.0 - (PI * (x - start) / length).cos())
             };
             *z *= w;
-        }
-    }
-}
-
-/// A discrete obstacle on the course (`[[road.obstacles]]`), added to the random or
-/// measured profile: the shock test course is a flat road with one. `at` is the distance
-/// (m) from the front station's position at the start of the run to the obstacle's
-/// leading edge; heights are in m, up positive.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Obstacle {
-    /// A circular segment `height` high on a circle of `diameter` (default 2·height: a
-    /// half-round, the NRMM shock obstacle).
-    HalfRound {
-        /// Leading edge (m ahead of the front station's start).
-        at: f64,
-        /// Height (m).
-        height: f64,
-        /// Circle diameter (m, >= height); twice the height when left out.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        diameter: Option<f64>,
-    },
-    /// Ramps of `ramp` m up to a flat top `length` m long at `height`, and down again (a
-    /// ramp alone: a long top).
-    Trapezoid {
-        /// Leading edge (m).
-        at: f64,
-        /// Height (m).
-        height: f64,
-        /// Length of each ramp (m).
-        ramp: f64,
-        /// Length of the flat top (m).
-        length: f64,
-    },
-    /// A step of `height` (negative: down) from `at` on.
-    Step {
-        /// Position (m).
-        at: f64,
-        /// Height (m), negative for a step down.
-        height: f64,
-    },
-    /// A pothole `depth` m deep and `length` m long, with vertical edges.
-    Pothole {
-        /// Leading edge (m).
-        at: f64,
-        /// Depth (m, > 0).
-        depth: f64,
-        /// Length (m).
-        length: f64,
-    },
-}
-
-impl Obstacle {
-    /// Leading edge (m ahead of the front station's start).
-    pub fn at(&self) -> f64 {
-        match *self {
-            Obstacle::HalfRound { at, .. }
-            | Obstacle::Trapezoid { at, .. }
-            | Obstacle::Step { at, .. }
-            | Obstacle::Pothole { at, .. } => at,
-        }
-    }
-
-    /// Its length along the course (m; 0 for a step).
-    pub fn length(&self) -> f64 {
-        match *self {
-            Obstacle::HalfRound {
-                height, diameter, ..
-            } => {
-                let r = diameter.unwrap_or(2.0 * height) / 2.0;
-                2.0 * (r * r - (r - height).powi(2)).max(0.0).sqrt()
-            }
-            Obstacle::Trapezoid { ramp, length, .. } => 2.0 * ramp + length,
-            Obstacle::Step { .. } => 0.0,
-            Obstacle::Pothole { length, .. } => length,
-        }
-    }
-
-    /// Its size for grouping results: the height (m), or the pothole's depth.
-    pub fn size(&self) -> f64 {
-        match *self {
-            Obstacle::HalfRound { height, .. }
-            | Obstacle::Trapezoid { height, .. }
-            | Obstacle::Step { height, .. } => height,
-            Obstacle::Pothole { depth, .. } => depth,
-        }
-    }
-
-    /// Its name in reports: `half_round`, `trapezoid`, `step`, `pothole`.
-    pub fn shape(&self) -> &'static str {
-        match self {
-            Obstacle::HalfRound { .. } => "half_round",
-            Obstacle::Trapezoid { .. } => "trapezoid",
-            Obstacle::Step { .. } => "step",
-            Obstacle::Pothole { .. } => "pothole",
-        }
-    }
-
-    /// Elevation (m) it adds at distance `s` (m) ahead of the front station's start.
-    pub fn elevation(&self, s: f64) -> f64 {
-        let u = s - self.at();
-        match *self {
-            Obstacle::HalfRound {
-                height, diameter, ..
-            } => {
-                let r = diameter.unwrap_or(2.0 * height) / 2.0;
-                let c = self.length() / 2.0;
-                let d = u - c;
-                if d.abs() >= c {
-                    0.0
-                } else {
-                    (r * r - d * d).sqrt() - (r - height)
-                }
-            }
-            Obstacle::Trapezoid {
-                height,
-                ramp,
-                length,
-                ..
-            } => {
-                if u <= 0.0 || u >= 2.0 * ramp + length {
-                    0.0
-                } else if u < ramp {
-                    height * u / ramp
-                } else if u <= ramp + length {
-                    height
-                } else {
-                    height * (2.0 * ramp + length - u) / ramp
-                }
-            }
-            Obstacle::Step { height, .. } => {
-                if u >= 0.0 {
-                    height
-                } else {
-                    0.0
-                }
-            }
-            Obstacle::Pothole { depth, length, .. } => {
-                if u >= 0.0 && u <= length {
-                    -depth
-                } else {
-                    0.0
-                }
-            }
-        }
-    }
-
-    /// Checks its dimensions; `k` is its index in `[[road.obstacles]]`.
-    pub fn validate(&self, k: usize) -> Result<()> {
-        let key = |f: &str| format!("road.obstacles[{k}].{f}");
-        let finite_ge0 = |f: &str, v: f64| -> Result<()> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(Error::param(
-                    &key(f),
-                    v,
-                    "must be finite and >= 0",
-                    "give metres",
-                ))
-            }
-        };
-        finite_ge0("at", self.at())?;
-        match *self {
-            Obstacle::HalfRound {
-                height, diameter, ..
-            } => {
-                require_positive(&key("height"), height)?;
-                if let Some(d) = diameter
-                    && !(d >= height && d.is_finite())
-                {
-                    return Err(Error::param(
-                        &key("diameter"),
-                        d,
-                        "a circular segment cannot be higher than its circle's diameter",
-                        "give a diameter >= height, or leave it out for a half-round (2 x height)",
-                    ));
-                }
-            }
-            Obstacle::Trapezoid {
-                height,
-                ramp,
-                length,
-                ..
-            } => {
-                require_positive(&key("height"), height)?;
-                require_positive(&key("ramp"), ramp)?;
-                finite_ge0("length", length)?;
-            }
-            Obstacle::Step { height, .. } => {
-                if !(height.is_finite() && height != 0.0) {
-                    return Err(Error::param(
-                        &key("height"),
-                        height,
-                        "a step needs a non-zero height",
-                        "give metres, negative for a step down",
-                    ));
-                }
-            }
-            Obstacle::Pothole { depth, length, .. } => {
-                require_positive(&key("depth"), depth)?;
-                require_positive(&key("length"), length)?;
-            }
-        }
-        Ok(())
-    }
-}
-
-impl Profile {
-    /// Adds `obstacles` to the profile, distances counted from `origin` (the profile x of
-    /// the front station at the start of the run).
-    pub fn add_obstacles(&mut self, obstacles: &[Obstacle], origin: f64) {
-        if obstacles.is_empty() {
-            return;
-        }
-        for (k, z) in self.z.iter_mut().enumerate() {
-            let s = self.x0 + k as f64 * self.dx - origin;
-            *z += obstacles.iter().map(|o| o.elevation(s)).sum::<f64>();
         }
     }
 }
@@ -761,146 +546,4 @@ pub fn psd_check(profile: &Profile, gd_n0: f64) -> Result<PsdCheck> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn patch_average_attenuates_a_sinusoid_by_its_sinc() {
-        let (dx, n, len) = (0.01, 1.3, 0.3);
-        let z: Vec<f64> = (0..4000)
-            .map(|k| (2.0 * PI * n * k as f64 * dx).sin())
-            .collect();
-        let p = Profile::new(0.0, dx, z).unwrap();
-        let a = p.averaged(len);
-        let expect = (PI * n * len).sin() / (PI * n * len);
-        // interior samples only (the ends are held constant)
-        let amp = a.z()[500..3500].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!((amp - expect).abs() < 2e-3, "{amp} vs {expect}");
-        assert_eq!(p.averaged(0.0), p);
-    }
-
-    #[test]
-    fn class_values_follow_table_4() {
-        let v: Vec<f64> = RoadClass::ALL.iter().map(|c| c.gd_n0() * 1e6).collect();
-        assert_eq!(
-            v,
-            [
-                16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0, 65536.0, 262144.0
-            ]
-        );
-        assert_eq!(RoadClass::parse("d").unwrap(), RoadClass::D);
-        assert!(RoadClass::parse("Z").is_err());
-    }
-
-    #[test]
-    fn ou_variance_matches_its_spectrum() {
-        // ∫0^∞ Gd n0²/(n_c²+n²) dn = Gd n0² π/(2 n_c)
-        let (_, var) = ou_coefficients(1024e-6, 0.011, 0.025);
-        let expect = 1024e-6 * N0 * N0 * PI / (2.0 * 0.011);
-        assert!((var / expect - 1.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn profile_interpolates_linearly() {
-        let p = Profile::new(1.0, 0.5, vec![0.0, 1.0, 3.0]).unwrap();
-        assert_eq!(p.eval(1.25), (0.5, 2.0));
-        assert_eq!(p.eval(1.75), (2.0, 4.0));
-        assert_eq!(p.eval(0.0), (0.0, 0.0));
-        assert_eq!(p.eval(9.0), (3.0, 0.0));
-        assert_eq!(p.x_end(), 2.0);
-    }
-
-    #[test]
-    fn measured_profile_must_be_uniform() {
-        assert!(Profile::from_samples(&[0.0, 0.1, 0.2], &[0.0, 0.0, 0.0]).is_ok());
-        let e = Profile::from_samples(&[0.0, 0.1, 0.25], &[0.0; 3])
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("row 3"), "{e}");
-        assert!(Profile::from_samples(&[0.0, 0.1, 0.1], &[0.0; 3]).is_err());
-    }
-
-    #[test]
-    fn same_seed_same_road_other_seed_other_road() {
-        let s = RoadSpec::class(RoadClass::D, Method::Fwn, 7, 0.025);
-        let a = s.synthesize(100.0).unwrap();
-        assert_eq!(a, s.synthesize(100.0).unwrap());
-        let b = RoadSpec { seed: 8, ..s }.synthesize(100.0).unwrap();
-        assert_ne!(a.z(), b.z());
-    }
-
-    #[test]
-    fn obstacles_have_their_shapes() {
-        // a 0.1 m half-round: a semicircle of radius 0.1 m, 0.2 m long
-        let h = Obstacle::HalfRound {
-            at: 5.0,
-            height: 0.1,
-            diameter: None,
-        };
-        assert!((h.length() - 0.2).abs() < 1e-12);
-        assert!((h.elevation(5.1) - 0.1).abs() < 1e-12);
-        assert!((h.elevation(5.1 + 0.06) - (0.01f64 - 0.0036).sqrt()).abs() < 1e-12);
-        assert_eq!(h.elevation(4.99), 0.0);
-        assert_eq!(h.elevation(5.21), 0.0);
-        // a flatter segment: 0.05 m high on a 1 m circle
-        let f = Obstacle::HalfRound {
-            at: 0.0,
-            height: 0.05,
-            diameter: Some(1.0),
-        };
-        assert!((f.length() - 2.0 * (0.25f64 - 0.45f64.powi(2)).sqrt()).abs() < 1e-12);
-        assert!((f.elevation(f.length() / 2.0) - 0.05).abs() < 1e-12);
-        let t = Obstacle::Trapezoid {
-            at: 1.0,
-            height: 0.2,
-            ramp: 0.5,
-            length: 1.0,
-        };
-        assert!((t.elevation(1.25) - 0.1).abs() < 1e-12 && t.elevation(2.0) == 0.2);
-        assert!((t.elevation(2.75) - 0.1).abs() < 1e-12 && t.elevation(3.1) == 0.0);
-        let st = Obstacle::Step {
-            at: 2.0,
-            height: -0.05,
-        };
-        assert_eq!(
-            (st.elevation(1.9), st.elevation(2.0), st.elevation(50.0)),
-            (0.0, -0.05, -0.05)
-        );
-        let p = Obstacle::Pothole {
-            at: 3.0,
-            depth: 0.08,
-            length: 0.4,
-        };
-        assert_eq!(
-            (p.elevation(2.9), p.elevation(3.2), p.elevation(3.5)),
-            (0.0, -0.08, 0.0)
-        );
-        // added to a profile, counted from the origin
-        let mut prof = Profile::new(-3.0, 0.01, vec![0.01; 1000]).unwrap();
-        prof.add_obstacles(&[h], -2.0);
-        assert!((prof.eval(3.1).0 - 0.11).abs() < 1e-9);
-        assert!((prof.eval(0.0).0 - 0.01).abs() < 1e-12);
-    }
-
-    #[test]
-    fn bad_obstacles_are_refused_with_their_key() {
-        let e = Obstacle::HalfRound {
-            at: 1.0,
-            height: 0.2,
-            diameter: Some(0.1),
-        }
-        .validate(2)
-        .unwrap_err()
-        .to_string();
-        assert!(e.contains("road.obstacles[2].diameter"), "{e}");
-        let e = Obstacle::Pothole {
-            at: -1.0,
-            depth: 0.1,
-            length: 0.3,
-        }
-        .validate(0)
-        .unwrap_err()
-        .to_string();
-        assert!(e.contains("road.obstacles[0].at"), "{e}");
-    }
-}
+mod tests;

@@ -1,0 +1,65 @@
+//! Tests of `compare`.
+
+use super::*;
+
+#[test]
+fn a_delayed_sine_lines_up_again() {
+    let fs = 200.0;
+    let x: Vec<f64> = (0..2000)
+        .map(|k| (2.0 * std::f64::consts::PI * 3.0 * k as f64 / fs).sin())
+        .collect();
+    let tau = 0.0037;
+    let y = delayed(&x, tau, fs);
+    // y(t) = x(t − tau)
+    for k in 100..1900 {
+        let t = k as f64 / fs - tau;
+        let expect = (2.0 * std::f64::consts::PI * 3.0 * t).sin();
+        assert!((y[k] - expect).abs() < 1e-3, "{k}: {} vs {expect}", y[k]);
+    }
+    let (est, at_bound) = estimate_delay(&y, &x, &(100..1900), fs, Prior::default());
+    assert!((est - tau).abs() < 5e-4 && !at_bound, "{est}");
+}
+
+#[test]
+fn each_physical_group_weighs_the_same() {
+    let w = weights(&["body_acc", "load_1", "load_2", "load_3", "load_4", "load_5"]);
+    assert_eq!(w, [0.5, 0.1, 0.1, 0.1, 0.1, 0.1]);
+    let w = weights(&["pitch_rate", "defl_1", "wheel_acc_1", "dyn_load_2"]);
+    assert_eq!(w, [0.25; 4]);
+    assert!(
+        (weights(&["body_acc", "pitch_rate", "defl_2"])
+            .iter()
+            .sum::<f64>()
+            - 1.0)
+            .abs()
+            < 1e-15
+    );
+}
+
+#[test]
+fn the_coarse_search_finds_a_long_delay_and_a_flip_but_keeps_a_normal_sensor() {
+    // broadband: a sum of incommensurate sines from 0.7 to 31 Hz
+    let fs = 200.0;
+    let x: Vec<f64> = (0..12000)
+        .map(|k| {
+            let t = k as f64 / fs;
+            [0.7, 1.9, 4.3, 9.1, 17.3, 31.0]
+                .iter()
+                .enumerate()
+                .map(|(j, f)| (2.0 * std::f64::consts::PI * f * t + j as f64).sin())
+                .sum()
+        })
+        .collect();
+    let w = 200..11800;
+    let far = delayed(&x, 0.137, fs);
+    let p = coarse(&far, &x, &w, fs);
+    assert!((p.delay - 0.137).abs() < 1e-3 && p.polarity == 1.0, "{p:?}");
+    let flipped: Vec<f64> = delayed(&x, 0.003, fs).iter().map(|v| -v).collect();
+    let p = coarse(&flipped, &x, &w, fs);
+    assert!(
+        p.polarity == -1.0 && (p.delay - 0.003).abs() < 1e-3,
+        "{p:?}"
+    );
+    let normal = delayed(&x, 0.004, fs);
+    assert_eq!(coarse(&normal, &x, &w, fs), Prior::default());
+}

@@ -1,0 +1,143 @@
+//! Tests of `road`.
+
+use super::*;
+
+#[test]
+fn patch_average_attenuates_a_sinusoid_by_its_sinc() {
+    let (dx, n, len) = (0.01, 1.3, 0.3);
+    let z: Vec<f64> = (0..4000)
+        .map(|k| (2.0 * PI * n * k as f64 * dx).sin())
+        .collect();
+    let p = Profile::new(0.0, dx, z).unwrap();
+    let a = p.averaged(len);
+    let expect = (PI * n * len).sin() / (PI * n * len);
+    // interior samples only (the ends are held constant)
+    let amp = a.z()[500..3500].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!((amp - expect).abs() < 2e-3, "{amp} vs {expect}");
+    assert_eq!(p.averaged(0.0), p);
+}
+
+#[test]
+fn class_values_follow_table_4() {
+    let v: Vec<f64> = RoadClass::ALL.iter().map(|c| c.gd_n0() * 1e6).collect();
+    assert_eq!(
+        v,
+        [
+            16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0, 65536.0, 262144.0
+        ]
+    );
+    assert_eq!(RoadClass::parse("d").unwrap(), RoadClass::D);
+    assert!(RoadClass::parse("Z").is_err());
+}
+
+#[test]
+fn ou_variance_matches_its_spectrum() {
+    // ∫0^∞ Gd n0²/(n_c²+n²) dn = Gd n0² π/(2 n_c)
+    let (_, var) = ou_coefficients(1024e-6, 0.011, 0.025);
+    let expect = 1024e-6 * N0 * N0 * PI / (2.0 * 0.011);
+    assert!((var / expect - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn profile_interpolates_linearly() {
+    let p = Profile::new(1.0, 0.5, vec![0.0, 1.0, 3.0]).unwrap();
+    assert_eq!(p.eval(1.25), (0.5, 2.0));
+    assert_eq!(p.eval(1.75), (2.0, 4.0));
+    assert_eq!(p.eval(0.0), (0.0, 0.0));
+    assert_eq!(p.eval(9.0), (3.0, 0.0));
+    assert_eq!(p.x_end(), 2.0);
+}
+
+#[test]
+fn measured_profile_must_be_uniform() {
+    assert!(Profile::from_samples(&[0.0, 0.1, 0.2], &[0.0, 0.0, 0.0]).is_ok());
+    let e = Profile::from_samples(&[0.0, 0.1, 0.25], &[0.0; 3])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("row 3"), "{e}");
+    assert!(Profile::from_samples(&[0.0, 0.1, 0.1], &[0.0; 3]).is_err());
+}
+
+#[test]
+fn same_seed_same_road_other_seed_other_road() {
+    let s = RoadSpec::class(RoadClass::D, Method::Fwn, 7, 0.025);
+    let a = s.synthesize(100.0).unwrap();
+    assert_eq!(a, s.synthesize(100.0).unwrap());
+    let b = RoadSpec { seed: 8, ..s }.synthesize(100.0).unwrap();
+    assert_ne!(a.z(), b.z());
+}
+
+#[test]
+fn obstacles_have_their_shapes() {
+    // a 0.1 m half-round: a semicircle of radius 0.1 m, 0.2 m long
+    let h = Obstacle::HalfRound {
+        at: 5.0,
+        height: 0.1,
+        diameter: None,
+    };
+    assert!((h.length() - 0.2).abs() < 1e-12);
+    assert!((h.elevation(5.1) - 0.1).abs() < 1e-12);
+    assert!((h.elevation(5.1 + 0.06) - (0.01f64 - 0.0036).sqrt()).abs() < 1e-12);
+    assert_eq!(h.elevation(4.99), 0.0);
+    assert_eq!(h.elevation(5.21), 0.0);
+    // a flatter segment: 0.05 m high on a 1 m circle
+    let f = Obstacle::HalfRound {
+        at: 0.0,
+        height: 0.05,
+        diameter: Some(1.0),
+    };
+    assert!((f.length() - 2.0 * (0.25f64 - 0.45f64.powi(2)).sqrt()).abs() < 1e-12);
+    assert!((f.elevation(f.length() / 2.0) - 0.05).abs() < 1e-12);
+    let t = Obstacle::Trapezoid {
+        at: 1.0,
+        height: 0.2,
+        ramp: 0.5,
+        length: 1.0,
+    };
+    assert!((t.elevation(1.25) - 0.1).abs() < 1e-12 && t.elevation(2.0) == 0.2);
+    assert!((t.elevation(2.75) - 0.1).abs() < 1e-12 && t.elevation(3.1) == 0.0);
+    let st = Obstacle::Step {
+        at: 2.0,
+        height: -0.05,
+    };
+    assert_eq!(
+        (st.elevation(1.9), st.elevation(2.0), st.elevation(50.0)),
+        (0.0, -0.05, -0.05)
+    );
+    let p = Obstacle::Pothole {
+        at: 3.0,
+        depth: 0.08,
+        length: 0.4,
+    };
+    assert_eq!(
+        (p.elevation(2.9), p.elevation(3.2), p.elevation(3.5)),
+        (0.0, -0.08, 0.0)
+    );
+    // added to a profile, counted from the origin
+    let mut prof = Profile::new(-3.0, 0.01, vec![0.01; 1000]).unwrap();
+    prof.add_obstacles(&[h], -2.0);
+    assert!((prof.eval(3.1).0 - 0.11).abs() < 1e-9);
+    assert!((prof.eval(0.0).0 - 0.01).abs() < 1e-12);
+}
+
+#[test]
+fn bad_obstacles_are_refused_with_their_key() {
+    let e = Obstacle::HalfRound {
+        at: 1.0,
+        height: 0.2,
+        diameter: Some(0.1),
+    }
+    .validate(2)
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("road.obstacles[2].diameter"), "{e}");
+    let e = Obstacle::Pothole {
+        at: -1.0,
+        depth: 0.1,
+        length: 0.3,
+    }
+    .validate(0)
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("road.obstacles[0].at"), "{e}");
+}
