@@ -14,7 +14,6 @@ Python threads against four calls in a row.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import subprocess
@@ -51,7 +50,7 @@ def model_rhs(sc: frw.Scenario) -> tuple[Callable[[float, Vec], Vec], Callable[[
         "cs": per("suspension_damping"), "cw": per("wheel_damping"), "k1": w.get("k1", 2.01e5), "k2": w.get("k2", 3.47e7),
     }
     l = np.asarray(v["stations"], dtype=float)
-    x, z = _frw.scenario_road(json.dumps(sc.to_dict()), sc.path)
+    x, z = _frw.scenario_road(sc._native)
     road = linear_road(x, z, sc["run.speed"], l)
     return paper_rhs(p, l, road), road
 

@@ -1,22 +1,18 @@
 //! The subcommands.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use frw_core::channels::{Channels, NAMES};
+use anyhow::{Context, Result};
 use frw_core::comfort::Comfort;
-use frw_core::metrics::{ChannelStats, variations};
-use frw_core::modal::{LinearModel, ModesReport};
-use frw_core::road::{Method, RoadClass, RoadSpec, psd_check};
-use frw_core::simulate::{Simulation, Sink, Tee};
-use frw_core::spectra::{band_levels, find_peaks, welch};
+use frw_core::metrics::{Summary, variations};
+use frw_core::road::{Method, RoadClass};
+use frw_core::simulate::Simulation;
 use frw_core::vehicle::{Mode, STATIONS};
-use frw_io::csv::{CsvSink, read_load_deflection, write_table};
-use frw_io::mcap_log::{Encoding, McapSink, read_log, standard_metadata};
+use frw_io::csv::write_table;
+use frw_io::mcap_log::Encoding;
+use frw_io::ops;
+use frw_io::ops::run::{CompareReport, Executed, Outputs, RunFiles, RunReport};
 use frw_io::scenario_file::ScenarioFile;
-use serde_json::{Value, json};
 
 use crate::progress::Progress;
 use crate::{Command, MethodArg, report, tables};
@@ -56,7 +52,7 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
         } => spectra(&log, &channel, nperseg, output, json_out),
         Command::Check { scenario } => check(&scenario, json_out),
         Command::Diagnose(a) => crate::diagnose::run(a, json_out),
-        Command::Twin(a) => crate::diagnose::twin(a, json_out),
+        Command::Twin(a) => crate::twin::run(a, json_out),
         Command::Sweep {
             sweep,
             output,
@@ -66,112 +62,31 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
     }
 }
 
-/// Everything one simulated run yields.
-pub struct RunOutput {
-    pub sim: Simulation,
-    pub stats: Vec<ChannelStats>,
-    pub comfort: Vec<(String, Comfort)>,
-    /// The shock criterion per obstacle (empty without obstacles).
-    pub shock: Vec<frw_core::metrics::ShockRow>,
-    pub channels: Option<Channels>,
-    pub messages: u64,
-    pub seconds: f64,
-}
-
-/// A sink that may be absent.
-struct Maybe<S>(Option<S>);
-impl<S: Sink> Sink for Maybe<S> {
-    fn record(&mut self, s: &frw_core::channels::Sample) -> std::ops::ControlFlow<()> {
-        self.0
-            .as_mut()
-            .map_or(std::ops::ControlFlow::Continue(()), |x| x.record(s))
-    }
-}
-
-/// Runs a prepared simulation, streaming to the optional MCAP and CSV outputs; keeps the
-/// whole run in memory only when `keep` (reports).
-pub fn execute(
-    sf: &ScenarioFile,
-    sim: Simulation,
-    mcap: Option<(&Path, Encoding)>,
-    csv: Option<&Path>,
-    keep: bool,
-) -> Result<RunOutput> {
-    let start = Instant::now();
-    let mut log = Maybe(
-        mcap.map(|(p, encoding)| McapSink::create(p, &sim, encoding))
-            .transpose()?,
+/// Prints a report as pretty JSON with its keys sorted (as `--json` always has).
+pub fn print_json(report: &impl serde::Serialize) -> Result<()> {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&serde_json::to_value(report)?)?
     );
-    let mut table = Maybe(csv.map(|p| CsvSink::create(p, &sim.sensors)).transpose()?);
-    let mut all = Maybe(keep.then(Channels::default));
+    Ok(())
+}
+
+/// Runs a prepared simulation, streaming to `out`, with a progress bar on long runs.
+fn execute(sf: &ScenarioFile, sim: Simulation, out: Outputs<'_>) -> Result<Executed> {
     let total = sim.steps / sim.decimation + 1;
-    let summary = {
-        let mut files = Tee(&mut log, &mut table);
-        let mut outputs = Tee(&mut files, &mut all);
-        let mut bar = Progress::new(&mut outputs, total, &sf.path.display().to_string());
-        let s = sim
-            .summarize(sf.scenario.comfort.seat_x, &mut bar)
-            .with_context(|| format!("simulating {}", sf.path.display()))?;
-        bar.finish();
-        s
-    };
-    let comfort = vec![
-        ("centre of mass".to_string(), summary.cg),
-        (format!("seat (x = {} m)", summary.seat_x), summary.seat),
-    ];
-    let stats = summary.stats;
-    let shock = summary.shock;
-    let mut messages = 0;
-    // A sink that stopped the run early keeps its error; `finish` reports it.
-    if let (Some(sink), Some((path, _))) = (log.0.take(), mcap) {
-        let mut md = standard_metadata(&sf.text, &sim);
-        md.insert("metrics".into(), metrics_metadata(&stats, &comfort));
-        messages = sink
-            .finish(&md)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-    if let (Some(sink), Some(path)) = (table.0.take(), csv) {
-        sink.finish(path)?;
-    }
-    Ok(RunOutput {
-        sim,
-        stats,
-        comfort,
-        shock,
-        channels: all.0,
-        messages,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    let mut bar = Progress::new(total, &sf.path.display().to_string());
+    let run = ops::run::execute(sf, sim, out, &mut bar)
+        .with_context(|| format!("simulating {}", sf.path.display()))?;
+    bar.finish();
+    Ok(run)
 }
 
-fn metrics_metadata(
-    stats: &[ChannelStats],
-    comfort: &[(String, Comfort)],
-) -> BTreeMap<String, String> {
-    let mut m = BTreeMap::new();
-    for s in stats {
-        m.insert(format!("{}.max", s.name), s.max_abs.to_string());
-        m.insert(format!("{}.rms", s.name), s.rms.to_string());
-    }
-    for (k, (_, c)) in comfort.iter().enumerate() {
-        let pos = if k == 0 { "cg" } else { "seat" };
-        m.insert(format!("comfort.{pos}.a_w"), c.a_w.to_string());
-        m.insert(format!("comfort.{pos}.vdv"), c.vdv.to_string());
-        m.insert(format!("comfort.{pos}.mtvv"), c.mtvv.to_string());
-    }
-    m
-}
-
-fn stats_json(stats: &[ChannelStats]) -> Value {
-    json!(frw_core::metrics::by_name(stats))
-}
-
-fn comfort_json(c: &[(String, Comfort)], seat_x: f64) -> Value {
-    json!({"cg": c[0].1, "seat": c[1].1, "seat_x": seat_x})
-}
-
-fn static_json(sim: &Simulation) -> Value {
-    json!({"W": sim.model.op.static_load, "delta0": sim.model.op.delta0, "total": sim.model.op.static_load.iter().sum::<f64>()})
+/// The comfort table's rows: centre of mass, then the seat.
+fn comfort_rows(s: &Summary) -> Vec<(String, Comfort)> {
+    vec![
+        ("centre of mass".to_string(), s.cg.clone()),
+        (format!("seat (x = {} m)", s.seat_x), s.seat.clone()),
+    ]
 }
 
 fn describe(sf: &ScenarioFile) -> String {
@@ -260,168 +175,144 @@ fn run(
     let out = execute(
         &sf,
         sim,
-        log.as_ref().map(|(p, e)| (p.as_path(), *e)),
-        csv.as_deref(),
-        report_dir.is_some(),
+        Outputs {
+            mcap: log.as_ref().map(|(p, e)| (p.as_path(), *e)),
+            csv: csv.as_deref(),
+            keep: report_dir.is_some(),
+        },
     )?;
     let layout = log
         .as_ref()
         .map(|(p, _)| crate::write_layout(p))
         .transpose()?;
-    let stem = scenario
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("run")
-        .to_string();
+    let comfort = comfort_rows(&out.summary);
     let index = match (&report_dir, &out.channels) {
         (Some(dir), Some(ch)) => Some(report::write(
             dir,
-            &[(stem.as_str(), ch)],
+            &[(stem(scenario).as_str(), ch)],
             &out.sim,
             gd(&sf),
-            &report::Tables::Run(&out.stats),
-            &out.comfort,
+            &report::Tables::Run(&out.summary.stats),
+            &comfort,
         )?),
         _ => None,
     };
+    let r = RunReport::new(
+        &sf,
+        &out,
+        RunFiles {
+            mcap: log.as_ref().map(|(p, _)| p.clone()),
+            layout,
+            encoding: log.as_ref().map(|(_, e)| e.name()),
+            csv,
+            report: index,
+            messages: out.messages,
+        },
+    );
     if json_out {
-        let v = json!({
-            "scenario": scenario,
-            "mode": sf.scenario.mode,
-            "contact": sf.scenario.contact(),
-            "static_loads": static_json(&out.sim),
-            "metrics": stats_json(&out.stats),
-            "comfort": comfort_json(&out.comfort, sf.scenario.comfort.seat_x),
-            "shock": out.shock,
-            "outputs": {
-                "mcap": log.as_ref().map(|(p, _)| p),
-                "layout": layout,
-                "encoding": log.as_ref().map(|(_, e)| e.name()),
-                "csv": csv,
-                "report": index,
-                "messages": out.messages,
-            },
-            "samples": out.sim.steps / out.sim.decimation + 1,
-            "elapsed_s": out.seconds,
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        println!("{}\n", describe(&sf));
-        println!("{}", static_text(&out.sim));
-        print!("{}", tables::run_tables(&out.stats));
-        println!("{}", tables::comfort_table(&out.comfort));
-        if !out.shock.is_empty() {
-            println!("{}", tables::shock_table(&out.shock));
-        }
-        if let (Some((p, e)), Some(l)) = (&log, &layout) {
-            println!(
-                "log: {} ({} messages, {})",
-                p.display(),
-                out.messages,
-                e.name()
-            );
-            println!(
-                "layout: {} (in Foxglove: open the log, then Layouts → Import from file)",
-                l.display()
-            );
-        }
-        if let Some(p) = &csv {
-            println!("csv: {}", p.display());
-        }
-        if let Some(p) = &index {
-            println!("report: {}", p.display());
-        }
+        return print_json(&r);
+    }
+    println!("{}\n", describe(&sf));
+    println!("{}", static_text(&out.sim));
+    print!("{}", tables::run_tables(&out.summary.stats));
+    println!("{}", tables::comfort_table(&comfort));
+    if !r.figures.shock.is_empty() {
+        println!("{}", tables::shock_table(&r.figures.shock));
+    }
+    let o = &r.outputs;
+    if let (Some(p), Some(e), Some(l)) = (&o.mcap, o.encoding, &o.layout) {
+        println!("log: {} ({} messages, {e})", p.display(), o.messages);
         println!(
-            "simulated {} s in {:.3} s",
-            sf.scenario.run.duration, out.seconds
+            "layout: {} (in Foxglove: open the log, then Layouts → Import from file)",
+            l.display()
         );
     }
+    if let Some(p) = &o.csv {
+        println!("csv: {}", p.display());
+    }
+    if let Some(p) = &o.report {
+        println!("report: {}", p.display());
+    }
+    println!(
+        "simulated {} s in {:.3} s",
+        sf.scenario.run.duration, out.seconds
+    );
     Ok(())
+}
+
+/// A scenario's file name without its extension ("run" if it has none).
+fn stem(p: &Path) -> String {
+    p.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("run")
+        .to_string()
 }
 
 fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) -> Result<()> {
     let sa = ScenarioFile::load(a)?;
     let sb = ScenarioFile::load(b)?;
     let sim_a = sa.simulation()?;
-    let sim_b = Simulation::on_road(&sb.scenario, std::sync::Arc::clone(&sim_a.road))
-        .map_err(|e| frw_io::scenario_file::core_error(&sb.text, &sb.path, e))?;
-    let keep = report_dir.is_some();
-    let ra = execute(&sa, sim_a, None, None, keep)?;
-    let rb = execute(&sb, sim_b, None, None, keep)?;
-    let rows = variations(&ra.stats, &rb.stats);
-    let name = |p: &Path| {
-        p.file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("run")
-            .to_string()
+    let sim_b = ops::run::on_same_road(&sim_a, &sb)?;
+    let keep = Outputs {
+        keep: report_dir.is_some(),
+        ..Outputs::default()
     };
-    let (na, nb) = (name(a), name(b));
+    let ra = execute(&sa, sim_a, keep)?;
+    let rb = execute(&sb, sim_b, keep)?;
+    let rows = variations(&ra.summary.stats, &rb.summary.stats);
+    let (na, nb) = (stem(a), stem(b));
+    let labelled = |n: &str, r: &Executed| {
+        comfort_rows(&r.summary)
+            .into_iter()
+            .map(|(p, c)| (format!("{n}: {p}"), c))
+            .collect::<Vec<_>>()
+    };
     let index = match (&report_dir, &ra.channels, &rb.channels) {
-        (Some(dir), Some(ca), Some(cb)) => {
-            let comfort: Vec<(String, Comfort)> = ra
-                .comfort
-                .iter()
-                .map(|(p, c)| (format!("{na}: {p}"), c.clone()))
-                .chain(
-                    rb.comfort
-                        .iter()
-                        .map(|(p, c)| (format!("{nb}: {p}"), c.clone())),
-                )
-                .collect();
-            Some(report::write(
-                dir,
-                &[(na.as_str(), ca), (nb.as_str(), cb)],
-                &ra.sim,
-                gd(&sa),
-                &report::Tables::Compare(&rows, &na, &nb),
-                &comfort,
-            )?)
-        }
+        (Some(dir), Some(ca), Some(cb)) => Some(report::write(
+            dir,
+            &[(na.as_str(), ca), (nb.as_str(), cb)],
+            &ra.sim,
+            gd(&sa),
+            &report::Tables::Compare(&rows, &na, &nb),
+            &[labelled(&na, &ra), labelled(&nb, &rb)].concat(),
+        )?),
         _ => None,
     };
+    let r = CompareReport::new((&sa, &ra), (&sb, &rb), index);
     if json_out {
-        let v = json!({
-            "a": {"scenario": a, "mode": sa.scenario.mode, "metrics": stats_json(&ra.stats), "comfort": comfort_json(&ra.comfort, sa.scenario.comfort.seat_x), "static_loads": static_json(&ra.sim)},
-            "b": {"scenario": b, "mode": sb.scenario.mode, "metrics": stats_json(&rb.stats), "comfort": comfort_json(&rb.comfort, sb.scenario.comfort.seat_x), "static_loads": static_json(&rb.sim)},
-            "comparison": rows,
-            "same_road": true,
-            "report": index,
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        println!(
-            "A = {}\nB = {}\n(same road: B runs on A's profile)\n",
-            describe(&sa),
-            describe(&sb)
-        );
-        print!("{}", tables::compare_tables(&rows, &na, &nb));
-        println!(
-            "{}",
-            tables::comfort_table(&[ra.comfort, rb.comfort].concat())
-        );
-        if let Some(p) = &index {
-            println!("report: {}", p.display());
-        }
+        return print_json(&r);
+    }
+    println!(
+        "A = {}\nB = {}\n(same road: B runs on A's profile)\n",
+        describe(&sa),
+        describe(&sb)
+    );
+    print!("{}", tables::compare_tables(&r.comparison, &na, &nb));
+    println!(
+        "{}",
+        tables::comfort_table(&[comfort_rows(&ra.summary), comfort_rows(&rb.summary)].concat())
+    );
+    if let Some(p) = &r.report {
+        println!("report: {}", p.display());
     }
     Ok(())
 }
 
 fn modes(scenario: &Path, k: Option<f64>, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(scenario)?;
-    let model = sf.scenario.model()?;
-    let report = ModesReport::of(&LinearModel::at(&model, k)?);
+    let r = ops::analysis::modes(&sf, k)?;
     if json_out {
-        let mut v = serde_json::to_value(&report)?;
-        v["scenario"] = json!(scenario);
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        println!(
-            "{}\nwheel stiffness used: {:.4e} N/m (tangent at the operating point unless overridden)\n",
-            describe(&sf),
-            report.wheel_stiffness[0]
-        );
-        print!("{}", tables::modes_table(&report.undamped, &report.damped));
+        return print_json(&r);
     }
+    println!(
+        "{}\nwheel stiffness used: {:.4e} N/m (tangent at the operating point unless overridden)\n",
+        describe(&sf),
+        r.modes.wheel_stiffness[0]
+    );
+    print!(
+        "{}",
+        tables::modes_table(&r.modes.undamped, &r.modes.damped)
+    );
     Ok(())
 }
 
@@ -439,104 +330,82 @@ fn road(
         MethodArg::Fwn => Method::Fwn,
         MethodArg::Harmonic => Method::Harmonic,
     };
-    if !(length.is_finite() && length >= 400.0) {
-        bail!("--length {length}: the PSD check needs at least 400 m (two 200 m Welch segments)");
-    }
-    let spec = RoadSpec::class(class, method, seed, dx);
-    let profile = spec.synthesize(length)?;
-    let check = psd_check(&profile, class.gd_n0())?;
+    let (profile, mut r) = ops::analysis::road(class, method, seed, dx, length)?;
     if let Some(p) = &output {
         let x: Vec<f64> = (0..profile.z().len())
             .map(|k| profile.x_start() + k as f64 * profile.dx())
             .collect();
         write_table(p, &["x", "z"], &[&x, profile.z()])?;
     }
-    let pass = check.max_band_deviation_db <= 1.5;
+    r.output = output;
     if json_out {
+        return print_json(&r);
+    }
+    let c = &r.check;
+    println!(
+        "road class {class:?} (Gd(n0) = {:.3e} m^3), {method:?}, seed {seed}, {length} m at dx = {dx} m, RMS {:.4} m",
+        c.gd_n0, r.rms
+    );
+    println!(
+        "Welch PSD vs Gd(n) in 1/3-octave bands, {}–{} cycles/m:",
+        c.band.0, c.band.1
+    );
+    println!(
+        "  {:>10} {:>13} {:>13} {:>8}",
+        "n (c/m)", "measured m^2", "Gd m^2", "dB"
+    );
+    for b in &c.bands {
         println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({
-                "class": class, "gd_n0": class.gd_n0(), "method": method, "seed": seed, "dx": dx, "length": length,
-                "samples": profile.z().len(), "rms": frw_core::spectra::rms(profile.z()),
-                "band": check.band, "bands": check.bands, "max_band_deviation_db": check.max_band_deviation_db, "within_1_5_db": pass,
-                "output": output,
-            }))?
+            "  {:>10.4} {:>13.4e} {:>13.4e} {:>+8.2}",
+            b.n, b.measured, b.target, b.deviation_db
         );
-    } else {
-        println!(
-            "road class {class:?} (Gd(n0) = {:.3e} m^3), {method:?}, seed {seed}, {length} m at dx = {dx} m, RMS {:.4} m",
-            class.gd_n0(),
-            frw_core::spectra::rms(profile.z())
-        );
-        println!(
-            "Welch PSD vs Gd(n) in 1/3-octave bands, {}–{} cycles/m:",
-            check.band.0, check.band.1
-        );
-        println!(
-            "  {:>10} {:>13} {:>13} {:>8}",
-            "n (c/m)", "measured m^2", "Gd m^2", "dB"
-        );
-        for b in &check.bands {
-            println!(
-                "  {:>10.4} {:>13.4e} {:>13.4e} {:>+8.2}",
-                b.n, b.measured, b.target, b.deviation_db
-            );
+    }
+    println!(
+        "largest deviation {:.2} dB ({})",
+        c.max_band_deviation_db,
+        if c.within_1_5_db {
+            "within ±1.5 dB"
+        } else {
+            "outside ±1.5 dB for this one seed"
         }
-        println!(
-            "largest deviation {:.2} dB ({})",
-            check.max_band_deviation_db,
-            if pass {
-                "within ±1.5 dB"
-            } else {
-                "outside ±1.5 dB for this one seed"
-            }
-        );
-        if let Some(p) = &output {
-            println!("profile: {}", p.display());
-        }
+    );
+    if let Some(p) = &r.output {
+        println!("profile: {}", p.display());
     }
     Ok(())
 }
 
 fn fit_wheel(data: &Path, json_out: bool) -> Result<()> {
-    let (x, y) = read_load_deflection(data)?;
-    let fit =
-        frw_core::wheel::fit(&x, &y).with_context(|| format!("fitting {}", data.display()))?;
+    let r = ops::analysis::fit_wheel(data)?;
     if json_out {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(
-                &json!({"data": data, "n": x.len(), "linear": fit.linear, "quadratic": fit.quadratic})
-            )?
-        );
-    } else {
-        println!(
-            "{}: {} load-deflection samples, deflection up to {:.1} mm\n",
-            data.display(),
-            x.len(),
-            1e3 * x.iter().fold(0.0f64, |m, v| m.max(*v))
-        );
-        println!(
-            "Table 1 layout      {:>22} {:>34}",
-            "linear (no intercept)", "polynomial (no intercept)"
-        );
-        println!(
-            "stiffness           {:>22} {:>34}",
-            format!("K = {:.3e} N/m", fit.linear.coefficients[0]),
-            format!(
-                "k1 = {:.3e} N/m, k2 = {:.3e} N/m^2",
-                fit.quadratic.coefficients[0], fit.quadratic.coefficients[1]
-            )
-        );
-        println!(
-            "Reduced Chi-Sqr     {:>22.5e} {:>34.5e}",
-            fit.linear.reduced_chi_sqr, fit.quadratic.reduced_chi_sqr
-        );
-        println!(
-            "Adj. R-square       {:>22.5} {:>34.5}",
-            fit.linear.adj_r_squared, fit.quadratic.adj_r_squared
-        );
+        return print_json(&r);
     }
+    println!(
+        "{}: {} load-deflection samples, deflection up to {:.1} mm\n",
+        data.display(),
+        r.n,
+        1e3 * r.max_deflection
+    );
+    println!(
+        "Table 1 layout      {:>22} {:>34}",
+        "linear (no intercept)", "polynomial (no intercept)"
+    );
+    println!(
+        "stiffness           {:>22} {:>34}",
+        format!("K = {:.3e} N/m", r.linear.coefficients[0]),
+        format!(
+            "k1 = {:.3e} N/m, k2 = {:.3e} N/m^2",
+            r.quadratic.coefficients[0], r.quadratic.coefficients[1]
+        )
+    );
+    println!(
+        "Reduced Chi-Sqr     {:>22.5e} {:>34.5e}",
+        r.linear.reduced_chi_sqr, r.quadratic.reduced_chi_sqr
+    );
+    println!(
+        "Adj. R-square       {:>22.5} {:>34.5}",
+        r.linear.adj_r_squared, r.quadratic.adj_r_squared
+    );
     Ok(())
 }
 
@@ -547,114 +416,62 @@ fn spectra(
     output: Option<PathBuf>,
     json_out: bool,
 ) -> Result<()> {
-    let lg = read_log(log)?;
-    let Some(x) = lg.get(channel) else {
-        let near = frw_core::channels::nearest(channel, lg.names.iter().map(String::as_str))
-            .unwrap_or("body_acc");
-        bail!(
-            "{}: no channel `{channel}` (did you mean `{near}`?); channels: {}",
-            log.display(),
-            lg.names.join(", ")
-        );
-    };
-    let t = lg.get("t").context("the log has no t column")?;
-    if t.len() < 16 {
-        bail!(
-            "{}: only {} samples; spectra need at least 16",
-            log.display(),
-            t.len()
-        );
-    }
-    let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
-    if let Some(k) = t
-        .windows(2)
-        .position(|w| ((w[1] - w[0]) - dt).abs() > 1e-6 * dt)
-    {
-        bail!(
-            "{}: time is not uniformly sampled at sample {} (t = {} s)",
-            log.display(),
-            k + 1,
-            t[k]
-        );
-    }
-    let fs = 1.0 / dt;
-    let n = nperseg.unwrap_or_else(|| {
-        ((10.0 * fs) as usize)
-            .next_power_of_two()
-            .min(x.len())
-            .max(16)
-    });
-    let w = welch(x, fs, n)?;
-    let bands = band_levels(&w.f, &w.p, 0.5, (fs / 2.0).min(50.0));
-    let peaks = find_peaks(&w.f, &w.p, 6.0);
+    let mut r = ops::analysis::spectra(log, channel, nperseg)?;
     if let Some(p) = &output {
-        write_table(p, &["f", "psd"], &[&w.f, &w.p])?;
+        write_table(p, &["f", "psd"], &[&r.f, &r.psd])?;
+    }
+    r.output = output;
+    if json_out {
+        return print_json(&r);
     }
     let unit = frw_core::channels::unit(channel);
-    if json_out {
+    println!(
+        "{} {channel}: Welch PSD, fs = {} Hz, nperseg = {} ({:.3} Hz resolution)",
+        log.display(),
+        r.fs,
+        r.nperseg,
+        r.fs / r.nperseg as f64
+    );
+    println!(
+        "1/3-octave bands ({unit}):\n  {:>8} {:>12} {:>10}",
+        "fc (Hz)", "RMS", "dB re 1"
+    );
+    for b in &r.bands {
         println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({
-                "log": log, "channel": channel, "unit": format!("{unit}^2/Hz"), "fs": fs, "nperseg": n,
-                "f": w.f, "psd": w.p, "bands": bands, "peaks": peaks, "output": output,
-            }))?
+            "  {:>8.2} {:>12.4e} {:>10.2}",
+            b.center,
+            b.power.sqrt(),
+            b.level_db
         );
-    } else {
-        println!(
-            "{} {channel}: Welch PSD, fs = {fs} Hz, nperseg = {n} ({:.3} Hz resolution)",
-            log.display(),
-            fs / n as f64
-        );
-        println!(
-            "1/3-octave bands ({unit}):\n  {:>8} {:>12} {:>10}",
-            "fc (Hz)", "RMS", "dB re 1"
-        );
-        for b in &bands {
-            println!(
-                "  {:>8.2} {:>12.4e} {:>10.2}",
-                b.center,
-                b.power.sqrt(),
-                b.level_db
-            );
-        }
-        println!(
-            "peaks (prominence >= 6 dB): {}",
-            peaks
-                .iter()
-                .map(|p| format!("{:.2} Hz", p.f))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        if let Some(p) = &output {
-            println!("psd: {}", p.display());
-        }
+    }
+    println!(
+        "peaks (prominence >= 6 dB): {}",
+        r.peaks
+            .iter()
+            .map(|p| format!("{:.2} Hz", p.f))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if let Some(p) = &r.output {
+        println!("psd: {}", p.display());
     }
     Ok(())
 }
 
 fn check(scenario: &Path, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(scenario)?;
-    let sim = sf.simulation()?;
-    let samples = sim.steps / sim.decimation + 1;
+    let (sim, r) = ops::run::check(&sf)?;
     if json_out {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({
-                "scenario": scenario, "valid": true, "mode": sf.scenario.mode, "contact": sf.scenario.contact(),
-                "steps": sim.steps, "samples": samples, "dt": sim.dt, "max_stable_dt": sim.max_stable_dt,
-                "static_loads": static_json(&sim), "road_length": sim.road.x_end() - sim.road.x_start(),
-                "channels": NAMES.to_vec(),
-            }))?
-        );
-    } else {
-        println!(
-            "{}\nvalid: {} steps, {samples} samples; dt = {} s (RK4 stable up to {:.3e} s)",
-            describe(&sf),
-            sim.steps,
-            sim.dt,
-            sim.max_stable_dt
-        );
-        print!("{}", static_text(&sim));
+        return print_json(&r);
     }
+    println!(
+        "{}\nvalid: {} steps, {} samples; dt = {} s (RK4 stable up to {:.3e} s)",
+        describe(&sf),
+        r.steps,
+        r.samples,
+        r.dt,
+        r.max_stable_dt
+    );
+    print!("{}", static_text(&sim));
     Ok(())
 }

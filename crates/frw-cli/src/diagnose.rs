@@ -1,4 +1,4 @@
-//! `frw diagnose` and `frw twin`: the sim-to-real gap, and blind test cases for it.
+//! `frw diagnose`: the sim-to-real gap, printed, plotted and logged.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -8,14 +8,10 @@ use anyhow::{Context, Result, bail};
 use frw_core::diagnose::candidates::Effect;
 use frw_core::diagnose::{Diagnosis, Options, diagnose};
 use frw_core::measurement::{Role, RunPrep};
-use frw_core::road::RoadClass;
-use frw_core::twin::logger::make_logger_case;
-use frw_core::twin::{Hidden, TwinOptions, make_case};
-use frw_io::measured::{read_measured, write_logger_case, write_twin_case};
+use frw_io::measured::read_measured;
 use frw_io::measurement::MeasurementFile;
+use frw_io::ops::diagnose::DiagnoseReport;
 use frw_io::scenario_file::{ScenarioFile, to_toml};
-use rayon::prelude::*;
-use serde_json::json;
 
 use crate::plot::{Frame, Series, bars, heatmap, svg};
 
@@ -170,16 +166,16 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         None => None,
     };
     if json_out {
-        let mut v = serde_json::to_value(&d)?;
-        v["corrected_path"] = json!(a.corrected.display().to_string());
-        v["log"] = json!(log.as_ref().map(|(p, _)| p.display().to_string()));
-        v["layout"] = json!(log.as_ref().map(|(_, l)| l.display().to_string()));
-        v["report"] = json!(index.as_ref().map(|p| p.display().to_string()));
-        v["seconds"] = json!(seconds);
-        if let Some(p) = &prepared {
-            v["measurement"] = serde_json::to_value(p)?;
-        }
-        println!("{v}");
+        let r = DiagnoseReport {
+            diagnosis: &d,
+            corrected_path: a.corrected.clone(),
+            log: log.as_ref().map(|(p, _)| p.clone()),
+            layout: log.as_ref().map(|(_, l)| l.clone()),
+            report: index,
+            seconds,
+            measurement: prepared.as_deref(),
+        };
+        println!("{}", serde_json::to_value(&r)?);
     } else {
         if let Some(p) = &prepared {
             print!("{}", measurement_summary(p));
@@ -619,158 +615,4 @@ fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
     let index = dir.join("index.md");
     put("index.md", &md)?;
     Ok(index)
-}
-
-/// The arguments of `frw twin`.
-#[derive(Debug, clap::Args)]
-pub struct TwinArgs {
-    /// The nominal model (scenario TOML).
-    #[arg(long)]
-    pub model: PathBuf,
-    /// Output directory (runs/ and answers/ are created in it).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Hidden effects to make (comma-separated: none, hull_bending,
-    /// quadratic_wheel_damper, sensor_delay, sensor_polarity, candidate names, or two
-    /// joined by +) [default: none, every candidate that applies, hull_bending].
-    #[arg(long, value_delimiter = ',')]
-    pub effects: Vec<String>,
-    /// Cases per hidden effect.
-    #[arg(long, default_value_t = 1)]
-    pub per_effect: usize,
-    /// Seed of the first case.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Duration of each run (s).
-    #[arg(long, default_value_t = 60.0)]
-    pub duration: f64,
-    /// Road class of the runs.
-    #[arg(long, default_value = "E")]
-    pub class: String,
-    /// Sample rate of the run files (Hz).
-    #[arg(long, default_value_t = 200.0)]
-    pub rate: f64,
-    /// Channels to record (comma-separated) [default: body_acc, pitch_rate, defl_1..5,
-    /// wheel_acc_1..5]; load_1..5 may be added.
-    #[arg(long, value_delimiter = ',')]
-    pub channels: Vec<String>,
-    /// `ideal` (dictionary names, SI, road in time) or `logger`: logger names and units,
-    /// a seat accelerometer with gravity, speed varying ±20 %, one course as z(x), 1 kHz,
-    /// a 2 s dropout, and the measurement description (the ideal copy goes to ideal/,
-    /// at --rate).
-    #[arg(long, default_value = "ideal", value_parser = ["ideal", "logger"])]
-    pub layout: String,
-}
-
-/// Runs `frw twin`.
-pub fn twin(a: TwinArgs, json_out: bool) -> Result<()> {
-    let sf = ScenarioFile::load(&a.model)?;
-    let nominal = &sf.scenario;
-    let hidden: Vec<Hidden> = if a.effects.is_empty() {
-        std::iter::once(Hidden::None)
-            .chain(
-                Effect::ALL
-                    .into_iter()
-                    .filter(|e| e.applies(nominal, &[]))
-                    .map(Hidden::Effect),
-            )
-            .chain(std::iter::once(Hidden::HullBending))
-            .collect()
-    } else {
-        a.effects
-            .iter()
-            .map(|n| Hidden::parse(n).with_context(|| format!("unknown hidden effect `{n}`: give none, hull_bending, quadratic_wheel_damper, sensor_delay, sensor_polarity, a candidate name or two joined by +")))
-            .collect::<Result<_>>()?
-    };
-    if !(a.duration >= 20.0) {
-        bail!(
-            "--duration {} s is too short: the diagnosis needs at least 20 s after a 3 s warm-up",
-            a.duration
-        );
-    }
-    if !(a.rate >= 50.0 && a.rate <= 5000.0) {
-        bail!(
-            "--rate {} Hz: give a logger rate from 50 to 5000 Hz",
-            a.rate
-        );
-    }
-    let mut opt = TwinOptions {
-        duration: a.duration,
-        class: RoadClass::parse(&a.class)?,
-        rate: a.rate,
-        ..TwinOptions::default()
-    };
-    if !a.channels.is_empty() {
-        opt.channels = a.channels.clone();
-    }
-    let jobs: Vec<(String, Hidden, u64)> = hidden
-        .iter()
-        .flat_map(|h| (0..a.per_effect).map(move |k| (*h, k)))
-        .enumerate()
-        .map(|(i, (h, _))| {
-            (
-                format!("case_{i:03}"),
-                h,
-                a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
-            )
-        })
-        .collect();
-    if a.layout == "logger" {
-        let written: Vec<(String, PathBuf)> = jobs
-            .par_iter()
-            .map(|(id, h, seed)| -> Result<(String, PathBuf)> {
-                let (answer, case) = make_logger_case(nominal, *h, *seed, &opt, id)
-                    .with_context(|| format!("making {id} ({})", h.name()))?;
-                Ok((id.clone(), write_logger_case(&a.out, id, &answer, &case)?))
-            })
-            .collect::<Result<_>>()?;
-        if json_out {
-            let cases: Vec<_> = written
-                .iter()
-                .map(|(id, p)| json!({"id": id, "measurement": p}))
-                .collect();
-            println!(
-                "{}",
-                json!({"model": a.model, "out": a.out, "layout": "logger", "cases": cases, "options": opt})
-            );
-        } else {
-            println!(
-                "{} logger-style cases in {} (runs/ with their measurement descriptions, the same runs in the ideal layout in ideal/, answers apart in answers/)",
-                written.len(),
-                a.out.display()
-            );
-            for (id, p) in &written {
-                println!("  {id}: {}", p.display());
-            }
-        }
-        return Ok(());
-    }
-    let written: Vec<(String, [PathBuf; 3])> = jobs
-        .par_iter()
-        .map(|(id, h, seed)| -> Result<(String, [PathBuf; 3])> {
-            let (answer, runs) = make_case(nominal, *h, *seed, &opt)
-                .with_context(|| format!("making {id} ({})", h.name()))?;
-            Ok((id.clone(), write_twin_case(&a.out, id, &answer, &runs)?))
-        })
-        .collect::<Result<_>>()?;
-    if json_out {
-        let cases: Vec<_> = written
-            .iter()
-            .map(|(id, p)| json!({"id": id, "fit": p[0], "holdout": p[1], "answer": p[2]}))
-            .collect();
-        println!(
-            "{}",
-            json!({"model": a.model, "out": a.out, "cases": cases, "options": opt})
-        );
-    } else {
-        println!(
-            "{} cases in {} (runs in runs/, answers kept apart in answers/)",
-            written.len(),
-            a.out.display()
-        );
-        for (id, p) in &written {
-            println!("  {id}: {} {}", p[0].display(), p[1].display());
-        }
-    }
-    Ok(())
 }

@@ -7,6 +7,7 @@ mod progress;
 mod report;
 mod sweep;
 mod tables;
+mod twin;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -167,7 +168,7 @@ enum Command {
     Diagnose(diagnose::DiagnoseArgs),
     /// Make measured-like runs from a hidden truth (nominal model + one effect), with the
     /// answers kept apart, to check `frw diagnose` blind.
-    Twin(diagnose::TwinArgs),
+    Twin(twin::TwinArgs),
     /// Validate a scenario without running it.
     Check {
         /// Scenario TOML file.

@@ -8,10 +8,9 @@ use frw_core::channels::Sample;
 use frw_core::simulate::Sink;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-/// Wraps a sink; shows a bar once the run has taken a second.
+/// Watches a run's samples; shows a bar once the run has taken a second.
 #[derive(Debug)]
-pub struct Progress<'a, S: Sink> {
-    inner: &'a mut S,
+pub struct Progress {
     total: u64,
     done: u64,
     start: Instant,
@@ -19,11 +18,10 @@ pub struct Progress<'a, S: Sink> {
     label: String,
 }
 
-impl<'a, S: Sink> Progress<'a, S> {
+impl Progress {
     /// `total` samples expected.
-    pub fn new(inner: &'a mut S, total: u64, label: &str) -> Self {
+    pub fn new(total: u64, label: &str) -> Self {
         Progress {
-            inner,
             total,
             done: 0,
             start: Instant::now(),
@@ -40,8 +38,8 @@ impl<'a, S: Sink> Progress<'a, S> {
     }
 }
 
-impl<S: Sink> Sink for Progress<'_, S> {
-    fn record(&mut self, s: &Sample) -> ControlFlow<()> {
+impl Sink for Progress {
+    fn record(&mut self, _: &Sample) -> ControlFlow<()> {
         self.done += 1;
         if self.done.is_multiple_of(512) {
             if self.bar.is_none()
@@ -61,7 +59,7 @@ impl<S: Sink> Sink for Progress<'_, S> {
                 b.set_position(self.done);
             }
         }
-        self.inner.record(s)
+        ControlFlow::Continue(())
     }
 }
 

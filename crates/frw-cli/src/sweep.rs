@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use frw_io::sweep::{Crossing, LimitRow, PointResult, Sweep, as_f64};
+use frw_io::ops::stats_in_order;
+use frw_io::sweep::{Crossing, LimitRow, Sweep, SweepReport, SweepRow, as_f64};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use serde_json::{Value, json};
 
 use crate::plot::{Frame, Series, svg};
 
@@ -45,13 +45,13 @@ fn crossing_text(c: Crossing) -> String {
     }
 }
 
-fn write_csv(path: &Path, sweep: &Sweep, rows: &[PointResult]) -> Result<()> {
+fn write_csv(path: &Path, sweep: &Sweep, rows: &[SweepRow]) -> Result<()> {
     frw_io::atomic::write_atomic(path, |w| {
         let mut header: Vec<String> = vec!["index".into()];
-        header.extend(sweep.axes.iter().map(|a| a.key.clone()));
+        header.extend(sweep.grid.axes.iter().map(|a| a.key.clone()));
         if let Some(r) = rows.first() {
             header.extend(
-                r.stats
+                stats_in_order(&r.figures.metrics)
                     .iter()
                     .flat_map(|s| [format!("{}.max", s.name), format!("{}.rms", s.name)]),
             );
@@ -72,13 +72,14 @@ fn write_csv(path: &Path, sweep: &Sweep, rows: &[PointResult]) -> Result<()> {
         writeln!(w, "{}", header.join(","))?;
         for r in rows {
             let mut line = vec![r.index.to_string()];
-            line.extend(sweep.axes.iter().map(|a| cell(&r.coordinates[&a.key])));
+            line.extend(sweep.grid.axes.iter().map(|a| cell(&r.coordinates[&a.key])));
             line.extend(
-                r.stats
+                stats_in_order(&r.figures.metrics)
                     .iter()
                     .flat_map(|s| [s.max_abs.to_string(), s.rms.to_string()]),
             );
-            for c in [&r.comfort_cg, &r.comfort_seat] {
+            let c = &r.figures.comfort;
+            for c in [&c.cg, &c.seat] {
                 line.extend([c.a_w, c.vdv, c.mtvv, c.absorbed_power].map(|v| v.to_string()));
             }
             writeln!(w, "{}", line.join(","))?;
@@ -91,7 +92,7 @@ fn write_csv(path: &Path, sweep: &Sweep, rows: &[PointResult]) -> Result<()> {
 fn write_report(
     dir: &Path,
     sweep: &Sweep,
-    rows: &[PointResult],
+    rows: &[SweepRow],
     limits: &[LimitRow],
 ) -> Result<PathBuf> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -114,10 +115,11 @@ fn write_report(
             })
             .or_default();
         e.0.push(speed);
+        let c = &r.figures.comfort;
         e.1.push(if position == "cg" {
-            r.comfort_cg.a_w
+            c.cg.a_w
         } else {
-            r.comfort_seat.a_w
+            c.seat.a_w
         });
     }
     for (s, a) in groups.values_mut() {
@@ -151,6 +153,7 @@ fn write_report(
         sweep.path.display(),
         rows.len(),
         sweep
+            .grid
             .axes
             .iter()
             .map(|a| a.key.as_str())
@@ -233,7 +236,7 @@ pub fn run(
     json_out: bool,
 ) -> Result<()> {
     let sweep = Sweep::load(path)?;
-    let n = sweep.len();
+    let n = sweep.grid.len();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -244,11 +247,11 @@ pub fn run(
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let start = Instant::now();
-    let rows: Vec<PointResult> = pool.install(|| {
+    let rows: Vec<SweepRow> = pool.install(|| {
         (0..n)
             .into_par_iter()
             .map(|i| {
-                let r = sweep.run_point(i);
+                let r = sweep.grid.run_point(i);
                 bar.inc(1);
                 r
             })
@@ -256,7 +259,7 @@ pub fn run(
     })?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
-    let limits = sweep.limits(&rows);
+    let limits = sweep.limits(&rows)?;
     if let Some(p) = &output {
         write_csv(p, &sweep, &rows)?;
     }
@@ -264,75 +267,67 @@ pub fn run(
         .as_deref()
         .map(|d| write_report(d, &sweep, &rows, &limits))
         .transpose()?;
+    let r = SweepReport {
+        sweep: path.to_path_buf(),
+        points: n,
+        threads: pool.current_num_threads(),
+        elapsed_s: elapsed,
+        axes: sweep.grid.axes.clone(),
+        rows,
+        limits,
+        output,
+        report: index,
+    };
     if json_out {
-        let rows_json: Vec<Value> = rows
-            .iter()
-            .map(|r| {
-                json!({
-                    "index": r.index,
-                    "coordinates": r.coordinates,
-                    "metrics": frw_core::metrics::by_name(&r.stats),
-                    "comfort": {"cg": r.comfort_cg, "seat": r.comfort_seat},
-                    "shock": r.shock,
-                })
-            })
-            .collect();
+        return crate::commands::print_json(&r);
+    }
+    println!(
+        "{}: {n} runs on {} threads in {elapsed:.2} s",
+        path.display(),
+        r.threads
+    );
+    let keys: Vec<&str> = r.axes.iter().map(|a| a.key.as_str()).collect();
+    println!(
+        "  {}  {:>10} {:>10} {:>10}",
+        keys.iter().map(|k| format!("{k:>14}")).collect::<String>(),
+        "BA RMS",
+        "a_w cg",
+        "a_w seat"
+    );
+    for row in &r.rows {
+        let ba = row
+            .figures
+            .metrics
+            .get("body_acc")
+            .map_or(f64::NAN, |s| s.rms);
         println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({
-                "sweep": path, "points": n, "threads": pool.current_num_threads(), "elapsed_s": elapsed,
-                "axes": sweep.axes, "rows": rows_json, "limits": limits, "output": output, "report": index,
-            }))?
+            "  {}  {:>10.4} {:>10.4} {:>10.4}",
+            keys.iter()
+                .map(|k| format!("{:>14}", cell(&row.coordinates[*k])))
+                .collect::<String>(),
+            ba,
+            row.figures.comfort.cg.a_w,
+            row.figures.comfort.seat.a_w
         );
-    } else {
-        println!(
-            "{}: {n} runs on {} threads in {elapsed:.2} s",
-            path.display(),
-            pool.current_num_threads()
-        );
-        let keys: Vec<&str> = sweep.axes.iter().map(|a| a.key.as_str()).collect();
-        println!(
-            "  {}  {:>10} {:>10} {:>10}",
-            keys.iter().map(|k| format!("{k:>14}")).collect::<String>(),
-            "BA RMS",
-            "a_w cg",
-            "a_w seat"
-        );
-        for r in &rows {
-            let ba = r
-                .stats
-                .iter()
-                .find(|s| s.name == "body_acc")
-                .map_or(f64::NAN, |s| s.rms);
+    }
+    if !r.limits.is_empty() {
+        println!("\nlimited speeds:");
+        for l in &r.limits {
             println!(
-                "  {}  {:>10.4} {:>10.4} {:>10.4}",
-                keys.iter()
-                    .map(|k| format!("{:>14}", cell(&r.coordinates[*k])))
-                    .collect::<String>(),
-                ba,
-                r.comfort_cg.a_w,
-                r.comfort_seat.a_w
+                "  {:<30} {:<34} {:>6} {:<5}: {}",
+                group_label(&l.group),
+                limit_label(l),
+                l.limit,
+                l.unit,
+                crossing_text(l.speed)
             );
         }
-        if !limits.is_empty() {
-            println!("\nlimited speeds:");
-            for l in &limits {
-                println!(
-                    "  {:<30} {:<34} {:>6} {:<5}: {}",
-                    group_label(&l.group),
-                    limit_label(l),
-                    l.limit,
-                    l.unit,
-                    crossing_text(l.speed)
-                );
-            }
-        }
-        if let Some(p) = &output {
-            println!("results: {}", p.display());
-        }
-        if let Some(p) = &index {
-            println!("report: {}", p.display());
-        }
+    }
+    if let Some(p) = &r.output {
+        println!("results: {}", p.display());
+    }
+    if let Some(p) = &r.report {
+        println!("report: {}", p.display());
     }
     Ok(())
 }

@@ -1,4 +1,7 @@
 //! End-to-end tests of the built `frw` binary on the bundled configs.
+//!
+//! (Over 600 lines on purpose: one test binary for every end-to-end test, since each
+//! file under `tests/` links a binary of its own.)
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -44,7 +44,7 @@ impl Pending {
     }
 
     /// Flushes, syncs and renames the file into place.
-    pub fn commit(self) -> Result<()> {
+    pub(crate) fn commit(self) -> Result<()> {
         let path = self.path;
         let tmp = self
             .file
@@ -67,12 +67,12 @@ impl Pending {
     }
 
     /// Splits into the raw writer and the target path, for writers that take ownership.
-    pub fn into_parts(self) -> (BufWriter<NamedTempFile>, std::path::PathBuf) {
+    pub(crate) fn into_parts(self) -> (BufWriter<NamedTempFile>, std::path::PathBuf) {
         (self.file, self.path)
     }
 
     /// Reassembles after [`Pending::into_parts`].
-    pub fn from_parts(file: BufWriter<NamedTempFile>, path: std::path::PathBuf) -> Self {
+    pub(crate) fn from_parts(file: BufWriter<NamedTempFile>, path: std::path::PathBuf) -> Self {
         Pending { file, path }
     }
 }
@@ -88,7 +88,7 @@ pub fn write_atomic(
 }
 
 /// Reads a whole file, refusing one larger than `limit` bytes.
-pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
+pub(crate) fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io("read", path, e))?;
     if meta.len() > limit {
         return Err(Error::io(

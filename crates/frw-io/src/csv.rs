@@ -50,7 +50,7 @@ pub fn read_table(path: &Path) -> Result<Table> {
 
 /// Reads a data logger's CSV table: as [`read_table`], but an empty cell or `NaN` is a
 /// missing value (NaN), for a measurement description's dropouts to handle.
-pub fn read_logger_table(path: &Path) -> Result<Table> {
+pub(crate) fn read_logger_table(path: &Path) -> Result<Table> {
     read_table_with(path, true)
 }
 
@@ -65,11 +65,6 @@ fn read_table_with(path: &Path, missing: bool) -> Result<Table> {
         ));
     }
     parse_with(BufReader::new(f), path, missing)
-}
-
-/// Parses a numeric CSV table from any buffered reader; `path` names it in errors.
-pub fn parse_table(reader: impl BufRead, path: &Path) -> Result<Table> {
-    parse_with(reader, path, false)
 }
 
 fn parse_with(mut reader: impl BufRead, path: &Path, missing: bool) -> Result<Table> {
@@ -206,7 +201,7 @@ pub fn read_profile(path: &Path) -> Result<Profile> {
 }
 
 /// Reads load–deflection samples: columns `deflection` (m) and `load` (N).
-pub fn read_load_deflection(path: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
+pub(crate) fn read_load_deflection(path: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
     let t = read_table(path)?;
     let x = require(&t, path, "deflection", "a load-deflection file")?.to_vec();
     let y = require(&t, path, "load", "a load-deflection file")?.to_vec();
@@ -214,7 +209,7 @@ pub fn read_load_deflection(path: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
 }
 
 /// Appends a float in shortest round-trip form.
-pub fn push_f64(out: &mut String, v: f64) {
+pub(crate) fn push_f64(out: &mut String, v: f64) {
     if v.is_finite() {
         out.push_str(ryu::Buffer::new().format_finite(v));
     } else {

@@ -32,7 +32,7 @@ fn pow10(e: i32) -> f64 {
 /// Appends `v` with `digits` significant digits (clamped to 1..=[`MAX_DIGITS`]) in the
 /// fixed-width form above; magnitudes under 1e-99 are written as zero, above 1e99 with a
 /// three-digit exponent, and non-finite values as `null`.
-pub fn push_sci(out: &mut Vec<u8>, v: f64, digits: u32) {
+pub(crate) fn push_sci(out: &mut Vec<u8>, v: f64, digits: u32) {
     if !v.is_finite() {
         out.extend_from_slice(b"null");
         return;

@@ -49,6 +49,9 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A request is invalid; the message names the input and says how to fix it.
+    #[error("{0}")]
+    Input(String),
     /// A computation refused its input.
     #[error(transparent)]
     Core(#[from] frw_core::Error),

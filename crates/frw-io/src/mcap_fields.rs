@@ -37,7 +37,7 @@ enum Decoder {
 
 /// Reads each of `fields` (`topic.field.path`) from the MCAP file at `path`: one series
 /// per field, in order.
-pub fn read_fields(path: &Path, fields: &[String]) -> Result<Vec<Series>> {
+pub(crate) fn read_fields(path: &Path, fields: &[String]) -> Result<Vec<Series>> {
     let bytes = crate::atomic::read_limited(path, MAX_MCAP_BYTES)?;
     verify_framing(&bytes).map_err(|e| Error::mcap(path, e))?;
     // first pass: the topics present, so a field name splits at the right dot

@@ -236,7 +236,7 @@ impl MeasurementFile {
 
 /// (line, column) of a key such as `sensors[2].unit` or `runs[0].windows[1]` (the k-th
 /// `[[array]]` table, then the key in it), or any dotted key as [`locate`] finds it.
-pub fn locate_entry(text: &str, key: &str) -> (usize, usize) {
+pub(crate) fn locate_entry(text: &str, key: &str) -> (usize, usize) {
     let Some((array, rest)) = key.split_once('[') else {
         return locate(text, key);
     };

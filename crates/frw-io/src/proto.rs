@@ -8,7 +8,7 @@
 //! holds the `FileDescriptorSet` that Foxglove and the `mcap-protobuf-support` decoder
 //! build the message type from.
 
-use frw_core::channels::{N_CHANNELS, NAMES};
+use frw_core::channels::N_CHANNELS;
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
@@ -20,16 +20,18 @@ pub const STATE_MESSAGE: &str = "frw.State";
 const FIXED64: u8 = 1;
 const FIXED32: u8 = 5;
 
-/// The serialized `FileDescriptorSet` of `frw/state.proto`.
-pub fn state_descriptor() -> Vec<u8> {
-    record_descriptor(STATE_MESSAGE, &NAMES)
+/// The serialized `FileDescriptorSet` of `frw/state.proto` (the logs build theirs with
+/// their sensors' fields; the tests read this one).
+#[cfg(test)]
+pub(crate) fn state_descriptor() -> Vec<u8> {
+    record_descriptor(STATE_MESSAGE, &frw_core::channels::NAMES)
 }
 
 /// The serialized `FileDescriptorSet` of record `frw.<name>` (`full_name` =
 /// `frw.<name>`) with `fields` (`t` first, then the channels), in `frw/<name>.proto`.
 /// Field names must be protobuf identifiers (letters, digits and `_`), as channel and
 /// sensor names are.
-pub fn record_descriptor(full_name: &str, fields: &[&str]) -> Vec<u8> {
+pub(crate) fn record_descriptor(full_name: &str, fields: &[&str]) -> Vec<u8> {
     let name = full_name.strip_prefix("frw.").unwrap_or(full_name);
     let field = |k: usize, name: &str| FieldDescriptorProto {
         name: Some(name.to_string()),
@@ -68,7 +70,7 @@ fn push_varint(out: &mut Vec<u8>, mut v: u64) {
 
 /// Appends the wire form of one record (values in its fields' order: `frw.State`'s are
 /// in [`NAMES`] order).
-pub fn encode_record(values: &[f64], out: &mut Vec<u8>) {
+pub(crate) fn encode_record(values: &[f64], out: &mut Vec<u8>) {
     for (k, &v) in values.iter().enumerate() {
         let number = k as u64 + 1;
         if k == 0 {
@@ -140,6 +142,7 @@ pub fn decode_state(mut bytes: &[u8]) -> Result<Vec<(usize, f64)>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use frw_core::channels::NAMES;
 
     #[test]
     fn the_descriptor_names_every_channel_in_order() {

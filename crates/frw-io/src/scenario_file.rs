@@ -61,17 +61,6 @@ impl ScenarioFile {
         })
     }
 
-    /// Wraps a scenario built in code (its TOML text is generated).
-    pub fn from_scenario(scenario: Scenario) -> Result<Self> {
-        scenario.validate()?;
-        let text = to_toml(&scenario);
-        Ok(ScenarioFile {
-            path: PathBuf::from("<scenario>"),
-            text,
-            scenario,
-        })
-    }
-
     /// The measured road profile named by `road.profile`, resolved against the scenario's
     /// directory; `None` for a synthetic road.
     pub fn road(&self) -> Result<Option<Profile>> {
@@ -149,7 +138,7 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 
 /// Finds the line of a dotted key such as `vehicle.hull_mass` or `vehicle.wheel_mass[2]`
 /// (table headers tracked line by line); (0, 0) if the key is not written in the file.
-pub fn locate(text: &str, dotted: &str) -> (usize, usize) {
+pub(crate) fn locate(text: &str, dotted: &str) -> (usize, usize) {
     let dotted = dotted.split('[').next().unwrap_or(dotted);
     let (section, key) = match dotted.rsplit_once('.') {
         Some((s, k)) => (s, k),
@@ -222,7 +211,7 @@ fn unknown_field_hint(message: &str) -> Option<String> {
 }
 
 /// Maps a core validation error to the scenario file, with the key's line.
-pub fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
+pub(crate) fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
     match &e {
         frw_core::Error::InvalidParameter {
             key,

@@ -5,7 +5,7 @@
 //! ```toml
 //! base = "paper_nonlinear.toml"        # scenario, relative to this file
 //! [axes]                               # cartesian product of all axes
-//! speed = [5.0, 10.0, 15.0]            # shortcuts: speed, duration, class, seed, method, law, mode, contact
+//! speed = [5.0, 10.0, 15.0]            # shortcuts as in frw_io::edit::SHORTCUTS
 //! "road.class" = ["B", "C", "D"]       # or any dotted scenario key
 //! "vehicle.suspension_damping" = { start = 15000.0, stop = 30000.0, num = 4 }
 //! [ride_limit]                         # optional: the speed where a_w reaches each limit
@@ -17,29 +17,20 @@
 //! ```
 //!
 //! Every point is validated like a scenario file; results do not depend on the order or
-//! the number of threads (each run is seeded by its own scenario).
+//! the number of threads (each run is seeded by its own scenario). [`Grid`] is the one
+//! expansion of axes into points: `frw sweep` reads it from a file ([`Sweep`]), Python's
+//! `frw.sweep` builds it from a dict; both find the limited speeds with [`limits`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use frw_core::comfort::Comfort;
-use frw_core::metrics::{ChannelStats, ShockRow, Summary};
 use serde::{Deserialize, Serialize};
 
+use crate::edit::resolve_key;
 use crate::error::{Error, Result};
+use crate::ops::RunFigures;
+use crate::ops::run::run_figures;
 use crate::scenario_file::ScenarioFile;
-
-/// Axis shortcuts: name → dotted scenario key.
-pub const SHORTCUTS: [(&str, &str); 8] = [
-    ("speed", "run.speed"),
-    ("duration", "run.duration"),
-    ("class", "road.class"),
-    ("seed", "road.seed"),
-    ("method", "road.method"),
-    ("law", "wheel.law"),
-    ("mode", "mode"),
-    ("contact", "wheel.contact"),
-];
 
 /// An axis's values: a list, or an evenly spaced range.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -136,178 +127,69 @@ pub struct Axis {
     pub values: Vec<toml::Value>,
 }
 
-/// A parsed sweep: the base scenario and its axes.
+/// A base scenario and the axes to vary: the cartesian product of their values, the last
+/// axis varying fastest.
 #[derive(Debug, Clone)]
-pub struct Sweep {
-    /// The sweep file.
-    pub path: PathBuf,
+pub struct Grid {
+    /// What names the grid in errors (the sweep file, or `<sweep>`).
+    pub origin: PathBuf,
     /// The base scenario.
     pub base: ScenarioFile,
-    /// Axes in file order (sorted by key).
+    /// The axes, in the order given.
     pub axes: Vec<Axis>,
-    /// Ride-limited speed request, if any.
-    pub ride_limit: Option<RideLimit>,
-    /// Shock-limited speed request, if any.
-    pub shock_limit: Option<ShockLimit>,
 }
 
-/// Resolves an axis name (shortcut or dotted key) to a dotted scenario key that exists.
-pub fn resolve_key(name: &str, base: &toml::Table) -> std::result::Result<String, String> {
-    let key = SHORTCUTS
-        .iter()
-        .find(|(s, _)| *s == name)
-        .map_or(name, |(_, k)| *k)
-        .to_string();
-    let mut node = base;
-    let parts: Vec<&str> = key.split('.').collect();
-    for (i, part) in parts.iter().enumerate() {
-        let last = i + 1 == parts.len();
-        match node.get(*part) {
-            Some(toml::Value::Table(t)) if !last => node = t,
-            Some(_) if last => return Ok(key),
-            None if last && known_optional(&key) => return Ok(key),
-            _ => {
-                let all = all_keys(base);
-                let near = frw_core::channels::nearest(
-                    &key,
-                    all.iter()
-                        .map(String::as_str)
-                        .chain(SHORTCUTS.iter().map(|s| s.0)),
-                );
-                return Err(format!(
-                    "unknown axis `{name}`{}",
-                    near.map(|n| format!(" (did you mean `{n}`?)"))
-                        .unwrap_or_default()
-                ));
-            }
-        }
-    }
-    Err(format!("axis `{name}` names a section, not a value"))
-}
-
-fn known_optional(key: &str) -> bool {
-    matches!(
-        key,
-        "wheel.k" | "wheel.k1" | "wheel.k2" | "wheel.contact" | "name"
-    )
-}
-
-fn all_keys(t: &toml::Table) -> Vec<String> {
-    let mut out = vec![];
-    for (k, v) in t {
-        match v {
-            toml::Value::Table(sub) => {
-                out.extend(all_keys(sub).into_iter().map(|s| format!("{k}.{s}")))
-            }
-            _ => out.push(k.clone()),
-        }
-    }
-    out
-}
-
-/// Sets a dotted key in a TOML table.
-fn set(table: &mut toml::Table, key: &str, value: toml::Value) {
-    let mut parts: Vec<&str> = key.split('.').collect();
-    let leaf = parts.pop().unwrap_or(key);
-    let mut node = table;
-    for p in parts {
-        node = node
-            .entry(p)
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .expect("checked by resolve_key");
-    }
-    node.insert(leaf.to_string(), value);
-}
-
-impl Sweep {
-    /// Reads a sweep file; errors name the file and the axis.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = String::from_utf8(crate::atomic::read_limited(path, 1 << 20)?)
-            .map_err(|_| sweep_err(path, "not UTF-8 text".into()))?;
-        let file: SweepFile =
-            toml::from_str(&text).map_err(|e| sweep_err(path, e.message().to_string()))?;
-        let base_path = path.parent().unwrap_or(Path::new(".")).join(&file.base);
-        let base = ScenarioFile::load(&base_path)?;
-        let table: toml::Table = toml::from_str(&crate::scenario_file::to_toml(&base.scenario))
-            .map_err(|e| sweep_err(path, e.to_string()))?;
-        if file.axes.is_empty() {
-            return Err(sweep_err(
-                path,
+impl Grid {
+    /// Resolves the axis names (shortcuts or dotted keys) against `base` and validates
+    /// every point before any run starts; errors name `origin`, the axis and the point.
+    pub fn new(
+        origin: &Path,
+        base: ScenarioFile,
+        axes: Vec<(String, Vec<toml::Value>)>,
+    ) -> Result<Self> {
+        let err = |m: String| sweep_err(origin, m);
+        if axes.is_empty() {
+            return Err(err(
                 "[axes] is empty: give at least one axis, e.g. speed = [5.0, 10.0]".into(),
             ));
         }
-        let mut axes: Vec<Axis> = vec![];
-        for (name, spec) in file.axes {
-            let key = resolve_key(&name, &table).map_err(|m| sweep_err(path, m))?;
-            if let Some(other) = axes.iter().find(|a| a.key == key) {
-                return Err(sweep_err(
-                    path,
-                    format!("axes `{name}` and `{}` both set {key}: keep one", other.key),
-                ));
+        let table = base.keys()?;
+        let mut resolved: Vec<Axis> = vec![];
+        let mut names: Vec<&str> = vec![];
+        for (name, values) in &axes {
+            let key = resolve_key(name, &table, "axis").map_err(err)?;
+            if let Some(k) = resolved.iter().position(|a| a.key == key) {
+                return Err(err(format!(
+                    "axes `{}` and `{name}` both set {key}: keep one",
+                    names[k]
+                )));
             }
-            let values = match spec {
-                AxisSpec::List(v) => v,
-                AxisSpec::Range { start, stop, num } => {
-                    if num == 0 || !start.is_finite() || !stop.is_finite() {
-                        vec![]
-                    } else if num == 1 {
-                        vec![toml::Value::Float(start)]
-                    } else {
-                        (0..num)
-                            .map(|i| {
-                                toml::Value::Float(
-                                    start + (stop - start) * i as f64 / (num - 1) as f64,
-                                )
-                            })
-                            .collect()
-                    }
-                }
-            };
             if values.is_empty() {
-                return Err(sweep_err(path, format!("axis `{name}` has no values")));
+                return Err(err(format!("axis `{name}` has no values")));
             }
-            axes.push(Axis { key, values });
+            names.push(name);
+            resolved.push(Axis {
+                key,
+                values: values.clone(),
+            });
         }
-        if let Some(rl) = &file.ride_limit {
-            if !axes.iter().any(|a| a.key == "run.speed") {
-                return Err(sweep_err(path, "[ride_limit] needs a speed axis".into()));
-            }
-            rl.validate().map_err(|e| sweep_err(path, e))?;
-        }
-        if let Some(sl) = &file.shock_limit {
-            if !axes.iter().any(|a| a.key == "run.speed") {
-                return Err(sweep_err(path, "[shock_limit] needs a speed axis".into()));
-            }
-            sl.validate().map_err(|e| sweep_err(path, e))?;
-            if base.scenario.road.obstacles.is_empty() {
-                return Err(sweep_err(
-                    path,
-                    "[shock_limit] needs obstacles: add [[road.obstacles]] to the base scenario"
-                        .into(),
-                ));
-            }
-        }
-        let sweep = Sweep {
-            path: path.to_path_buf(),
+        let grid = Grid {
+            origin: origin.to_path_buf(),
             base,
-            axes,
-            ride_limit: file.ride_limit,
-            shock_limit: file.shock_limit,
+            axes: resolved,
         };
-        // Validate every point before any run starts.
-        for i in 0..sweep.len() {
-            sweep.point(i)?;
+        for i in 0..grid.len() {
+            grid.point(i)?;
         }
-        Ok(sweep)
+        Ok(grid)
     }
 
-    /// Number of points in the grid.
+    /// Number of points.
     pub fn len(&self) -> usize {
         self.axes.iter().map(|a| a.values.len()).product()
     }
 
-    /// Whether the grid is empty (never, once loaded).
+    /// Whether the grid is empty (never, once built).
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -325,30 +207,109 @@ impl Sweep {
 
     /// The scenario of point `i`, validated.
     pub fn point(&self, i: usize) -> Result<ScenarioFile> {
-        let mut table: toml::Table =
-            toml::from_str(&self.base.text).map_err(|e| sweep_err(&self.path, e.to_string()))?;
         let coords = self.coordinates(i);
-        for (k, v) in &coords {
-            set(&mut table, k, v.clone());
-            if k == "wheel.law" {
-                // The other law's coefficients do not apply.
-                if let Some(w) = table.get_mut("wheel").and_then(toml::Value::as_table_mut) {
-                    for c in ["k", "k1", "k2"] {
-                        if !coords.iter().any(|(kk, _)| kk == &format!("wheel.{c}")) {
-                            w.remove(c);
-                        }
-                    }
+        self.base.with_values(&coords).map_err(|e| {
+            sweep_err(
+                &self.origin,
+                format!("point {i} ({}): {e}", describe(&coords)),
+            )
+        })
+    }
+
+    /// Runs point `i` with streaming statistics only.
+    pub fn run_point(&self, i: usize) -> Result<SweepRow> {
+        Ok(SweepRow {
+            index: i,
+            coordinates: self.coordinates(i).into_iter().collect(),
+            figures: run_figures(&self.point(i)?)?,
+        })
+    }
+}
+
+/// A parsed sweep file: its grid and the limits it asks for.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// The sweep file.
+    pub path: PathBuf,
+    /// The grid (axes sorted by key).
+    pub grid: Grid,
+    /// Ride-limited speed request, if any.
+    pub ride_limit: Option<RideLimit>,
+    /// Shock-limited speed request, if any.
+    pub shock_limit: Option<ShockLimit>,
+}
+
+impl Sweep {
+    /// Reads a sweep file; errors name the file and the axis.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = String::from_utf8(crate::atomic::read_limited(path, 1 << 20)?)
+            .map_err(|_| sweep_err(path, "not UTF-8 text".into()))?;
+        let file: SweepFile =
+            toml::from_str(&text).map_err(|e| sweep_err(path, e.message().to_string()))?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&file.base);
+        let base = ScenarioFile::load(&base_path)?;
+        let axes = file
+            .axes
+            .into_iter()
+            .map(|(name, spec)| (name, spec.values()))
+            .collect();
+        let has_speed = |g: &Grid| g.axes.iter().any(|a| a.key == "run.speed");
+        // The limits are checked before the grid's points: they are cheaper to fix first.
+        if let Some(rl) = &file.ride_limit {
+            rl.validate().map_err(|e| sweep_err(path, e))?;
+        }
+        if let Some(sl) = &file.shock_limit {
+            sl.validate().map_err(|e| sweep_err(path, e))?;
+            if base.scenario.road.obstacles.is_empty() {
+                return Err(sweep_err(
+                    path,
+                    "[shock_limit] needs obstacles: add [[road.obstacles]] to the base scenario"
+                        .into(),
+                ));
+            }
+        }
+        let grid = Grid::new(path, base, axes)?;
+        for (asked, what) in [
+            (file.ride_limit.is_some(), "[ride_limit]"),
+            (file.shock_limit.is_some(), "[shock_limit]"),
+        ] {
+            if asked && !has_speed(&grid) {
+                return Err(sweep_err(path, format!("{what} needs a speed axis")));
+            }
+        }
+        Ok(Sweep {
+            path: path.to_path_buf(),
+            grid,
+            ride_limit: file.ride_limit,
+            shock_limit: file.shock_limit,
+        })
+    }
+
+    /// Every limited speed the sweep asks for, from its results `rows` ([`limits`]).
+    pub fn limits(&self, rows: &[SweepRow]) -> Result<Vec<LimitRow>> {
+        limits(rows, self.ride_limit.as_ref(), self.shock_limit.as_ref())
+    }
+}
+
+impl AxisSpec {
+    /// The values: the list, or `num` evenly spaced from `start` to `stop`.
+    fn values(self) -> Vec<toml::Value> {
+        match self {
+            AxisSpec::List(v) => v,
+            AxisSpec::Range { start, stop, num } => {
+                if num == 0 || !start.is_finite() || !stop.is_finite() {
+                    vec![]
+                } else if num == 1 {
+                    vec![toml::Value::Float(start)]
+                } else {
+                    (0..num)
+                        .map(|i| {
+                            toml::Value::Float(start + (stop - start) * i as f64 / (num - 1) as f64)
+                        })
+                        .collect()
                 }
             }
         }
-        let text = toml::to_string(&table).map_err(|e| sweep_err(&self.path, e.to_string()))?;
-        let at = |e: Error| {
-            sweep_err(
-                &self.path,
-                format!("point {i} ({}): {e}", describe(&coords)),
-            )
-        };
-        ScenarioFile::parse(&text, &self.base.path).map_err(at)
     }
 }
 
@@ -370,106 +331,61 @@ fn sweep_err(path: &Path, message: String) -> Error {
     }
 }
 
-/// What one sweep point yields.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PointResult {
+/// One row of a sweep's results: the point, its coordinates and its figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepRow {
     /// Point index in the grid.
     pub index: usize,
-    /// Axis values.
+    /// Axis values by dotted key.
     pub coordinates: BTreeMap<String, toml::Value>,
-    /// max/RMS of every channel.
-    pub stats: Vec<ChannelStats>,
-    /// ISO 2631-1 at the centre of mass.
-    pub comfort_cg: Comfort,
-    /// ISO 2631-1 at the seat.
-    pub comfort_seat: Comfort,
-    /// The shock criterion per obstacle.
-    pub shock: Vec<ShockRow>,
+    /// Tables 5–7 statistics, ISO 2631-1 comfort and the shock criterion.
+    #[serde(flatten)]
+    pub figures: RunFigures,
 }
 
-/// Simulates one scenario with streaming statistics and comfort (no arrays kept).
-pub fn run_metrics(sf: &ScenarioFile) -> Result<Summary> {
-    let sim = sf.simulation()?;
-    Ok(sim.summarize(
-        sf.scenario.comfort.seat_x,
-        &mut |_: &frw_core::channels::Sample| std::ops::ControlFlow::Continue(()),
-    )?)
-}
-
-impl Sweep {
-    /// Runs point `i`.
-    pub fn run_point(&self, i: usize) -> Result<PointResult> {
-        let s = run_metrics(&self.point(i)?)?;
-        Ok(PointResult {
-            index: i,
-            coordinates: self.coordinates(i).into_iter().collect(),
-            stats: s.stats,
-            comfort_cg: s.cg,
-            comfort_seat: s.seat,
-            shock: s.shock,
-        })
-    }
-
-    /// Every limited speed the sweep asks for, from its results `rows` ([`limits`]).
-    pub fn limits(&self, rows: &[PointResult]) -> Vec<LimitRow> {
-        let seat = self
-            .ride_limit
-            .as_ref()
-            .is_none_or(|rl| rl.position == "seat");
-        let points: Vec<LimitPoint> = rows
-            .iter()
-            .filter_map(|r| {
-                let mut group = r.coordinates.clone();
-                let speed = group.remove("run.speed").as_ref().and_then(as_f64)?;
-                let c = if seat { &r.comfort_seat } else { &r.comfort_cg };
-                Some(LimitPoint {
-                    group,
-                    speed,
-                    a_w: c.a_w,
-                    absorbed_power: c.absorbed_power,
-                    shock: r.shock.clone(),
-                })
-            })
-            .collect();
-        limits(&points, self.ride_limit.as_ref(), self.shock_limit.as_ref())
-    }
-}
-
-/// One swept point as the limit analysis reads it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LimitPoint {
-    /// The non-speed coordinates (the group).
-    pub group: BTreeMap<String, toml::Value>,
-    /// Speed (m/s).
-    pub speed: f64,
-    /// a_w (m/s²) where the ride limit is taken.
-    pub a_w: f64,
-    /// Absorbed power (W) there.
-    pub absorbed_power: f64,
-    /// The shock rows of its obstacles, in course order.
-    pub shock: Vec<ShockRow>,
-}
-
-/// The limited speeds of `points`: per group of the non-speed coordinates, the speed at
-/// which a_w, the absorbed power, or each obstacle's shock peak first reaches its limit.
+/// The limited speeds of sweep `rows` (which need a `run.speed` coordinate): per group of
+/// the other coordinates, the speed at which a_w, the absorbed power, or each obstacle's
+/// shock peak first reaches its limit.
 pub fn limits(
-    points: &[LimitPoint],
+    rows: &[SweepRow],
     ride_limit: Option<&RideLimit>,
     shock_limit: Option<&ShockLimit>,
-) -> Vec<LimitRow> {
-    type Series<'a> = (BTreeMap<String, toml::Value>, Vec<&'a LimitPoint>);
+) -> Result<Vec<LimitRow>> {
+    if let Some(rl) = ride_limit {
+        rl.validate().map_err(Error::Input)?;
+    }
+    if let Some(sl) = shock_limit {
+        sl.validate().map_err(Error::Input)?;
+    }
+    if ride_limit.is_none() && shock_limit.is_none() {
+        return Ok(vec![]);
+    }
+    let seat = ride_limit.is_none_or(|rl| rl.position == "seat");
+    type Series<'a> = (BTreeMap<String, toml::Value>, Vec<(f64, &'a SweepRow)>);
     let mut groups: BTreeMap<String, Series> = BTreeMap::new();
-    for p in points {
+    for r in rows {
+        let mut group = r.coordinates.clone();
+        let speed = group
+            .remove("run.speed")
+            .as_ref()
+            .and_then(as_f64)
+            .ok_or_else(|| {
+                Error::Input("limits need a speed axis (run.speed) in the sweep".into())
+            })?;
         groups
-            .entry(format!("{:?}", p.group))
-            .or_insert_with(|| (p.group.clone(), vec![]))
+            .entry(format!("{group:?}"))
+            .or_insert_with(|| (group, vec![]))
             .1
-            .push(p);
+            .push((speed, r));
     }
     let mut out = vec![];
     for (_, (group, mut pts)) in groups {
-        pts.sort_by(|a, b| a.speed.total_cmp(&b.speed));
-        let speeds: Vec<f64> = pts.iter().map(|p| p.speed).collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let speeds: Vec<f64> = pts.iter().map(|p| p.0).collect();
+        let comfort = |r: &SweepRow| {
+            let c = &r.figures.comfort;
+            if seat { c.seat.clone() } else { c.cg.clone() }
+        };
         let mut row =
             |criterion: &str, unit: &str, position: &str, obstacle, limit, y: Vec<f64>| {
                 out.push(LimitRow {
@@ -486,29 +402,56 @@ pub fn limits(
             };
         if let Some(rl) = ride_limit {
             for &limit in &rl.a_w {
-                let y = pts.iter().map(|p| p.a_w).collect();
+                let y = pts.iter().map(|p| comfort(p.1).a_w).collect();
                 row("a_w", "m/s^2", &rl.position, None, limit, y);
             }
             if let Some(limit) = rl.absorbed_power {
-                let y = pts.iter().map(|p| p.absorbed_power).collect();
+                let y = pts.iter().map(|p| comfort(p.1).absorbed_power).collect();
                 row("absorbed_power", "W", &rl.position, None, limit, y);
             }
         }
         if let Some(sl) = shock_limit {
-            let n = pts.iter().map(|p| p.shock.len()).min().unwrap_or(0);
+            let n = pts
+                .iter()
+                .map(|p| p.1.figures.shock.len())
+                .min()
+                .unwrap_or(0);
             for k in 0..n {
-                let o = &pts[0].shock[k];
+                let o = &pts[0].1.figures.shock[k];
                 let ob = Some(ObstacleRef {
                     shape: o.shape.clone(),
                     at: o.at,
                     size: o.size,
                 });
-                let y = pts.iter().map(|p| p.shock[k].peak_g).collect();
+                let y = pts.iter().map(|p| p.1.figures.shock[k].peak_g).collect();
                 row("shock", "g", "seat", ob, sl.peak, y);
             }
         }
     }
-    out
+    Ok(out)
+}
+
+/// What `frw sweep` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepReport {
+    /// The sweep file.
+    pub sweep: PathBuf,
+    /// Points run.
+    pub points: usize,
+    /// Threads they ran on.
+    pub threads: usize,
+    /// Wall time (s).
+    pub elapsed_s: f64,
+    /// The axes.
+    pub axes: Vec<Axis>,
+    /// One row per point, in grid order.
+    pub rows: Vec<SweepRow>,
+    /// The limited speeds asked for.
+    pub limits: Vec<LimitRow>,
+    /// The results CSV, if written.
+    pub output: Option<PathBuf>,
+    /// The report's index page, if written.
+    pub report: Option<PathBuf>,
 }
 
 /// A coordinate as a number (TOML floats and integers alike).

@@ -226,7 +226,7 @@ impl View {
 
     /// Whether `/scene` is due at distance `x` (m) when it was last sent at `last`:
     /// first, and whenever the hull has come within [`ROAD_MARGIN`] of the strip's end.
-    pub fn scene_due(last: Option<f64>, x: f64) -> bool {
+    pub(crate) fn scene_due(last: Option<f64>, x: f64) -> bool {
         last.is_none_or(|x0| x >= x0 + ROAD_AHEAD - ROAD_MARGIN || x < x0 - ROAD_BEHIND)
     }
 

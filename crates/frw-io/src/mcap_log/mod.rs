@@ -36,7 +36,8 @@ use frw_core::vehicle::STATIONS;
 use crate::decimal::push_sci;
 use crate::proto;
 
-pub use read::{Log, MAX_CHUNK_BYTES, MAX_MCAP_BYTES, parse_mcap, read_log, read_mcap};
+pub(crate) use read::read_mcap;
+pub use read::{Log, MAX_CHUNK_BYTES, MAX_MCAP_BYTES, parse_mcap, read_log};
 pub(crate) use read::{check_fields, for_each_record, verify_framing};
 pub use writer::McapSink;
 pub(crate) use writer::{Batch, LogWriter};
@@ -182,7 +183,7 @@ pub const DIGITS: u32 = 7;
 pub const TIME_DIGITS: u32 = 12;
 
 /// The metadata records frw writes with every log.
-pub fn standard_metadata(
+pub(crate) fn standard_metadata(
     scenario_toml: &str,
     sim: &Simulation,
 ) -> BTreeMap<String, BTreeMap<String, String>> {

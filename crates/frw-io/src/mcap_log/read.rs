@@ -39,7 +39,7 @@ pub const MAX_MCAP_BYTES: u64 = 4 << 30;
 
 /// Reads an frw MCAP log (CRCs checked): the dictionary channels from `/state`, and the
 /// metadata records.
-pub fn read_mcap(path: &Path) -> Result<Log> {
+pub(crate) fn read_mcap(path: &Path) -> Result<Log> {
     parse_mcap(&crate::atomic::read_limited(path, MAX_MCAP_BYTES)?, path)
 }
 

@@ -3,7 +3,6 @@ the shock peak), on any vertical acceleration record."""
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -26,8 +25,7 @@ def weight(acc: npt.ArrayLike, fs: float) -> Array:
 
 def evaluate(acc: npt.ArrayLike, fs: float) -> dict[str, Any]:
     """a_w, VDV, MTVV, crest factor, ratios and the Annex C reaction of a record (m/s²)."""
-    out: dict[str, Any] = json.loads(_frw.comfort_evaluate(np.ascontiguousarray(acc, dtype=np.float64), float(fs)))
-    return out
+    return _frw.comfort_evaluate(np.ascontiguousarray(acc, dtype=np.float64), float(fs))
 
 
 def absorbed_power(acc: npt.ArrayLike, fs: float) -> float:

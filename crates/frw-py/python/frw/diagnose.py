@@ -11,7 +11,6 @@ shrinks — judged on a held-out run (``frw diagnose`` in Python).
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from typing import Any, Union
@@ -66,7 +65,7 @@ class Diagnosis:
         self.holds_on_every_run: bool = data["holds_on_every_run"]
         #: for a measurement description: how each run was aligned and cut
         self.measurement: list[dict[str, Any]] = []
-        self.corrected = Scenario._from(data["corrected"], "<corrected>")
+        self.corrected = Scenario.from_dict(data["corrected"], "<corrected>")
         self.spectra: dict[str, dict[str, Array]] = {
             s["channel"]: {k: np.asarray(s[k], dtype=np.float64) for k in ("f", "measured", "nominal", "corrected")}
             for s in data["spectra"]
@@ -146,20 +145,14 @@ def diagnose(
         if fit is not None or holdout is not None:
             raise ValueError("give either fit/holdout runs or a measurement description, not both")
         m = measurement if isinstance(measurement, Measurement) else Measurement.load(measurement)
-        res = _frw.diagnose_measurement(json.dumps(model.to_dict()), model.path, m._arg(), options)
+        res = _frw.diagnose_measurement(model._native, m._arg(), options)
         d = Diagnosis(res["diagnosis"])
         d.measurement = res["runs"]
         return d
     if fit is None:
         raise ValueError("give a fit run, or a measurement description (measurement=...)")
-    out = _frw.diagnose(
-        json.dumps(model.to_dict()),
-        model.path,
-        _run_arg(fit),
-        None if holdout is None else _run_arg(holdout),
-        json.dumps(options),
-    )
-    return Diagnosis(json.loads(out))
+    out = _frw.diagnose(model._native, _run_arg(fit), None if holdout is None else _run_arg(holdout), options)
+    return Diagnosis(out)
 
 
 def twin(
@@ -169,5 +162,5 @@ def twin(
     channel names to arrays, as measured files would hold them. ``hidden`` is ``none``,
     ``hull_bending``, ``quadratic_wheel_damper``, ``sensor_delay``, ``sensor_polarity``,
     a candidate name, or two joined by ``+``."""
-    answer, (fn, fc), (hn, hc) = _frw.twin_case(json.dumps(model.to_dict()), model.path, hidden, seed, duration)
-    return json.loads(answer), dict(zip(fn, fc, strict=True)), dict(zip(hn, hc, strict=True))
+    answer, (fn, fc), (hn, hc) = _frw.twin_case(model._native, hidden, seed, duration)
+    return answer, dict(zip(fn, fc, strict=True)), dict(zip(hn, hc, strict=True))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -19,19 +18,18 @@ def modes(scenario: Scenario, wheel_stiffness: float | None = None) -> dict[str,
     """Undamped natural frequencies (Table 3 layout, labelled) and damped modes, as
     ``frw modes --json``. ``wheel_stiffness`` (N/m) overrides the tangent stiffness
     (Table 3 uses 6.24e5)."""
-    out: dict[str, Any] = json.loads(_frw.modes(json.dumps(scenario.to_dict()), scenario.path, wheel_stiffness))
-    return out
+    return _frw.modes(scenario._native, wheel_stiffness)
 
 
 def frf(scenario: Scenario, f: npt.ArrayLike) -> dict[str, CArray]:
     """Frequency response at f (Hz) from the road under station 1 to every channel."""
-    names, cols = _frw.frf(json.dumps(scenario.to_dict()), scenario.path, np.ascontiguousarray(f, dtype=np.float64))
+    names, cols = _frw.frf(scenario._native, np.ascontiguousarray(f, dtype=np.float64))
     return {n: c for n, c in zip(names, cols, strict=True) if n not in ("t",) and not n.startswith("contact")}
 
 
 def response_psd(scenario: Scenario, f: npt.ArrayLike) -> dict[str, Array]:
     """Analytic one-sided response PSDs (unit²/Hz) on the scenario's synthetic road."""
-    names, cols = _frw.response_psd(json.dumps(scenario.to_dict()), scenario.path, np.ascontiguousarray(f, dtype=np.float64))
+    names, cols = _frw.response_psd(scenario._native, np.ascontiguousarray(f, dtype=np.float64))
     return {n: c for n, c in zip(names, cols, strict=True) if n not in ("t",) and not n.startswith("contact")}
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -13,12 +12,12 @@ from . import _frw
 Array = npt.NDArray[np.float64]
 
 #: Geometric-mean Gd(n0) of each class (m³), n0 = 0.1 cycles/m (Table 4).
-GD_N0: dict[str, float] = {c: 16e-6 * 4.0**i for i, c in enumerate("ABCDEFGH")}
+GD_N0: dict[str, float] = dict(_frw.GD_N0)
 
 
 def iso_psd(n: npt.ArrayLike, road_class: str = "D") -> Array:
     """Target one-sided spatial PSD Gd(n) = Gd(n0)·(n/n0)^-2 (m³), n in cycles/m."""
-    return GD_N0[road_class.upper()] * (np.asarray(n, dtype=np.float64) / 0.1) ** -2.0
+    return _frw.road_iso_psd(np.ascontiguousarray(n, dtype=np.float64).ravel(), road_class).reshape(np.shape(n))
 
 
 def synthesize(
@@ -33,5 +32,4 @@ def psd_check(z: npt.ArrayLike, dx: float, road_class: str = "D") -> dict[str, A
     """Welch PSD of a profile against Gd(n) in 1/3-octave bands over 0.05–5 cycles/m, as
     ``frw road --json``: ``bands`` (n, measured, target, deviation_db) and
     ``max_band_deviation_db``."""
-    out: dict[str, Any] = json.loads(_frw.road_psd_check(np.ascontiguousarray(z, dtype=np.float64), float(dx), road_class))
-    return out
+    return _frw.road_psd_check(np.ascontiguousarray(z, dtype=np.float64), float(dx), road_class)

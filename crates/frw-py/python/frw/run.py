@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+import copy
 import os
 from typing import TYPE_CHECKING, Any
 
@@ -83,9 +83,8 @@ class Run:
         if self._metrics is None:
             seat = float(self.scenario["comfort.seat_x"]) if self.scenario is not None else 0.5
             names = [n for n in self._channels if n != "t"]
-            self._metrics = json.loads(_frw.metrics(names, [self._channels[n] for n in names], self.fs, seat))
-        out: dict[str, Any] = json.loads(json.dumps(self._metrics))
-        return out
+            self._metrics = _frw.channel_figures(names, [self._channels[n] for n in names], self.fs, seat)
+        return copy.deepcopy(self._metrics)
 
     def to_pandas(self) -> pandas.DataFrame:
         """The channels as a DataFrame indexed by ``t`` (needs pandas)."""
@@ -99,15 +98,14 @@ class Run:
 
 def simulate(scenario: Scenario) -> Run:
     """Simulates ``scenario`` (the GIL is released while it runs)."""
-    names, cols, info = _frw.simulate(json.dumps(scenario.to_dict()), scenario.path)
-    return Run(dict(zip(names, cols, strict=True)), json.loads(info), scenario)
+    names, cols, info = _frw.simulate(scenario._native)
+    return Run(dict(zip(names, cols, strict=True)), info, scenario)
 
 
 def read_log(path: str | os.PathLike[str]) -> Run:
     """Reads an frw log: the MCAP files ``frw run`` writes (CRCs checked) or a CSV whose
     header holds dictionary channel names, ``t`` first."""
-    names, cols, meta = _frw.read_log(os.fspath(path))
-    md = json.loads(meta)
+    names, cols, md = _frw.read_log(os.fspath(path))
     scenario = Scenario.from_toml(md["scenario"]["toml"]) if "scenario" in md else None
     info: dict[str, Any] = {"metadata": md}
     if "static_loads" in md:

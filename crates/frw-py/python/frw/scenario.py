@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import copy
-import difflib
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -12,29 +10,9 @@ from typing import Any
 from . import _frw
 from .errors import InputError
 
-# Keyword shortcuts for ``Scenario(...)`` and ``Scenario.with_(...)``: leaf name -> dotted key.
-_SHORTCUTS: dict[str, str] = {
-    "name": "name",
-    "mode": "mode",
-    **{
-        k: f"vehicle.{k}"
-        for k in (
-            "hull_mass",
-            "pitch_inertia",
-            "wheel_mass",
-            "suspension_stiffness",
-            "suspension_damping",
-            "wheel_damping",
-            "stations",
-            "gravity",
-        )
-    },
-    **{k: f"wheel.{k}" for k in ("law", "k", "k1", "k2", "contact")},
-    "road_class": "road.class",
-    **{k: f"road.{k}" for k in ("method", "seed", "dx", "cutoff", "lead_in", "profile")},
-    **{k: f"run.{k}" for k in ("speed", "duration", "dt", "output_rate")},
-    "seat_x": "comfort.seat_x",
-}
+#: Keyword shortcuts for ``Scenario(...)``, ``Scenario.with_(...)`` and sweep axes:
+#: leaf name -> dotted key (the library's table, shared with ``frw sweep``).
+SHORTCUTS: dict[str, str] = dict(_frw.SHORTCUTS)
 
 
 class Scenario:
@@ -49,27 +27,37 @@ class Scenario:
     """
 
     def __init__(self, **values: Any) -> None:
-        self._path = "<scenario>"
-        self._data: dict[str, Any] = json.loads(_frw.validate("{}", self._path))
+        self._native = _frw.default_scenario()
+        self._cache: dict[str, Any] | None = None
         if values:
-            self._data = self.with_(**values)._data
+            self._native = self.with_(**values)._native
 
     @classmethod
     def from_file(cls, path: str | os.PathLike[str]) -> Scenario:
         """Reads a scenario TOML file (``road.profile`` resolves against its directory)."""
-        data, _ = _frw.load_toml(os.fspath(path))
-        return cls._from(json.loads(data), os.fspath(path))
+        return cls._wrap(_frw.ScenarioFile.load(os.fspath(path)))
 
     @classmethod
     def from_toml(cls, text: str, path: str | os.PathLike[str] = "<string>") -> Scenario:
         """Parses TOML text; ``path`` names it in errors and anchors relative profile paths."""
-        return cls._from(json.loads(_frw.parse_toml(text, os.fspath(path))), os.fspath(path))
+        return cls._wrap(_frw.ScenarioFile.parse(text, os.fspath(path)))
 
     @classmethod
-    def _from(cls, data: dict[str, Any], path: str) -> Scenario:
+    def from_dict(cls, data: dict[str, Any], path: str | os.PathLike[str] = "<scenario>") -> Scenario:
+        """Validates a scenario given as nested dicts (TOML sections), as :meth:`to_dict` gives."""
+        return cls._wrap(_frw.ScenarioFile.from_dict(data, os.fspath(path)))
+
+    @classmethod
+    def _wrap(cls, native: _frw.ScenarioFile) -> Scenario:
         sc = cls.__new__(cls)
-        sc._data, sc._path = data, path
+        sc._native, sc._cache = native, None
         return sc
+
+    @property
+    def _data(self) -> dict[str, Any]:
+        if self._cache is None:
+            self._cache = self._native.to_dict()
+        return self._cache
 
     def to_dict(self) -> dict[str, Any]:
         """A deep copy of the scenario as nested dicts (TOML sections)."""
@@ -77,16 +65,16 @@ class Scenario:
 
     def to_toml(self) -> str:
         """The scenario as TOML text, every key explicit."""
-        return _frw.to_toml(json.dumps(self._data))
+        return self._native.to_toml()
 
     @property
     def path(self) -> str:
         """The file the scenario came from (``<string>``/``<scenario>`` otherwise)."""
-        return self._path
+        return self._native.path
 
     def __getitem__(self, key: str) -> Any:
         node: Any = self._data
-        for part in self._resolve(key).split("."):
+        for part in self._native.resolve(key).split("."):
             if not isinstance(node, dict) or part not in node:
                 raise InputError(f"scenario has no key `{key}`")
             node = node[part]
@@ -94,34 +82,10 @@ class Scenario:
 
     def with_(self, **values: Any) -> Scenario:
         """A copy with some values changed, validated like a file. Keys are shortcuts
-        (``speed``, ``hull_mass``, ``law``, ``road_class``, …) or dotted keys passed as
-        ``**{"road.class": "E"}``."""
-        data = copy.deepcopy(self._data)
-        for key, value in values.items():
-            dotted = self._resolve(key)
-            node = data
-            *parents, leaf = dotted.split(".")
-            for p in parents:
-                node = node.setdefault(p, {})
-            if isinstance(value, Path):
-                value = os.fspath(value)
-            node[leaf] = list(value) if isinstance(value, tuple) else value
-            if dotted == "wheel.law":
-                # Coefficients belong to one law; switching laws drops the other's.
-                for k in ("k", "k1", "k2"):
-                    if k not in values:
-                        node.pop(k, None)
-        return Scenario._from(json.loads(_frw.validate(json.dumps(data), self._path)), self._path)
-
-    @staticmethod
-    def _resolve(key: str) -> str:
-        if "." in key:
-            return key
-        if key in _SHORTCUTS:
-            return _SHORTCUTS[key]
-        near = difflib.get_close_matches(key, list(_SHORTCUTS), n=1)
-        hint = f" (did you mean `{near[0]}`?)" if near else ""
-        raise InputError(f"unknown scenario key `{key}`{hint}; valid shortcuts: {', '.join(sorted(_SHORTCUTS))}")
+        (``speed``, ``hull_mass``, ``law``, ``road_class``, …; :data:`SHORTCUTS`) or
+        dotted keys passed as ``**{"road.class": "E"}``. Setting ``law`` drops the other
+        law's coefficients unless they are given too."""
+        return Scenario._wrap(self._native.with_values({k: os.fspath(v) if isinstance(v, Path) else v for k, v in values.items()}))
 
     def __repr__(self) -> str:
         d = self._data

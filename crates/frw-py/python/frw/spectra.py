@@ -5,7 +5,6 @@ Welch: periodic Hann window, 50 % overlap, constant detrend, one-sided density.
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -44,7 +43,7 @@ def frf(x: npt.ArrayLike, y: npt.ArrayLike, fs: float = 1.0, nperseg: int = 256)
 def band_levels(f: npt.ArrayLike, p: npt.ArrayLike, fmin: float = 0.5, fmax: float = 50.0) -> dict[str, Array]:
     """1/3-octave bands (base-10 centres) of a PSD on a uniform grid ->
     ``{"center", "lower", "upper", "power", "level_db"}`` arrays (power in unit²)."""
-    bands: list[dict[str, float]] = json.loads(_frw.band_levels(_f64(f), _f64(p), float(fmin), float(fmax)))
+    bands = _frw.band_levels(_f64(f), _f64(p), float(fmin), float(fmax))
     keys = ("center", "lower", "upper", "power", "level_db")
     return {k: np.array([b[k] if b[k] is not None else -np.inf for b in bands], dtype=np.float64) for k in keys}
 
@@ -52,5 +51,4 @@ def band_levels(f: npt.ArrayLike, p: npt.ArrayLike, fmin: float = 0.5, fmax: flo
 def find_peaks(f: npt.ArrayLike, p: npt.ArrayLike, min_prominence_db: float = 6.0) -> list[dict[str, Any]]:
     """Peaks of a positive spectrum with at least this prominence (dB) ->
     ``[{"index", "f", "value", "prominence_db"}]`` sorted by frequency."""
-    out: list[dict[str, Any]] = json.loads(_frw.find_peaks(_f64(f), _f64(p), float(min_prominence_db)))
-    return out
+    return _frw.find_peaks(_f64(f), _f64(p), float(min_prominence_db))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -14,7 +13,4 @@ from . import _frw
 def fit(deflection: npt.ArrayLike, load: npt.ArrayLike) -> dict[str, Any]:
     """Least squares without intercept of F = K·δ and F = k1·δ + k2·δ² (δ in m, F in N) ->
     ``{"linear": {...}, "quadratic": {...}}`` with coefficients, reduced chi-square and adjusted R²."""
-    out: dict[str, Any] = json.loads(
-        _frw.wheel_fit(np.ascontiguousarray(deflection, dtype=np.float64), np.ascontiguousarray(load, dtype=np.float64))
-    )
-    return out
+    return _frw.wheel_fit(np.ascontiguousarray(deflection, dtype=np.float64), np.ascontiguousarray(load, dtype=np.float64))

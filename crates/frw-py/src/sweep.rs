@@ -1,0 +1,91 @@
+//! Design sweeps: the grid of `frw_io::sweep` (one expansion of axes into points for
+//! the CLI and Python), and the limited speeds of its rows.
+
+use std::path::Path;
+
+use frw_io::sweep::{Grid, RideLimit, ShockLimit, SweepRow, limits};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use crate::error::{Error, Result, depythonize};
+use crate::scenario::PyScenario;
+use crate::to_py;
+
+/// A base scenario and its axes, every point validated (`frw.sweep` runs it).
+#[pyclass(module = "frw._frw", name = "Grid", frozen)]
+#[derive(Debug)]
+struct PyGrid(Grid);
+
+#[pymethods]
+impl PyGrid {
+    /// `axes` maps axis names (shortcuts or dotted keys, as for `frw sweep`) to lists of
+    /// values; the last axis varies fastest.
+    #[new]
+    fn new(base: &PyScenario, axes: &Bound<'_, PyDict>) -> Result<Self> {
+        let mut named = vec![];
+        for (k, v) in axes.iter() {
+            let name: String = k.extract()?;
+            if !(v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>()) {
+                return Err(Error::Input(format!(
+                    "axis `{name}` must be a list of values, got {}",
+                    v.get_type().name()?
+                )));
+            }
+            let values: Vec<toml::Value> = depythonize(&v, &format!("axis `{name}`"))?;
+            named.push((name, values));
+        }
+        Ok(PyGrid(Grid::new(
+            Path::new("<sweep>"),
+            base.file().clone(),
+            named,
+        )?))
+    }
+
+    fn __len__(&self) -> usize {
+        self.0.len()
+    }
+
+    /// The dotted keys of the axes, in order.
+    #[getter]
+    fn keys(&self) -> Vec<String> {
+        self.0.axes.iter().map(|a| a.key.clone()).collect()
+    }
+
+    /// The scenario of point `i`.
+    fn point(&self, i: usize) -> Result<PyScenario> {
+        Ok(PyScenario(self.0.point(i)?))
+    }
+
+    /// The coordinates of point `i` ({dotted key: value}).
+    fn coordinates<'py>(&self, py: Python<'py>, i: usize) -> Result<Bound<'py, PyAny>> {
+        let c: std::collections::BTreeMap<String, toml::Value> =
+            self.0.coordinates(i).into_iter().collect();
+        to_py(py, &c)
+    }
+}
+
+/// The limited speeds of sweep rows (as `frw sweep`'s `limits`); `ride_limit` and
+/// `shock_limit` are dicts of `[ride_limit]` and `[shock_limit]` keys, or None.
+#[pyfunction]
+#[pyo3(signature = (rows, ride_limit=None, shock_limit=None))]
+fn sweep_limits<'py>(
+    py: Python<'py>,
+    rows: &Bound<'py, PyAny>,
+    ride_limit: Option<&Bound<'py, PyAny>>,
+    shock_limit: Option<&Bound<'py, PyAny>>,
+) -> Result<Bound<'py, PyAny>> {
+    let rows: Vec<SweepRow> = depythonize(rows, "sweep rows")?;
+    let ride: Option<RideLimit> = ride_limit
+        .map(|r| depythonize(r, "ride_limit"))
+        .transpose()?;
+    let shock: Option<ShockLimit> = shock_limit
+        .map(|s| depythonize(s, "shock_limit"))
+        .transpose()?;
+    to_py(py, &limits(&rows, ride.as_ref(), shock.as_ref())?)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyGrid>()?;
+    m.add_function(wrap_pyfunction!(sweep_limits, m)?)?;
+    Ok(())
+}
