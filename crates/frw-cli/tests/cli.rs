@@ -252,10 +252,10 @@ fn a_protobuf_log_holds_the_run_of_the_json_log_at_single_precision() {
     );
     check_log(&pb_log, b["samples"].as_u64().unwrap());
     check_log(&json_log, a["samples"].as_u64().unwrap());
-    let exact = frw_io::mcap_log::read_log(&csv).unwrap();
+    let exact = frw_io::mcap_log::read_log(&csv).unwrap().channels;
     let (j, p) = (
-        frw_io::mcap_log::read_log(&json_log).unwrap(),
-        frw_io::mcap_log::read_log(&pb_log).unwrap(),
+        frw_io::mcap_log::read_log(&json_log).unwrap().channels,
+        frw_io::mcap_log::read_log(&pb_log).unwrap().channels,
     );
     assert_eq!(j.names, exact.names);
     assert_eq!(p.names, exact.names);

@@ -209,6 +209,31 @@ impl Channels {
     }
 }
 
+/// Named columns of equal length: a CSV table, a log read back, a twin run. (The
+/// simulation's own output is [`Channels`], indexed by the dictionary.)
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Columns {
+    /// Column names, in order.
+    pub names: Vec<String>,
+    /// Columns, same order.
+    pub columns: Vec<Vec<f64>>,
+}
+
+impl Columns {
+    /// A column by name.
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.columns[i].as_slice())
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, Vec::len)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,13 +3,14 @@
 //! the four failures of the blind trial on an independent generator (issue 12) is pinned
 //! by a case of its kind.
 
+use frw_core::channels::Columns;
 use frw_core::diagnose::compare::delayed;
 use frw_core::diagnose::fit::MAX_ITERATIONS;
 use frw_core::diagnose::{
     Diagnosis, Options, VerdictKind, diagnose, diagnose_again, diagnose_runs, measured::MeasuredRun,
 };
 use frw_core::scenario::Scenario;
-use frw_core::twin::{Answer, Hidden, RECORDABLE, TwinOptions, TwinRun, make_case};
+use frw_core::twin::{Answer, Hidden, RECORDABLE, TwinOptions, make_case};
 use frw_core::wheel::Contact;
 
 fn nominal() -> Scenario {
@@ -24,7 +25,7 @@ fn case_full(
     hidden: &str,
     seed: u64,
     opt: TwinOptions,
-    edit: impl Fn(&mut TwinRun),
+    edit: impl Fn(&mut Columns),
     dopt: &Options,
 ) -> (Answer, Diagnosis) {
     let opt = TwinOptions {
@@ -44,7 +45,7 @@ fn case_with(
     hidden: &str,
     seed: u64,
     opt: TwinOptions,
-    edit: impl Fn(&mut TwinRun),
+    edit: impl Fn(&mut Columns),
 ) -> (Answer, Diagnosis) {
     case_full(hidden, seed, opt, edit, &Options::default())
 }
@@ -61,7 +62,7 @@ fn every_channel() -> TwinOptions {
     }
 }
 
-fn column<'a>(run: &'a mut TwinRun, name: &str) -> &'a mut Vec<f64> {
+fn column<'a>(run: &'a mut Columns, name: &str) -> &'a mut Vec<f64> {
     let k = run.names.iter().position(|n| n == name).unwrap();
     &mut run.columns[k]
 }

@@ -5,13 +5,14 @@
 
 use std::sync::Arc;
 
+use frw_core::channels::Columns;
 use frw_core::diagnose::measured::MeasuredRun;
 use frw_core::diagnose::{Diagnosis, Options, diagnose};
 use frw_core::measurement::{RawRun, RunPrep, Series, diagnose_measurement};
 use frw_core::road::Profile;
 use frw_core::scenario::Scenario;
 use frw_core::twin::logger::{LoggerCase, make_logger_case};
-use frw_core::twin::{Hidden, TwinOptions, TwinRun};
+use frw_core::twin::{Hidden, TwinOptions};
 use frw_core::wheel::Contact;
 
 fn nominal() -> Scenario {
@@ -21,7 +22,7 @@ fn nominal() -> Scenario {
 }
 
 /// The logger run as a measurement description's reader would hand it over.
-fn raw(run: &TwinRun, case: &LoggerCase) -> RawRun {
+fn raw(run: &Columns, case: &LoggerCase) -> RawRun {
     let col = |n: &str| run.columns[run.names.iter().position(|c| c == n).unwrap()].clone();
     let t = col("TIME");
     let mut series: Vec<Series> = case

@@ -8,7 +8,7 @@ use std::io::{BufRead, BufReader, Write};
 use std::ops::ControlFlow;
 use std::path::Path;
 
-use frw_core::channels::{NAMES, Sample};
+use frw_core::channels::{Columns, NAMES, Sample};
 use frw_core::road::Profile;
 use frw_core::sensors::Sensor;
 use frw_core::simulate::Sink;
@@ -19,42 +19,18 @@ use crate::error::{Error, Result};
 /// Largest CSV file read (bytes).
 pub const MAX_CSV_BYTES: u64 = 2 << 30;
 
-/// A numeric table read from CSV.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Table {
-    /// Column names, in file order.
-    pub names: Vec<String>,
-    /// Columns, same order.
-    pub columns: Vec<Vec<f64>>,
-}
-
-impl Table {
-    /// A column by name.
-    pub fn get(&self, name: &str) -> Option<&[f64]> {
-        self.names
-            .iter()
-            .position(|n| n == name)
-            .map(|i| self.columns[i].as_slice())
-    }
-
-    /// Number of rows.
-    pub fn rows(&self) -> usize {
-        self.columns.first().map_or(0, Vec::len)
-    }
-}
-
 /// Reads a numeric CSV table.
-pub fn read_table(path: &Path) -> Result<Table> {
+pub fn read_table(path: &Path) -> Result<Columns> {
     read_table_with(path, false)
 }
 
 /// Reads a data logger's CSV table: as [`read_table`], but an empty cell or `NaN` is a
 /// missing value (NaN), for a measurement description's dropouts to handle.
-pub(crate) fn read_logger_table(path: &Path) -> Result<Table> {
+pub(crate) fn read_logger_table(path: &Path) -> Result<Columns> {
     read_table_with(path, true)
 }
 
-fn read_table_with(path: &Path, missing: bool) -> Result<Table> {
+fn read_table_with(path: &Path, missing: bool) -> Result<Columns> {
     let f = open(path)?;
     let len = f.metadata().map_err(|e| Error::io("read", path, e))?.len();
     if len > MAX_CSV_BYTES {
@@ -67,9 +43,9 @@ fn read_table_with(path: &Path, missing: bool) -> Result<Table> {
     parse_with(BufReader::new(f), path, missing)
 }
 
-fn parse_with(mut reader: impl BufRead, path: &Path, missing: bool) -> Result<Table> {
+fn parse_with(mut reader: impl BufRead, path: &Path, missing: bool) -> Result<Columns> {
     let mut raw = Vec::new();
-    let mut table = Table::default();
+    let mut table = Columns::default();
     let mut lineno = 0;
     loop {
         raw.clear();
@@ -179,7 +155,7 @@ fn parse_with(mut reader: impl BufRead, path: &Path, missing: bool) -> Result<Ta
     Ok(table)
 }
 
-fn require<'a>(t: &'a Table, path: &Path, name: &str, what: &str) -> Result<&'a [f64]> {
+fn require<'a>(t: &'a Columns, path: &Path, name: &str, what: &str) -> Result<&'a [f64]> {
     t.get(name).ok_or_else(|| {
         Error::csv(
             path,

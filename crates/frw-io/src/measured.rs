@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
+use frw_core::channels::Columns;
 use frw_core::diagnose::measured::MeasuredRun;
-use frw_core::twin::{Answer, TwinRun};
+use frw_core::twin::Answer;
 
 use crate::error::{Error, Result};
 
@@ -12,16 +13,10 @@ use crate::error::{Error, Result};
 /// plus an optional `speed` column; `speed` (m/s, the scenario's) is used when the file
 /// has none.
 pub fn read_measured(path: &Path, speed: Option<f64>) -> Result<MeasuredRun> {
-    let is_mcap = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-    let (names, columns) = if is_mcap {
-        let log = crate::mcap_log::read_mcap(path)?;
-        (log.names, log.columns)
+    let Columns { names, columns } = if crate::mcap_log::is_mcap(path) {
+        crate::mcap_log::read_mcap(path)?.channels
     } else {
-        let t = crate::csv::read_table(path)?;
-        (t.names, t.columns)
+        crate::csv::read_table(path)?
     };
     let label = path.display().to_string();
     Ok(MeasuredRun::new(&label, &names, &columns, speed)?)
@@ -33,7 +28,7 @@ pub fn write_twin_case(
     dir: &Path,
     id: &str,
     answer: &Answer,
-    runs: &[TwinRun; 2],
+    runs: &[Columns; 2],
 ) -> Result<[PathBuf; 3]> {
     let run_dir = dir.join("runs");
     let ans_dir = dir.join("answers");
@@ -78,7 +73,7 @@ pub fn write_logger_case(
             source,
         })?;
     }
-    let table = |p: &Path, run: &TwinRun| {
+    let table = |p: &Path, run: &Columns| {
         let names: Vec<&str> = run.names.iter().map(String::as_str).collect();
         let cols: Vec<&[f64]> = run.columns.iter().map(Vec::as_slice).collect();
         crate::csv::write_table(p, &names, &cols)

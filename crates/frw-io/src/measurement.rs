@@ -191,11 +191,7 @@ impl MeasurementFile {
 
     /// One file's series for `columns` (CSV with the time column, or MCAP fields).
     fn read_run(&self, p: &Path, columns: &[String]) -> Result<Vec<Series>> {
-        let is_mcap = p
-            .extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-        if is_mcap {
+        if crate::mcap_log::is_mcap(p) {
             return crate::mcap_fields::read_fields(p, columns);
         }
         let t = crate::csv::read_logger_table(p)?;

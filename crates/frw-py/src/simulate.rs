@@ -48,7 +48,7 @@ fn scenario_road<'py>(py: Python<'py>, scenario: &PyScenario) -> Result<Pair<'py
 fn read_log<'py>(py: Python<'py>, path: PathBuf) -> Result<Table<'py>> {
     let log = py.detach(|| frw_io::mcap_log::read_log(&path))?;
     let md = to_py(py, &log.metadata)?;
-    Ok((log.names, columns(py, log.columns), md))
+    Ok((log.channels.names, columns(py, log.channels.columns), md))
 }
 
 /// Tables 5–7 statistics and ISO 2631-1 comfort of named columns at `fs` Hz →

@@ -17,9 +17,8 @@ use std::sync::Arc;
 
 use rand::RngExt;
 
-use super::{
-    OVERSAMPLE, RECORDABLE, Truth, TwinOptions, TwinRun, draw_truth, record, simulate_truth,
-};
+use super::{OVERSAMPLE, RECORDABLE, Truth, TwinOptions, draw_truth, record, simulate_truth};
+use crate::channels::Columns;
 use crate::diagnose::compare::decimate;
 use crate::error::{Error, Result};
 use crate::measurement::{
@@ -43,14 +42,14 @@ pub const DROPOUT: f64 = 2.0;
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoggerCase {
     /// The fit and held-out runs as the logger writes them.
-    pub runs: [TwinRun; 2],
+    pub runs: [Columns; 2],
     /// The course profile: x (m), z (m).
     pub course: (Vec<f64>, Vec<f64>),
     /// The measurement description of the runs (files `<id>_fit.csv`,
     /// `<id>_holdout.csv`, `<id>_course.csv`).
     pub spec: MeasurementSpec,
     /// The same runs in the ideal layout.
-    pub ideal: [TwinRun; 2],
+    pub ideal: [Columns; 2],
     /// The true starts of the front station on the course (m), for scoring the
     /// alignment (not in the files).
     pub starts: [f64; 2],
@@ -209,7 +208,7 @@ pub fn make_logger_case(
                     .collect();
             }
         }
-        runs.push(TwinRun {
+        runs.push(Columns {
             names,
             columns: cols,
         });
@@ -233,7 +232,7 @@ pub fn make_logger_case(
             ));
             names.push(RECORDABLE[c].to_string());
         }
-        ideal.push(TwinRun {
+        ideal.push(Columns {
             names,
             columns: cols,
         });
@@ -287,8 +286,8 @@ pub fn make_logger_case(
             })
             .collect(),
     };
-    let [a, b]: [TwinRun; 2] = runs.try_into().expect("two runs");
-    let [c, d]: [TwinRun; 2] = ideal.try_into().expect("two runs");
+    let [a, b]: [Columns; 2] = runs.try_into().expect("two runs");
+    let [c, d]: [Columns; 2] = ideal.try_into().expect("two runs");
     let z = course.z().to_vec();
     Ok((
         answer,

@@ -21,6 +21,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 use serde::Serialize;
 
+use crate::channels::Columns;
 use crate::diagnose::candidates::{Effect, apply_recal, recal_params};
 use crate::diagnose::compare::{decimate, delayed};
 use crate::error::{Error, Result};
@@ -184,15 +185,6 @@ impl Default for TwinOptions {
     }
 }
 
-/// One run of a case, ready to write.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TwinRun {
-    /// Column names (`t`, `speed`, `road_1`, then the recorded channels).
-    pub names: Vec<String>,
-    /// Columns.
-    pub columns: Vec<Vec<f64>>,
-}
-
 /// What a case hides, for scoring.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Answer {
@@ -241,7 +233,7 @@ pub fn make_case(
     hidden: Hidden,
     seed: u64,
     opt: &TwinOptions,
-) -> Result<(Answer, [TwinRun; 2])> {
+) -> Result<(Answer, [Columns; 2])> {
     let Truth {
         answer,
         picked,
@@ -257,7 +249,7 @@ pub fn make_case(
         let clean = simulate_truth(&sim, extra, 0.0)?;
         out.push(measure(clean, &picked, &sensors, opt, speed, &mut rng));
     }
-    let [a, b]: [TwinRun; 2] = out.try_into().expect("two runs");
+    let [a, b]: [Columns; 2] = out.try_into().expect("two runs");
     Ok((answer, [a, b]))
 }
 
@@ -582,7 +574,7 @@ fn measure(
     opt: &TwinOptions,
     speed: f64,
     rng: &mut ChaCha20Rng,
-) -> TwinRun {
+) -> Columns {
     let fs = opt.rate;
     let t: Vec<f64> = t.into_iter().step_by(OVERSAMPLE).collect();
     let mut names = vec!["t".to_string(), "speed".into(), "road_1".into()];
@@ -593,5 +585,5 @@ fn measure(
         columns.push(record(&x, rates, sensor, opt.noise, rng));
         names.push(RECORDABLE[k].to_string());
     }
-    TwinRun { names, columns }
+    Columns { names, columns }
 }

@@ -37,7 +37,7 @@ use crate::decimal::push_sci;
 use crate::proto;
 
 pub(crate) use read::read_mcap;
-pub use read::{Log, MAX_CHUNK_BYTES, MAX_MCAP_BYTES, parse_mcap, read_log};
+pub use read::{Log, MAX_CHUNK_BYTES, MAX_MCAP_BYTES, is_mcap, parse_mcap, read_log};
 pub(crate) use read::{check_fields, for_each_record, verify_framing};
 pub use writer::McapSink;
 pub(crate) use writer::{Batch, LogWriter};

@@ -4,31 +4,26 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use frw_core::channels::NAMES;
+use frw_core::channels::{Columns, NAMES};
 
 use super::{Encoding, STATE_TOPIC};
 use crate::error::{Error, Result};
 use crate::proto;
 
-/// A log read back: channels present (dictionary order) and metadata records.
+/// A log read back: channels present (dictionary order, `t` first) and metadata records.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Log {
-    /// Channel names, `t` first.
-    pub names: Vec<String>,
-    /// Columns, same order.
-    pub columns: Vec<Vec<f64>>,
+    /// The channels.
+    pub channels: Columns,
     /// Metadata records by name.
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
-impl Log {
-    /// A column by name.
-    pub fn get(&self, name: &str) -> Option<&[f64]> {
-        self.names
-            .iter()
-            .position(|n| n == name)
-            .map(|i| self.columns[i].as_slice())
-    }
+/// Whether `path` names an MCAP file (by its extension, in any case).
+pub fn is_mcap(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
 }
 
 /// Largest uncompressed chunk accepted when reading (bytes); frw writes 1 MiB chunks.
@@ -109,25 +104,21 @@ pub fn parse_mcap(bytes: &[u8], path: &Path) -> Result<Log> {
         metadata,
         ..Default::default()
     };
+    let ch = &mut log.channels;
     for name in NAMES {
         if let Some(c) = cols.remove(name) {
-            log.names.push(name.to_string());
-            log.columns.push(c);
+            ch.names.push(name.to_string());
+            ch.columns.push(c);
         }
     }
-    if log.names.first().map(String::as_str) != Some("t") {
+    if ch.names.first().map(String::as_str) != Some("t") {
         return Err(Error::mcap(
             path,
             "no /state messages: this is not an frw log",
         ));
     }
-    let n = log.columns[0].len();
-    if let Some((name, c)) = log
-        .names
-        .iter()
-        .zip(&log.columns)
-        .find(|(_, c)| c.len() != n)
-    {
+    let n = ch.columns[0].len();
+    if let Some((name, c)) = ch.names.iter().zip(&ch.columns).find(|(_, c)| c.len() != n) {
         return Err(Error::mcap(
             path,
             format!("channel {name} has {} samples but t has {n}", c.len()),
@@ -247,11 +238,7 @@ pub(crate) fn for_each_record(
 /// Reads a run log: `.mcap` by [`read_mcap`], anything else as CSV whose header names must
 /// all be dictionary channels (`t` first).
 pub fn read_log(path: &Path) -> Result<Log> {
-    if path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
-    {
+    if is_mcap(path) {
         return read_mcap(path);
     }
     let t = crate::csv::read_table(path)?;
@@ -271,8 +258,7 @@ pub fn read_log(path: &Path) -> Result<Log> {
         return Err(Error::csv(path, 1, "the first column must be `t` (s)"));
     }
     Ok(Log {
-        names: t.names,
-        columns: t.columns,
+        channels: t,
         metadata: BTreeMap::new(),
     })
 }

@@ -172,7 +172,7 @@ pub struct SpectraReport {
 /// `frw spectra`: the Welch PSD of one channel of a log, with `nperseg` samples per
 /// segment (by default the power of two nearest above 10 s).
 pub fn spectra(log: &Path, channel: &str, nperseg: Option<usize>) -> Result<SpectraReport> {
-    let lg = crate::mcap_log::read_log(log)?;
+    let lg = crate::mcap_log::read_log(log)?.channels;
     let bad = |m: String| Error::Input(format!("{}: {m}", log.display()));
     let Some(x) = lg.get(channel) else {
         let near = frw_core::channels::nearest(channel, lg.names.iter().map(String::as_str))
