@@ -11,6 +11,7 @@
 //! overlap-save FFT blocks, so a run of any length is weighted in bounded memory.
 
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
+use std::sync::{Arc, Mutex};
 
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -38,32 +39,52 @@ pub const WK_MEMORY: f64 = 20.0;
 /// Streaming Wk weighting: a causal FIR of the standard's analogue filter (its impulse
 /// response sampled over [`WK_MEMORY`] seconds, from the exact H(j2πf)), applied by
 /// overlap-save FFT blocks. Memory is O(fs·20 s), whatever the record length.
+#[derive(Clone)]
 pub struct WkFilter {
-    taps: usize,
-    spectrum: Vec<Complex64>,
+    design: Arc<WkDesign>,
     history: Vec<f64>,
     block: Vec<f64>,
-    forward: std::sync::Arc<dyn rustfft::Fft<f64>>,
-    inverse: std::sync::Arc<dyn rustfft::Fft<f64>>,
     buf: Vec<Complex64>,
+}
+
+/// The filter's design at one sample rate: the FIR's spectrum and the FFT plans, the same
+/// for every filter at that rate.
+struct WkDesign {
+    taps: usize,
+    spectrum: Vec<Complex64>,
+    forward: Arc<dyn rustfft::Fft<f64>>,
+    inverse: Arc<dyn rustfft::Fft<f64>>,
 }
 
 impl std::fmt::Debug for WkFilter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("WkFilter")
-            .field("taps", &self.taps)
+            .field("taps", &self.design.taps)
             .finish()
     }
 }
 
-impl WkFilter {
-    /// A filter for sample rate `fs` (Hz).
-    pub fn new(fs: f64) -> Result<Self> {
-        if !(fs.is_finite() && fs > 0.0) {
-            return Err(Error::InvalidInput(format!(
-                "comfort needs a sample rate fs > 0, got {fs}"
-            )));
+/// Designs made so far, by sample rate: a sweep or a diagnosis makes thousands of filters
+/// at a few rates, and the design (two FFT plans, the transfer function on 2·taps
+/// frequencies, two transforms) costs more than a short run.
+static WK_DESIGNS: Mutex<Vec<(u64, Arc<WkDesign>)>> = Mutex::new(Vec::new());
+
+impl WkDesign {
+    /// The design at `fs` Hz, made once per rate.
+    fn at(fs: f64) -> Arc<WkDesign> {
+        let key = fs.to_bits();
+        let mut cache = WK_DESIGNS
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, d)) = cache.iter().find(|(k, _)| *k == key) {
+            return Arc::clone(d);
         }
+        let d = Arc::new(WkDesign::new(fs));
+        cache.push((key, Arc::clone(&d)));
+        d
+    }
+
+    fn new(fs: f64) -> WkDesign {
         let taps = ((WK_MEMORY * fs).ceil() as usize)
             .next_power_of_two()
             .max(16);
@@ -71,16 +92,16 @@ impl WkFilter {
         let mut planner = rustfft::FftPlanner::<f64>::new();
         let forward = planner.plan_fft_forward(m);
         let inverse = planner.plan_fft_inverse(m);
-        // Impulse response: inverse FFT of H on the m-point grid, truncated to `taps`.
+        // Impulse response: inverse FFT of H on the m-point grid, truncated to `taps`. H is
+        // evaluated up to fs/2; the negative frequencies are its conjugates.
+        let half: Vec<Complex64> = (0..=m / 2).map(|k| wk(k as f64 * fs / m as f64)).collect();
         let mut h: Vec<Complex64> = (0..m)
             .map(|k| {
-                let kk = if k <= m / 2 {
-                    k as f64
+                if k <= m / 2 {
+                    half[k]
                 } else {
-                    k as f64 - m as f64
-                };
-                let f = kk * fs / m as f64;
-                if kk >= 0.0 { wk(f) } else { wk(-f).conj() }
+                    half[m - k].conj()
+                }
             })
             .collect();
         inverse.process(&mut h);
@@ -99,22 +120,38 @@ impl WkFilter {
         for c in &mut spectrum {
             *c /= m as f64;
         }
-        Ok(WkFilter {
+        WkDesign {
             taps,
             spectrum,
-            history: vec![0.0; taps],
-            block: Vec::with_capacity(taps),
             forward,
             inverse,
-            buf: vec![Complex64::new(0.0, 0.0); m],
+        }
+    }
+}
+
+impl WkFilter {
+    /// A filter for sample rate `fs` (Hz).
+    pub fn new(fs: f64) -> Result<Self> {
+        if !(fs.is_finite() && fs > 0.0) {
+            return Err(Error::InvalidInput(format!(
+                "comfort needs a sample rate fs > 0, got {fs}"
+            )));
+        }
+        let design = WkDesign::at(fs);
+        let taps = design.taps;
+        Ok(WkFilter {
+            design,
+            history: vec![0.0; taps],
+            block: Vec::with_capacity(taps),
+            buf: vec![Complex64::new(0.0, 0.0); 2 * taps],
         })
     }
 
     /// Feeds one sample; weighted samples come out in blocks through `out`, in order.
     pub fn push(&mut self, x: f64, out: &mut impl FnMut(f64)) {
         self.block.push(x);
-        if self.block.len() == self.taps {
-            self.flush_block(self.taps, out);
+        if self.block.len() == self.design.taps {
+            self.flush_block(self.design.taps, out);
         }
     }
 
@@ -123,13 +160,14 @@ impl WkFilter {
     pub fn finish(&mut self, out: &mut impl FnMut(f64)) {
         let n = self.block.len();
         if n > 0 {
-            self.block.resize(self.taps, 0.0);
+            self.block.resize(self.design.taps, 0.0);
             self.flush_block(n, out);
         }
     }
 
     fn flush_block(&mut self, emit: usize, out: &mut impl FnMut(f64)) {
-        let taps = self.taps;
+        let d = &*self.design;
+        let taps = d.taps;
         for (b, v) in self
             .buf
             .iter_mut()
@@ -137,11 +175,11 @@ impl WkFilter {
         {
             *b = Complex64::new(*v, 0.0);
         }
-        self.forward.process(&mut self.buf);
-        for (b, h) in self.buf.iter_mut().zip(&self.spectrum) {
+        d.forward.process(&mut self.buf);
+        for (b, h) in self.buf.iter_mut().zip(&d.spectrum) {
             *b *= h;
         }
-        self.inverse.process(&mut self.buf);
+        d.inverse.process(&mut self.buf);
         for c in &self.buf[taps..taps + emit] {
             out(c.re);
         }

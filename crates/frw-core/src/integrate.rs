@@ -41,28 +41,70 @@ pub(crate) fn amplification(z: Complex64) -> Complex64 {
     1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
 }
 
+/// The stride of the coarse pass of [`max_stable_step`]'s scan.
+const COARSE: usize = 40;
+
+/// The coefficients b₀…b₈ of |R(ρ·d)|² = Σ b_m ρ^m for a direction d (|d| = 1).
+fn squared_amplification(d: Complex64) -> [f64; 9] {
+    const C: [f64; 5] = [1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0];
+    let mut a = [Complex64::new(0.0, 0.0); 5];
+    let mut dk = Complex64::new(1.0, 0.0);
+    for k in 0..5 {
+        a[k] = C[k] * dk;
+        dk *= d;
+    }
+    let mut b = [0.0; 9];
+    for j in 0..5 {
+        for k in 0..5 {
+            b[j + k] += (a[j] * a[k].conj()).re;
+        }
+    }
+    b
+}
+
 /// The largest step for which RK4 is stable (|R(λ·dt)| ≤ 1) on every eigenvalue `lambdas`
 /// of the linearised model, with the eigenvalue that sets it. Eigenvalues with Re λ > 0
 /// (an unstable model) and λ = 0 do not limit the step.
 pub(crate) fn max_stable_step(lambdas: &[Complex64]) -> (f64, Complex64) {
+    // Most trials are far inside the region: |R|² settles them without the hypot of |R|,
+    // which decides only near the boundary (the scan was most of a short run's start-up).
+    let clearly_stable = (1.0 - 1e-9) * (1.0 + 1e-12) * (1.0 + 1e-12);
     let mut best = (f64::INFINITY, Complex64::new(0.0, 0.0));
     for &lam in lambdas {
         let r = lam.norm();
-        if r == 0.0 || lam.re > 1e-12 * r {
+        // |R(z̄)| = |R(z)|: of a conjugate pair, the one with Im λ ≥ 0 decides for both.
+        if r == 0.0 || lam.re > 1e-12 * r || (lam.im < 0.0 && lambdas.contains(&lam.conj())) {
             continue;
         }
         // |R| ≤ 1 holds on [0, h*] along the ray; find h* by scanning then bisecting.
-        let unstable = |h: f64| amplification(lam * h).norm() > 1.0 + 1e-12;
+        // Along the ray z = ρ·d (|d| = 1), |R(z)|² is a real polynomial in ρ, cheap to
+        // evaluate: it settles the trials far inside the region.
+        let b = squared_amplification(lam / r);
+        let unstable = |h: f64| {
+            let rho = h * r;
+            b.iter().rev().fold(0.0, |acc, &c| acc * rho + c) > clearly_stable
+                && amplification(lam * h).norm() > 1.0 + 1e-12
+        };
         let mut lo = 0.0;
         let mut hi = 0.0;
         let n = 4000;
-        for j in 1..=n {
-            let h = 3.0 * j as f64 / (n as f64 * r);
+        let h_at = |j: usize| 3.0 * j as f64 / (n as f64 * r);
+        // The region is entered once along the ray, so a coarse pass over every 40th trial
+        // finds the stretch where the fine scan's first unstable trial lies.
+        let first = (COARSE..=n)
+            .step_by(COARSE)
+            .find(|&j| unstable(h_at(j)))
+            .map_or(n + 1, |j| j + 1 - COARSE);
+        for j in first..=n {
+            let h = h_at(j);
             if unstable(h) {
                 hi = h;
                 break;
             }
             lo = h;
+        }
+        if first > 1 && hi > 0.0 {
+            lo = lo.max(h_at(first - 1));
         }
         if hi == 0.0 {
             continue;
@@ -135,5 +177,42 @@ mod tests {
         assert!((h - 2.0f64.sqrt() * 2.0 / 10.0).abs() < 1e-6, "{h}");
         let (h, lam) = max_stable_step(&[Complex64::new(-1.0, 0.0), Complex64::new(-100.0, 0.0)]);
         assert!((h - 0.027_852_93).abs() < 1e-6 && lam.re == -100.0);
+    }
+
+    /// The plain scan: |R| evaluated at every trial step.
+    fn reference(lam: Complex64) -> f64 {
+        let r = lam.norm();
+        let unstable = |h: f64| amplification(lam * h).norm() > 1.0 + 1e-12;
+        let (mut lo, mut hi) = (0.0, 0.0);
+        for j in 1..=4000 {
+            let h = 3.0 * j as f64 / (4000.0 * r);
+            if unstable(h) {
+                hi = h;
+                break;
+            }
+            lo = h;
+        }
+        if hi == 0.0 {
+            return f64::INFINITY;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if unstable(mid) { hi = mid } else { lo = mid }
+        }
+        lo
+    }
+
+    #[test]
+    fn the_fast_scan_gives_the_plain_scans_bound_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha20Rng::seed_from_u64(5);
+        for k in 0..400 {
+            // every direction of the left half-plane, the imaginary axis included
+            let angle = std::f64::consts::FRAC_PI_2 * (1.0 + k as f64 / 399.0);
+            let r = 10f64.powf(rng.random_range(-1.0..4.0));
+            let lam = Complex64::from_polar(r, angle);
+            let (h, _) = max_stable_step(&[lam, lam.conj()]);
+            assert_eq!(h, reference(lam), "λ = {lam}");
+        }
     }
 }

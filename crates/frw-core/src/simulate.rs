@@ -171,7 +171,7 @@ impl Simulation {
         (z, v)
     }
 
-    fn sample(&self, step: u64, t: f64, y: &State) -> Sample {
+    pub(crate) fn sample(&self, step: u64, t: f64, y: &State) -> Sample {
         let (zr, vr) = self.road_at(t);
         let mut dy = [0.0; STATE_LEN];
         let f = self.model.derivatives(y, &zr, &vr, &mut dy);
@@ -227,7 +227,10 @@ impl Simulation {
                 break;
             }
             rk4_step(&mut rhs, t, &mut y, self.dt);
-            if let Some(j) = y.iter().position(|v| !v.is_finite()) {
+            // one branch-free pass per step; the search for the culprit only on divergence
+            if y.iter().fold(false, |bad, v| bad | !v.is_finite())
+                && let Some(j) = y.iter().position(|v| !v.is_finite())
+            {
                 return Err(Error::Diverged {
                     t: t + self.dt,
                     step: step + 1,
@@ -253,14 +256,22 @@ impl Simulation {
     /// Runs, streaming statistics and comfort (seat `seat_x` m ahead of the centre of
     /// mass) besides `sink`; nothing of the run is kept in memory.
     pub fn summarize(&self, seat_x: f64, sink: &mut impl Sink) -> Result<crate::metrics::Summary> {
-        let l = self.model.params.stations;
-        let mut acc = crate::metrics::Accumulator::new(self.output_rate(), seat_x)?.with_obstacles(
-            &self.obstacles,
-            &self.travel,
-            l[0] - l[STATIONS - 1],
-        );
+        let mut acc = self.accumulator(seat_x)?;
         self.run(&mut Tee(&mut acc, sink))?;
         acc.finish()
+    }
+
+    /// The streaming statistics, comfort and shock of this run's samples, the seat
+    /// `seat_x` m ahead of the centre of mass.
+    pub(crate) fn accumulator(&self, seat_x: f64) -> Result<crate::metrics::Accumulator> {
+        let l = self.model.params.stations;
+        Ok(
+            crate::metrics::Accumulator::new(self.output_rate(), seat_x)?.with_obstacles(
+                &self.obstacles,
+                &self.travel,
+                l[0] - l[STATIONS - 1],
+            ),
+        )
     }
 
     /// Output sample rate (Hz).

@@ -85,11 +85,13 @@ fn streaming_meter_equals_the_batch_evaluation_and_block_boundaries_do_not_matte
     // The FIR equals direct convolution with its taps: compare a short record.
     let y = weight(&x[..9000], fs).unwrap();
     let f = WkFilter::new(fs).unwrap();
-    let mut h = f.spectrum.clone();
-    f.inverse.process(&mut h);
-    let taps: Vec<f64> = h[..f.taps].iter().map(|c| c.re).collect();
+    let mut h = f.design.spectrum.clone();
+    f.design.inverse.process(&mut h);
+    let taps: Vec<f64> = h[..f.design.taps].iter().map(|c| c.re).collect();
     for n in [0, 1, 100, 4095, 4096, 4097, 8999] {
-        let direct: f64 = (0..=n.min(f.taps - 1)).map(|k| taps[k] * x[n - k]).sum();
+        let direct: f64 = (0..=n.min(f.design.taps - 1))
+            .map(|k| taps[k] * x[n - k])
+            .sum();
         assert!(
             (direct - y[n]).abs() < 1e-9,
             "n = {n}: {direct} vs {}",
