@@ -1,5 +1,7 @@
-//! One RK4 step of the model, and 100 s runs (200 000 steps at 0.5 ms) of the linear and
-//! quadratic wheel in paper and physical mode, with statistics streamed (no log).
+//! One RK4 step of the model, 100 s runs (200 000 steps at 0.5 ms) of the linear and
+//! quadratic wheel in paper and physical mode with statistics streamed (no log), and
+//! eight 10 s runs of different vehicles on one road, one after another against
+//! together in an ensemble (`frw_core::ensemble`), on one thread.
 //! `cargo bench -p frw-core`.
 
 use std::hint::black_box;
@@ -65,6 +67,62 @@ fn bench(c: &mut Criterion) {
         }
     }
     g.finish();
+    let mut g = c.benchmark_group("8 vehicles x 10 s, one thread");
+    g.sample_size(20);
+    let members = eight_vehicles();
+    g.bench_function("one after another", |b| {
+        b.iter(|| {
+            for sim in &members {
+                let mut acc = Accumulator::new(sim.output_rate(), 0.5).unwrap();
+                sim.run(&mut acc).unwrap();
+                black_box(acc.finish().unwrap());
+            }
+        })
+    });
+    g.bench_function("one after another, no sink work", |b| {
+        b.iter(|| {
+            for sim in &members {
+                sim.run(&mut |s: &Sample| {
+                    black_box(s);
+                    ControlFlow::Continue(())
+                })
+                .unwrap();
+            }
+        })
+    });
+    g.bench_function("ensemble, no sink work", |b| {
+        b.iter(|| {
+            let mut sinks: Vec<_> = (0..8)
+                .map(|_| {
+                    |s: &Sample| {
+                        black_box(s);
+                        ControlFlow::Continue(())
+                    }
+                })
+                .collect();
+            frw_core::ensemble::run(&members, &mut sinks).unwrap()
+        })
+    });
+    g.bench_function("ensemble", |b| {
+        b.iter(|| black_box(frw_core::ensemble::summarize(&members, &[0.5; 8]).unwrap()))
+    });
+    g.finish();
+}
+
+/// Eight hull masses and suspension dampings on one class D road at 10 m/s.
+fn eight_vehicles() -> Vec<Simulation> {
+    let mut base = scenario(Mode::Physical, LawKind::Quadratic);
+    base.run.duration = 10.0;
+    let first = Simulation::new(&base, None).unwrap();
+    let road = std::sync::Arc::clone(&first.road);
+    (0..8)
+        .map(|k| {
+            let mut sc = base.clone();
+            sc.vehicle.hull_mass *= 0.8 + 0.05 * k as f64;
+            sc.vehicle.suspension_damping.0 = [22_520.0 * (0.7 + 0.1 * k as f64); 5];
+            Simulation::on_road(&sc, std::sync::Arc::clone(&road)).unwrap()
+        })
+        .collect()
 }
 
 criterion_group!(benches, bench);

@@ -20,6 +20,7 @@ pub mod channels;
 pub mod comfort;
 pub mod diagnose;
 pub mod effects;
+pub mod ensemble;
 pub mod error;
 pub mod integrate;
 pub mod measurement;
@@ -39,3 +40,19 @@ pub use error::{Error, Result};
 
 /// The crate version, recorded in logs.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Refuses a CPU that lacks the vector instructions this build was compiled for
+/// (`.cargo/config.toml` builds for x86-64-v3: AVX2 and FMA), with a message saying how
+/// to build for it, before any of them runs.
+pub fn check_cpu() -> std::result::Result<(), String> {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if !(std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"))
+    {
+        return Err(
+            "this build of frw needs a CPU with AVX2 and FMA (x86-64-v3); rebuild it \
+                    for this one with RUSTFLAGS=\"-C target-cpu=x86-64\""
+                .into(),
+        );
+    }
+    Ok(())
+}

@@ -49,6 +49,7 @@ fn to_py<'py, T: Serialize>(py: Python<'py>, report: &T) -> Result<Bound<'py, Py
 /// The compiled module.
 #[pymodule]
 fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    frw_core::check_cpu().map_err(pyo3::exceptions::PyImportError::new_err)?;
     m.add("__version__", frw_core::VERSION)?;
     m.add("CHANNELS", frw_core::channels::NAMES.to_vec())?;
     scenario::register(m)?;

@@ -1,0 +1,330 @@
+//! Ensemble integration: many parameter sets of the model driven over the same road at
+//! the same speed, in lockstep.
+//!
+//! A sweep over vehicle parameters and a fit's Jacobian and line search run the same
+//! road again and again with different masses, stiffnesses and dampings. Run one at a
+//! time, each run evaluates the road under every station at every RK4 stage and steps a
+//! 14-element state through scalar code. Here the members go [`LANES`] at a time through
+//! one loop: the state is stored structure-of-arrays (`y[state][lane]`), the road and
+//! the travel are evaluated once per stage for all of them, and the equations of motion
+//! are straight-line arithmetic over fixed-width lanes, which the compiler turns into
+//! vector instructions (no `unsafe`, no intrinsics).
+//!
+//! **Same numbers.** The lanes perform the operations of [`Model::derivatives`] and
+//! [`rk4_step`](crate::integrate::rk4_step) in the same order, so every member's run is
+//! the one [`Simulation::run`] gives, bit for bit (up to the sign of a zero: a linear
+//! wheel's force is computed as the quadratic law's with k2 = 0). Samples are built by
+//! the member's own [`Simulation`], so they are exactly the single run's.
+//!
+//! **Who can join.** Members share the step, the number of steps and samples, the start,
+//! the travel, the stations and the road the wheels feel ([`compatible`]); their models
+//! carry no mechanism inside the equations of motion (`[effects]` other than the contact
+//! patch, which acts on the road). Anything else runs alone ([`Simulation::run`]).
+
+use std::sync::Arc;
+
+use crate::channels::Channels;
+use crate::error::{Error, Result};
+use crate::metrics::{Accumulator, Summary};
+use crate::simulate::{RunInfo, Simulation, Sink};
+use crate::vehicle::{DOF, STATE_LEN, STATE_NAMES, STATIONS, State};
+use crate::wheel::{Contact, WheelLaw};
+
+/// Members stepped together in one group of lanes: four f64 fill a 256-bit vector. (Eight
+/// lanes ran 9 % faster on eight members, but a fit's few Jacobian columns then fill one
+/// group where four lanes give two groups for two cores.)
+pub const LANES: usize = 4;
+
+type Lane = [f64; LANES];
+type LaneState = [Lane; STATE_LEN];
+
+/// Whether `b` can run in an ensemble with `a` (see the module docs).
+pub fn compatible(a: &Simulation, b: &Simulation) -> bool {
+    eligible(a)
+        && eligible(b)
+        && a.dt == b.dt
+        && a.steps == b.steps
+        && a.decimation == b.decimation
+        && a.x0 == b.x0
+        && a.travel == b.travel
+        && a.model.params.stations == b.model.params.stations
+        && (Arc::ptr_eq(&a.felt_road, &b.felt_road) || a.felt_road == b.felt_road)
+}
+
+/// Whether a simulation's model can run in lanes: no mechanism inside the equations.
+fn eligible(s: &Simulation) -> bool {
+    !s.model.effects.in_equations() && s.model.wheels.iter().all(|w| w.loss_time == 0.0)
+}
+
+/// The parameters of one group of lanes, station by station.
+struct Params {
+    hull_mass: Lane,
+    pitch_inertia: Lane,
+    ks: [Lane; STATIONS],
+    cs: [Lane; STATIONS],
+    mw: [Lane; STATIONS],
+    delta0: [Lane; STATIONS],
+    static_load: [Lane; STATIONS],
+    k1: [Lane; STATIONS],
+    k2: [Lane; STATIONS],
+    cw: [Lane; STATIONS],
+    /// 1 where the track cannot pull (unilateral contact), 0 where it can.
+    unilateral: [[bool; LANES]; STATIONS],
+}
+
+impl Params {
+    /// The parameters of `sims` in lanes (fewer than [`LANES`] repeat the last).
+    fn of(sims: &[&Simulation]) -> Self {
+        let m = |l: usize| &sims[l.min(sims.len() - 1)].model;
+        let lane = |f: &dyn Fn(usize) -> f64| -> Lane { std::array::from_fn(f) };
+        let station = |f: &dyn Fn(usize, usize) -> f64| -> [Lane; STATIONS] {
+            std::array::from_fn(|i| std::array::from_fn(|l| f(i, l)))
+        };
+        let law = |i: usize, l: usize| match m(l).wheels[i].law {
+            WheelLaw::Linear { k } => (k, 0.0),
+            WheelLaw::Quadratic { k1, k2 } => (k1, k2),
+        };
+        Params {
+            hull_mass: lane(&|l| m(l).params.hull_mass),
+            pitch_inertia: lane(&|l| m(l).params.pitch_inertia),
+            ks: station(&|i, l| m(l).params.suspension_stiffness.0[i]),
+            cs: station(&|i, l| m(l).params.suspension_damping.0[i]),
+            mw: station(&|i, l| m(l).params.wheel_mass.0[i]),
+            delta0: station(&|i, l| m(l).op.delta0[i]),
+            static_load: station(&|i, l| m(l).op.static_load[i]),
+            k1: station(&|i, l| law(i, l).0),
+            k2: station(&|i, l| law(i, l).1),
+            cw: station(&|i, l| m(l).wheels[i].damping),
+            unilateral: std::array::from_fn(|i| {
+                std::array::from_fn(|l| m(l).wheels[i].contact == Contact::Unilateral)
+            }),
+        }
+    }
+
+    /// The state derivative of every lane: [`crate::vehicle::Model::derivatives`] without
+    /// effects, operation for operation, for the road `zr` (m) and its rate `vr` (m/s)
+    /// under each station, which all lanes share.
+    #[inline(always)]
+    fn derivatives(
+        &self,
+        stations: &[f64; STATIONS],
+        y: &LaneState,
+        zr: &[f64; STATIONS],
+        vr: &[f64; STATIONS],
+        dy: &mut LaneState,
+    ) {
+        let (zb, th, vb, om) = (V(y[0]), V(y[1]), V(y[DOF]), V(y[DOF + 1]));
+        let mut fb = V([0.0; LANES]);
+        let mut mb = V([0.0; LANES]);
+        for i in 0..STATIONS {
+            let li = V([stations[i]; LANES]);
+            let (zw, vw) = (V(y[2 + i]), V(y[DOF + 2 + i]));
+            let defl = zw - zb - li * th;
+            let rate = vw - vb - li * om;
+            let fs = V(self.ks[i]) * defl + V(self.cs[i]) * rate;
+            let delta = V(self.delta0[i]) + V([zr[i]; LANES]) - zw;
+            let f = V(self.k1[i]) * delta
+                + V(self.k2[i]) * delta * delta.abs()
+                + V(self.cw[i]) * (V([vr[i]; LANES]) - vw);
+            let fc = f.contact(delta, &self.unilateral[i]);
+            fb = fb + fs;
+            mb = mb + li * fs;
+            dy[2 + i] = vw.0;
+            dy[DOF + 2 + i] =
+                ((fc - V(self.static_load[i]) - fs + V([0.0; LANES])) / V(self.mw[i])).0;
+        }
+        dy[0] = vb.0;
+        dy[1] = om.0;
+        dy[DOF] = (fb / V(self.hull_mass)).0;
+        dy[DOF + 1] = (mb / V(self.pitch_inertia)).0;
+    }
+}
+
+/// One value per lane, with lane-wise arithmetic the compiler keeps in vector registers.
+#[derive(Clone, Copy)]
+struct V(Lane);
+
+macro_rules! lanewise {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl std::ops::$trait for V {
+            type Output = V;
+            #[inline(always)]
+            fn $method(self, o: V) -> V {
+                V(std::array::from_fn(|l| self.0[l] $op o.0[l]))
+            }
+        }
+    };
+}
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+lanewise!(Div, div, /);
+
+impl V {
+    #[inline(always)]
+    fn abs(self) -> V {
+        V(self.0.map(f64::abs))
+    }
+
+    /// The contact force: `self` where the wheel touches or the track can pull, else 0
+    /// ([`crate::wheel::Wheel::contact_force`]), without a branch.
+    #[inline(always)]
+    fn contact(self, delta: V, unilateral: &[bool; LANES]) -> V {
+        V(std::array::from_fn(|l| {
+            let on = !unilateral[l] | ((delta.0[l] > 0.0) & (self.0[l] > 0.0));
+            if on { self.0[l] } else { 0.0 }
+        }))
+    }
+}
+
+/// `y + h·k` lane by lane, as [`crate::integrate::rk4_step`] forms its stages.
+#[inline(always)]
+fn stage(y: &LaneState, h: f64, k: &LaneState, out: &mut LaneState) {
+    for i in 0..STATE_LEN {
+        for l in 0..LANES {
+            out[i][l] = y[i][l] + h * k[i][l];
+        }
+    }
+}
+
+/// How a member stands while the group steps.
+enum Member {
+    Running,
+    Done(Result<RunInfo>),
+}
+
+/// Runs every simulation of `sims` (pairwise [`compatible`]) from static equilibrium,
+/// streaming each one's samples to its sink in `sinks`. One result per member, as
+/// [`Simulation::run`] would give it: a member that diverges or whose sink stops does not
+/// stop the others.
+pub fn run<S: Sink>(sims: &[Simulation], sinks: &mut [S]) -> Result<Vec<Result<RunInfo>>> {
+    if sims.len() != sinks.len() {
+        return Err(Error::InvalidInput(format!(
+            "an ensemble of {} simulations needs as many sinks, got {}",
+            sims.len(),
+            sinks.len()
+        )));
+    }
+    if let Some(k) = (1..sims.len()).find(|&k| !compatible(&sims[0], &sims[k])) {
+        return Err(Error::InvalidInput(format!(
+            "simulation {k} cannot share an ensemble with simulation 0: they differ in step, \
+             length, start, travel, stations or road, or one has mechanisms inside the \
+             equations of motion ([effects])"
+        )));
+    }
+    let mut out = Vec::with_capacity(sims.len());
+    for (group, sinks) in sims.chunks(LANES).zip(sinks.chunks_mut(LANES)) {
+        out.extend(run_group(group, sinks));
+    }
+    Ok(out)
+}
+
+/// Runs up to [`LANES`] compatible members in lockstep.
+fn run_group<S: Sink>(sims: &[Simulation], sinks: &mut [S]) -> Vec<Result<RunInfo>> {
+    let refs: Vec<&Simulation> = sims.iter().collect();
+    let p = Params::of(&refs);
+    let lead = &sims[0];
+    let stations = lead.model.params.stations;
+    let (dt, steps, decimation) = (lead.dt, lead.steps, lead.decimation);
+    let mut state: Vec<Member> = sims.iter().map(|_| Member::Running).collect();
+    let mut samples = vec![0u64; sims.len()];
+    let mut y: LaneState = [[0.0; LANES]; STATE_LEN];
+    let zero: LaneState = [[0.0; LANES]; STATE_LEN];
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (zero, zero, zero, zero, zero);
+    for step in 0..=steps {
+        let t = step as f64 * dt;
+        if step.is_multiple_of(decimation) {
+            for (m, sim) in sims.iter().enumerate() {
+                if !matches!(state[m], Member::Running) {
+                    continue;
+                }
+                samples[m] += 1;
+                let ym: State = std::array::from_fn(|i| y[i][m]);
+                if sinks[m].record(&sim.sample(step, t, &ym)).is_break() {
+                    state[m] = Member::Done(Ok(RunInfo {
+                        steps: step,
+                        samples: samples[m],
+                        stopped: true,
+                    }));
+                }
+            }
+        }
+        if step == steps || state.iter().all(|s| matches!(s, Member::Done(_))) {
+            break;
+        }
+        let (zr, vr) = lead.road_at(t);
+        p.derivatives(&stations, &y, &zr, &vr, &mut k1);
+        stage(&y, 0.5 * dt, &k1, &mut tmp);
+        let (zr, vr) = lead.road_at(t + 0.5 * dt);
+        p.derivatives(&stations, &tmp, &zr, &vr, &mut k2);
+        stage(&y, 0.5 * dt, &k2, &mut tmp);
+        p.derivatives(&stations, &tmp, &zr, &vr, &mut k3);
+        stage(&y, dt, &k3, &mut tmp);
+        let (zr, vr) = lead.road_at(t + dt);
+        p.derivatives(&stations, &tmp, &zr, &vr, &mut k4);
+        for i in 0..STATE_LEN {
+            for l in 0..LANES {
+                y[i][l] += dt / 6.0 * (k1[i][l] + 2.0 * k2[i][l] + 2.0 * k3[i][l] + k4[i][l]);
+            }
+        }
+        let finite = y.iter().flatten().fold(true, |ok, v| ok & v.is_finite());
+        for (m, s) in state.iter_mut().enumerate() {
+            if finite || !matches!(s, Member::Running) {
+                continue;
+            }
+            if let Some(j) = (0..STATE_LEN).find(|&j| !y[j][m].is_finite()) {
+                *s = Member::Done(Err(Error::Diverged {
+                    t: t + dt,
+                    step: step + 1,
+                    state: STATE_NAMES[j].to_string(),
+                    value: y[j][m],
+                }));
+            }
+        }
+    }
+    state
+        .into_iter()
+        .zip(samples)
+        .map(|(s, samples)| match s {
+            Member::Done(r) => r,
+            Member::Running => Ok(RunInfo {
+                steps,
+                samples,
+                stopped: false,
+            }),
+        })
+        .collect()
+}
+
+/// Runs every member and keeps its samples ([`Simulation::run_collect`]).
+pub fn run_collect(sims: &[Simulation]) -> Result<Vec<Result<Channels>>> {
+    let mut sinks: Vec<Channels> = sims
+        .iter()
+        .map(|s| Channels::with_capacity((s.steps / s.decimation + 1) as usize))
+        .collect();
+    let infos = run(sims, &mut sinks)?;
+    Ok(infos
+        .into_iter()
+        .zip(sinks)
+        .map(|(r, ch)| r.map(|_| ch))
+        .collect())
+}
+
+/// Runs every member with streaming statistics and comfort, the seat of member k
+/// `seat_x[k]` m ahead of its centre of mass ([`Simulation::summarize`]).
+pub fn summarize(sims: &[Simulation], seat_x: &[f64]) -> Result<Vec<Result<Summary>>> {
+    let mut accs = sims
+        .iter()
+        .zip(seat_x)
+        .map(|(s, &x)| s.accumulator(x))
+        .collect::<Result<Vec<Accumulator>>>()?;
+    let infos = run(sims, &mut accs)?;
+    Ok(infos
+        .into_iter()
+        .zip(accs)
+        .map(|(r, acc)| r.and_then(|_| acc.finish()))
+        .collect())
+}
+
+#[cfg(test)]
+mod tests;

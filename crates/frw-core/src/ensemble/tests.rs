@@ -1,0 +1,88 @@
+//! Tests of `ensemble`: every member's run is the single run's.
+
+use super::*;
+use crate::effects::BumpStop;
+use crate::scenario::Scenario;
+use crate::vehicle::Mode;
+
+/// Six members on one road: masses, dampings, both wheel laws, both contacts, both modes.
+fn members() -> Vec<Simulation> {
+    let mut base = Scenario::default();
+    base.run.duration = 3.0;
+    base.road.class = crate::road::RoadClass::E;
+    let first = Simulation::new(&base, None).unwrap();
+    let road = Arc::clone(&first.road);
+    let mut out = vec![first];
+    for k in 1..6 {
+        let mut sc = base.clone();
+        sc.vehicle.hull_mass *= 1.0 + 0.1 * k as f64;
+        sc.vehicle.suspension_damping.0[k % STATIONS] *= 0.5;
+        if k % 2 == 1 {
+            sc.wheel.law = crate::scenario::LawKind::Linear;
+            sc.wheel.k = Some(6.0e5);
+        }
+        if k == 3 {
+            sc.wheel.contact = Some(Contact::Bilateral);
+        }
+        if k == 4 {
+            sc.mode = Mode::Paper;
+        }
+        out.push(Simulation::on_road(&sc, Arc::clone(&road)).unwrap());
+    }
+    out
+}
+
+#[test]
+fn every_member_is_its_single_run_bit_for_bit() {
+    let sims = members();
+    let together = run_collect(&sims).unwrap();
+    assert_eq!(together.len(), sims.len());
+    for (k, (sim, ch)) in sims.iter().zip(together).enumerate() {
+        let alone = sim.run_collect().unwrap();
+        let ch = ch.unwrap();
+        assert_eq!(ch.columns.len(), alone.columns.len());
+        for (c, (a, b)) in ch.columns.iter().zip(&alone.columns).enumerate() {
+            assert!(a == b, "member {k}, column {c} differs");
+        }
+    }
+    let seats = vec![0.5; sims.len()];
+    for (sim, s) in sims.iter().zip(summarize(&sims, &seats).unwrap()) {
+        let alone = sim.summarize(0.5, &mut |_: &crate::channels::Sample| {
+            std::ops::ControlFlow::Continue(())
+        });
+        assert_eq!(s.unwrap(), alone.unwrap());
+    }
+}
+
+#[test]
+fn a_member_that_diverges_leaves_the_others_running() {
+    let mut sims = members();
+    // a wheel mass of a microgram: the step is far beyond its stability bound
+    sims[2].model.params.wheel_mass.0[1] = 1e-9;
+    let out = run_collect(&sims).unwrap();
+    assert!(
+        matches!(out[2], Err(Error::Diverged { .. })),
+        "{:?}",
+        out[2].as_ref().err()
+    );
+    let alone = sims[5].run_collect().unwrap();
+    assert!(out[5].as_ref().unwrap().columns == alone.columns);
+}
+
+#[test]
+fn members_that_cannot_share_are_refused() {
+    let mut sims = members();
+    let mut other = sims[1].clone();
+    other.model.effects.bump_stop = Some(BumpStop {
+        compression: 0.05,
+        rebound: 0.05,
+        stiffness: 1e6,
+    });
+    assert!(!compatible(&sims[0], &other));
+    sims.push(other);
+    let e = run_collect(&sims).unwrap_err().to_string();
+    assert!(e.contains("cannot share an ensemble"), "{e}");
+    let mut shorter = members();
+    shorter[1].steps -= 1;
+    assert!(run_collect(&shorter).is_err());
+}
