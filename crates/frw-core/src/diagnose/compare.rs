@@ -29,10 +29,12 @@ use std::ops::Range;
 use std::sync::Arc;
 
 use num_complex::Complex64;
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::channels::Channels;
 use crate::diagnose::measured::MeasuredRun;
+use crate::ensemble::{self, LANES};
 use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
@@ -240,6 +242,36 @@ impl Case {
 
     /// Simulates scenario `sc` on this run's road and speed, sampled as the run is.
     pub fn simulate(&self, sc: &Scenario) -> Result<Channels> {
+        self.simulation(sc)?.run_collect()
+    }
+
+    /// Simulates every scenario of `scs` as [`Case::simulate`] does, on all threads;
+    /// when they can share an ensemble (the same road and speed, no mechanism inside
+    /// the equations: a fit's Jacobian columns, its line search, its starts), they run
+    /// [`LANES`] at a time in lockstep, with the same numbers.
+    pub fn simulate_many(&self, scs: &[Scenario]) -> Vec<Result<Channels>> {
+        let sims: Vec<Result<Simulation>> = scs.par_iter().map(|sc| self.simulation(sc)).collect();
+        if sims.len() < 2 || sims.iter().any(Result::is_err) {
+            return sims
+                .into_par_iter()
+                .map(|s| s.and_then(|s| s.run_collect()))
+                .collect();
+        }
+        let sims: Vec<Simulation> = sims.into_iter().flatten().collect();
+        if !sims[1..].iter().all(|s| ensemble::compatible(&sims[0], s)) {
+            return sims.par_iter().map(Simulation::run_collect).collect();
+        }
+        sims.par_chunks(LANES)
+            .flat_map_iter(|group| {
+                ensemble::run_collect(group)
+                    .unwrap_or_else(|_| group.iter().map(Simulation::run_collect).collect())
+            })
+            .collect()
+    }
+
+    /// The prepared simulation of `sc` on this run's road and speed, sampled as the run
+    /// is.
+    fn simulation(&self, sc: &Scenario) -> Result<Simulation> {
         let run = &self.run;
         let mut sc = sc.clone();
         let sub = (1.0 / (run.fs * self.dt_max)).ceil().max(1.0);
@@ -256,7 +288,7 @@ impl Case {
         let mut sim = Simulation::on_road(&sc, self.road.clone())?;
         // where the run starts on its road (see MeasuredRun::profile)
         sim.x0 = self.x0;
-        sim.run_collect()
+        Ok(sim)
     }
 
     /// What sensor `c`'s virtual twin reads in simulation `sim`, drift taken out and

@@ -6,8 +6,10 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::channels::Channels;
 use crate::diagnose::candidates::Structure;
 use crate::diagnose::compare::{Case, Comparison, Held, Sensor, compare};
+use crate::error::Result;
 use crate::scenario::Scenario;
 
 /// Forward-difference step in the unit coordinates.
@@ -53,24 +55,45 @@ struct Eval {
     sensors: Vec<Sensor>,
 }
 
-/// The model with unit coordinates `u` on every case: the cost is the mean of the
-/// cases' costs, and the residuals (each case's scaled by 1/√cases) are stacked, so
-/// their sum of squares is that mean.
-fn evaluate(st: &Structure, sc: &Scenario, cases: &[Case], u: &[f64]) -> Option<Eval> {
-    let v: Vec<f64> = st
-        .params
+/// The model at each of the unit coordinates `us` on every case: for each, the cost is
+/// the mean of the cases' costs, and the residuals (each case's scaled by 1/√cases) are
+/// stacked, so their sum of squares is that mean. The simulations of one case run
+/// together ([`Case::simulate_many`]).
+fn evaluate_many(
+    st: &Structure,
+    sc: &Scenario,
+    cases: &[Case],
+    us: &[Vec<f64>],
+) -> Vec<Option<Eval>> {
+    let scenarios: Vec<Scenario> = us
         .iter()
-        .zip(u)
-        .map(|(p, &u)| p.from_unit(u))
+        .map(|u| {
+            let v: Vec<f64> = st
+                .params
+                .iter()
+                .zip(u)
+                .map(|(p, &u)| p.from_unit(u))
+                .collect();
+            st.scenario(sc, &v)
+        })
         .collect();
-    let scenario = st.scenario(sc, &v);
+    let sims: Vec<Vec<Result<Channels>>> =
+        cases.iter().map(|c| c.simulate_many(&scenarios)).collect();
+    (0..us.len())
+        .into_par_iter()
+        .map(|k| score(cases, sims.iter().map(|per_case| &per_case[k])))
+        .collect()
+}
+
+/// The cost, residuals and pooled sensors of one model's simulations of `cases`.
+fn score<'a>(cases: &[Case], sims: impl Iterator<Item = &'a Result<Channels>>) -> Option<Eval> {
     let w = 1.0 / (cases.len() as f64).sqrt();
     let mut residuals = Vec::new();
     let mut costs = Vec::with_capacity(cases.len());
     let mut cmps: Vec<Comparison> = Vec::with_capacity(cases.len());
-    for case in cases {
-        let sim = case.simulate(&scenario).ok()?;
-        let cmp = compare(case, &sim, Held::Nothing);
+    for (case, sim) in cases.iter().zip(sims) {
+        let sim = sim.as_ref().ok()?;
+        let cmp = compare(case, sim, Held::Nothing);
         costs.push(cmp.cost());
         residuals.extend(cmp.scaled_residuals(case).into_iter().map(|r| r * w));
         cmps.push(cmp);
@@ -152,52 +175,68 @@ fn descend(
 ) -> Option<Fitted> {
     let n = st.params.len();
     let mut sims = starts.len();
+    let evals = evaluate_many(st, sc, cases, &starts);
     let (mut u, mut cur) = starts
-        .into_par_iter()
-        .filter_map(|u| evaluate(st, sc, cases, &u).map(|e| (u, e)))
+        .into_iter()
+        .zip(evals)
+        .filter_map(|(u, e)| e.map(|e| (u, e)))
         .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))?;
     let mut lambda = 1e-2;
     let mut iterations = 0;
     let mut jac = DMatrix::<f64>::zeros(0, 0);
     for _ in 0..max_iterations {
         iterations += 1;
-        let cols: Vec<Vec<f64>> = (0..n)
-            .into_par_iter()
+        let steps: Vec<f64> = (0..n)
             .map(|j| {
-                let h = if u[j] + FD_STEP > 1.0 {
+                if u[j] + FD_STEP > 1.0 {
                     -FD_STEP
                 } else {
                     FD_STEP
-                };
-                let mut uj = u.clone();
-                uj[j] += h;
-                match evaluate(st, sc, cases, &uj) {
-                    Some(e) => e
-                        .residuals
-                        .iter()
-                        .zip(&cur.residuals)
-                        .map(|(a, b)| (a - b) / h)
-                        .collect(),
-                    None => vec![0.0; cur.residuals.len()],
                 }
+            })
+            .collect();
+        let probes: Vec<Vec<f64>> = (0..n)
+            .map(|j| {
+                let mut uj = u.clone();
+                uj[j] += steps[j];
+                uj
+            })
+            .collect();
+        let cols: Vec<Vec<f64>> = evaluate_many(st, sc, cases, &probes)
+            .into_iter()
+            .zip(&steps)
+            .map(|(e, &h)| match e {
+                Some(e) => e
+                    .residuals
+                    .iter()
+                    .zip(&cur.residuals)
+                    .map(|(a, b)| (a - b) / h)
+                    .collect(),
+                None => vec![0.0; cur.residuals.len()],
             })
             .collect();
         sims += n;
         jac = DMatrix::from_fn(cur.residuals.len(), n, |i, j| cols[j][i]);
         let a = jac.transpose() * &jac;
         let g = jac.transpose() * DVector::from_column_slice(&cur.residuals);
-        let trials: Vec<(f64, Vec<f64>, Option<Eval>)> = [lambda / 10.0, lambda, lambda * 10.0]
-            .into_par_iter()
-            .map(|lam| {
+        let lambdas = [lambda / 10.0, lambda, lambda * 10.0];
+        let points: Vec<Vec<f64>> = lambdas
+            .iter()
+            .map(|&lam| {
                 let mut m = a.clone();
                 for k in 0..n {
                     m[(k, k)] += lam * a[(k, k)].max(1e-12) + 1e-15;
                 }
                 let step = m.lu().solve(&(-&g)).unwrap_or_else(|| DVector::zeros(n));
-                let ut: Vec<f64> = (0..n).map(|k| (u[k] + step[k]).clamp(0.0, 1.0)).collect();
-                let e = evaluate(st, sc, cases, &ut);
-                (lam, ut, e)
+                (0..n).map(|k| (u[k] + step[k]).clamp(0.0, 1.0)).collect()
             })
+            .collect();
+        let evals = evaluate_many(st, sc, cases, &points);
+        let trials: Vec<(f64, Vec<f64>, Option<Eval>)> = lambdas
+            .into_iter()
+            .zip(points)
+            .zip(evals)
+            .map(|((lam, ut), e)| (lam, ut, e))
             .collect();
         sims += 3;
         let best = trials
