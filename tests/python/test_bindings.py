@@ -72,3 +72,17 @@ def test_the_package_reads_no_json_text_from_rust() -> None:
     package = Path(frw.__file__).parent
     for source in package.glob("*.py"):
         assert "json.loads" not in source.read_text(), source
+
+
+def test_sweep_iter_yields_the_sweeps_rows_one_by_one() -> None:
+    import inspect
+
+    base = frw.Scenario(mode="paper", law="linear", duration=2.0)
+    axes = {"hull_mass": [4500.0, 5000.0, 5500.0], "suspension_damping": [15e3, 25e3], "speed": [8.0, 12.0]}
+    assert inspect.isgenerator(frw.sweep_iter(base, axes))
+    it = frw.sweep_iter(base, axes)
+    first = next(it)
+    assert first["index"] == 0
+    rows = [first, *it]
+    assert rows == frw.sweep(base, axes)
+    assert [r["index"] for r in rows] == list(range(12))

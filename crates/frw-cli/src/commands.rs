@@ -58,7 +58,16 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
             output,
             report,
             threads,
-        } => crate::sweep::run(&sweep, output, report, threads, json_out),
+            json_lines,
+        } => {
+            let form = match (json_out, json_lines) {
+                (true, true) => anyhow::bail!("give --json or --json-lines, not both"),
+                (true, false) => crate::sweep::Form::Json,
+                (_, true) => crate::sweep::Form::JsonLines,
+                _ => crate::sweep::Form::Text,
+            };
+            crate::sweep::run(&sweep, output, report, threads, form)
+        }
     }
 }
 

@@ -162,6 +162,10 @@ enum Command {
         /// Worker threads [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
+        /// Print each row on stdout as one JSON line as soon as it is done (in grid
+        /// order), then one line with the summary; memory stays flat in the number of runs.
+        #[arg(long)]
+        json_lines: bool,
     },
     /// Where a measured run departs from the model, which unmodelled effect causes it, and
     /// how far the gap shrinks once it is added (judged on a held-out run).
@@ -177,6 +181,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    if let Err(e) = frw_core::check_cpu() {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
     let cli = Cli::parse();
     match commands::dispatch(cli.command, cli.json) {
         Ok(()) => ExitCode::SUCCESS,

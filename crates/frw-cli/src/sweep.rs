@@ -1,25 +1,17 @@
-//! `frw sweep`: a grid of runs in parallel (rayon over all cores), with a progress bar, a
-//! results table (CSV and JSON, one row per run) and the ride- and shock-limited speeds
-//! (computed by [`Sweep::limits`]; rendered here).
+//! `frw sweep`: a grid of runs on every core ([`frw_io::sweep::Grid::stream`]), each row
+//! printed and written as soon as it is done, with a progress bar, and the ride- and
+//! shock-limited speeds (computed by [`Sweep::limits`]; rendered here).
 
 use std::collections::BTreeMap;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use frw_io::ops::stats_in_order;
-use frw_io::sweep::{Crossing, LimitRow, Sweep, SweepReport, SweepRow, as_f64};
+use frw_io::sweep::{Crossing, LimitRow, Sweep, SweepCsv, SweepReport, SweepRow, as_f64, cell};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rayon::prelude::*;
 
 use crate::plot::{Frame, Series, svg};
-
-fn cell(v: &toml::Value) -> String {
-    match v {
-        toml::Value::String(s) => s.clone(),
-        other => other.to_string(),
-    }
-}
 
 /// "key=value key=value" of the non-speed coordinates of a group.
 fn group_label(g: &BTreeMap<String, toml::Value>) -> String {
@@ -43,50 +35,6 @@ fn crossing_text(c: Crossing) -> String {
         Crossing::BelowRange => "below the slowest swept speed".into(),
         Crossing::NotReached => "not reached at the fastest swept speed".into(),
     }
-}
-
-fn write_csv(path: &Path, sweep: &Sweep, rows: &[SweepRow]) -> Result<()> {
-    frw_io::atomic::write_atomic(path, |w| {
-        let mut header: Vec<String> = vec!["index".into()];
-        header.extend(sweep.grid.axes.iter().map(|a| a.key.clone()));
-        if let Some(r) = rows.first() {
-            header.extend(
-                stats_in_order(&r.figures.metrics)
-                    .iter()
-                    .flat_map(|s| [format!("{}.max", s.name), format!("{}.rms", s.name)]),
-            );
-        }
-        header.extend(
-            [
-                "cg.a_w",
-                "cg.vdv",
-                "cg.mtvv",
-                "cg.absorbed_power",
-                "seat.a_w",
-                "seat.vdv",
-                "seat.mtvv",
-                "seat.absorbed_power",
-            ]
-            .map(String::from),
-        );
-        writeln!(w, "{}", header.join(","))?;
-        for r in rows {
-            let mut line = vec![r.index.to_string()];
-            line.extend(sweep.grid.axes.iter().map(|a| cell(&r.coordinates[&a.key])));
-            line.extend(
-                stats_in_order(&r.figures.metrics)
-                    .iter()
-                    .flat_map(|s| [s.max_abs.to_string(), s.rms.to_string()]),
-            );
-            let c = &r.figures.comfort;
-            for c in [&c.cg, &c.seat] {
-                line.extend([c.a_w, c.vdv, c.mtvv, c.absorbed_power].map(|v| v.to_string()));
-            }
-            writeln!(w, "{}", line.join(","))?;
-        }
-        Ok(())
-    })?;
-    Ok(())
 }
 
 fn write_report(
@@ -228,88 +176,113 @@ fn write_report(
     Ok(index)
 }
 
+/// How `frw sweep` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Form {
+    /// A table, row by row as they finish.
+    Text,
+    /// One JSON object with every row (held until the end).
+    Json,
+    /// One JSON line per row as it finishes, then one with the summary.
+    JsonLines,
+}
+
 pub fn run(
     path: &Path,
     output: Option<PathBuf>,
     report: Option<PathBuf>,
     threads: Option<usize>,
-    json_out: bool,
+    form: Form,
 ) -> Result<()> {
     let sweep = Sweep::load(path)?;
-    let n = sweep.grid.len();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .context("starting the thread pool")?;
+    let grid = &sweep.grid;
+    let n = grid.len();
+    let threads = threads
+        .filter(|&t| t > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |p| p.get()));
     let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template("sweep [{bar:40}] {pos}/{len} runs, eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    let keys: Vec<&str> = grid.axes.iter().map(|a| a.key.as_str()).collect();
+    if form == Form::Text {
+        println!("{}: {n} runs on {threads} threads", path.display());
+        println!(
+            "  {}  {:>10} {:>10} {:>10}",
+            keys.iter().map(|k| format!("{k:>14}")).collect::<String>(),
+            "BA RMS",
+            "a_w cg",
+            "a_w seat"
+        );
+    }
+    // What is kept of each row: all of it for --json; for the limits and the report
+    // only the coordinates, comfort and shock; otherwise nothing.
+    let keep_all = form == Form::Json;
+    let keep_some = sweep.ride_limit.is_some() || sweep.shock_limit.is_some() || report.is_some();
+    let mut kept: Vec<SweepRow> = vec![];
+    let mut csv = output
+        .as_deref()
+        .map(|p| SweepCsv::create(p, grid))
+        .transpose()?;
     let start = Instant::now();
-    let rows: Vec<SweepRow> = pool.install(|| {
-        (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let r = sweep.grid.run_point(i);
-                bar.inc(1);
-                r
-            })
-            .collect::<std::result::Result<Vec<_>, _>>()
+    let stdout = std::io::stdout();
+    grid.stream(threads, &|| bar.inc(1), &mut |mut r: SweepRow| {
+        if let Some(c) = csv.as_mut() {
+            c.write(&r)?;
+        }
+        match form {
+            Form::JsonLines => {
+                let line =
+                    serde_json::json!({ "row": serde_json::to_value(&r).map_err(io_error)? });
+                writeln!(stdout.lock(), "{line}")
+                    .map_err(|e| frw_io::Error::io("write", Path::new("<stdout>"), e))?;
+            }
+            Form::Text => bar.suspend(|| print_row(&keys, &r)),
+            Form::Json => {}
+        }
+        if keep_all {
+            kept.push(r);
+        } else if keep_some {
+            r.figures.metrics.clear();
+            kept.push(r);
+        }
+        Ok(())
     })?;
     bar.finish_and_clear();
     let elapsed = start.elapsed().as_secs_f64();
-    let limits = sweep.limits(&rows)?;
-    if let Some(p) = &output {
-        write_csv(p, &sweep, &rows)?;
+    if let Some(c) = csv {
+        c.finish()?;
     }
+    let limits = sweep.limits(&kept)?;
     let index = report
         .as_deref()
-        .map(|d| write_report(d, &sweep, &rows, &limits))
+        .map(|d| write_report(d, &sweep, &kept, &limits))
         .transpose()?;
     let r = SweepReport {
         sweep: path.to_path_buf(),
         points: n,
-        threads: pool.current_num_threads(),
+        threads,
         elapsed_s: elapsed,
-        axes: sweep.grid.axes.clone(),
-        rows,
+        axes: grid.axes.clone(),
+        rows: if keep_all { kept } else { vec![] },
         limits,
         output,
         report: index,
     };
-    if json_out {
-        return crate::commands::print_json(&r);
+    match form {
+        Form::Json => return crate::commands::print_json(&r),
+        Form::JsonLines => {
+            let mut v = serde_json::to_value(&r)?;
+            if let Some(o) = v.as_object_mut() {
+                o.remove("rows");
+            }
+            println!("{}", serde_json::json!({ "summary": v }));
+            return Ok(());
+        }
+        Form::Text => {}
     }
-    println!(
-        "{}: {n} runs on {} threads in {elapsed:.2} s",
-        path.display(),
-        r.threads
-    );
-    let keys: Vec<&str> = r.axes.iter().map(|a| a.key.as_str()).collect();
-    println!(
-        "  {}  {:>10} {:>10} {:>10}",
-        keys.iter().map(|k| format!("{k:>14}")).collect::<String>(),
-        "BA RMS",
-        "a_w cg",
-        "a_w seat"
-    );
-    for row in &r.rows {
-        let ba = row
-            .figures
-            .metrics
-            .get("body_acc")
-            .map_or(f64::NAN, |s| s.rms);
-        println!(
-            "  {}  {:>10.4} {:>10.4} {:>10.4}",
-            keys.iter()
-                .map(|k| format!("{:>14}", cell(&row.coordinates[*k])))
-                .collect::<String>(),
-            ba,
-            row.figures.comfort.cg.a_w,
-            row.figures.comfort.seat.a_w
-        );
-    }
+    println!("{n} runs in {elapsed:.2} s");
     if !r.limits.is_empty() {
         println!("\nlimited speeds:");
         for l in &r.limits {
@@ -330,4 +303,26 @@ pub fn run(
         println!("report: {}", p.display());
     }
     Ok(())
+}
+
+fn io_error(e: serde_json::Error) -> frw_io::Error {
+    frw_io::Error::Input(format!("a sweep row could not be written as JSON: {e}"))
+}
+
+/// One row of the text table.
+fn print_row(keys: &[&str], r: &SweepRow) {
+    let ba = r
+        .figures
+        .metrics
+        .get("body_acc")
+        .map_or(f64::NAN, |s| s.rms);
+    println!(
+        "  {}  {:>10.4} {:>10.4} {:>10.4}",
+        keys.iter()
+            .map(|k| format!("{:>14}", cell(&r.coordinates[*k])))
+            .collect::<String>(),
+        ba,
+        r.figures.comfort.cg.a_w,
+        r.figures.comfort.seat.a_w
+    );
 }

@@ -552,6 +552,23 @@ fn sweeps_are_identical_on_any_thread_count_and_bad_specs_are_refused() {
         "results depend on the thread count"
     );
     assert_eq!(one["limits"].as_array().unwrap().len(), 2);
+    // --json-lines: the same rows, one line each in grid order, then the summary
+    let out = frw(&["sweep", s, "--json-lines"], d.path());
+    assert!(out.status.success());
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 7);
+    let streamed: Vec<Value> = lines[..6].iter().map(|l| l["row"].clone()).collect();
+    assert_eq!(Value::Array(streamed), one["rows"]);
+    assert_eq!(lines[6]["summary"]["limits"], one["limits"]);
+    assert!(lines[6]["summary"].get("rows").is_none());
+    fails(
+        &["sweep", s, "--json-lines", "--json"],
+        d.path(),
+        &["--json or --json-lines"],
+    );
     let csv = std::fs::read_to_string(d.path().join("r.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
     assert!(

@@ -43,6 +43,11 @@ impl Pending {
         &mut self.file
     }
 
+    /// The path it will have.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     /// Flushes, syncs and renames the file into place.
     pub(crate) fn commit(self) -> Result<()> {
         let path = self.path;

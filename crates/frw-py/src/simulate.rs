@@ -35,6 +35,19 @@ fn run_figures<'py>(py: Python<'py>, scenario: &PyScenario) -> Result<Bound<'py,
     to_py(py, &f)
 }
 
+/// Simulates scenarios with streaming statistics only, those on one road together in
+/// an ensemble → one {metrics, comfort, shock} per scenario (a chunk of sweep points).
+#[pyfunction]
+fn run_figures_batch<'py>(
+    py: Python<'py>,
+    scenarios: Vec<PyRef<'py, PyScenario>>,
+) -> Result<Vec<Bound<'py, PyAny>>> {
+    let files: Vec<frw_io::scenario_file::ScenarioFile> =
+        scenarios.iter().map(|s| s.file().clone()).collect();
+    let all = py.detach(|| ops::run::run_batch(&files));
+    all.into_iter().map(|f| to_py(py, &f?)).collect()
+}
+
 /// The scenario's road profile → (x, z) (synthesised with its fade-in, or read).
 #[pyfunction]
 fn scenario_road<'py>(py: Python<'py>, scenario: &PyScenario) -> Result<Pair<'py>> {
@@ -69,6 +82,8 @@ fn channel_figures<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(run_figures, m)?)?;
+    m.add_function(wrap_pyfunction!(run_figures_batch, m)?)?;
+    m.add("LANES", frw_core::ensemble::LANES)?;
     m.add_function(wrap_pyfunction!(scenario_road, m)?)?;
     m.add_function(wrap_pyfunction!(read_log, m)?)?;
     m.add_function(wrap_pyfunction!(channel_figures, m)?)?;

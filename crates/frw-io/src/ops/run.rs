@@ -338,6 +338,93 @@ pub fn run_figures(sf: &ScenarioFile) -> Result<RunFigures> {
     Ok(RunFigures::of(s, None))
 }
 
+/// Simulates scenarios with streaming statistics only (sweep points): those that drive
+/// the same road at the same speed with different vehicles run together, in lockstep
+/// ([`frw_core::ensemble`]). One result per scenario, in order, with exactly the numbers
+/// [`run_figures`] gives each alone.
+pub fn run_batch(sfs: &[ScenarioFile]) -> Vec<Result<RunFigures>> {
+    let mut groups: Vec<(String, Vec<usize>)> = vec![];
+    for (k, sf) in sfs.iter().enumerate() {
+        let key = road_key(sf);
+        match groups.iter_mut().find(|(g, _)| *g == key) {
+            Some((_, members)) => members.push(k),
+            None => groups.push((key, vec![k])),
+        }
+    }
+    let mut out: Vec<Option<Result<RunFigures>>> = sfs.iter().map(|_| None).collect();
+    for (_, members) in groups {
+        for (k, r) in members.iter().zip(run_group(sfs, &members)) {
+            out[*k] = Some(r);
+        }
+    }
+    out.into_iter()
+        .map(|r| r.expect("every scenario is in a group"))
+        .collect()
+}
+
+/// What decides a scenario's road and time stepping: everything but the vehicle (its
+/// stations aside), the wheel, the mode, the seat and the name.
+fn road_key(sf: &ScenarioFile) -> String {
+    let Ok(toml::Value::Table(mut t)) = toml::Value::try_from(&sf.scenario) else {
+        return sf.path.display().to_string() + &sf.text;
+    };
+    for k in ["wheel", "comfort", "name", "mode"] {
+        t.remove(k);
+    }
+    if let Some(toml::Value::Table(v)) = t.get_mut("vehicle") {
+        v.retain(|k, _| k == "stations");
+    }
+    // a road read from a file is read relative to the scenario's directory
+    let dir = sf
+        .path
+        .parent()
+        .map(|d| d.display().to_string())
+        .unwrap_or_default();
+    format!("{dir}\n{t}")
+}
+
+/// Runs `members` of `sfs` (one road key): the first prepares the road, the others
+/// drive it, and those that can share an ensemble run in it.
+fn run_group(sfs: &[ScenarioFile], members: &[usize]) -> Vec<Result<RunFigures>> {
+    if members.len() == 1 {
+        return vec![run_figures(&sfs[members[0]])];
+    }
+    let first = match sfs[members[0]].simulation() {
+        Ok(s) => s,
+        Err(e) => {
+            let mut out = vec![Err(e)];
+            out.extend(members[1..].iter().map(|&k| run_figures(&sfs[k])));
+            return out;
+        }
+    };
+    let road = std::sync::Arc::clone(&first.road);
+    let mut sims = vec![first];
+    for &k in &members[1..] {
+        let sf = &sfs[k];
+        match Simulation::on_road(&sf.scenario, std::sync::Arc::clone(&road)) {
+            Ok(s) if frw_core::ensemble::compatible(&sims[0], &s) => sims.push(s),
+            // alone: its own error, or a mechanism the lanes do not have
+            _ => return members.iter().map(|&k| run_figures(&sfs[k])).collect(),
+        }
+    }
+    let seats: Vec<f64> = members
+        .iter()
+        .map(|&k| sfs[k].scenario.comfort.seat_x)
+        .collect();
+    match frw_core::ensemble::summarize(&sims, &seats) {
+        Ok(all) => all
+            .into_iter()
+            .zip(members)
+            .map(|(r, &k)| {
+                let sf = &sfs[k];
+                r.map(|s| RunFigures::of(s, None))
+                    .map_err(|e| core_error(&sf.text, &sf.path, e))
+            })
+            .collect(),
+        Err(_) => members.iter().map(|&k| run_figures(&sfs[k])).collect(),
+    }
+}
+
 /// Tables 5–7 statistics and ISO 2631-1 comfort of recorded channels: what
 /// `frw.Run.metrics()` reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]

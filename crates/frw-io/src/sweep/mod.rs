@@ -32,6 +32,9 @@ use crate::ops::RunFigures;
 use crate::ops::run::run_figures;
 use crate::scenario_file::ScenarioFile;
 
+mod stream;
+pub use stream::{SweepCsv, cell};
+
 /// An axis's values: a list, or an evenly spaced range.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(untagged)]

@@ -12,7 +12,7 @@ from .diagnose import Diagnosis, Measurement, diagnose, twin
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
 from .scenario import Scenario
-from .sweep import limits, sweep
+from .sweep import limits, sweep, sweep_iter
 
 __all__ = [
     "CHANNELS",
@@ -32,6 +32,7 @@ __all__ = [
     "simulate",
     "spectra",
     "sweep",
+    "sweep_iter",
     "limits",
     "twin",
     "wheel",

@@ -4,18 +4,53 @@
 
 from __future__ import annotations
 
+import itertools
 import os
-from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor, ThreadPoolExecutor
+from collections import deque
+from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from typing import Any
 
 from . import _frw
 from .scenario import Scenario
 
 
-def _point(scenario: _frw.ScenarioFile) -> dict[str, Any]:
-    """Runs one point (module level, so executors can pickle it by reference)."""
-    return _frw.run_figures(scenario)
+def _chunk(scenarios: list[_frw.ScenarioFile]) -> list[dict[str, Any]]:
+    """Runs a few consecutive points (module level, so executors can pickle it by
+    reference); those on one road run together in the library's ensemble."""
+    return _frw.run_figures_batch(scenarios)
+
+
+def sweep_iter(base: Scenario, axes: Mapping[str, Any], executor: Executor | None = None) -> Iterator[dict[str, Any]]:
+    """The rows of :func:`sweep`, yielded one by one in grid order as they are done, with
+    a bounded number of runs in flight: memory stays flat in the number of points.
+
+    Points go to the workers a few at a time (``frw._frw.LANES`` consecutive points);
+    those that drive the same road at the same speed with different vehicles run in
+    lockstep in one ensemble, with the same numbers as alone.
+    """
+    grid = _frw.Grid(base._native, dict(axes))
+    n = len(grid)
+    chunks = [range(i, min(i + _frw.LANES, n)) for i in range(0, n, _frw.LANES)]
+    own = executor is None
+    pool: Executor = ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor  # type: ignore[assignment]
+    try:
+        in_flight: deque[tuple[range, Future[list[dict[str, Any]]]]] = deque()
+        todo = iter(chunks)
+        depth = 2 * (os.cpu_count() or 1)
+        for c in itertools.islice(todo, depth):
+            in_flight.append((c, pool.submit(_chunk, [grid.point(i) for i in c])))
+        while in_flight:
+            c, fut = in_flight.popleft()
+            results = fut.result()
+            nxt = next(todo, None)
+            if nxt is not None:
+                in_flight.append((nxt, pool.submit(_chunk, [grid.point(i) for i in nxt])))
+            for i, r in zip(c, results, strict=True):
+                yield {"index": i, "coordinates": grid.coordinates(i), **r}
+    finally:
+        if own:
+            pool.shutdown(cancel_futures=True)
 
 
 def sweep(base: Scenario, axes: Mapping[str, Any], executor: Executor | None = None) -> list[dict[str, Any]]:
@@ -27,16 +62,10 @@ def sweep(base: Scenario, axes: Mapping[str, Any], executor: Executor | None = N
     The grid is the library's (the one ``frw sweep`` expands), and every point is
     validated before any run starts. Without ``executor`` the runs go to one thread per
     core (the GIL is released while each runs). Results do not depend on the executor:
-    each run is seeded by its own scenario.
+    each run is seeded by its own scenario. :func:`sweep_iter` yields the same rows one
+    by one.
     """
-    grid = _frw.Grid(base._native, dict(axes))
-    points = [grid.point(i) for i in range(len(grid))]
-    if executor is None:
-        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as local:
-            results = list(local.map(_point, points))
-    else:
-        results = list(executor.map(_point, points))
-    return [{"index": i, "coordinates": grid.coordinates(i), **r} for i, r in enumerate(results)]
+    return list(sweep_iter(base, axes, executor))
 
 
 def limits(
