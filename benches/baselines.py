@@ -31,6 +31,7 @@ from scipy.integrate import solve_ivp
 import frw
 from frw import _frw
 from numpy_model import linear_road, paper_rhs, rk4_step
+from report import machine, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 FRW_BIN = Path(os.environ.get("FRW_BIN", ROOT / "target" / "release" / "frw"))
@@ -90,11 +91,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds for the baselines")
     args = ap.parse_args()
+    lines: list[str] = []
+
+    def emit(text: str = "") -> None:
+        print(text)
+        lines.extend(text.splitlines() or [""])
+
     T = args.seconds
     sc = frw.Scenario(mode="paper", law="quadratic", duration=T)
     rhs, _ = model_rhs(sc)
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}")
-    print(f"model: paper mode, quadratic FRW, class D, 10 m/s; {T} s simulated; output 200 Hz\n")
+    emit(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}")
+    emit(f"model: paper mode, quadratic FRW, class D, 10 m/s; {T} s simulated; output 200 Hz\n")
 
     t_frw, run = timed(lambda: frw.simulate(sc), repeat=5)
     a_frw = run["body_acc"]
@@ -107,11 +114,11 @@ def main() -> None:
         return float(np.sqrt(np.mean(a**2)))
 
     rows = [("frw (Rust RK4, dt 0.5 ms)", t_frw, rms(a_frw)), ("NumPy RK4 (dt 0.5 ms)", t_np, rms(a_np)), ("solve_ivp RK45 (rtol 1e-8)", t_ivp, rms(a_ivp))]
-    print(f"{'engine':<30} {'s per sim s':>12} {'x frw':>10} {'body_acc RMS':>14} {'vs frw':>8}")
+    emit(f"{'engine':<30} {'s per sim s':>12} {'x frw':>10} {'body_acc RMS':>14} {'vs frw':>8}")
     for name, t, r in rows:
-        print(f"{name:<30} {t / T:>12.3e} {t / t_frw:>10.0f} {r:>14.6f} {100 * (r / rows[0][2] - 1):>+7.3f}%")
+        emit(f"{name:<30} {t / T:>12.3e} {t / t_frw:>10.0f} {r:>14.6f} {100 * (r / rows[0][2] - 1):>+7.3f}%")
     agree = all(abs(r / rows[0][2] - 1) < 0.01 for _, _, r in rows)
-    print(f"agreement within 1 %: {agree}; solve_ivp / frw = {t_ivp / t_frw:.0f}x (target >= 1000x)\n")
+    emit(f"agreement within 1 %: {agree}; solve_ivp / frw = {t_ivp / t_frw:.0f}x (target >= 1000x)\n")
 
     with tempfile.TemporaryDirectory() as d:
         for dur in (100.0, 1000.0):
@@ -120,7 +127,7 @@ def main() -> None:
             log = Path(d) / "log.mcap"
             mb = peak_rss_mb([str(FRW_BIN), "run", str(p), "-o", str(log)])
             size = log.stat().st_size / 1e6
-            print(f"peak memory, {dur:>6.0f} s run streaming to MCAP: {mb:7.1f} MB (log {size:.1f} MB)")
+            emit(f"peak memory, {dur:>6.0f} s run streaming to MCAP: {mb:7.1f} MB (log {size:.1f} MB)")
             runs = {"none": ["--no-log"], "protobuf": ["-o", str(log)], "json": ["-o", str(log), "--encoding", "json"]}
             cli_t: dict[str, float] = {}
             sizes: dict[str, float] = {}
@@ -128,7 +135,7 @@ def main() -> None:
                 cli_t[k] = timed(partial(subprocess.run, [str(FRW_BIN), "run", str(p), *a], check=True, capture_output=True), repeat=5)[0]
                 sizes[k] = log.stat().st_size / 1e6 if k != "none" else 0.0
             for enc in ("protobuf", "json"):
-                print(
+                emit(
                     f"frw run, {dur:>6.0f} s, {enc:>8} log{' (default)' if enc == 'protobuf' else ''}: {cli_t[enc]:.3f} s against {cli_t['none']:.3f} s without: "
                     f"logging adds {100 * (cli_t[enc] / cli_t['none'] - 1):.0f} % (target < 50 %); log {sizes[enc]:.1f} MB"
                 )
@@ -137,7 +144,7 @@ def main() -> None:
         times = {}
         for threads in (1, 2):
             times[threads], _ = timed(lambda: subprocess.run([str(FRW_BIN), "sweep", str(spec), "--threads", str(threads)], check=True, capture_output=True), repeat=3)
-        print(f"\nfrw sweep, 32 runs of 30 s: 1 thread {times[1]:.2f} s, 2 threads {times[2]:.2f} s, speed-up {times[1] / times[2]:.2f}x")
+        emit(f"\nfrw sweep, 32 runs of 30 s: 1 thread {times[1]:.2f} s, 2 threads {times[2]:.2f} s, speed-up {times[1] / times[2]:.2f}x")
 
     base = frw.Scenario(duration=30.0)
     axes = {"speed": [5.0, 7.5, 10.0, 12.5], "road_class": ["B", "C", "D", "E"], "seed": [1, 2]}
@@ -149,7 +156,7 @@ def main() -> None:
             ex = client.get_executor()
             frw.sweep(base, {"speed": [5.0]}, executor=ex)  # warm the workers
             dask_t[workers], _ = timed(lambda: frw.sweep(base, axes, executor=ex), repeat=2)
-    print(f"frw.sweep on Dask, 32 runs: 1 worker {dask_t[1]:.2f} s, 2 workers {dask_t[2]:.2f} s, speed-up {dask_t[1] / dask_t[2]:.2f}x")
+    emit(f"frw.sweep on Dask, 32 runs: 1 worker {dask_t[1]:.2f} s, 2 workers {dask_t[2]:.2f} s, speed-up {dask_t[1] / dask_t[2]:.2f}x")
 
     from concurrent.futures import ThreadPoolExecutor
 
@@ -157,7 +164,10 @@ def main() -> None:
     t_seq, _ = timed(lambda: [frw.simulate(s) for s in scs], repeat=3)
     with ThreadPoolExecutor(4) as pool:
         t_par, _ = timed(lambda: list(pool.map(frw.simulate, scs)), repeat=3)
-    print(f"frw.simulate x4 (100 s each): in a row {t_seq:.3f} s, 4 threads {t_par:.3f} s, ratio {t_seq / t_par:.2f}x")
+    emit(f"frw.simulate x4 (100 s each): in a row {t_seq:.3f} s, 4 threads {t_par:.3f} s, ratio {t_seq / t_par:.2f}x")
+
+    write_section("baselines", "Baselines: scipy, NumPy, logs, threads, Dask (`benches/baselines.py`)",
+                  f"Measured {machine()}.\n\n```\n" + "\n".join(lines) + "\n```")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,185 @@
+"""Scale (issue 17): every figure against a baseline measured in the same run.
+
+    .venv/bin/python benches/scale.py [--quick]
+
+1. One run against hand-written C: `frw run --no-log` on 100 s (whole process, best of
+   9, interleaved) against benches/c_rk4.c built here with the system compiler
+   (`cc -O2`), on the same model, road and step; the C program's final state must
+   match frw's before the times count.
+2. Start-up: the fixed cost of a run, the intercept of wall time against simulated time
+   (0.01 s and 10 s runs), and what of it is frw's own (less `frw --version`).
+3. Ensemble throughput on one core: eight vehicles on one road, together
+   (`frw._frw.run_figures_batch`, the ensemble) against one after another
+   (`frw._frw.run_figures`), one thread, best of 5.
+4. Sweep memory and time: `frw sweep -o rows.csv` of 100, 1 000 and 10 000 runs
+   (peak RSS by GNU time), and 10 000 runs of 100 s over vehicle parameters on 2 threads.
+
+The tables go to docs/benchmarks.md (section "scale"), with the date and the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import struct
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import frw
+from frw import _frw
+from report import machine, write_section
+
+ROOT = Path(__file__).resolve().parents[1]
+FRW_BIN = Path(os.environ.get("FRW_BIN", ROOT / "target" / "release" / "frw"))
+
+
+def best(f: Callable[[], Any], repeat: int) -> float:
+    out = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        out = min(out, time.perf_counter() - t0)
+    return out
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(FRW_BIN), *args], check=True, capture_output=True, text=True)
+
+
+def c_case(sc: frw.Scenario, path: Path) -> np.ndarray:
+    """Writes the C program's input for `sc`; returns frw's final state."""
+    d = sc.to_dict()
+    v, w = d["vehicle"], d["wheel"]
+
+    def per(k: str) -> list[float]:
+        return [float(x) for x in np.broadcast_to(np.asarray(v[k], dtype=float), (5,))]
+
+    r = frw.simulate(sc)
+    x, z = _frw.scenario_road(sc._native)
+    l = per("stations")
+    head = [v["hull_mass"], v["pitch_inertia"], *per("wheel_mass"), *per("suspension_stiffness"),
+            *per("suspension_damping"), *per("wheel_damping"), *l, *r.static_load, *r.delta0,
+            w.get("k1", 2.01e5), w.get("k2", 3.47e7), sc["run.speed"], sc["run.dt"],
+            round(sc["run.duration"] / sc["run.dt"]), x[0] - l[4], x[0], x[1] - x[0], len(z)]
+    path.write_bytes(struct.pack(f"<{len(head)}d", *head) + np.asarray(z, dtype="<f8").tobytes())
+    # the state's first nine entries are channels (the wheels' speeds are not)
+    names = ["body_z", "pitch"] + [f"wheel_z_{i}" for i in range(1, 6)] + ["body_vz", "pitch_rate"]
+    return np.array([r[n][-1] for n in names])
+
+
+def against_c(tmp: Path, quick: bool) -> list[str]:
+    exe = tmp / "c_rk4"
+    cc = os.environ.get("CC", "cc")
+    subprocess.run([cc, "-O2", "-o", str(exe), str(ROOT / "benches" / "c_rk4.c"), "-lm"], check=True)
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    law = "[wheel]\nlaw = \"quadratic\"\ncontact = \"unilateral\"\n"
+    spec = tmp / "run100.toml"
+    spec.write_text(law + "[run]\nduration = 100.0\n")
+    sc = frw.Scenario.from_file(spec)
+    case = tmp / "case.bin"
+    want = c_case(sc, case)
+    out = subprocess.run([str(exe), str(case)], check=True, capture_output=True, text=True).stdout.split()
+    got = np.array([float(v) for v in out[: len(want)]])
+    scale = np.maximum(np.abs(want), 1e-12)
+    agree = float(np.max(np.abs(got - want) / scale))
+    t_frw, t_c = float("inf"), float("inf")
+    for _ in range(3 if quick else 9):  # interleaved
+        t_frw = min(t_frw, best(lambda: run("run", str(spec), "--no-log"), 1))
+        t_c = min(t_c, best(lambda: subprocess.run([str(exe), str(case)], check=True, capture_output=True), 1))
+    # start-up: intercept of wall time against simulated time, and frw's own share of it
+    short, ten = tmp / "short.toml", tmp / "ten.toml"
+    short.write_text(law + "[run]\nduration = 0.01\n")
+    ten.write_text(law + "[run]\nduration = 10.0\n")
+    n = 10 if quick else 40
+    t_short = best(lambda: run("run", str(short), "--no-log"), n)
+    t_ten = best(lambda: run("run", str(ten), "--no-log"), n // 4)
+    t_version = best(lambda: run("--version"), n)
+    per_s = (t_ten - t_short) / (10.0 - 0.01)
+    intercept = t_short - 0.01 * per_s
+    return [
+        "| what | frw | baseline | ratio | target |",
+        "|---|---|---|---|---|",
+        f"| `frw run --no-log`, 100 s (whole process, best of {3 if quick else 9}, interleaved) | {1e3 * t_frw:.1f} ms | "
+        f"C RK4 `cc -O2` ({version}): {1e3 * t_c:.1f} ms | **{t_frw / t_c:.2f}×** | ≤ 1.0× |",
+        f"| the C program's final state against frw's | largest relative difference {agree:.1e} | | | same model |",
+        f"| fixed start-up of a run (intercept of wall time against simulated time) | {1e3 * intercept:.2f} ms | "
+        f"`frw --version` {1e3 * t_version:.2f} ms | frw's own {1e3 * (intercept - t_version):.2f} ms | < 2 ms |",
+        f"| marginal cost | {1e3 * per_s:.2f} ms per simulated second ({1e9 * per_s * 5e-4:.0f} ns per 0.5 ms step, statistics and comfort streamed) | | | |",
+    ]
+
+
+def ensemble(quick: bool) -> list[str]:
+    base = frw.Scenario(duration=10.0)
+    grid = _frw.Grid(base._native, {"hull_mass": [4200.0, 4600.0, 5000.0, 5400.0], "suspension_damping": [15e3, 25e3]})
+    points = [grid.point(i) for i in range(len(grid))]
+    rows_alone = [_frw.run_figures(p) for p in points]
+    rows_together = _frw.run_figures_batch(points)
+    same = rows_alone == rows_together
+    r = 2 if quick else 5
+    t_alone = best(lambda: [_frw.run_figures(p) for p in points], r)
+    t_together = best(lambda: _frw.run_figures_batch(points), r)
+    return [
+        "| what | ensemble | one after another | ratio | target |",
+        "|---|---|---|---|---|",
+        f"| 8 vehicles (hull mass × suspension damping) × 10 s on one road, one thread, with statistics and comfort | "
+        f"{1e3 * t_together:.1f} ms | {1e3 * t_alone:.1f} ms | **{t_alone / t_together:.2f}×** | ≥ 2.5× (goal 4×) |",
+        f"| the rows, ensemble against alone | {'identical' if same else 'DIFFERENT'} | | | bit for bit |",
+    ]
+
+
+def peak_rss_mb(args: list[str]) -> tuple[float, float]:
+    t0 = time.perf_counter()
+    out = subprocess.run(["/usr/bin/time", "-f", "%M", *args], check=True, capture_output=True, text=True)
+    return int(out.stderr.strip().splitlines()[-1]) / 1024.0, time.perf_counter() - t0
+
+
+def sweeps(tmp: Path, quick: bool) -> list[str]:
+    (tmp / "base2.toml").write_text("[run]\nduration = 2.0\n")
+    (tmp / "base100.toml").write_text("[run]\nduration = 100.0\n")
+    lines = ["| sweep | runs | peak memory | wall time | note |", "|---|---|---|---|---|"]
+    sizes = (100, 1000) if quick else (100, 1000, 10000)
+    for n in sizes:
+        spec = tmp / f"s{n}.toml"
+        spec.write_text(
+            'base = "base2.toml"\n[axes]\n'
+            f'"vehicle.suspension_damping" = {{ start = 15000.0, stop = 30000.0, num = {n // 10} }}\n'
+            '"vehicle.hull_mass" = { start = 4500.0, stop = 5500.0, num = 10 }\n'
+        )
+        mb, t = peak_rss_mb([str(FRW_BIN), "sweep", str(spec), "-o", str(tmp / "rows.csv")])
+        lines.append(f"| 2 s runs over hull mass × suspension damping, `-o rows.csv` | {n} | {mb:.1f} MB | {t:.2f} s | rows streamed |")
+    n_big = 1000 if quick else 10000
+    big = tmp / "big.toml"
+    big.write_text(
+        'base = "base100.toml"\n[axes]\n'
+        f'"vehicle.suspension_damping" = {{ start = 15000.0, stop = 30000.0, num = {n_big // 100} }}\n'
+        '"vehicle.hull_mass" = { start = 4500.0, stop = 5500.0, num = 10 }\n'
+        '"vehicle.suspension_stiffness" = { start = 80000.0, stop = 130000.0, num = 10 }\n'
+    )
+    mb, t = peak_rss_mb([str(FRW_BIN), "sweep", str(big), "--threads", "2", "-o", str(tmp / "rows.csv")])
+    lines.append(f"| **100 s runs over three vehicle parameters, 2 threads** | {n_big} | {mb:.1f} MB | **{t:.1f} s** | target < 2 min for 10 000 |")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and a 1 000-run sweep (a smoke test)")
+    args = ap.parse_args()
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "frw-cli"], cwd=ROOT, check=True)
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        parts = [f"Measured {machine()}.", "", "**One run against C, and start-up**", "", *against_c(tmp, args.quick), "",
+                 "**Ensemble integration**", "", *ensemble(args.quick), "", "**Sweeps**", "", *sweeps(tmp, args.quick)]
+    text = "\n".join(parts)
+    print(text)
+    if not args.quick:
+        write_section("scale", "Scale: one run, the ensemble, sweeps (`benches/scale.py`)", text)
+
+
+if __name__ == "__main__":
+    main()
