@@ -30,13 +30,16 @@ use crate::simulate::{RunInfo, Simulation, Sink};
 use crate::vehicle::{DOF, STATE_LEN, STATE_NAMES, STATIONS, State};
 use crate::wheel::{Contact, WheelLaw};
 
-/// Members stepped together in one group of lanes: four f64 fill a 256-bit vector. (Eight
-/// lanes ran 9 % faster on eight members, but a fit's few Jacobian columns then fill one
-/// group where four lanes give two groups for two cores.)
+/// Members stepped together in the narrow group of lanes: four f64 fill a 256-bit vector.
+/// A fit's few Jacobian columns go four to a group, two groups for two cores; more than
+/// four members go [`WIDE`] to a group.
 pub const LANES: usize = 4;
 
-type Lane = [f64; LANES];
-type LaneState = [Lane; STATE_LEN];
+/// The width of a group when more members than [`LANES`] remain: eight lanes ran 9 %
+/// faster than two groups of four on eight members (a sweep's chunk).
+pub const WIDE: usize = 8;
+
+type LaneState<const W: usize> = [[f64; W]; STATE_LEN];
 
 /// Whether `b` can run in an ensemble with `a` (see the module docs).
 pub fn compatible(a: &Simulation, b: &Simulation) -> bool {
@@ -57,27 +60,27 @@ fn eligible(s: &Simulation) -> bool {
 }
 
 /// The parameters of one group of lanes, station by station.
-struct Params {
-    hull_mass: Lane,
-    pitch_inertia: Lane,
-    ks: [Lane; STATIONS],
-    cs: [Lane; STATIONS],
-    mw: [Lane; STATIONS],
-    delta0: [Lane; STATIONS],
-    static_load: [Lane; STATIONS],
-    k1: [Lane; STATIONS],
-    k2: [Lane; STATIONS],
-    cw: [Lane; STATIONS],
+struct Params<const W: usize> {
+    hull_mass: [f64; W],
+    pitch_inertia: [f64; W],
+    ks: [[f64; W]; STATIONS],
+    cs: [[f64; W]; STATIONS],
+    mw: [[f64; W]; STATIONS],
+    delta0: [[f64; W]; STATIONS],
+    static_load: [[f64; W]; STATIONS],
+    k1: [[f64; W]; STATIONS],
+    k2: [[f64; W]; STATIONS],
+    cw: [[f64; W]; STATIONS],
     /// 1 where the track cannot pull (unilateral contact), 0 where it can.
-    unilateral: [[bool; LANES]; STATIONS],
+    unilateral: [[bool; W]; STATIONS],
 }
 
-impl Params {
+impl<const W: usize> Params<W> {
     /// The parameters of `sims` in lanes (fewer than [`LANES`] repeat the last).
     fn of(sims: &[&Simulation]) -> Self {
         let m = |l: usize| &sims[l.min(sims.len() - 1)].model;
-        let lane = |f: &dyn Fn(usize) -> f64| -> Lane { std::array::from_fn(f) };
-        let station = |f: &dyn Fn(usize, usize) -> f64| -> [Lane; STATIONS] {
+        let lane = |f: &dyn Fn(usize) -> f64| -> [f64; W] { std::array::from_fn(f) };
+        let station = |f: &dyn Fn(usize, usize) -> f64| -> [[f64; W]; STATIONS] {
             std::array::from_fn(|i| std::array::from_fn(|l| f(i, l)))
         };
         let law = |i: usize, l: usize| match m(l).wheels[i].law {
@@ -108,30 +111,29 @@ impl Params {
     fn derivatives(
         &self,
         stations: &[f64; STATIONS],
-        y: &LaneState,
+        y: &LaneState<W>,
         zr: &[f64; STATIONS],
         vr: &[f64; STATIONS],
-        dy: &mut LaneState,
+        dy: &mut LaneState<W>,
     ) {
         let (zb, th, vb, om) = (V(y[0]), V(y[1]), V(y[DOF]), V(y[DOF + 1]));
-        let mut fb = V([0.0; LANES]);
-        let mut mb = V([0.0; LANES]);
+        let mut fb = V([0.0; W]);
+        let mut mb = V([0.0; W]);
         for i in 0..STATIONS {
-            let li = V([stations[i]; LANES]);
+            let li = V([stations[i]; W]);
             let (zw, vw) = (V(y[2 + i]), V(y[DOF + 2 + i]));
             let defl = zw - zb - li * th;
             let rate = vw - vb - li * om;
             let fs = V(self.ks[i]) * defl + V(self.cs[i]) * rate;
-            let delta = V(self.delta0[i]) + V([zr[i]; LANES]) - zw;
+            let delta = V(self.delta0[i]) + V([zr[i]; W]) - zw;
             let f = V(self.k1[i]) * delta
                 + V(self.k2[i]) * delta * delta.abs()
-                + V(self.cw[i]) * (V([vr[i]; LANES]) - vw);
+                + V(self.cw[i]) * (V([vr[i]; W]) - vw);
             let fc = f.contact(delta, &self.unilateral[i]);
             fb = fb + fs;
             mb = mb + li * fs;
             dy[2 + i] = vw.0;
-            dy[DOF + 2 + i] =
-                ((fc - V(self.static_load[i]) - fs + V([0.0; LANES])) / V(self.mw[i])).0;
+            dy[DOF + 2 + i] = ((fc - V(self.static_load[i]) - fs + V([0.0; W])) / V(self.mw[i])).0;
         }
         dy[0] = vb.0;
         dy[1] = om.0;
@@ -142,14 +144,14 @@ impl Params {
 
 /// One value per lane, with lane-wise arithmetic the compiler keeps in vector registers.
 #[derive(Clone, Copy)]
-struct V(Lane);
+struct V<const W: usize>([f64; W]);
 
 macro_rules! lanewise {
     ($trait:ident, $method:ident, $op:tt) => {
-        impl std::ops::$trait for V {
-            type Output = V;
+        impl<const W: usize> std::ops::$trait for V<W> {
+            type Output = V<W>;
             #[inline(always)]
-            fn $method(self, o: V) -> V {
+            fn $method(self, o: V<W>) -> V<W> {
                 V(std::array::from_fn(|l| self.0[l] $op o.0[l]))
             }
         }
@@ -160,16 +162,16 @@ lanewise!(Sub, sub, -);
 lanewise!(Mul, mul, *);
 lanewise!(Div, div, /);
 
-impl V {
+impl<const W: usize> V<W> {
     #[inline(always)]
-    fn abs(self) -> V {
+    fn abs(self) -> V<W> {
         V(self.0.map(f64::abs))
     }
 
     /// The contact force: `self` where the wheel touches or the track can pull, else 0
     /// ([`crate::wheel::Wheel::contact_force`]), without a branch.
     #[inline(always)]
-    fn contact(self, delta: V, unilateral: &[bool; LANES]) -> V {
+    fn contact(self, delta: V<W>, unilateral: &[bool; W]) -> V<W> {
         V(std::array::from_fn(|l| {
             let on = !unilateral[l] | ((delta.0[l] > 0.0) & (self.0[l] > 0.0));
             if on { self.0[l] } else { 0.0 }
@@ -179,9 +181,9 @@ impl V {
 
 /// `y + h·k` lane by lane, as [`crate::integrate::rk4_step`] forms its stages.
 #[inline(always)]
-fn stage(y: &LaneState, h: f64, k: &LaneState, out: &mut LaneState) {
+fn stage<const W: usize>(y: &LaneState<W>, h: f64, k: &LaneState<W>, out: &mut LaneState<W>) {
     for i in 0..STATE_LEN {
-        for l in 0..LANES {
+        for l in 0..W {
             out[i][l] = y[i][l] + h * k[i][l];
         }
     }
@@ -213,34 +215,53 @@ pub fn run<S: Sink>(sims: &[Simulation], sinks: &mut [S]) -> Result<Vec<Result<R
         )));
     }
     let mut out = Vec::with_capacity(sims.len());
-    for (group, sinks) in sims.chunks(LANES).zip(sinks.chunks_mut(LANES)) {
-        out.extend(run_group(group, sinks));
+    let (mut sims, mut sinks) = (sims, sinks);
+    while !sims.is_empty() {
+        let n = sims
+            .len()
+            .min(if sims.len() > LANES { WIDE } else { LANES });
+        let (group, rest) = sims.split_at(n);
+        let (group_sinks, rest_sinks) = sinks.split_at_mut(n);
+        if n > LANES {
+            out.extend(run_group::<S, WIDE>(group, group_sinks));
+        } else {
+            out.extend(run_group::<S, LANES>(group, group_sinks));
+        }
+        (sims, sinks) = (rest, rest_sinks);
     }
     Ok(out)
 }
 
-/// Runs up to [`LANES`] compatible members in lockstep.
-fn run_group<S: Sink>(sims: &[Simulation], sinks: &mut [S]) -> Vec<Result<RunInfo>> {
+/// Runs up to `W` compatible members in lockstep.
+fn run_group<S: Sink, const W: usize>(
+    sims: &[Simulation],
+    sinks: &mut [S],
+) -> Vec<Result<RunInfo>> {
     let refs: Vec<&Simulation> = sims.iter().collect();
-    let p = Params::of(&refs);
+    let p = Params::<W>::of(&refs);
     let lead = &sims[0];
     let stations = lead.model.params.stations;
     let (dt, steps, decimation) = (lead.dt, lead.steps, lead.decimation);
     let mut state: Vec<Member> = sims.iter().map(|_| Member::Running).collect();
     let mut samples = vec![0u64; sims.len()];
-    let mut y: LaneState = [[0.0; LANES]; STATE_LEN];
-    let zero: LaneState = [[0.0; LANES]; STATE_LEN];
+    let mut y: LaneState<W> = [[0.0; W]; STATE_LEN];
+    let zero: LaneState<W> = [[0.0; W]; STATE_LEN];
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (zero, zero, zero, zero, zero);
     for step in 0..=steps {
         let t = step as f64 * dt;
         if step.is_multiple_of(decimation) {
+            // the members share the road and the travel (checked by `compatible`)
+            let roads = lead.roads_at(t);
             for (m, sim) in sims.iter().enumerate() {
                 if !matches!(state[m], Member::Running) {
                     continue;
                 }
                 samples[m] += 1;
                 let ym: State = std::array::from_fn(|i| y[i][m]);
-                if sinks[m].record(&sim.sample(step, t, &ym)).is_break() {
+                if sinks[m]
+                    .record(&sim.sample_on(step, t, &ym, &roads))
+                    .is_break()
+                {
                     state[m] = Member::Done(Ok(RunInfo {
                         steps: step,
                         samples: samples[m],
@@ -263,7 +284,7 @@ fn run_group<S: Sink>(sims: &[Simulation], sinks: &mut [S]) -> Vec<Result<RunInf
         let (zr, vr) = lead.road_at(t + dt);
         p.derivatives(&stations, &tmp, &zr, &vr, &mut k4);
         for i in 0..STATE_LEN {
-            for l in 0..LANES {
+            for l in 0..W {
                 y[i][l] += dt / 6.0 * (k1[i][l] + 2.0 * k2[i][l] + 2.0 * k3[i][l] + k4[i][l]);
             }
         }

@@ -54,6 +54,13 @@ pub struct RunInfo {
     pub stopped: bool,
 }
 
+/// What a sample reads of the road and the travel at its time.
+pub(crate) struct SampleRoads {
+    felt: ([f64; STATIONS], [f64; STATIONS]),
+    recorded: [f64; STATIONS],
+    travel: (f64, f64, f64),
+}
+
 /// A prepared run: compiled model, road, and time stepping.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -172,10 +179,26 @@ impl Simulation {
     }
 
     pub(crate) fn sample(&self, step: u64, t: f64, y: &State) -> Sample {
+        self.sample_on(step, t, y, &self.roads_at(t))
+    }
+
+    /// The roads of a sample at time t: felt (elevation, rate), recorded, and the travel.
+    pub(crate) fn roads_at(&self, t: f64) -> SampleRoads {
         let (zr, vr) = self.road_at(t);
+        SampleRoads {
+            felt: (zr, vr),
+            recorded: self.road_under(t),
+            travel: self.travel.at(t),
+        }
+    }
+
+    /// The sample of state `y` at step `step` (time t) on `roads` ([`Self::roads_at`]),
+    /// which members of an ensemble share.
+    pub(crate) fn sample_on(&self, step: u64, t: f64, y: &State, roads: &SampleRoads) -> Sample {
+        let (zr, vr) = &roads.felt;
         let mut dy = [0.0; STATE_LEN];
-        let f = self.model.derivatives(y, &zr, &vr, &mut dy);
-        let recorded = self.road_under(t);
+        let f = self.model.derivatives(y, zr, vr, &mut dy);
+        let recorded = roads.recorded;
         let mut s = Sample {
             step,
             t,
@@ -193,7 +216,7 @@ impl Simulation {
             s.contact[i] = f64::from(u8::from(f.contact[i]));
             s.road[i] = recorded[i];
         }
-        let (x, v, a) = self.travel.at(t);
+        let (x, v, a) = roads.travel;
         s.travel = [self.x0 + x, v, a];
         s
     }

@@ -83,7 +83,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(run_figures, m)?)?;
     m.add_function(wrap_pyfunction!(run_figures_batch, m)?)?;
-    m.add("LANES", frw_core::ensemble::LANES)?;
+    m.add("CHUNK", frw_core::ensemble::WIDE)?;
     m.add_function(wrap_pyfunction!(scenario_road, m)?)?;
     m.add_function(wrap_pyfunction!(read_log, m)?)?;
     m.add_function(wrap_pyfunction!(channel_figures, m)?)?;

@@ -34,8 +34,23 @@ fn members() -> Vec<Simulation> {
 
 #[test]
 fn every_member_is_its_single_run_bit_for_bit() {
-    let sims = members();
-    let together = run_collect(&sims).unwrap();
+    let all = members();
+    // six members go in one wide group, three in one narrow group
+    for sims in [&all[..], &all[..3]] {
+        every_member_is_alone(sims);
+    }
+    let sims = &all;
+    let seats = vec![0.5; sims.len()];
+    for (sim, s) in sims.iter().zip(summarize(sims, &seats).unwrap()) {
+        let alone = sim.summarize(0.5, &mut |_: &crate::channels::Sample| {
+            std::ops::ControlFlow::Continue(())
+        });
+        assert_eq!(s.unwrap(), alone.unwrap());
+    }
+}
+
+fn every_member_is_alone(sims: &[Simulation]) {
+    let together = run_collect(sims).unwrap();
     assert_eq!(together.len(), sims.len());
     for (k, (sim, ch)) in sims.iter().zip(together).enumerate() {
         let alone = sim.run_collect().unwrap();
@@ -44,13 +59,6 @@ fn every_member_is_its_single_run_bit_for_bit() {
         for (c, (a, b)) in ch.columns.iter().zip(&alone.columns).enumerate() {
             assert!(a == b, "member {k}, column {c} differs");
         }
-    }
-    let seats = vec![0.5; sims.len()];
-    for (sim, s) in sims.iter().zip(summarize(&sims, &seats).unwrap()) {
-        let alone = sim.summarize(0.5, &mut |_: &crate::channels::Sample| {
-            std::ops::ControlFlow::Continue(())
-        });
-        assert_eq!(s.unwrap(), alone.unwrap());
     }
 }
 

@@ -1,4 +1,4 @@
-//! Running a grid as a stream: points go to the worker threads in grid order, a few
+//! Running a grid as a stream: points go to the worker threads in grid order, eight
 //! consecutive ones at a time (those that share a road run in one ensemble), and each
 //! row is handed on as soon as it and every row before it are done, so memory stays flat
 //! in the number of points. The CSV of rows is written the same way.
@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
-use frw_core::ensemble::LANES;
+use frw_core::ensemble::WIDE as CHUNK;
 
 use super::{Grid, SweepRow};
 use crate::atomic::Pending;
@@ -52,7 +52,7 @@ impl Grid {
         row: &mut dyn FnMut(SweepRow) -> Result<()>,
     ) -> Result<()> {
         let n = self.len();
-        let chunks = n.div_ceil(LANES);
+        let chunks = n.div_ceil(CHUNK);
         let next = AtomicUsize::new(0);
         let stop = AtomicBool::new(false);
         let (tx, rx) = mpsc::channel::<(usize, Vec<Result<SweepRow>>)>();
@@ -66,7 +66,7 @@ impl Grid {
                         if c >= chunks {
                             break;
                         }
-                        let indices: Vec<usize> = (c * LANES..((c + 1) * LANES).min(n)).collect();
+                        let indices: Vec<usize> = (c * CHUNK..((c + 1) * CHUNK).min(n)).collect();
                         let rows = self.run_points(&indices);
                         for _ in &rows {
                             done();

@@ -25,13 +25,13 @@ def sweep_iter(base: Scenario, axes: Mapping[str, Any], executor: Executor | Non
     """The rows of :func:`sweep`, yielded one by one in grid order as they are done, with
     a bounded number of runs in flight: memory stays flat in the number of points.
 
-    Points go to the workers a few at a time (``frw._frw.LANES`` consecutive points);
+    Points go to the workers a few at a time (``frw._frw.CHUNK`` consecutive points);
     those that drive the same road at the same speed with different vehicles run in
     lockstep in one ensemble, with the same numbers as alone.
     """
     grid = _frw.Grid(base._native, dict(axes))
     n = len(grid)
-    chunks = [range(i, min(i + _frw.LANES, n)) for i in range(0, n, _frw.LANES)]
+    chunks = [range(i, min(i + _frw.CHUNK, n)) for i in range(0, n, _frw.CHUNK)]
     own = executor is None
     pool: Executor = ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor  # type: ignore[assignment]
     try:
