@@ -435,12 +435,29 @@ impl Model {
         hull: Option<&[[f64; STATIONS]; 2]>,
         dy: &mut State,
     ) -> StationForces {
+        // The paper's model, without effects or a deformed hull, is compiled apart
+        // without their branches (6 % of a run).
+        if self.effects.in_equations() || hull.is_some() {
+            self.equations::<true>(y, zr, vr, hull, dy)
+        } else {
+            self.equations::<false>(y, zr, vr, None, dy)
+        }
+    }
+
+    /// The equations of motion; with `EFFECTS` false, `self.effects` and `hull` are
+    /// known to add nothing.
+    #[inline(always)]
+    fn equations<const EFFECTS: bool>(
+        &self,
+        y: &State,
+        zr: &[f64; STATIONS],
+        vr: &[f64; STATIONS],
+        hull: Option<&[[f64; STATIONS]; 2]>,
+        dy: &mut State,
+    ) -> StationForces {
         let p = &self.params;
         let (zb, th, vb, om) = (y[0], y[1], y[DOF], y[DOF + 1]);
-        let extra = self.effects.in_equations();
-        if !extra && hull.is_none() && self.wheels.iter().all(|w| w.loss_time == 0.0) {
-            return self.eval_plain(y, zr, vr, dy);
-        }
+        let extra = EFFECTS;
         let track = if extra {
             self.effects
                 .track_forces(&std::array::from_fn(|i| y[2 + i]))
@@ -464,58 +481,11 @@ impl Model {
                 fs += self.effects.suspension_force(defl, rate, c_s);
             }
             let delta = self.op.delta0[i] + zr[i] - zw;
-            let (fc, touching) = self.wheels[i].contact_force(delta, vr[i] - vw);
+            let (fc, touching) = self.wheels[i].contact_force_with::<EFFECTS>(delta, vr[i] - vw);
             fb += fs;
             mb += l * fs;
             dy[2 + i] = vw;
             dy[DOF + 2 + i] = (fc - self.op.static_load[i] - fs + track[i]) / p.wheel_mass.0[i];
-            out.defl[i] = defl;
-            out.load[i] = fc;
-            out.contact[i] = touching;
-            out.suspension[i] = fs;
-        }
-        dy[0] = vb;
-        dy[1] = om;
-        dy[DOF] = fb / p.hull_mass;
-        dy[DOF + 1] = mb / p.pitch_inertia;
-        out
-    }
-
-    /// [`Model::eval`] of the paper's model (no mechanism in the equations, no hull
-    /// deformation), station by station in straight loops without the effects' branches:
-    /// the same operations in the same order, so the same numbers.
-    #[inline(always)]
-    fn eval_plain(
-        &self,
-        y: &State,
-        zr: &[f64; STATIONS],
-        vr: &[f64; STATIONS],
-        dy: &mut State,
-    ) -> StationForces {
-        let p = &self.params;
-        let (zb, th, vb, om) = (y[0], y[1], y[DOF], y[DOF + 1]);
-        let mut out = StationForces::default();
-        let mut fb = 0.0;
-        let mut mb = 0.0;
-        for i in 0..STATIONS {
-            let l = p.stations[i];
-            let (zw, vw) = (y[2 + i], y[DOF + 2 + i]);
-            let defl = zw - zb - l * th;
-            let rate = vw - vb - l * om;
-            let fs = p.suspension_stiffness.0[i] * defl + p.suspension_damping.0[i] * rate;
-            let delta = self.op.delta0[i] + zr[i] - zw;
-            let w = &self.wheels[i];
-            let elastic = match w.law {
-                WheelLaw::Linear { k } => k * delta,
-                WheelLaw::Quadratic { k1, k2 } => k1 * delta + k2 * delta * delta.abs(),
-            };
-            let f = elastic + w.damping * (vr[i] - vw);
-            let touching = w.contact == Contact::Bilateral || (delta > 0.0 && f > 0.0);
-            let fc = if touching { f } else { 0.0 };
-            fb += fs;
-            mb += l * fs;
-            dy[2 + i] = vw;
-            dy[DOF + 2 + i] = (fc - self.op.static_load[i] - fs + 0.0) / p.wheel_mass.0[i];
             out.defl[i] = defl;
             out.load[i] = fc;
             out.contact[i] = touching;

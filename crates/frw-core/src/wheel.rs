@@ -42,7 +42,7 @@ impl Default for WheelLaw {
 
 impl WheelLaw {
     /// Elastic force F(δ) in N for compression δ in m.
-    #[inline]
+    #[inline(always)]
     pub fn force(&self, delta: f64) -> f64 {
         match *self {
             WheelLaw::Linear { k } => k * delta,
@@ -51,7 +51,7 @@ impl WheelLaw {
     }
 
     /// Tangent stiffness dF/dδ in N/m at compression δ.
-    #[inline]
+    #[inline(always)]
     pub fn tangent(&self, delta: f64) -> f64 {
         match *self {
             WheelLaw::Linear { k } => k,
@@ -119,23 +119,26 @@ pub struct Wheel {
 impl Wheel {
     /// Total contact force (N, upward on the wheel) and whether the wheel touches the track,
     /// for compression `delta` (m) and compression rate `delta_rate` (m/s).
-    #[inline]
+    #[inline(always)]
     pub fn contact_force(&self, delta: f64, delta_rate: f64) -> (f64, bool) {
+        self.contact_force_with::<true>(delta, delta_rate)
+    }
+
+    /// [`Wheel::contact_force`]; with `RUBBER` false the rubber's loss time is known to
+    /// be zero (the model without effects), and its branch is compiled out.
+    #[inline(always)]
+    pub(crate) fn contact_force_with<const RUBBER: bool>(
+        &self,
+        delta: f64,
+        delta_rate: f64,
+    ) -> (f64, bool) {
         let mut c = self.damping;
-        if self.loss_time > 0.0 {
+        if RUBBER && self.loss_time > 0.0 {
             c += self.loss_time * self.law.tangent(delta);
         }
         let f = self.law.force(delta) + c * delta_rate;
-        match self.contact {
-            Contact::Bilateral => (f, true),
-            Contact::Unilateral => {
-                if delta > 0.0 && f > 0.0 {
-                    (f, true)
-                } else {
-                    (0.0, false)
-                }
-            }
-        }
+        let touching = self.contact == Contact::Bilateral || (delta > 0.0 && f > 0.0);
+        (if touching { f } else { 0.0 }, touching)
     }
 }
 
