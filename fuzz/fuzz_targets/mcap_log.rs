@@ -8,7 +8,8 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(log) = frw_io::mcap_log::parse_mcap(data, Path::new("fuzz.mcap")) {
-        let n = log.columns.first().map_or(0, Vec::len);
-        assert!(log.columns.iter().all(|c| c.len() == n));
+        let columns = &log.channels.columns;
+        let n = columns.first().map_or(0, Vec::len);
+        assert!(columns.iter().all(|c| c.len() == n));
     }
 });

@@ -43,6 +43,12 @@ fn read_table_with(path: &Path, missing: bool) -> Result<Columns> {
     parse_with(BufReader::new(f), path, missing)
 }
 
+/// Parses a numeric CSV table from any buffered reader; `path` names it in errors (the
+/// fuzz target's entry).
+pub fn parse_table(reader: impl BufRead, path: &Path) -> Result<Columns> {
+    parse_with(reader, path, false)
+}
+
 fn parse_with(mut reader: impl BufRead, path: &Path, missing: bool) -> Result<Columns> {
     let mut raw = Vec::new();
     let mut table = Columns::default();
