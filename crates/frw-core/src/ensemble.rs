@@ -26,7 +26,7 @@ use std::sync::Arc;
 use crate::channels::Channels;
 use crate::error::{Error, Result};
 use crate::metrics::{Accumulator, Summary};
-use crate::simulate::{RunInfo, Simulation, Sink};
+use crate::simulate::{RunInfo, Simulation, Sink, StageRoad};
 use crate::vehicle::{DOF, STATE_LEN, STATE_NAMES, STATIONS, State};
 use crate::wheel::{Contact, WheelLaw};
 
@@ -247,11 +247,12 @@ fn run_group<S: Sink, const W: usize>(
     let mut y: LaneState<W> = [[0.0; W]; STATE_LEN];
     let zero: LaneState<W> = [[0.0; W]; STATE_LEN];
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (zero, zero, zero, zero, zero);
+    let mut road = StageRoad::default();
     for step in 0..=steps {
         let t = step as f64 * dt;
         if step.is_multiple_of(decimation) {
             // the members share the road and the travel (checked by `compatible`)
-            let roads = lead.roads_at(t);
+            let roads = lead.roads_at(t, &mut road);
             for (m, sim) in sims.iter().enumerate() {
                 if !matches!(state[m], Member::Running) {
                     continue;
@@ -273,16 +274,17 @@ fn run_group<S: Sink, const W: usize>(
         if step == steps || state.iter().all(|s| matches!(s, Member::Done(_))) {
             break;
         }
-        let (zr, vr) = lead.road_at(t);
-        p.derivatives(&stations, &y, &zr, &vr, &mut k1);
+        let (zr, vr) = road.at(lead, t);
+        p.derivatives(&stations, &y, zr, vr, &mut k1);
         stage(&y, 0.5 * dt, &k1, &mut tmp);
-        let (zr, vr) = lead.road_at(t + 0.5 * dt);
-        p.derivatives(&stations, &tmp, &zr, &vr, &mut k2);
+        let (zr, vr) = road.at(lead, t + 0.5 * dt);
+        p.derivatives(&stations, &tmp, zr, vr, &mut k2);
         stage(&y, 0.5 * dt, &k2, &mut tmp);
-        p.derivatives(&stations, &tmp, &zr, &vr, &mut k3);
+        let (zr, vr) = road.at(lead, t + 0.5 * dt);
+        p.derivatives(&stations, &tmp, zr, vr, &mut k3);
         stage(&y, dt, &k3, &mut tmp);
-        let (zr, vr) = lead.road_at(t + dt);
-        p.derivatives(&stations, &tmp, &zr, &vr, &mut k4);
+        let (zr, vr) = road.at(lead, t + dt);
+        p.derivatives(&stations, &tmp, zr, vr, &mut k4);
         for i in 0..STATE_LEN {
             for l in 0..W {
                 y[i][l] += dt / 6.0 * (k1[i][l] + 2.0 * k2[i][l] + 2.0 * k3[i][l] + k4[i][l]);

@@ -2,35 +2,44 @@
 
 use num_complex::Complex64;
 
+/// The right-hand side f(t, y) of `dy/dt = f(t, y)` over a fixed-size state: any
+/// `FnMut(t, y, dy)` that writes the derivative into `dy`, or a type whose `eval` is
+/// `#[inline(always)]`, so that [`rk4_step`] compiles its four stages into one body.
+pub trait Rhs<const N: usize> {
+    /// Writes f(t, y) into `dy`.
+    fn eval(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]);
+}
+
+impl<const N: usize, F: FnMut(f64, &[f64; N], &mut [f64; N])> Rhs<N> for F {
+    #[inline(always)]
+    fn eval(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        self(t, y, dy);
+    }
+}
+
 /// One classical RK4 step of `dy/dt = f(t, y)` over a fixed-size state, in place.
 ///
-/// `f(t, y, dy)` writes the derivative into `dy`. No allocation: the four stages live on
-/// the stack.
-#[inline]
-pub fn rk4_step<const N: usize>(
-    f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]),
-    t: f64,
-    y: &mut [f64; N],
-    dt: f64,
-) {
+/// No allocation: the four stages live on the stack.
+#[inline(always)]
+pub fn rk4_step<const N: usize>(f: &mut impl Rhs<N>, t: f64, y: &mut [f64; N], dt: f64) {
     let mut k1 = [0.0; N];
     let mut k2 = [0.0; N];
     let mut k3 = [0.0; N];
     let mut k4 = [0.0; N];
     let mut tmp = [0.0; N];
-    f(t, y, &mut k1);
+    f.eval(t, y, &mut k1);
     for i in 0..N {
         tmp[i] = y[i] + 0.5 * dt * k1[i];
     }
-    f(t + 0.5 * dt, &tmp, &mut k2);
+    f.eval(t + 0.5 * dt, &tmp, &mut k2);
     for i in 0..N {
         tmp[i] = y[i] + 0.5 * dt * k2[i];
     }
-    f(t + 0.5 * dt, &tmp, &mut k3);
+    f.eval(t + 0.5 * dt, &tmp, &mut k3);
     for i in 0..N {
         tmp[i] = y[i] + dt * k3[i];
     }
-    f(t + dt, &tmp, &mut k4);
+    f.eval(t + dt, &tmp, &mut k4);
     for i in 0..N {
         y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use crate::channels::{Channels, Sample};
 use crate::error::{Error, Result};
-use crate::integrate::{max_stable_step, rk4_step};
+use crate::integrate::{Rhs, max_stable_step, rk4_step};
 use crate::modal::LinearModel;
 use crate::road::Profile;
 use crate::scenario::Scenario;
@@ -59,6 +59,55 @@ pub(crate) struct SampleRoads {
     felt: ([f64; STATIONS], [f64; STATIONS]),
     recorded: [f64; STATIONS],
     travel: (f64, f64, f64),
+}
+
+/// The road under the stations at the last time an RK4 stage asked for, kept for the
+/// next stage. RK4's middle stages share their time, and a step's last stage is most
+/// often (about 3 steps in 4 with dt = 0.5 ms) the next step's first to the bit, so the
+/// road and the travel are read about twice per step instead of four times, with the same
+/// result.
+#[derive(Debug)]
+pub(crate) struct StageRoad {
+    t: u64,
+    zr: [f64; STATIONS],
+    vr: [f64; STATIONS],
+}
+
+impl Default for StageRoad {
+    fn default() -> Self {
+        StageRoad {
+            t: f64::NAN.to_bits(),
+            zr: [0.0; STATIONS],
+            vr: [0.0; STATIONS],
+        }
+    }
+}
+
+impl StageRoad {
+    /// The felt road's elevation (m) and rate (m/s) under each station of `sim` at time t.
+    #[inline]
+    pub(crate) fn at(&mut self, sim: &Simulation, t: f64) -> (&[f64; STATIONS], &[f64; STATIONS]) {
+        if t.to_bits() != self.t {
+            (self.zr, self.vr) = sim.road_at(t);
+            self.t = t.to_bits();
+        }
+        (&self.zr, &self.vr)
+    }
+}
+
+/// The equations of motion of a run, with the road under its stations: the right-hand
+/// side of its RK4 steps.
+struct Equations<'a, const EFFECTS: bool> {
+    sim: &'a Simulation,
+    road: StageRoad,
+}
+
+impl<const EFFECTS: bool> Rhs<STATE_LEN> for Equations<'_, EFFECTS> {
+    #[inline(always)]
+    fn eval(&mut self, t: f64, y: &State, dy: &mut State) {
+        let (zr, vr) = self.road.at(self.sim, t);
+        self.sim.model.equations::<EFFECTS>(y, zr, vr, None, dy);
+    }
 }
 
 /// A prepared run: compiled model, road, and time stepping.
@@ -164,7 +213,7 @@ impl Simulation {
         self.under_stations(&self.road, t).0
     }
 
-    #[inline]
+    #[inline(always)]
     fn under_stations(&self, road: &Profile, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
         let mut z = [0.0; STATIONS];
         let mut v = [0.0; STATIONS];
@@ -178,16 +227,18 @@ impl Simulation {
         (z, v)
     }
 
-    pub(crate) fn sample(&self, step: u64, t: f64, y: &State) -> Sample {
-        self.sample_on(step, t, y, &self.roads_at(t))
-    }
-
     /// The roads of a sample at time t: felt (elevation, rate), recorded, and the travel.
-    pub(crate) fn roads_at(&self, t: f64) -> SampleRoads {
-        let (zr, vr) = self.road_at(t);
+    /// The felt road comes through `stage`, whose next RK4 stage reads it again.
+    pub(crate) fn roads_at(&self, t: f64, stage: &mut StageRoad) -> SampleRoads {
+        let (zr, vr) = stage.at(self, t);
+        let (zr, vr) = (*zr, *vr);
         SampleRoads {
             felt: (zr, vr),
-            recorded: self.road_under(t),
+            recorded: if Arc::ptr_eq(&self.road, &self.felt_road) {
+                zr
+            } else {
+                self.road_under(t)
+            },
             travel: self.travel.at(t),
         }
     }
@@ -228,17 +279,28 @@ impl Simulation {
 
     /// Runs from the initial deviation state `y0`.
     pub fn run_from(&self, y0: State, sink: &mut impl Sink) -> Result<RunInfo> {
+        if self.model.effects.in_equations() {
+            self.run_with::<true>(y0, sink)
+        } else {
+            self.run_with::<false>(y0, sink)
+        }
+    }
+
+    /// [`Self::run_from`] with the equations compiled into the loop, without the effects'
+    /// branches when `EFFECTS` is false.
+    fn run_with<const EFFECTS: bool>(&self, y0: State, sink: &mut impl Sink) -> Result<RunInfo> {
         let mut y = y0;
-        let mut rhs = |t: f64, y: &State, dy: &mut State| {
-            let (zr, vr) = self.road_at(t);
-            self.model.derivatives(y, &zr, &vr, dy);
+        let mut rhs = Equations::<EFFECTS> {
+            sim: self,
+            road: StageRoad::default(),
         };
         let mut samples = 0;
         for step in 0..=self.steps {
             let t = step as f64 * self.dt;
             if step.is_multiple_of(self.decimation) {
                 samples += 1;
-                if sink.record(&self.sample(step, t, &y)).is_break() {
+                let roads = self.roads_at(t, &mut rhs.road);
+                if sink.record(&self.sample_on(step, t, &y, &roads)).is_break() {
                     return Ok(RunInfo {
                         steps: step,
                         samples,
@@ -319,3 +381,6 @@ pub fn check_step(model: &Model, dt: f64) -> Result<f64> {
     }
     Ok(hmax)
 }
+
+#[cfg(test)]
+mod tests;

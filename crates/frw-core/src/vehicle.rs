@@ -447,7 +447,7 @@ impl Model {
     /// The equations of motion; with `EFFECTS` false, `self.effects` and `hull` are
     /// known to add nothing.
     #[inline(always)]
-    fn equations<const EFFECTS: bool>(
+    pub(crate) fn equations<const EFFECTS: bool>(
         &self,
         y: &State,
         zr: &[f64; STATIONS],
@@ -464,33 +464,48 @@ impl Model {
         } else {
             [0.0; STATIONS]
         };
+        // Station by station in passes over arrays, so that the compiler can keep the
+        // stations in vector lanes (the same operations as one station at a time).
+        let l = p.stations;
+        let zw: [f64; STATIONS] = std::array::from_fn(|i| y[2 + i]);
+        let vw: [f64; STATIONS] = std::array::from_fn(|i| y[DOF + 2 + i]);
+        let mut defl: [f64; STATIONS] = std::array::from_fn(|i| zw[i] - zb - l[i] * th);
+        let mut rate: [f64; STATIONS] = std::array::from_fn(|i| vw[i] - vb - l[i] * om);
+        if let Some(h) = hull {
+            for i in 0..STATIONS {
+                defl[i] -= h[0][i];
+                rate[i] -= h[1][i];
+            }
+        }
+        let suspension: [f64; STATIONS] = std::array::from_fn(|i| {
+            let c_s = p.suspension_damping.0[i];
+            let fs = p.suspension_stiffness.0[i] * defl[i] + c_s * rate[i];
+            if extra {
+                fs + self.effects.suspension_force(defl[i], rate[i], c_s)
+            } else {
+                fs
+            }
+        });
+        let contact: [(f64, bool); STATIONS] = std::array::from_fn(|i| {
+            let delta = self.op.delta0[i] + zr[i] - zw[i];
+            self.wheels[i].contact_force_with::<EFFECTS>(delta, vr[i] - vw[i])
+        });
         let mut fb = 0.0;
         let mut mb = 0.0;
-        let mut out = StationForces::default();
         for i in 0..STATIONS {
-            let l = p.stations[i];
-            let (zw, vw) = (y[2 + i], y[DOF + 2 + i]);
-            let (mut defl, mut rate) = (zw - zb - l * th, vw - vb - l * om);
-            if let Some(h) = hull {
-                defl -= h[0][i];
-                rate -= h[1][i];
-            }
-            let c_s = p.suspension_damping.0[i];
-            let mut fs = p.suspension_stiffness.0[i] * defl + c_s * rate;
-            if extra {
-                fs += self.effects.suspension_force(defl, rate, c_s);
-            }
-            let delta = self.op.delta0[i] + zr[i] - zw;
-            let (fc, touching) = self.wheels[i].contact_force_with::<EFFECTS>(delta, vr[i] - vw);
+            let fs = suspension[i];
             fb += fs;
-            mb += l * fs;
-            dy[2 + i] = vw;
-            dy[DOF + 2 + i] = (fc - self.op.static_load[i] - fs + track[i]) / p.wheel_mass.0[i];
-            out.defl[i] = defl;
-            out.load[i] = fc;
-            out.contact[i] = touching;
-            out.suspension[i] = fs;
+            mb += l[i] * fs;
+            dy[2 + i] = vw[i];
+            dy[DOF + 2 + i] =
+                (contact[i].0 - self.op.static_load[i] - fs + track[i]) / p.wheel_mass.0[i];
         }
+        let out = StationForces {
+            defl,
+            load: contact.map(|c| c.0),
+            contact: contact.map(|c| c.1),
+            suspension,
+        };
         dy[0] = vb;
         dy[1] = om;
         dy[DOF] = fb / p.hull_mass;

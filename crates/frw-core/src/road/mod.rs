@@ -283,6 +283,9 @@ pub struct Profile {
     x0: f64,
     dx: f64,
     z: Vec<f64>,
+    /// `(z[k+1] − z[k]) / dx` of each segment, computed once: the same bits as at every
+    /// evaluation, without a division per wheel per RK4 stage.
+    slope: Vec<f64>,
 }
 
 impl Profile {
@@ -300,7 +303,27 @@ impl Profile {
                 x0 + k as f64 * dx
             )));
         }
-        Ok(Profile { x0, dx, z })
+        Ok(Profile::from_grid(x0, dx, z))
+    }
+
+    /// A profile from samples already checked, with its slopes.
+    fn from_grid(x0: f64, dx: f64, z: Vec<f64>) -> Self {
+        let mut p = Profile {
+            x0,
+            dx,
+            z,
+            slope: Vec::new(),
+        };
+        p.refresh_slopes();
+        p
+    }
+
+    /// Recomputes the segment slopes after the samples changed.
+    fn refresh_slopes(&mut self) {
+        let dx = self.dx;
+        self.slope.clear();
+        self.slope
+            .extend(self.z.windows(2).map(|w| (w[1] - w[0]) / dx));
     }
 
     /// A profile from measured (x, z) pairs: x strictly increasing with constant spacing
@@ -397,7 +420,7 @@ impl Profile {
         }
         let f = u - k as f64;
         let (a, b) = (self.z[k], self.z[k + 1]);
-        (a + f * (b - a), (b - a) / self.dx)
+        (a + f * (b - a), self.slope[k])
     }
 
     /// ∫ z dx (m²) from the first sample to x, of the linear interpolant held constant
@@ -438,11 +461,7 @@ impl Profile {
                 (self.integral(&cum, x + h) - self.integral(&cum, x - h)) / length
             })
             .collect();
-        Profile {
-            x0: self.x0,
-            dx: self.dx,
-            z,
-        }
+        Profile::from_grid(self.x0, self.dx, z)
     }
 
     /// Multiplies the profile by a raised-cosine ramp: zero for x < `start`, rising to one at
@@ -459,6 +478,7 @@ impl Profile {
             };
             *z *= w;
         }
+        self.refresh_slopes();
     }
 }
 

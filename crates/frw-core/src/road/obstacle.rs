@@ -221,5 +221,6 @@ impl Profile {
             let s = self.x0 + k as f64 * self.dx - origin;
             *z += obstacles.iter().map(|o| o.elevation(s)).sum::<f64>();
         }
+        self.refresh_slopes();
     }
 }

@@ -141,3 +141,36 @@ fn bad_obstacles_are_refused_with_their_key() {
     .to_string();
     assert!(e.contains("road.obstacles[0].at"), "{e}");
 }
+
+/// `eval`'s slope is its segment's (z[k+1] − z[k])/dx, to the bit, also after the samples
+/// change (fade-in, obstacles, averaging).
+fn slopes_match_the_samples(p: &Profile) {
+    let z = p.z();
+    for k in 0..z.len() - 1 {
+        let x = p.x_start() + (k as f64 + 0.5) * p.dx();
+        let want = (z[k + 1] - z[k]) / p.dx();
+        assert!(
+            p.eval(x).1 == want,
+            "segment {k}: {} vs {want}",
+            p.eval(x).1
+        );
+    }
+}
+
+#[test]
+fn kept_slopes_follow_the_samples() {
+    let mut p = RoadSpec::class(RoadClass::D, Method::Fwn, 7, 0.025)
+        .synthesize(60.0)
+        .unwrap();
+    slopes_match_the_samples(&p);
+    p.fade_in(5.0, 10.0);
+    slopes_match_the_samples(&p);
+    let bump = Obstacle::HalfRound {
+        at: 20.0,
+        height: 0.1,
+        diameter: None,
+    };
+    p.add_obstacles(&[bump], p.x_start());
+    slopes_match_the_samples(&p);
+    slopes_match_the_samples(&p.averaged(0.3));
+}
