@@ -71,8 +71,10 @@ struct Params<const W: usize> {
     k1: [[f64; W]; STATIONS],
     k2: [[f64; W]; STATIONS],
     cw: [[f64; W]; STATIONS],
-    /// 1 where the track cannot pull (unilateral contact), 0 where it can.
-    unilateral: [[bool; W]; STATIONS],
+    /// All bits set where the track can pull (bilateral contact), none where it cannot:
+    /// a mask the contact force is and-ed with, kept as integers so that the lanes need
+    /// no conversion from bytes (a `[bool; W]` cost 14 % of an ensemble's time).
+    bilateral: [[u64; W]; STATIONS],
 }
 
 impl<const W: usize> Params<W> {
@@ -98,8 +100,11 @@ impl<const W: usize> Params<W> {
             k1: station(&|i, l| law(i, l).0),
             k2: station(&|i, l| law(i, l).1),
             cw: station(&|i, l| m(l).wheels[i].damping),
-            unilateral: std::array::from_fn(|i| {
-                std::array::from_fn(|l| m(l).wheels[i].contact == Contact::Unilateral)
+            bilateral: std::array::from_fn(|i| {
+                std::array::from_fn(|l| match m(l).wheels[i].contact {
+                    Contact::Bilateral => u64::MAX,
+                    Contact::Unilateral => 0,
+                })
             }),
         }
     }
@@ -129,7 +134,7 @@ impl<const W: usize> Params<W> {
             let f = V(self.k1[i]) * delta
                 + V(self.k2[i]) * delta * delta.abs()
                 + V(self.cw[i]) * (V([vr[i]; W]) - vw);
-            let fc = f.contact(delta, &self.unilateral[i]);
+            let fc = f.contact(delta, &self.bilateral[i]);
             fb = fb + fs;
             mb = mb + li * fs;
             dy[2 + i] = vw.0;
@@ -171,10 +176,10 @@ impl<const W: usize> V<W> {
     /// The contact force: `self` where the wheel touches or the track can pull, else 0
     /// ([`crate::wheel::Wheel::contact_force`]), without a branch.
     #[inline(always)]
-    fn contact(self, delta: V<W>, unilateral: &[bool; W]) -> V<W> {
+    fn contact(self, delta: V<W>, bilateral: &[u64; W]) -> V<W> {
         V(std::array::from_fn(|l| {
-            let on = !unilateral[l] | ((delta.0[l] > 0.0) & (self.0[l] > 0.0));
-            if on { self.0[l] } else { 0.0 }
+            let touching = u64::from((delta.0[l] > 0.0) & (self.0[l] > 0.0)).wrapping_neg();
+            f64::from_bits(self.0[l].to_bits() & (bilateral[l] | touching))
         }))
     }
 }
