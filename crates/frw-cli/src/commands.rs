@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use frw_core::comfort::Comfort;
-use frw_core::metrics::{Summary, variations};
+use frw_core::metrics::Summary;
 use frw_core::road::{Method, RoadClass};
 use frw_core::simulate::Simulation;
 use frw_core::vehicle::{Mode, STATIONS};
@@ -268,7 +268,8 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
     };
     let ra = execute(&sa, sim_a, keep)?;
     let rb = execute(&sb, sim_b, keep)?;
-    let rows = variations(&ra.summary.stats, &rb.summary.stats);
+    // the comparison lives once, in the report type; the HTML report renders it too
+    let mut r = CompareReport::new((&sa, &ra), (&sb, &rb), None);
     let (na, nb) = (stem(a), stem(b));
     let labelled = |n: &str, r: &Executed| {
         comfort_rows(&r.summary)
@@ -276,18 +277,17 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
             .map(|(p, c)| (format!("{n}: {p}"), c))
             .collect::<Vec<_>>()
     };
-    let index = match (&report_dir, &ra.channels, &rb.channels) {
+    r.report = match (&report_dir, &ra.channels, &rb.channels) {
         (Some(dir), Some(ca), Some(cb)) => Some(report::write(
             dir,
             &[(na.as_str(), ca), (nb.as_str(), cb)],
             &ra.sim,
             gd(&sa),
-            &report::Tables::Compare(&rows, &na, &nb),
+            &report::Tables::Compare(&r.comparison, &na, &nb),
             &[labelled(&na, &ra), labelled(&nb, &rb)].concat(),
         )?),
         _ => None,
     };
-    let r = CompareReport::new((&sa, &ra), (&sb, &rb), index);
     if json_out {
         return print_json(&r);
     }

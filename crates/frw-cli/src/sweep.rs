@@ -207,10 +207,17 @@ pub fn run(
     );
     let keys: Vec<&str> = grid.axes.iter().map(|a| a.key.as_str()).collect();
     if form == Form::Text {
-        println!("{}: {n} runs on {threads} threads", path.display());
+        println!(
+            "{}: {n} runs on {threads} thread{}",
+            path.display(),
+            if threads == 1 { "" } else { "s" }
+        );
         println!(
             "  {}  {:>10} {:>10} {:>10}",
-            keys.iter().map(|k| format!("{k:>14}")).collect::<String>(),
+            keys.iter()
+                .map(|k| format!("{k:>w$}", w = column_width(k)))
+                .collect::<Vec<_>>()
+                .join("  "),
             "BA RMS",
             "a_w cg",
             "a_w seat"
@@ -309,6 +316,28 @@ fn io_error(e: serde_json::Error) -> frw_io::Error {
     frw_io::Error::Input(format!("a sweep row could not be written as JSON: {e}"))
 }
 
+/// The width of a coordinate's column in the text table: its key's, at least 10.
+fn column_width(key: &str) -> usize {
+    key.chars().count().max(10)
+}
+
+/// A coordinate as the text table shows it: numbers to 6 significant digits (the CSV and
+/// JSON keep every digit), anything else as written.
+fn short_cell(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(x) if x.is_finite() && *x != 0.0 => {
+            let decimals = (5 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+            let s = format!("{x:.decimals$}");
+            if s.contains('.') {
+                s.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                s
+            }
+        }
+        other => cell(other),
+    }
+}
+
 /// One row of the text table.
 fn print_row(keys: &[&str], r: &SweepRow) {
     let ba = r
@@ -319,8 +348,13 @@ fn print_row(keys: &[&str], r: &SweepRow) {
     println!(
         "  {}  {:>10.4} {:>10.4} {:>10.4}",
         keys.iter()
-            .map(|k| format!("{:>14}", cell(&r.coordinates[*k])))
-            .collect::<String>(),
+            .map(|k| format!(
+                "{:>w$}",
+                short_cell(&r.coordinates[*k]),
+                w = column_width(k)
+            ))
+            .collect::<Vec<_>>()
+            .join("  "),
         ba,
         r.figures.comfort.cg.a_w,
         r.figures.comfort.seat.a_w

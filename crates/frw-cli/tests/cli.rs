@@ -569,6 +569,41 @@ fn sweeps_are_identical_on_any_thread_count_and_bad_specs_are_refused() {
         d.path(),
         &["--json or --json-lines"],
     );
+    // the text table: long keys and coordinates in columns of their own, to 6 digits
+    let long = d.path().join("long.toml");
+    std::fs::write(
+        &long,
+        format!(
+            "base = {:?}\n[axes]\nduration = [1.0]\n\"vehicle.hull_mass\" = {{ start = 4500.0, stop = 5500.0, num = 4 }}\n",
+            base.display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = frw(&["sweep", long.to_str().unwrap()], d.path());
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let table: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .take(5)
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert_eq!(
+        table[0],
+        [
+            "run.duration",
+            "vehicle.hull_mass",
+            "BA",
+            "RMS",
+            "a_w",
+            "cg",
+            "a_w",
+            "seat"
+        ],
+        "{text}"
+    );
+    assert_eq!(table[2][..2], ["1", "4833.33"], "{text}");
+    assert!(table[1..].iter().all(|r| r.len() == 5), "{text}");
     let csv = std::fs::read_to_string(d.path().join("r.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7);
     assert!(

@@ -64,9 +64,14 @@ impl std::fmt::Debug for WkFilter {
     }
 }
 
+/// How many sample rates' Wk designs [`WK_DESIGNS`] keeps.
+const WK_KEPT: usize = 8;
+
 /// Designs made so far, by sample rate: a sweep or a diagnosis makes thousands of filters
 /// at a few rates, and the design (two FFT plans, the transfer function on 2·taps
-/// frequencies, two transforms) costs more than a short run.
+/// frequencies, two transforms) costs more than a short run. At most [`WK_KEPT`] rates
+/// are kept, the oldest dropped first, so that a sweep over the output rate does not grow
+/// the cache without bound.
 static WK_DESIGNS: Mutex<Vec<(u64, Arc<WkDesign>)>> = Mutex::new(Vec::new());
 
 impl WkDesign {
@@ -80,6 +85,9 @@ impl WkDesign {
             return Arc::clone(d);
         }
         let d = Arc::new(WkDesign::new(fs));
+        if cache.len() >= WK_KEPT {
+            cache.remove(0);
+        }
         cache.push((key, Arc::clone(&d)));
         d
     }

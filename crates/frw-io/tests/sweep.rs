@@ -39,9 +39,12 @@ fn points_on_one_road_run_together_and_give_what_each_gives_alone() {
     )
     .unwrap();
     let points: Vec<ScenarioFile> = (0..grid.len()).map(|i| grid.point(i).unwrap()).collect();
-    // every chunk of the stream, and the whole grid at once
+    // every chunk of the stream, and the whole grid at once; every point shares its
+    // road with another in each, so all run in ensembles, none alone
     for chunk in [&points[..4], &points[4..9], &points[..]] {
-        for (sf, together) in chunk.iter().zip(run_batch(chunk)) {
+        let batch = run_batch(chunk);
+        assert_eq!(batch.in_ensembles, chunk.len());
+        for (sf, together) in chunk.iter().zip(batch.figures) {
             assert_eq!(together.unwrap(), run_figures(sf).unwrap());
         }
     }

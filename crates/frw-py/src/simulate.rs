@@ -44,8 +44,8 @@ fn run_figures_batch<'py>(
 ) -> Result<Vec<Bound<'py, PyAny>>> {
     let files: Vec<frw_io::scenario_file::ScenarioFile> =
         scenarios.iter().map(|s| s.file().clone()).collect();
-    let all = py.detach(|| ops::run::run_batch(&files));
-    all.into_iter().map(|f| to_py(py, &f?)).collect()
+    let batch = py.detach(|| ops::run::run_batch(&files));
+    batch.figures.into_iter().map(|f| to_py(py, &f?)).collect()
 }
 
 /// The scenario's road profile → (x, z) (synthesised with its fade-in, or read).

@@ -269,3 +269,17 @@ fn the_shock_filter_is_chronos_two_butterworth_low_passes() {
     // Butterworth: 14 ms at 30 Hz and 5.5 ms at 75 Hz
     assert!((at as f64 / fs - 0.545).abs() < 0.005, "{at}");
 }
+
+#[test]
+fn the_wk_design_cache_keeps_a_few_rates() {
+    // a sweep over the output rate: more rates than are kept, each asked for twice
+    for round in 0..2 {
+        for k in 0..WK_KEPT + 4 {
+            let fs = 100.0 + 7.0 * k as f64;
+            let d = WkDesign::at(fs);
+            assert!(Arc::ptr_eq(&d, &WkDesign::at(fs)), "round {round}, {fs} Hz");
+        }
+    }
+    let kept = WK_DESIGNS.lock().unwrap().len();
+    assert!(kept <= WK_KEPT, "{kept} designs kept");
+}

@@ -338,11 +338,21 @@ pub fn run_figures(sf: &ScenarioFile) -> Result<RunFigures> {
     Ok(RunFigures::of(s, None))
 }
 
+/// What [`run_batch`] gives: one result per scenario, in order, and how many of them ran
+/// in an ensemble (the rest ran alone).
+#[derive(Debug)]
+pub struct Batch {
+    /// The figures of each scenario, exactly as [`run_figures`] gives them.
+    pub figures: Vec<Result<RunFigures>>,
+    /// How many scenarios ran in lockstep with others on their road.
+    pub in_ensembles: usize,
+}
+
 /// Simulates scenarios with streaming statistics only (sweep points): those that drive
 /// the same road at the same speed with different vehicles run together, in lockstep
 /// ([`frw_core::ensemble`]). One result per scenario, in order, with exactly the numbers
 /// [`run_figures`] gives each alone.
-pub fn run_batch(sfs: &[ScenarioFile]) -> Vec<Result<RunFigures>> {
+pub fn run_batch(sfs: &[ScenarioFile]) -> Batch {
     let mut groups: Vec<(String, Vec<usize>)> = vec![];
     for (k, sf) in sfs.iter().enumerate() {
         let key = road_key(sf);
@@ -352,14 +362,23 @@ pub fn run_batch(sfs: &[ScenarioFile]) -> Vec<Result<RunFigures>> {
         }
     }
     let mut out: Vec<Option<Result<RunFigures>>> = sfs.iter().map(|_| None).collect();
+    let mut in_ensembles = 0;
     for (_, members) in groups {
-        for (k, r) in members.iter().zip(run_group(sfs, &members)) {
+        let (figures, together) = run_group(sfs, &members);
+        if together {
+            in_ensembles += members.len();
+        }
+        for (k, r) in members.iter().zip(figures) {
             out[*k] = Some(r);
         }
     }
-    out.into_iter()
-        .map(|r| r.expect("every scenario is in a group"))
-        .collect()
+    Batch {
+        figures: out
+            .into_iter()
+            .map(|r| r.expect("every scenario is in a group"))
+            .collect(),
+        in_ensembles,
+    }
 }
 
 /// What decides a scenario's road and time stepping: everything but the vehicle (its
@@ -384,17 +403,23 @@ fn road_key(sf: &ScenarioFile) -> String {
 }
 
 /// Runs `members` of `sfs` (one road key): the first prepares the road, the others
-/// drive it, and those that can share an ensemble run in it.
-fn run_group(sfs: &[ScenarioFile], members: &[usize]) -> Vec<Result<RunFigures>> {
+/// drive it, and those that can share an ensemble run in it; true if they did.
+fn run_group(sfs: &[ScenarioFile], members: &[usize]) -> (Vec<Result<RunFigures>>, bool) {
+    let alone = || {
+        (
+            members.iter().map(|&k| run_figures(&sfs[k])).collect(),
+            false,
+        )
+    };
     if members.len() == 1 {
-        return vec![run_figures(&sfs[members[0]])];
+        return alone();
     }
     let first = match sfs[members[0]].simulation() {
         Ok(s) => s,
         Err(e) => {
             let mut out = vec![Err(e)];
             out.extend(members[1..].iter().map(|&k| run_figures(&sfs[k])));
-            return out;
+            return (out, false);
         }
     };
     let road = std::sync::Arc::clone(&first.road);
@@ -404,7 +429,7 @@ fn run_group(sfs: &[ScenarioFile], members: &[usize]) -> Vec<Result<RunFigures>>
         match Simulation::on_road(&sf.scenario, std::sync::Arc::clone(&road)) {
             Ok(s) if frw_core::ensemble::compatible(&sims[0], &s) => sims.push(s),
             // alone: its own error, or a mechanism the lanes do not have
-            _ => return members.iter().map(|&k| run_figures(&sfs[k])).collect(),
+            _ => return alone(),
         }
     }
     let seats: Vec<f64> = members
@@ -412,16 +437,18 @@ fn run_group(sfs: &[ScenarioFile], members: &[usize]) -> Vec<Result<RunFigures>>
         .map(|&k| sfs[k].scenario.comfort.seat_x)
         .collect();
     match frw_core::ensemble::summarize(&sims, &seats) {
-        Ok(all) => all
-            .into_iter()
-            .zip(members)
-            .map(|(r, &k)| {
-                let sf = &sfs[k];
-                r.map(|s| RunFigures::of(s, None))
-                    .map_err(|e| core_error(&sf.text, &sf.path, e))
-            })
-            .collect(),
-        Err(_) => members.iter().map(|&k| run_figures(&sfs[k])).collect(),
+        Ok(all) => (
+            all.into_iter()
+                .zip(members)
+                .map(|(r, &k)| {
+                    let sf = &sfs[k];
+                    r.map(|s| RunFigures::of(s, None))
+                        .map_err(|e| core_error(&sf.text, &sf.path, e))
+                })
+                .collect(),
+            true,
+        ),
+        Err(_) => alone(),
     }
 }
 

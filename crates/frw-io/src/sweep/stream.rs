@@ -25,7 +25,7 @@ impl Grid {
             .iter()
             .filter_map(|p| p.as_ref().ok().cloned())
             .collect();
-        let mut figures = run_batch(&ok).into_iter();
+        let mut figures = run_batch(&ok).figures.into_iter();
         indices
             .iter()
             .zip(points)
