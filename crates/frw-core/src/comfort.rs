@@ -45,15 +45,23 @@ pub struct WkFilter {
     history: Vec<f64>,
     block: Vec<f64>,
     buf: Vec<Complex64>,
+    /// The FFT's work space, made at the first block and kept: rustfft's `process`
+    /// allocates (and the kernel zeroes) a fresh one on every call, which cost more than
+    /// the transform itself.
+    scratch: Vec<Complex64>,
 }
 
-/// The filter's design at one sample rate: the FIR's spectrum and the FFT plans, the same
+/// The filter's design at one sample rate: the FIR's spectrum and the FFT plan, the same
 /// for every filter at that rate.
+///
+/// One plan serves both ways: the inverse transform is taken as conj(F(conj(x))), which
+/// rustfft computes bit for bit as its inverse plan does (the twiddles are conjugates),
+/// and the filter keeps only real parts, which conjugation leaves alone. Planning the
+/// inverse as well was a fifth of a short run's start-up.
 struct WkDesign {
     taps: usize,
     spectrum: Vec<Complex64>,
     forward: Arc<dyn rustfft::Fft<f64>>,
-    inverse: Arc<dyn rustfft::Fft<f64>>,
 }
 
 impl std::fmt::Debug for WkFilter {
@@ -97,22 +105,22 @@ impl WkDesign {
             .next_power_of_two()
             .max(16);
         let m = 2 * taps;
-        let mut planner = rustfft::FftPlanner::<f64>::new();
-        let forward = planner.plan_fft_forward(m);
-        let inverse = planner.plan_fft_inverse(m);
+        let forward = rustfft::FftPlanner::<f64>::new().plan_fft_forward(m);
         // Impulse response: inverse FFT of H on the m-point grid, truncated to `taps`. H is
-        // evaluated up to fs/2; the negative frequencies are its conjugates.
+        // evaluated up to fs/2; the negative frequencies are its conjugates. The inverse
+        // is conj(F(conj(H))), and only real parts are kept.
         let half: Vec<Complex64> = (0..=m / 2).map(|k| wk(k as f64 * fs / m as f64)).collect();
         let mut h: Vec<Complex64> = (0..m)
             .map(|k| {
                 if k <= m / 2 {
-                    half[k]
+                    half[k].conj()
                 } else {
-                    half[m - k].conj()
+                    half[m - k]
                 }
             })
             .collect();
-        inverse.process(&mut h);
+        let mut scratch = vec![Complex64::new(0.0, 0.0); forward.get_inplace_scratch_len()];
+        forward.process_with_scratch(&mut h, &mut scratch);
         let mut spectrum: Vec<Complex64> = h
             .iter()
             .enumerate()
@@ -124,7 +132,7 @@ impl WkDesign {
                 }
             })
             .collect();
-        forward.process(&mut spectrum);
+        forward.process_with_scratch(&mut spectrum, &mut scratch);
         for c in &mut spectrum {
             *c /= m as f64;
         }
@@ -132,7 +140,6 @@ impl WkDesign {
             taps,
             spectrum,
             forward,
-            inverse,
         }
     }
 }
@@ -148,10 +155,11 @@ impl WkFilter {
         let design = WkDesign::at(fs);
         let taps = design.taps;
         Ok(WkFilter {
-            design,
             history: vec![0.0; taps],
             block: Vec::with_capacity(taps),
             buf: vec![Complex64::new(0.0, 0.0); 2 * taps],
+            scratch: Vec::new(),
+            design,
         })
     }
 
@@ -176,6 +184,10 @@ impl WkFilter {
     fn flush_block(&mut self, emit: usize, out: &mut impl FnMut(f64)) {
         let d = &*self.design;
         let taps = d.taps;
+        self.scratch.resize(
+            d.forward.get_inplace_scratch_len(),
+            Complex64::new(0.0, 0.0),
+        );
         for (b, v) in self
             .buf
             .iter_mut()
@@ -183,11 +195,14 @@ impl WkFilter {
         {
             *b = Complex64::new(*v, 0.0);
         }
-        d.forward.process(&mut self.buf);
+        d.forward
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
+        // the inverse as conj(F(conj(B·H))): the real parts kept are the inverse's
         for (b, h) in self.buf.iter_mut().zip(&d.spectrum) {
-            *b *= h;
+            *b = (*b * h).conj();
         }
-        d.inverse.process(&mut self.buf);
+        d.forward
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
         for c in &self.buf[taps..taps + emit] {
             out(c.re);
         }

@@ -88,6 +88,8 @@ fn cross_spectral(
     let mut acc = vec![Complex64::new(0.0, 0.0); nf];
     let mut bx = vec![Complex64::new(0.0, 0.0); nperseg];
     let mut by = bx.clone();
+    // kept across segments: `process` would allocate a fresh one for every segment
+    let mut scratch = vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
     let load = |buf: &mut [Complex64], s: &[f64]| {
         let mean = s.iter().sum::<f64>() / s.len() as f64;
         for ((b, v), w) in buf.iter_mut().zip(s).zip(&win) {
@@ -97,14 +99,14 @@ fn cross_spectral(
     for k in 0..nseg {
         let r = k * step..k * step + nperseg;
         load(&mut bx, &x[r.clone()]);
-        fft.process(&mut bx);
+        fft.process_with_scratch(&mut bx, &mut scratch);
         if same {
             for (a, b) in acc.iter_mut().zip(&bx) {
                 *a += b.norm_sqr();
             }
         } else {
             load(&mut by, &y[r]);
-            fft.process(&mut by);
+            fft.process_with_scratch(&mut by, &mut scratch);
             for ((a, b), c) in acc.iter_mut().zip(&bx).zip(&by) {
                 *a += b.conj() * c;
             }

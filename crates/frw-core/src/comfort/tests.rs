@@ -86,7 +86,9 @@ fn streaming_meter_equals_the_batch_evaluation_and_block_boundaries_do_not_matte
     let y = weight(&x[..9000], fs).unwrap();
     let f = WkFilter::new(fs).unwrap();
     let mut h = f.design.spectrum.clone();
-    f.design.inverse.process(&mut h);
+    rustfft::FftPlanner::<f64>::new()
+        .plan_fft_inverse(h.len())
+        .process(&mut h);
     let taps: Vec<f64> = h[..f.design.taps].iter().map(|c| c.re).collect();
     for n in [0, 1, 100, 4095, 4096, 4097, 8999] {
         let direct: f64 = (0..=n.min(f.design.taps - 1))
@@ -282,4 +284,36 @@ fn the_wk_design_cache_keeps_a_few_rates() {
     }
     let kept = WK_DESIGNS.lock().unwrap().len();
     assert!(kept <= WK_KEPT, "{kept} designs kept");
+}
+
+#[test]
+fn the_forward_plan_conjugated_is_rustffts_inverse_bit_for_bit() {
+    // WkDesign keeps one plan and takes the inverse as conj(F(conj(x))): at the sizes of
+    // 50 Hz to 2 kHz output (and odd sizes, which take other butterflies) that must be
+    // what rustfft's inverse plan gives, to the bit
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for fs in [50.0, 200.0, 1000.0, 2000.0] {
+        let m = 2 * WkDesign::at(fs).taps;
+        for m in [m, 3 * 5 * 7 * 11] {
+            let mut planner = rustfft::FftPlanner::<f64>::new();
+            let (f, i) = (planner.plan_fft_forward(m), planner.plan_fft_inverse(m));
+            let x: Vec<Complex64> = (0..m).map(|_| Complex64::new(next(), next())).collect();
+            let mut want = x.clone();
+            i.process(&mut want);
+            let mut got: Vec<Complex64> = x.iter().map(|c| c.conj()).collect();
+            f.process(&mut got);
+            for (k, (a, b)) in want.iter().zip(&got).enumerate() {
+                assert!(
+                    a.re.to_bits() == b.re.to_bits() && a.im.to_bits() == (-b.im).to_bits(),
+                    "m = {m}, bin {k}: {a} against conj {b}"
+                );
+            }
+        }
+    }
 }
