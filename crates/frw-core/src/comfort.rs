@@ -57,7 +57,7 @@ pub struct WkFilter {
 /// One plan serves both ways: the inverse transform is taken as conj(F(conj(x))), which
 /// rustfft computes bit for bit as its inverse plan does (the twiddles are conjugates),
 /// and the filter keeps only real parts, which conjugation leaves alone. Planning the
-/// inverse as well was a fifth of a short run's start-up.
+/// inverse as well took the first design at 200 Hz from 0.88 to 1.04 ms.
 struct WkDesign {
     taps: usize,
     spectrum: Vec<Complex64>,
@@ -76,7 +76,7 @@ impl std::fmt::Debug for WkFilter {
 const WK_KEPT: usize = 8;
 
 /// Designs made so far, by sample rate: a sweep or a diagnosis makes thousands of filters
-/// at a few rates, and the design (two FFT plans, the transfer function on 2·taps
+/// at a few rates, and the design (an FFT plan, the transfer function on taps + 1
 /// frequencies, two transforms) costs more than a short run. At most [`WK_KEPT`] rates
 /// are kept, the oldest dropped first, so that a sweep over the output rate does not grow
 /// the cache without bound.
