@@ -20,6 +20,26 @@ Kinds of truth (`--kinds`, all by default):
 - `stop+delay`: a progressive stop and a sensor delay together (expect bump_stop
   claimed and the delayed channel named as a sensor fault).
 
+Kinds no earlier benchmark held, of which frw's library has none (a "none" for any of
+them is the most expensive answer to get wrong):
+
+- `hysteresis`: a Bouc–Wen element in every suspension, F = k_h·s with internal state
+  ṡ = ẋ − β|ẋ|s − γẋ|s| (expect anything but none or sensor: the residual tests must
+  see what the incoherent floor used to hide);
+- `periodic`: a track-shoe order, a force F₀·sin(2π(vt + l_i)/p) on each wheel with a
+  shoe pitch p of 0.35–0.6 m, that the measured road does not carry (expect
+  *unexplained* with a spectral line on a named channel);
+- `clipping`: one channel saturates at 1.4–2.2 of its standard deviation (expect
+  *sensor*, the channel named as clipping);
+- `stuck`: one channel holds its value for 2–6 s (expect *sensor*, named as stuck);
+- `spikes`: 5–20 isolated spikes of 8–15 standard deviations on one channel (expect
+  *sensor*, named as spikes).
+
+`--nulls N` adds N null cases (`none`) drawn across sensor noise of 1–6 % and the rates
+100–1000 Hz, and prints each residual test's and data-quality check's false-alarm rate
+over every channel of the nulls and the share of nulls still called none; with
+`--write-docs` the table goes into `docs/benchmarks.md`.
+
 Each truth run is integrated by RK4 at 0.5 ms on a class-D road from
 `frw.road.synthesize`, starting mid-drive (the first 5 s are driven and dropped). The
 base parameters are off by up to ±5 %. Accelerations are central differences of the
@@ -33,6 +53,7 @@ coloured noise is added. The nominal model is `configs/paper_nonlinear.toml`, an
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
 import statistics
 import subprocess
@@ -47,6 +68,7 @@ import numpy as np
 import scipy.signal
 
 import frw
+import report as report_md
 from numpy_model import Bending, Vec, linear_road, paper_rhs, rk4_step
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,8 +83,10 @@ CHANNEL_SETS = {
 }
 RATES = [200, 500, 1000, 100]
 KINDS = ["progressive_stop", "none", "v2_wheel_damper", "hull_bending", "sensor_delay", "sensor_flip", "stop+delay"]
-TARGETS = {"inside": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0}
-DT = 5e-4
+NEW_KINDS = ["hysteresis", "periodic", "clipping", "stuck", "spikes"]
+TARGETS = {"inside": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0,
+           "new": 0.90, "quality": 0.90}
+DT = 1e-3
 LEAD = 5.0
 SENSOR_X = 1.0
 
@@ -84,6 +108,10 @@ class Truth:
     c2: float = 0.0
     bending: tuple[float, float] | None = None
     fault: tuple[str, str, float] | None = None  # (channel, "delay" | "flip", delay s)
+    noise: float = 0.03
+    hysteresis: tuple[float, float] | None = None  # (k_h N/m, beta = gamma 1/m)
+    periodic: tuple[float, float] | None = None  # (F0 N, shoe pitch m)
+    quality: tuple[str, str, float] | None = None  # (channel, "clipping" | "stuck" | "spikes", size)
 
 
 def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, duration: float, rate: int, channels: list[str]) -> dict[str, Vec]:
@@ -110,9 +138,28 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
     bend = None
     if truth.bending is not None:
         bend = Bending(beam_shape(l), truth.bending[0], truth.bending[1], p["mb"] / 4.0)
-    rhs = paper_rhs(p, l, road, progressive if truth.stop else None, v2 if truth.c2 else None, bend)
+    internal = None
+    if truth.hysteresis is not None:
+        kh, beta = truth.hysteresis
+
+        def bouc_wen(defl: Vec, rate_: Vec, s_: Vec) -> tuple[Vec, Vec]:
+            ds: Vec = rate_ - beta * np.abs(rate_) * s_ - beta * rate_ * np.abs(s_)
+            force: Vec = kh * s_
+            return force, ds
+
+        internal = (5, bouc_wen)
+    wheel_time = None
+    if truth.periodic is not None:
+        f0, pitch = truth.periodic
+
+        def shoes(t: float) -> Vec:
+            out: Vec = f0 * np.sin(2.0 * np.pi * (speed * t + l) / pitch)
+            return out
+
+        wheel_time = shoes
+    rhs = paper_rhs(p, l, road, progressive if truth.stop else None, v2 if truth.c2 else None, bend, wheel_time, internal)
     n = round(total / DT)
-    y = np.zeros(16 if bend else 14)
+    y = np.zeros(16 if bend else 19 if internal else 14)
     # start from the static state on a flat road: the first LEAD seconds are dropped
     rec = np.empty((n + 1, y.size))
     loads = np.empty((n + 1, 5))
@@ -164,7 +211,24 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
     for name in channels:
         v = down(clean[name])
         noise = scipy.signal.lfilter(b_, a_, rng.standard_normal(v.size))
-        out[name] = v + 0.03 * np.std(v) * noise / np.std(noise)
+        out[name] = v + truth.noise * np.std(v) * noise / np.std(noise)
+    if truth.quality is not None:
+        ch, how, size = truth.quality
+        x = out[ch]
+        sd = float(np.std(x))
+        if how == "clipping":
+            m = float(np.mean(x))
+            out[ch] = np.clip(x, m - size * sd, m + size * sd)
+        elif how == "stuck":
+            k0 = int(rng.integers(x.size // 4, x.size // 2))
+            x = x.copy()
+            x[k0 : k0 + round(size * rate)] = x[k0]
+            out[ch] = x
+        else:
+            x = x.copy()
+            at = rng.choice(np.arange(rate, x.size - rate), size=int(size), replace=False)
+            x[at] += sd * (8.0 + 7.0 * rng.random(at.size)) * rng.choice([-1.0, 1.0], at.size)
+            out[ch] = x
     return out
 
 
@@ -186,6 +250,17 @@ def draw(kind: str, rng: np.random.Generator, channels: list[str]) -> Truth:
         t.fault = (channels[int(rng.integers(len(channels)))], "delay", 0.02 + 0.18 * rng.random())
     if kind == "sensor_flip":
         t.fault = (channels[int(rng.integers(len(channels)))], "flip", 0.0)
+    if kind == "none":
+        t.noise = 0.01 + 0.05 * rng.random()
+    if kind == "hysteresis":
+        # a yield deflection 1/beta of 2-5 mm; k_h 0.15-0.4 of the suspension's
+        t.hysteresis = (104000.0 * (0.15 + 0.25 * rng.random()), 1.0 / (0.002 + 0.003 * rng.random()))
+    if kind == "periodic":
+        t.periodic = (300.0 + 500.0 * rng.random(), 0.35 + 0.25 * rng.random())
+    if kind in ("clipping", "stuck", "spikes"):
+        ch = channels[int(rng.integers(len(channels)))]
+        size = {"clipping": 1.4 + 0.8 * rng.random(), "stuck": 2.0 + 4.0 * rng.random(), "spikes": float(rng.integers(5, 21))}[kind]
+        t.quality = (ch, kind, size)
     return t
 
 
@@ -198,6 +273,17 @@ def score(truth: Truth, d: dict[str, Any]) -> tuple[str, bool, str]:
     k = truth.kind
     if k == "none":
         return "null", v["kind"] == "none", said
+    if k == "hysteresis":
+        return "new", v["kind"] not in ("none", "sensor", "error"), said
+    if k == "periodic":
+        lines = [u for u in v["unfit"] if "spectral line" in u.get("residual_tests", "")]
+        said += f" line on {[u['channel'] for u in lines][:3]}"
+        return "new", v["kind"] == "unexplained" and bool(lines), said
+    if k in ("clipping", "stuck", "spikes"):
+        assert truth.quality is not None
+        found = [(q["channel"], q["problem"]) for q in v.get("data_quality", [])]
+        said += f" data quality {found[:4]}"
+        return "quality", v["kind"] == "sensor" and (truth.quality[0], k) in found, said
     if k == "progressive_stop":
         return "inside", v["kind"] == "effect" and v["effects"][:1] == ["bump_stop"], said
     if k == "stop+delay":
@@ -221,58 +307,104 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", type=int, default=2, help="cases per kind")
     ap.add_argument("--duration", type=float, default=60.0)
-    ap.add_argument("--kinds", nargs="*", default=KINDS, choices=KINDS)
+    ap.add_argument("--kinds", nargs="*", default=KINDS + NEW_KINDS, choices=KINDS + NEW_KINDS)
+    ap.add_argument("--nulls", type=int, default=0, help="null cases across noise levels and rates, for the false-alarm rates")
+    ap.add_argument("--write-docs", action="store_true", help="write the false-alarm table into docs/benchmarks.md")
     ap.add_argument("--keep", type=Path, help="keep the runs and diagnoses in this directory")
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
     rows: list[tuple[str, bool, float, int, float | None]] = []
-    index = 0
+    jobs = [(kind, k) for kind in a.kinds for k in range(a.cases)] + [("none", a.cases + k) for k in range(a.nulls)]
+    nulls: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as scratch:
         tmp = a.keep or Path(scratch)
         tmp.mkdir(parents=True, exist_ok=True)
-        for kind in a.kinds:
-            for k in range(a.cases):
-                rng = np.random.default_rng(1000 + 17 * index)
-                rate = RATES[index % len(RATES)]
-                sets = ["wheel_acc", "loads"] if kind == "v2_wheel_damper" else list(CHANNEL_SETS)
-                set_name = sets[index % len(sets)]
-                channels = CHANNEL_SETS[set_name]
-                index += 1
-                truth = draw(kind, rng, channels)
-                files = []
-                for tag, speed in (("fit", 8.0 + 3.0 * rng.random()), ("holdout", 12.0 + 3.0 * rng.random())):
-                    cols = truth_run(rng, truth, speed, int(rng.integers(1, 10**6)), a.duration, rate, channels)
-                    path = Path(tmp) / f"{kind}_{k}_{tag}.csv"
-                    write(path, cols)
-                    files.append(path)
-                start = time.perf_counter()
-                out = subprocess.run(
-                    [str(FRW), "diagnose", "--model", str(MODEL), "--fit", str(files[0]), "--holdout", str(files[1]),
-                     "--corrected", str(Path(tmp) / "c.toml"), "--json"],
-                    capture_output=True, text=True,
-                )
-                seconds = time.perf_counter() - start
-                label = f"{kind:<17} {k} {rate:>4} Hz {set_name:<9}"
-                if out.returncode != 0:
-                    print(f"{label} REFUSED {out.stderr.strip().splitlines()[-1]}", flush=True)
-                    rows.append((score(truth, {"verdict": {"kind": "error", "effects": [], "unfit": [], "sensor_faults": []}})[0], False, seconds, rate, None))
-                    continue
-                d: dict[str, Any] = json.loads(out.stdout)
-                (tmp / f"{kind}_{k}_diagnosis.json").write_text(out.stdout)
-                cls, hit, said = score(truth, d)
-                shrink = None
-                if cls == "inside":
-                    sh = d["shrink"]
-                    oracle = next((c["holdout_cost"] for c in d["candidates"] if c["name"] == "bump_stop"), None)
-                    if oracle is not None and sh["nominal_cost"] > oracle:
-                        shrink = (sh["nominal_cost"] - sh["chosen_cost"]) / (sh["nominal_cost"] - oracle)
-                rows.append((cls, hit, seconds, rate, shrink))
-                print(
-                    f"{label} {said}  held-out {d['shrink']['nominal_cost']:.4f} -> {d['shrink']['chosen_cost']:.4f}"
-                    f"  {seconds:5.1f} s  {'ok' if hit else 'MISS'}",
-                    flush=True,
-                )
+        # the truths are made on both cores (each one is a single-threaded NumPy RK4)
+        with concurrent.futures.ProcessPoolExecutor(2) as pool:
+            made = list(pool.map(make_case, [(kind, k, index, a.duration, tmp) for index, (kind, k) in enumerate(jobs)]))
+        for truth, files, rate, set_name in made:
+            kind, k = truth.kind, files[0].name.rsplit("_", 2)[1]
+            start = time.perf_counter()
+            out = subprocess.run(
+                [str(FRW), "diagnose", "--model", str(MODEL), "--fit", str(files[0]), "--holdout", str(files[1]),
+                 "--corrected", str(Path(tmp) / "c.toml"), "--json"],
+                capture_output=True, text=True,
+            )
+            seconds = time.perf_counter() - start
+            label = f"{kind:<17} {k} {rate:>4} Hz {set_name:<9} noise {100 * truth.noise:3.1f} %"
+            if out.returncode != 0:
+                print(f"{label} REFUSED {out.stderr.strip().splitlines()[-1]}", flush=True)
+                rows.append((score(truth, {"verdict": {"kind": "error", "effects": [], "unfit": [], "sensor_faults": []}})[0], False, seconds, rate, None))
+                continue
+            d: dict[str, Any] = json.loads(out.stdout)
+            (tmp / f"{kind}_{k}_diagnosis.json").write_text(out.stdout)
+            cls, hit, said = score(truth, d)
+            if kind == "none":
+                nulls.append(d)
+            shrink = None
+            if cls == "inside":
+                sh = d["shrink"]
+                oracle = next((c["holdout_cost"] for c in d["candidates"] if c["name"] == "bump_stop"), None)
+                if oracle is not None and sh["nominal_cost"] > oracle:
+                    shrink = (sh["nominal_cost"] - sh["chosen_cost"]) / (sh["nominal_cost"] - oracle)
+            rows.append((cls, hit, seconds, rate, shrink))
+            print(
+                f"{label} {said}  held-out {d['shrink']['nominal_cost']:.4f} -> {d['shrink']['chosen_cost']:.4f}"
+                f"  {seconds:5.1f} s  {'ok' if hit else 'MISS'}",
+                flush=True,
+            )
+    if nulls:
+        table = false_alarms(nulls)
+        print()
+        print(table)
+        if a.write_docs:
+            report_md.write_section("independent-nulls", "Residual tests and data-quality checks on null cases", f"Written by `benches/independent.py --nulls {a.nulls}` {report_md.machine()}.\n\n{table}")
     return report(rows)
+
+
+def make_case(job: tuple[str, int, int, float, Path]) -> tuple[Truth, list[Path], int, str]:
+    """One case's truth, drawn from its index's seed, written as fit and held-out CSVs."""
+    kind, k, index, duration, tmp = job
+    rng = np.random.default_rng(1000 + 17 * index)
+    rate = RATES[index % len(RATES)]
+    sets = ["wheel_acc", "loads"] if kind == "v2_wheel_damper" else list(CHANNEL_SETS)
+    set_name = sets[index % len(sets)]
+    channels = CHANNEL_SETS[set_name]
+    truth = draw(kind, rng, channels)
+    files = []
+    for tag, speed in (("fit", 8.0 + 3.0 * rng.random()), ("holdout", 12.0 + 3.0 * rng.random())):
+        cols = truth_run(rng, truth, speed, int(rng.integers(1, 10**6)), duration, rate, channels)
+        path = Path(tmp) / f"{kind}_{k}_{tag}.csv"
+        write(path, cols)
+        files.append(path)
+    return truth, files, rate, set_name
+
+
+def false_alarms(nulls: list[dict[str, Any]]) -> str:
+    """Each residual test's and data-quality check's false-alarm rate over the null
+    cases' channels, and the share of nulls called none, as a Markdown table."""
+    channels = sum(len(d["verdict"]["residual_tests"]) for d in nulls)
+    runs_channels = sum(2 * len(d["verdict"]["residual_tests"]) for d in nulls)
+    count = {
+        "spectral line": sum(bool(r["lines"]) for d in nulls for r in d["verdict"]["residual_tests"]),
+        "dependence on state": sum(r["state"] is not None for d in nulls for r in d["verdict"]["residual_tests"]),
+        "nonstationarity": sum(r["nonstationarity"] is not None for d in nulls for r in d["verdict"]["residual_tests"]),
+    }
+    quality = {p: sum(q["problem"] == p for d in nulls for q in d["verdict"]["data_quality"]) for p in ("clipping", "stuck", "spikes", "noisy")}
+    called = sum(d["verdict"]["kind"] == "none" for d in nulls)
+    rates = sorted({round(d["analysis_rate"]) for d in nulls})
+    lines = [
+        f"{len(nulls)} null cases (NumPy truth, no hidden effect; sensor noise 1–6 % coloured, logger rates 100–1000 Hz, analysed at {', '.join(map(str, rates))} Hz).",
+        "",
+        "| test | flagged | of | false-alarm rate |",
+        "|---|---|---|---|",
+    ]
+    for name, c in count.items():
+        lines.append(f"| residual: {name} (held-out channels) | {c} | {channels} | {c / channels:.4f} |")
+    for name, c in quality.items():
+        lines.append(f"| data quality: {name} (run channels) | {c} | {runs_channels} | {c / runs_channels:.4f} |")
+    lines.append(f"| **nulls called none** | {called} | {len(nulls)} | {called / len(nulls):.3f} (target ≥ 0.95) |")
+    return "\n".join(lines)
 
 
 def report(rows: list[tuple[str, bool, float, int, float | None]]) -> int:
@@ -283,6 +415,8 @@ def report(rows: list[tuple[str, bool, float, int, float | None]]) -> int:
         "null": "null cases claim nothing",
         "outside": "out-of-library unexplained, right channel (and band)",
         "sensor": "sensor faults named as sensor, with the channel",
+        "new": "new kinds (hysteresis, periodic) not called none",
+        "quality": "clipping, stuck, spikes named as data quality",
     }
     for cls, name in names.items():
         got = [hit for c, hit, *_ in rows if c == cls]

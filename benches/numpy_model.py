@@ -50,13 +50,19 @@ def paper_rhs(
     extra: Callable[[Vec], Vec] | None = None,
     wheel_extra: Callable[[Vec], Vec] | None = None,
     bending: Bending | None = None,
+    wheel_time: Callable[[float], Vec] | None = None,
+    internal: tuple[int, Callable[[Vec, Vec, Vec], tuple[Vec, Vec]]] | None = None,
 ) -> Callable[[float, Vec], Vec]:
     """dy/dt of the 14-state model (paper mode: no gravity, bilateral quadratic wheel),
     16 states with a bending mode. `p` holds mb, inertia, mw, ks, cs, cw, k1, k2 (SI; the
     station ones may be arrays of five); `extra(defl)` is an added suspension force (N,
     on the hull, up) for the deflections defl (m); `wheel_extra(rate)` an added contact
     force (N, on the wheel, up) for the tyre compression rates (m/s); `bending` deforms
-    the hull above each station by phi_i*q, driven by the suspension forces."""
+    the hull above each station by phi_i*q, driven by the suspension forces;
+    `wheel_time(t)` an added force (N, on each wheel, up) at time t, an excitation the
+    road does not carry; `internal = (n, f)` n more states (after the 14 rigid ones, not
+    with a bending mode) of an element with internal state in each suspension, `f(defl,
+    rate, s)` giving its force on the hull (N, up) and the states' rates."""
     l = stations
 
     def rhs(t: float, y: Vec) -> Vec:
@@ -68,15 +74,23 @@ def paper_rhs(
         fs = p["ks"] * defl + p["cs"] * (vw - vb - l * om - phi * qd)
         if extra is not None:
             fs = fs + extra(defl)
+        if internal is not None:
+            rate = vw - vb - l * om
+            f_int, ds = internal[1](defl, rate, y[14 : 14 + internal[0]])
+            fs = fs + f_int
         d = zr - zw
         fc = p["k1"] * d + p["k2"] * d * np.abs(d) + p["cw"] * (vr - vw)
         if wheel_extra is not None:
             fc = fc + wheel_extra(vr - vw)
+        if wheel_time is not None:
+            fc = fc + wheel_time(t)
         out = np.empty(y.size)
         out[:7] = y[7:14]
         out[7] = fs.sum() / p["mb"]
         out[8] = (l * fs).sum() / p["inertia"]
         out[9:14] = (fc - fs) / p["mw"]
+        if internal is not None:
+            out[14 : 14 + internal[0]] = ds
         if bending is not None:
             w = 2.0 * np.pi * bending.frequency
             out[14] = qd

@@ -42,6 +42,10 @@ pub struct TwinArgs {
     /// Sample rate of the run files (Hz).
     #[arg(long, default_value_t = 200.0)]
     pub rate: f64,
+    /// Sensor noise, as a fraction of each channel's RMS (coloured: white noise through
+    /// a first-order low-pass).
+    #[arg(long, default_value_t = 0.02)]
+    pub noise: f64,
     /// Channels to record (comma-separated) [default: body_acc, pitch_rate, defl_1..5,
     /// wheel_acc_1..5]; load_1..5 may be added.
     #[arg(long, value_delimiter = ',')]
@@ -86,10 +90,17 @@ pub fn run(a: TwinArgs, json_out: bool) -> Result<()> {
             a.rate
         );
     }
+    if !(a.noise >= 0.0 && a.noise <= 0.5) {
+        bail!(
+            "--noise {}: give the sensor noise as a fraction of each channel's RMS, 0 to 0.5",
+            a.noise
+        );
+    }
     let mut opt = TwinOptions {
         duration: a.duration,
         class: RoadClass::parse(&a.class)?,
         rate: a.rate,
+        noise: a.noise,
         ..TwinOptions::default()
     };
     if !a.channels.is_empty() {

@@ -175,6 +175,13 @@ pub struct SensorSpec {
     /// (`/imu.linear_acceleration.z`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub column: Option<String>,
+    /// The sensor's noise as an rms in its unit (raw unit), over the analysed band: the
+    /// diagnosis's noise floor for the channel ([`crate::diagnose::residual`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<f64>,
+    /// The sensor's noise as a white density (raw unit per √Hz), instead of `noise`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_density: Option<f64>,
 }
 
 /// What a checked sensor reads.
@@ -208,6 +215,27 @@ pub struct Sensor {
     pub offset: f64,
     /// The raw unit's name.
     pub unit: String,
+    /// The sensor noise given in the description (SI), if any.
+    pub noise: Option<Noise>,
+}
+
+/// A sensor's noise as given in a measurement description, in SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Noise {
+    /// An rms over the analysed band (SI unit).
+    Rms(f64),
+    /// A white density (SI unit per √Hz).
+    Density(f64),
+}
+
+impl Noise {
+    /// Its variance over a band of `bandwidth` Hz (SI unit²).
+    pub fn variance(self, bandwidth: f64) -> f64 {
+        match self {
+            Noise::Rms(r) => r * r,
+            Noise::Density(d) => d * d * bandwidth,
+        }
+    }
 }
 
 impl SensorSpec {
@@ -224,6 +252,8 @@ impl SensorSpec {
             scale: None,
             offset: None,
             column: None,
+            noise: None,
+            noise_density: None,
         }
     }
 
@@ -400,6 +430,33 @@ impl SensorSpec {
                 "give the raw zero",
             ));
         }
+        let positive = |key: &str, v: Option<f64>| -> Result<Option<f64>> {
+            match v {
+                Some(x) if !(x > 0.0 && x.is_finite()) => Err(Error::param(
+                    &k(key),
+                    x,
+                    "must be a positive noise level",
+                    "give the sensor's noise in its own unit (rms), or leave it out",
+                )),
+                _ => Ok(v),
+            }
+        };
+        let noise = match (
+            positive("noise", self.noise)?,
+            positive("noise_density", self.noise_density)?,
+        ) {
+            (Some(_), Some(_)) => {
+                return Err(Error::param(
+                    &k("noise_density"),
+                    "given",
+                    "with noise: give one of them",
+                    "keep noise (an rms over the analysed band) or noise_density (per √Hz)",
+                ));
+            }
+            (Some(r), None) => Some(Noise::Rms(r * scale.abs())),
+            (None, Some(d)) => Some(Noise::Density(d * scale.abs())),
+            (None, None) => None,
+        };
         Ok(Sensor {
             name: self.name.clone(),
             kind: self.kind,
@@ -408,6 +465,7 @@ impl SensorSpec {
             scale,
             offset,
             unit: unit_name,
+            noise,
         })
     }
 }
@@ -455,6 +513,7 @@ impl Sensor {
             scale: 1.0,
             offset: 0.0,
             unit: channels::unit(name).to_string(),
+            noise: None,
         }
     }
 

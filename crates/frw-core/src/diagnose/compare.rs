@@ -187,6 +187,9 @@ pub struct Case {
     pub band: (f64, f64),
     /// The measured channels, drift taken out and limited to `band`.
     pub measured: Vec<Vec<f64>>,
+    /// Each channel's samples that count, where data-quality checks masked some
+    /// ([`super::quality`]); `None`: every sample of the window.
+    pub keep: Vec<Option<Vec<bool>>>,
 }
 
 impl Case {
@@ -236,8 +239,51 @@ impl Case {
             slope,
             dt_max,
             band,
+            keep: vec![None; names.len()],
             measured,
         })
+    }
+
+    /// Whether sample `k` of channel `c` counts (not masked by a data-quality check).
+    pub fn kept(&self, c: usize, k: usize) -> bool {
+        self.keep[c].as_ref().is_none_or(|m| m[k])
+    }
+
+    /// Masks each channel's `ranges` (s, the run's clock) out of every sum the
+    /// comparison takes, its mean and energy taken again over what is left.
+    pub(crate) fn exclude(&mut self, ranges: &[Vec<[f64; 2]>]) -> Result<()> {
+        let (fs, t0) = (self.run.fs, self.run.t0);
+        for (c, rs) in ranges.iter().enumerate() {
+            if rs.is_empty() {
+                continue;
+            }
+            let mut keep = vec![true; self.run.len];
+            for r in rs {
+                let a = (((r[0] - t0) * fs).floor().max(0.0) as usize).min(self.run.len);
+                let b = (((r[1] - t0) * fs).ceil().max(0.0) as usize).min(self.run.len);
+                keep[a..b].iter_mut().for_each(|k| *k = false);
+            }
+            let kept: Vec<usize> = self.window.clone().filter(|&k| keep[k]).collect();
+            let m = &self.measured[c];
+            let mean = kept.iter().map(|&k| m[k]).sum::<f64>() / kept.len().max(1) as f64;
+            let e: f64 = kept.iter().map(|&k| (m[k] - mean) * (m[k] - mean)).sum();
+            if kept.len() < self.window.len() / 4 || !(e > 0.0) {
+                return Err(Error::MeasuredData {
+                    run: self.run.label.clone(),
+                    reason: format!(
+                        "channel `{}` keeps {} of {} samples after masking its clipped and stuck stretches",
+                        self.run.channels[c].0,
+                        kept.len(),
+                        self.window.len()
+                    ),
+                    hint: "drop the channel, or give a run where the sensor works".into(),
+                });
+            }
+            self.mean[c] = mean;
+            self.energy[c] = e;
+            self.keep[c] = Some(keep);
+        }
+        Ok(())
     }
 
     /// Simulates scenario `sc` on this run's road and speed, sampled as the run is.
@@ -557,11 +603,13 @@ impl Comparison {
         let mut out = Vec::with_capacity(case.window.len() * self.nmse.len());
         for (c, m) in case.measured.iter().enumerate() {
             let s = (self.weights[c] / case.energy[c]).sqrt();
-            out.extend(
-                case.window
-                    .clone()
-                    .map(|k| (m[k] - self.predicted[c][k]) * s),
-            );
+            out.extend(case.window.clone().map(|k| {
+                if case.kept(c, k) {
+                    (m[k] - self.predicted[c][k]) * s
+                } else {
+                    0.0
+                }
+            }));
         }
         out
     }
@@ -646,13 +694,16 @@ pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
             Held::Nothing => estimate_delay(m, &s, w, run.fs, prior),
         };
         let sd = shaped(&s, delay, run.fs, Some(case.band));
-        let nw = w.len() as f64;
-        let sm = sd[w.clone()].iter().sum::<f64>() / nw;
+        let (ssum, nk) = w
+            .clone()
+            .filter(|&k| case.kept(c, k))
+            .fold((0.0, 0usize), |(s, n), k| (s + sd[k], n + 1));
+        let sm = ssum / nk.max(1) as f64;
         let gain = match held {
             Held::Sensors(sn) => sn[c].gain,
             Held::Delays(_) | Held::Nothing => {
                 let (mut sxy, mut sxx) = (0.0, 0.0);
-                for k in w.clone() {
+                for k in w.clone().filter(|&k| case.kept(c, k)) {
                     sxy += (sd[k] - sm) * (m[k] - case.mean[c]);
                     sxx += (sd[k] - sm) * (sd[k] - sm);
                 }
@@ -662,7 +713,11 @@ pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
         };
         let offset = case.mean[c] - gain * sm;
         let p: Vec<f64> = sd.iter().map(|v| gain * v + offset).collect();
-        let rss: f64 = w.clone().map(|k| (m[k] - p[k]).powi(2)).sum();
+        let rss: f64 = w
+            .clone()
+            .filter(|&k| case.kept(c, k))
+            .map(|k| (m[k] - p[k]).powi(2))
+            .sum();
         out.nmse.push(rss / case.energy[c]);
         out.predicted.push(p);
         out.sensors.push(Sensor {

@@ -190,8 +190,19 @@ pub fn locate(
     let masks = masks(sim, static_load, &w, fs);
     let nfloor = ((4.0 * fs).round() as usize).min(nw);
     for (c, (name, _)) in run.channels.iter().enumerate() {
-        let m = &case.measured[c][w.clone()];
         let p = &cmp.predicted[c][w.clone()];
+        // masked samples (data-quality checks) take the prediction: no residual there
+        let m: Vec<f64> = w
+            .clone()
+            .map(|k| {
+                if case.kept(c, k) {
+                    case.measured[c][k]
+                } else {
+                    cmp.predicted[c][k]
+                }
+            })
+            .collect();
+        let m = &m[..];
         let r: Vec<f64> = m.iter().zip(p).map(|(a, b)| a - b).collect();
         let var = case.energy[c] / nw as f64;
         for (e, v) in energy_t.iter_mut().zip(&r) {

@@ -182,6 +182,14 @@ impl MeasuredRun {
         })
     }
 
+    /// Leaves out the channels flagged in `drop` (one flag per channel).
+    pub(crate) fn drop_channels(&mut self, drop: &[bool]) {
+        let mut keep = drop.iter().map(|d| !d);
+        self.channels.retain(|_| keep.next().expect("one per channel"));
+        let mut keep = drop.iter().map(|d| !d);
+        self.sensors.retain(|_| keep.next().expect("one per channel"));
+    }
+
     /// Duration (s).
     pub fn duration(&self) -> f64 {
         (self.len - 1) as f64 / self.fs

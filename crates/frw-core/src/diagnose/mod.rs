@@ -37,7 +37,9 @@ pub mod course;
 pub mod fit;
 pub mod gap;
 pub mod measured;
+pub mod quality;
 pub mod report;
+pub mod residual;
 pub mod verdict;
 
 use std::sync::Arc;
@@ -217,6 +219,8 @@ impl Judged {
 struct Context<'a> {
     nominal: &'a Scenario,
     opt: &'a Options,
+    /// Data-quality findings of every run.
+    quality: Vec<quality::Finding>,
     bands: Bands,
     /// Fit runs (windows); the first is the one whose gap is reported in detail.
     fits: Vec<Case>,
@@ -400,6 +404,53 @@ fn prepare<'a>(
             hint: "give every run the same sensors".into(),
         });
     }
+    // data quality, at the logged rate, before anything is resampled or fitted
+    let (mut fit_runs, mut holdouts) = (fit_runs, holdouts);
+    let mut quality = vec![];
+    let mut masks_of = |runs: &mut Vec<MeasuredRun>| -> Vec<Vec<Vec<[f64; 2]>>> {
+        runs.iter_mut()
+            .map(|r| {
+                let (f, m) = quality::inspect(r);
+                quality.extend(f);
+                m
+            })
+            .collect()
+    };
+    let mut fit_masks = masks_of(&mut fit_runs);
+    let mut hold_masks = masks_of(&mut holdouts);
+    let n_ch = first.len();
+    let dropped: Vec<bool> = (0..n_ch)
+        .map(|c| {
+            fit_runs
+                .iter()
+                .zip(&fit_masks)
+                .chain(holdouts.iter().zip(&hold_masks))
+                .any(|(r, m)| quality::masked_share(&m[c], r.duration()) > quality::DROP_FRACTION)
+        })
+        .collect();
+    if dropped.iter().all(|&d| d) {
+        return Err(Error::MeasuredData {
+            run: fit_runs[0].label.clone(),
+            reason: "every channel is more than half clipped or stuck".into(),
+            hint: "check the sensors' ranges and wiring; the data-quality notes name each channel".into(),
+        });
+    }
+    for q in &mut quality {
+        if dropped[first.iter().position(|n| *n == q.channel).expect("a channel")]
+            && q.action == quality::Action::Masked
+        {
+            q.action = quality::Action::Dropped;
+        }
+    }
+    for (r, m) in fit_runs
+        .iter_mut()
+        .zip(&mut fit_masks)
+        .chain(holdouts.iter_mut().zip(&mut hold_masks))
+    {
+        r.drop_channels(&dropped);
+        let mut keep = dropped.iter().map(|d| !d);
+        m.retain(|_| keep.next().expect("one per channel"));
+    }
     let slowest = fit_runs
         .iter()
         .chain(&holdouts)
@@ -450,11 +501,13 @@ fn prepare<'a>(
     let warm = |r: &MeasuredRun| (opt.warmup.max(edge) * r.fs).ceil() as usize;
     let tail = |r: &MeasuredRun| ((edge * r.fs).ceil() as usize + 2).min(r.len);
     let stations = nominal.vehicle.stations;
-    let whole = |r: MeasuredRun| -> Result<Case> {
+    let whole = |(r, masks): (MeasuredRun, Vec<Vec<[f64; 2]>>)| -> Result<Case> {
         let r = Arc::new(r.at_analysis_rate(rate));
         let w = warm(&r)..r.len - tail(&r);
         check_run(&r, w.start, w.end)?;
-        Case::new(r, &stations, w, opt.dt_max, band)
+        let mut case = Case::new(r, &stations, w, opt.dt_max, band)?;
+        case.exclude(&masks)?;
+        Ok(case)
     };
     let split = holdouts.is_empty() && fit_runs.len() == 1;
     let (fits, holds) = if split {
@@ -470,10 +523,12 @@ fn prepare<'a>(
         let hw = cut..run.len - tail(&run);
         check_run(&run, fw.start, fw.end)?;
         check_run(&run, hw.start, hw.end)?;
-        (
-            vec![Case::new(run.clone(), &stations, fw, opt.dt_max, band)?],
-            vec![Case::new(run, &stations, hw, opt.dt_max, band)?],
-        )
+        let masks = &fit_masks[0];
+        let mut f = Case::new(run.clone(), &stations, fw, opt.dt_max, band)?;
+        let mut h = Case::new(run, &stations, hw, opt.dt_max, band)?;
+        f.exclude(masks)?;
+        h.exclude(masks)?;
+        (vec![f], vec![h])
     } else if holdouts.is_empty() {
         return Err(Error::InvalidInput(
             "several fit runs need at least one held-out run".into(),
@@ -482,10 +537,12 @@ fn prepare<'a>(
         (
             fit_runs
                 .into_iter()
+                .zip(fit_masks)
                 .map(whole)
                 .collect::<Result<Vec<_>>>()?,
             holdouts
                 .into_iter()
+                .zip(hold_masks)
                 .map(whole)
                 .collect::<Result<Vec<_>>>()?,
         )
@@ -496,6 +553,7 @@ fn prepare<'a>(
     Ok(Context {
         nominal,
         opt,
+        quality,
         bands,
         fits,
         holds,
@@ -715,11 +773,9 @@ fn seg_costs(case: &Case, cmp: &Comparison, k: usize) -> Vec<Vec<(f64, f64)>> {
             (0..k)
                 .map(|s| {
                     let r = w.start + s * len..w.start + (s + 1) * len;
-                    let rss: f64 = r
-                        .clone()
-                        .map(|i| (m[i] - cmp.predicted[c][i]).powi(2))
-                        .sum();
-                    let e: f64 = r.map(|i| (m[i] - case.mean[c]).powi(2)).sum();
+                    let r: Vec<usize> = r.filter(|&i| case.kept(c, i)).collect();
+                    let rss: f64 = r.iter().map(|&i| (m[i] - cmp.predicted[c][i]).powi(2)).sum();
+                    let e: f64 = r.iter().map(|&i| (m[i] - case.mean[c]).powi(2)).sum();
                     (rss, e)
                 })
                 .collect()

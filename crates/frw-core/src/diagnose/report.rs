@@ -11,6 +11,8 @@ use crate::diagnose::Options;
 use crate::diagnose::compare::{Case, Comparison, GAIN_RANGE};
 use crate::diagnose::fit::{MAX_ITERATIONS, fit};
 use crate::diagnose::gap::{Gap, locate};
+use crate::diagnose::quality::Finding;
+use crate::diagnose::residual::{self, FloorSource, ResidualCheck};
 use crate::error::Result;
 use crate::scenario::Scenario;
 use crate::spectra::welch;
@@ -136,8 +138,14 @@ pub struct Unfit {
     pub channel: String,
     /// Held-out NMSE of the final model.
     pub nmse: f64,
-    /// The channel's noise floor (NMSE units).
+    /// The channel's noise floor (NMSE units), from [`Unfit::floor_source`].
     pub floor: f64,
+    /// Where the floor comes from.
+    pub floor_source: FloorSource,
+    /// What the residual tests found (empty when they passed).
+    pub residual_tests: String,
+    /// The nearest library form of what they found, if any.
+    pub nearest: Option<String>,
     /// Road-coherent part of the residual (fraction of the measured variance).
     pub coherent_nmse: f64,
     /// Whether the residual is coherent with the road (above the unexplained level).
@@ -199,6 +207,10 @@ pub struct Verdict {
     pub unfit: Vec<Unfit>,
     /// Sensor faults found (corrected in every fit).
     pub sensor_faults: Vec<SensorFault>,
+    /// Data-quality findings (masked, dropped, repaired or noted before any fit).
+    pub data_quality: Vec<Finding>,
+    /// Each channel's residual tests on the held-out run, with its noise floor.
+    pub residual_tests: Vec<ResidualCheck>,
     /// One sentence.
     pub message: String,
 }
@@ -402,7 +414,34 @@ pub(super) fn assemble(
     // prediction leaves incoherent
     verdict::share_floor(&mut [&mut ng.gap_holdout, &mut gap_null, &mut gap_after]);
     let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.holdout);
-    let unfit = verdict::unfit(&gap_after, opt.unexplained);
+    // the residual tests: the chosen model's held-out residual, with its fit-run
+    // residual for the lines' scaling with speed
+    let fit_cmp = fit_case
+        .simulate(&chosen.scenario)
+        .ok()
+        .map(|sim| super::held_out(fit_case, &sim, &chosen.fitted.sensors));
+    cx.sims += 1;
+    let incoherent: Vec<f64> = gap_after.channels.iter().map(|c| c.floor).collect();
+    let bandwidth = hold_case.band.1 - hold_case.band.0;
+    let described: Vec<Option<f64>> = hold_case
+        .run
+        .sensors
+        .iter()
+        .enumerate()
+        .map(|(c, s)| {
+            s.noise
+                .map(|n| n.variance(bandwidth) * hold_case.window.len() as f64 / hold_case.energy[c])
+        })
+        .collect();
+    let checks = residual::check(
+        hold_case,
+        &chosen.holdout,
+        &chosen.holdout_sim,
+        fit_cmp.as_ref().map(|c| (fit_case, c)),
+        &incoherent,
+        &described,
+    );
+    let unfit = verdict::unfit(&gap_after, &checks, opt.unexplained);
     let effects: Vec<String> = chosen
         .st
         .effects
@@ -428,6 +467,7 @@ pub(super) fn assemble(
             .then(|| (effects.as_slice(), gain(chosen.score, null.score), removed)),
         &unfit,
         &faults,
+        &cx.quality,
         opt.threshold,
         at_bound,
     );
@@ -442,6 +482,8 @@ pub(super) fn assemble(
         excess_removed: removed,
         unfit,
         sensor_faults: faults,
+        data_quality: cx.quality.clone(),
+        residual_tests: checks,
         message,
     };
 

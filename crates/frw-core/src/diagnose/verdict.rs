@@ -25,7 +25,9 @@
 
 use crate::diagnose::compare::{Case, Comparison, FINE_DELAY, Held, Sensor, compare, median};
 use crate::diagnose::gap::{ChannelGap, Gap};
+use crate::diagnose::quality::{Action, Finding};
 use crate::diagnose::report::{SensorFault, Unfit, VerdictKind};
+use crate::diagnose::residual::{FloorSource, ResidualCheck};
 use crate::spectra::nominal_center;
 
 /// A channel fits when its NMSE is within this multiple of its noise floor … (a model
@@ -44,9 +46,21 @@ pub const MOSTLY: f64 = 0.5;
 /// A state condition counts as where a gap concentrates above this lift.
 pub const CONDITION_LIFT: f64 = 1.5;
 
-/// Whether channel `ch` fits at unexplained level `unexplained`.
-pub fn fits(ch: &ChannelGap, unexplained: f64) -> bool {
-    ch.nrmse.powi(2) <= FLOOR_FACTOR * ch.floor + FLOOR_MARGIN && ch.coherent_nmse <= unexplained
+/// With a floor from the measurement description (the sensor noise itself), the model
+/// error a channel that fits may leave beyond it (NRMSE 3 %).
+pub const DESCRIBED_MARGIN: f64 = 0.001;
+
+/// Whether channel `ch` fits at unexplained level `unexplained`, judged against the floor
+/// of its residual tests `check`: its NMSE within the floor's multiple and margin, its
+/// road-coherent residual below the level, and every residual test passed.
+pub fn fits(ch: &ChannelGap, check: &ResidualCheck, unexplained: f64) -> bool {
+    let margin = match check.floor_source {
+        FloorSource::Description => DESCRIBED_MARGIN,
+        FloorSource::Residual => FLOOR_MARGIN,
+    };
+    ch.nrmse.powi(2) <= FLOOR_FACTOR * check.floor + margin
+        && ch.coherent_nmse <= unexplained
+        && check.passed
 }
 
 /// Gives every gap in `gaps` (one run, one channel list) the least floor of each channel
@@ -75,12 +89,13 @@ pub(crate) fn excess(gap: &Gap, weights: &[f64]) -> f64 {
 
 /// The channels of `gap` that do not fit, with what their gap looks like, largest
 /// excess over the floor first.
-pub fn unfit(gap: &Gap, unexplained: f64) -> Vec<Unfit> {
+pub fn unfit(gap: &Gap, checks: &[ResidualCheck], unexplained: f64) -> Vec<Unfit> {
     let mut out: Vec<Unfit> = gap
         .channels
         .iter()
-        .filter(|ch| !fits(ch, unexplained))
-        .map(|ch| {
+        .zip(checks)
+        .filter(|(ch, check)| !fits(ch, check, unexplained))
+        .map(|(ch, check)| {
             let cells: Vec<_> = gap
                 .bands
                 .iter()
@@ -136,6 +151,9 @@ pub fn unfit(gap: &Gap, unexplained: f64) -> Vec<Unfit> {
             if let Some((name, lift)) = &condition {
                 description += &format!("; it grows {lift:.1}× while {name}");
             }
+            if !check.passed {
+                description = format!("{}; {description}", check.finding);
+            }
             let road_coherent = ch.coherent_nmse > unexplained;
             description += if road_coherent {
                 "; coherent with the road"
@@ -145,7 +163,10 @@ pub fn unfit(gap: &Gap, unexplained: f64) -> Vec<Unfit> {
             Unfit {
                 channel: ch.channel.clone(),
                 nmse: ch.nrmse.powi(2),
-                floor: ch.floor,
+                floor: check.floor,
+                floor_source: check.floor_source,
+                residual_tests: check.finding.clone(),
+                nearest: check.nearest.clone(),
                 coherent_nmse: ch.coherent_nmse,
                 road_coherent,
                 band: f,
@@ -227,9 +248,23 @@ pub(crate) fn decide(
     claimed: Option<(&[String], f64, f64)>,
     unfit: &[Unfit],
     faults: &[SensorFault],
+    quality: &[Finding],
     threshold: f64,
     at_bound: bool,
 ) -> (VerdictKind, String) {
+    let quality_words = || {
+        quality
+            .iter()
+            .map(|q| {
+                let what = match q.action {
+                    Action::Dropped => format!("{} (dropped: more than half masked)", q.detail),
+                    _ => q.detail.clone(),
+                };
+                format!("{} on {}: {what}", q.channel, q.run)
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
     let unfit_words = || {
         unfit
             .iter()
@@ -285,13 +320,22 @@ pub(crate) fn decide(
                 unfit_words()
             ),
         ),
-        None if !faults.is_empty() => (
-            VerdictKind::Sensor,
-            format!(
-                "sensor fault: {}; with that corrected every channel is at its noise floor and no physical effect is needed",
-                fault_words()
-            ),
-        ),
+        None if !faults.is_empty() || !quality.is_empty() => {
+            let mut said = vec![];
+            if !faults.is_empty() {
+                said.push(format!("sensor fault: {}", fault_words()));
+            }
+            if !quality.is_empty() {
+                said.push(format!("data quality: {}", quality_words()));
+            }
+            (
+                VerdictKind::Sensor,
+                format!(
+                    "{}; with that corrected or masked every channel is at its noise floor and no physical effect is needed",
+                    said.join("; ")
+                ),
+            )
+        }
         None => (
             VerdictKind::None,
             format!(
@@ -300,8 +344,13 @@ pub(crate) fn decide(
             ),
         ),
     };
-    if !faults.is_empty() && out.0 != VerdictKind::Sensor {
-        out.1 += &format!("; sensor fault corrected: {}", fault_words());
+    if out.0 != VerdictKind::Sensor {
+        if !faults.is_empty() {
+            out.1 += &format!("; sensor fault corrected: {}", fault_words());
+        }
+        if !quality.is_empty() {
+            out.1 += &format!("; data quality: {}", quality_words());
+        }
     }
     out
 }
