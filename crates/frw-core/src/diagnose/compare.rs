@@ -249,18 +249,22 @@ impl Case {
         self.keep[c].as_ref().is_none_or(|m| m[k])
     }
 
-    /// Masks each channel's `ranges` (s, the run's clock) out of every sum the
-    /// comparison takes, its mean and energy taken again over what is left.
+    /// Masks each channel's `ranges` (s, the run's clock), widened by the period of the
+    /// band's lowest frequency either way, out of every sum the comparison takes, its
+    /// mean and energy taken again over what is left.
     pub(crate) fn exclude(&mut self, ranges: &[Vec<[f64; 2]>]) -> Result<()> {
         let (fs, t0) = (self.run.fs, self.run.t0);
+        // the band limit smears a bridged stretch over about a period of its lowest
+        // frequency either way
+        let smear = 1.0 / self.band.0;
         for (c, rs) in ranges.iter().enumerate() {
             if rs.is_empty() {
                 continue;
             }
             let mut keep = vec![true; self.run.len];
             for r in rs {
-                let a = (((r[0] - t0) * fs).floor().max(0.0) as usize).min(self.run.len);
-                let b = (((r[1] - t0) * fs).ceil().max(0.0) as usize).min(self.run.len);
+                let a = (((r[0] - smear - t0) * fs).floor().max(0.0) as usize).min(self.run.len);
+                let b = (((r[1] + smear - t0) * fs).ceil().max(0.0) as usize).min(self.run.len);
                 keep[a..b].iter_mut().for_each(|k| *k = false);
             }
             let kept: Vec<usize> = self.window.clone().filter(|&k| keep[k]).collect();

@@ -16,7 +16,7 @@
 //! - **Spikes**: samples further than [`SPIKE_MADS`] robust deviations (and one
 //!   standard deviation of the channel) from the median of their six neighbours, in
 //!   runs of at most three samples whose three neighbours either side are ordinary
-//!   (within four robust deviations): a sharp physical peak has company, a spike has
+//!   (within eight robust deviations): a sharp physical peak has company, a spike has
 //!   none.
 //! - **A noisy channel**: its high-frequency noise (the second difference's standard
 //!   deviation over √6, a white-noise estimator) more than [`NOISY_RATIO`] times the
@@ -25,7 +25,8 @@
 //!   description's `[dropouts]`).
 //!
 //! Clipped samples and stuck stretches are **masked** out of the cost, widened by
-//! [`MASK_MARGIN`] either side for the band limit's smear, and bridged by a straight line
+//! [`MASK_MARGIN`] either side (and, once the band is known, by the period of its lowest
+//! frequency, for the band limit's smear), and bridged by a straight line
 //! so that the band limit does not ring; a channel with more than [`DROP_FRACTION`]
 //! masked on any run is **dropped**. Spikes are **repaired** (each replaced by its local
 //! median). A noisy channel is **noted**. The report names the channel, the problem and
@@ -227,7 +228,7 @@ fn spikes(x: &[f64]) -> Vec<(usize, f64)> {
     let quiet = |a: usize, b: usize| {
         (a.saturating_sub(3)..(b + 3).min(n))
             .filter(|&j| j < a || j >= b)
-            .all(|j| d[j].abs() < 4.0 * scale)
+            .all(|j| d[j].abs() < 8.0 * scale)
     };
     stretches(&far)
         .into_iter()
