@@ -24,8 +24,8 @@ Kinds no earlier benchmark held, of which frw's library has none (a "none" for a
 them is the most expensive answer to get wrong):
 
 - `hysteresis`: a Bouc–Wen element in every suspension, F = k_h·s with internal state
-  ṡ = ẋ − β|ẋ|s − γẋ|s| (expect anything but none or sensor: the residual tests must
-  see what the incoherent floor used to hide);
+  ṡ = ẋ − β|ẋ|s − βẋ|s|, k_h 0.3–0.8 of k_s, yielding at 3–8 mm (expect anything but
+  none or sensor: the residual tests must see what the incoherent floor used to hide);
 - `periodic`: a track-shoe order, a force F₀·sin(2π(vt + l_i)/p) on each wheel with a
   shoe pitch p of 0.35–0.6 m, that the measured road does not carry (expect
   *unexplained* with a spectral line on a named channel);
@@ -253,8 +253,9 @@ def draw(kind: str, rng: np.random.Generator, channels: list[str]) -> Truth:
     if kind == "none":
         t.noise = 0.01 + 0.05 * rng.random()
     if kind == "hysteresis":
-        # a yield deflection 1/beta of 2-5 mm; k_h 0.15-0.4 of the suspension's
-        t.hysteresis = (104000.0 * (0.15 + 0.25 * rng.random()), 1.0 / (0.002 + 0.003 * rng.random()))
+        # k_h 0.3-0.8 of the suspension's stiffness, saturating at k_h/(2 beta): a yield
+        # deflection 1/(2 beta) of 3-8 mm, about half the RMS suspension deflection
+        t.hysteresis = (104000.0 * (0.3 + 0.5 * rng.random()), 1.0 / (2.0 * (0.003 + 0.005 * rng.random())))
     if kind == "periodic":
         t.periodic = (300.0 + 500.0 * rng.random(), 0.35 + 0.25 * rng.random())
     if kind in ("clipping", "stuck", "spikes"):

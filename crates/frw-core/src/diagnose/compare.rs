@@ -322,6 +322,16 @@ impl Case {
     /// The prepared simulation of `sc` on this run's road and speed, sampled as the run
     /// is.
     fn simulation(&self, sc: &Scenario) -> Result<Simulation> {
+        self.simulation_on(sc, self.road.clone())
+    }
+
+    /// Simulates `sc` on `road` instead of this run's own (placed as it is), sampled as
+    /// the run is.
+    pub(crate) fn simulate_on(&self, sc: &Scenario, road: Arc<Profile>) -> Result<Channels> {
+        self.simulation_on(sc, road)?.run_collect()
+    }
+
+    fn simulation_on(&self, sc: &Scenario, road: Arc<Profile>) -> Result<Simulation> {
         let run = &self.run;
         let mut sc = sc.clone();
         let sub = (1.0 / (run.fs * self.dt_max)).ceil().max(1.0);
@@ -335,7 +345,7 @@ impl Case {
         sc.run.output_rate = run.fs;
         sc.run.dt = 1.0 / (run.fs * sub);
         sc.run.duration = run.duration();
-        let mut sim = Simulation::on_road(&sc, self.road.clone())?;
+        let mut sim = Simulation::on_road(&sc, road)?;
         // where the run starts on its road (see MeasuredRun::profile)
         sim.x0 = self.x0;
         Ok(sim)

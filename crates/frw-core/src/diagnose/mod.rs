@@ -40,6 +40,7 @@ pub mod measured;
 pub mod quality;
 pub mod report;
 pub mod residual;
+pub mod texture;
 pub mod verdict;
 
 use std::sync::Arc;

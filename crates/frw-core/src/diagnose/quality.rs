@@ -7,17 +7,19 @@
 //! - **Clipping**: samples piling up at an extreme. Of the samples within
 //!   [`CLIP_BAND`] of the range from the maximum (or minimum), there are at least
 //!   [`CLIP_MIN`] of the run (and 8), and at least [`CLIP_PILE`] times as many as in the
-//!   next band inwards: a tail thins out towards its extreme, a saturated sensor's flat
-//!   tops pile up there, with or without noise on them.
+//!   next band inwards, in at least [`CLIP_VISITS`] visits apart by more than half the
+//!   signal's mean period (from its mean-crossings): a tail thins out
+//!   towards its extreme and its maximum is reached once, a saturated sensor's flat tops
+//!   pile up there again and again, with or without noise on them.
 //! - **Stuck values**: the same value repeated for at least [`STUCK_SECONDS`] (and 20
 //!   samples), or a stretch of that length whose standard deviation, in
 //!   [`STUCK_SECONDS`] windows, is below [`STUCK_RATIO`] of the channel's median window's
 //!   (a stuck reading with noise on it).
-//! - **Spikes**: samples further than [`SPIKE_MADS`] robust deviations (and one
-//!   standard deviation of the channel) from the median of their six neighbours, in
-//!   runs of at most three samples whose three neighbours either side are ordinary
-//!   (within eight robust deviations): a sharp physical peak has company, a spike has
-//!   none.
+//! - **Spikes**: samples further than [`SPIKE_MADS`] robust deviations (and
+//!   [`SPIKE_SDS`] standard deviations of the channel) from the median of their six
+//!   neighbours, far from both neighbours while those agree with each other, in runs of
+//!   at most three samples whose three neighbours either side are ordinary (within eight
+//!   robust deviations): a sharp physical peak has company, a spike has none.
 //! - **A noisy channel**: its high-frequency noise (the second difference's standard
 //!   deviation over √6, a white-noise estimator) more than [`NOISY_RATIO`] times the
 //!   median of its siblings' (the same quantity at the other stations, three at least).
@@ -43,12 +45,16 @@ pub const CLIP_BAND: f64 = 0.02;
 pub const CLIP_MIN: f64 = 0.002;
 /// Least ratio of the extreme band's count over the next band's.
 pub const CLIP_PILE: f64 = 3.0;
+/// Least separate visits to the extreme band for a clip.
+pub const CLIP_VISITS: usize = 3;
 /// Shortest stuck stretch (s).
 pub const STUCK_SECONDS: f64 = 0.5;
 /// Window standard deviation, over the median window's, below which a stretch is stuck.
 pub const STUCK_RATIO: f64 = 0.05;
 /// Robust deviations from the local median beyond which a sample is a spike.
 pub const SPIKE_MADS: f64 = 12.0;
+/// Standard deviations of the channel a spike must also stand from its neighbours.
+pub const SPIKE_SDS: f64 = 3.0;
 /// High-frequency noise over the siblings' median beyond which a channel is noisy.
 pub const NOISY_RATIO: f64 = 5.0;
 /// Time masked either side of a clipped or stuck stretch (s).
@@ -131,6 +137,13 @@ fn clipped(x: &[f64]) -> Option<(Vec<bool>, String)> {
         return None;
     }
     let w = CLIP_BAND * range;
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let crossings = x
+        .windows(2)
+        .filter(|p| (p[0] - mean) * (p[1] - mean) < 0.0)
+        .count()
+        .max(1);
+    let half_period = (n / crossings).max(2);
     let need = (CLIP_MIN * n as f64).max(8.0);
     let mut flag = vec![false; n];
     let mut words = vec![];
@@ -141,7 +154,24 @@ fn clipped(x: &[f64]) -> Option<(Vec<bool>, String)> {
             .iter()
             .filter(|&&v| depth(v) > w && depth(v) <= 2.0 * w)
             .count();
-        if top as f64 >= need && top as f64 >= CLIP_PILE * next.max(1) as f64 {
+        // separate visits to the extreme band (apart by more than half the signal's mean
+        // period, from its mean-crossings): the maximum of a random signal is reached
+        // once, a saturated sensor's again and again
+        let visits = {
+            let gap = half_period;
+            let mut count = 0;
+            let mut last: Option<usize> = None;
+            for (k, &v) in x.iter().enumerate() {
+                if depth(v) <= w {
+                    if last.is_none_or(|l| k - l > gap) {
+                        count += 1;
+                    }
+                    last = Some(k);
+                }
+            }
+            count
+        };
+        if top as f64 >= need && top as f64 >= CLIP_PILE * next.max(1) as f64 && visits >= CLIP_VISITS {
             for (f, &v) in flag.iter_mut().zip(x) {
                 *f |= depth(v) <= w;
             }
@@ -222,7 +252,15 @@ fn spikes(x: &[f64]) -> Vec<(usize, f64)> {
     let far: Vec<bool> = d
         .iter()
         .enumerate()
-        .map(|(k, v)| k >= 3 && k + 3 < n && v.abs() > (SPIKE_MADS * scale).max(sd))
+        .map(|(k, v)| {
+            k >= 3
+                && k + 3 < n
+                && v.abs() > (SPIKE_MADS * scale).max(SPIKE_SDS * sd)
+                // far from both neighbours, which agree with each other: a sharp physical
+                // peak is a bump over several samples, a spike stands alone
+                && (x[k] - 0.5 * (x[k - 1] + x[k + 1])).abs() > 0.8 * v.abs()
+                && (x[k - 1] - x[k + 1]).abs() < 0.25 * v.abs()
+        })
         .collect();
     // a spike stands alone: its neighbours are ordinary (a sharp physical peak is not)
     let quiet = |a: usize, b: usize| {

@@ -13,6 +13,7 @@ use crate::diagnose::fit::{MAX_ITERATIONS, fit};
 use crate::diagnose::gap::{Gap, locate};
 use crate::diagnose::quality::Finding;
 use crate::diagnose::residual::{self, FloorSource, ResidualCheck};
+use crate::diagnose::texture;
 use crate::error::Result;
 use crate::scenario::Scenario;
 use crate::spectra::welch;
@@ -440,7 +441,9 @@ pub(super) fn assemble(
         fit_cmp.as_ref().map(|c| (fit_case, c)),
         &incoherent,
         &described,
+        &texture::floor(hold_case, &chosen.scenario),
     );
+    cx.sims += 1 + texture::REALISATIONS;
     let unfit = verdict::unfit(&gap_after, &checks, opt.unexplained);
     let effects: Vec<String> = chosen
         .st
