@@ -33,7 +33,12 @@ them is the most expensive answer to get wrong):
   *sensor*, the channel named as clipping);
 - `stuck`: one channel holds its value for 2–6 s (expect *sensor*, named as stuck);
 - `spikes`: 5–20 isolated spikes of 8–15 standard deviations on one channel (expect
-  *sensor*, named as spikes).
+  *sensor*, named as spikes);
+- `stop+friction`, `stop+friction+asymmetry`: a progressive stop with a Coulomb friction
+  of 300–800 N (F·tanh(v/0.02)), and with 30–60 % more damping in rebound (expect every
+  one of them named, and each one's share of the gain);
+- `speed_friction`: a Coulomb friction whose force grows as the square of the speed,
+  300–600 N at 10 m/s (expect friction named, its change between the runs reported).
 
 `--nulls N` adds N null cases (`none`) drawn across sensor noise of 1–6 % and the rates
 100–1000 Hz, and prints each residual test's and data-quality check's false-alarm rate
@@ -83,9 +88,9 @@ CHANNEL_SETS = {
 }
 RATES = [200, 500, 1000, 100]
 KINDS = ["progressive_stop", "none", "v2_wheel_damper", "hull_bending", "sensor_delay", "sensor_flip", "stop+delay"]
-NEW_KINDS = ["hysteresis", "periodic", "clipping", "stuck", "spikes"]
+NEW_KINDS = ["hysteresis", "periodic", "clipping", "stuck", "spikes", "stop+friction", "stop+friction+asymmetry", "speed_friction"]
 TARGETS = {"inside": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0,
-           "new": 0.90, "quality": 0.90}
+           "new": 0.90, "quality": 0.90, "several": 0.90}
 DT = 1e-3
 LEAD = 5.0
 SENSOR_X = 1.0
@@ -112,6 +117,8 @@ class Truth:
     hysteresis: tuple[float, float] | None = None  # (k_h N/m, beta = gamma 1/m)
     periodic: tuple[float, float] | None = None  # (F0 N, shoe pitch m)
     quality: tuple[str, str, float] | None = None  # (channel, "clipping" | "stuck" | "spikes", size)
+    friction: float | None = None  # Coulomb force N (at 10 m/s for speed_friction)
+    asymmetry: float = 0.0  # extra rebound damping, a fraction of c_s
 
 
 def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, duration: float, rate: int, channels: list[str]) -> dict[str, Vec]:
@@ -139,6 +146,15 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
     if truth.bending is not None:
         bend = Bending(beam_shape(l), truth.bending[0], truth.bending[1], p["mb"] / 4.0)
     internal = None
+    if truth.friction is not None:
+        f_c = truth.friction * (speed / 10.0) ** 2 if truth.kind == "speed_friction" else truth.friction
+        extra_c = truth.asymmetry * p["cs"]
+
+        def dry(defl: Vec, rate_: Vec, s_: Vec) -> tuple[Vec, Vec]:
+            force: Vec = f_c * np.tanh(rate_ / 0.02) + extra_c * np.maximum(rate_, 0.0)
+            return force, np.empty(0)
+
+        internal = (0, dry)
     if truth.hysteresis is not None:
         kh, beta = truth.hysteresis
 
@@ -159,7 +175,7 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
         wheel_time = shoes
     rhs = paper_rhs(p, l, road, progressive if truth.stop else None, v2 if truth.c2 else None, bend, wheel_time, internal)
     n = round(total / DT)
-    y = np.zeros(16 if bend else 19 if internal else 14)
+    y = np.zeros(16 if bend else 14 + (internal[0] if internal else 0))
     # start from the static state on a flat road: the first LEAD seconds are dropped
     rec = np.empty((n + 1, y.size))
     loads = np.empty((n + 1, 5))
@@ -252,6 +268,13 @@ def draw(kind: str, rng: np.random.Generator, channels: list[str]) -> Truth:
         t.fault = (channels[int(rng.integers(len(channels)))], "flip", 0.0)
     if kind == "none":
         t.noise = 0.01 + 0.05 * rng.random()
+    if kind in ("stop+friction", "stop+friction+asymmetry"):
+        t.stop = (0.012 + 0.004 * rng.random(), 2e8 + 2e8 * rng.random())
+        t.friction = 300.0 + 500.0 * rng.random()
+    if kind == "stop+friction+asymmetry":
+        t.asymmetry = 0.3 + 0.3 * rng.random()
+    if kind == "speed_friction":
+        t.friction = 300.0 + 300.0 * rng.random()
     if kind == "hysteresis":
         # k_h 0.3-0.8 of the suspension's stiffness, saturating at k_h/(2 beta): a yield
         # deflection 1/(2 beta) of 3-8 mm, about half the RMS suspension deflection
@@ -274,6 +297,14 @@ def score(truth: Truth, d: dict[str, Any]) -> tuple[str, bool, str]:
     k = truth.kind
     if k == "none":
         return "null", v["kind"] == "none", said
+    if k in ("stop+friction", "stop+friction+asymmetry"):
+        want = {"bump_stop", "friction"} | ({"damper_asymmetry"} if k.endswith("asymmetry") else set())
+        said += f" shares {v.get('effect_shares')}"
+        return "several", v["kind"] == "effect" and want <= set(v["effects"]), said
+    if k == "speed_friction":
+        trend = v.get("run_dependent")
+        said += f" trend {trend['message'] if trend else '-'}"
+        return "several", v["kind"] == "effect" and "friction" in v["effects"], said
     if k == "hysteresis":
         return "new", v["kind"] not in ("none", "sensor", "error"), said
     if k == "periodic":
@@ -418,6 +449,7 @@ def report(rows: list[tuple[str, bool, float, int, float | None]]) -> int:
         "sensor": "sensor faults named as sensor, with the channel",
         "new": "new kinds (hysteresis, periodic) not called none",
         "quality": "clipping, stuck, spikes named as data quality",
+        "several": "two or three effects all named; a speed-dependent friction named",
     }
     for cls, name in names.items():
         got = [hit for c, hit, *_ in rows if c == cls]

@@ -163,3 +163,85 @@ fn a_described_noise_is_the_floor_and_a_hidden_excess_is_a_gap() {
     assert!(d.verdict.unfit.iter().any(|u| u.channel == "body_acc"), "{}", d.verdict.message);
     assert_ne!(d.verdict.kind, VerdictKind::None);
 }
+
+#[test]
+fn two_hidden_effects_are_both_named_with_their_shares() {
+    let opt = TwinOptions {
+        duration: 30.0,
+        ..TwinOptions::default()
+    };
+    let (_, [a, b]) =
+        make_case(&nominal(), Hidden::parse("bump_stop+friction").unwrap(), 31, &opt).unwrap();
+    let fit = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
+    let hold = MeasuredRun::new("holdout.csv", &b.names, &b.columns, None).unwrap();
+    let d = diagnose(&nominal(), fit, Some(hold), &Options::default()).unwrap();
+    assert_eq!(d.verdict.kind, VerdictKind::Effect, "{}", d.verdict.message);
+    let mut named = d.verdict.effects.clone();
+    named.sort();
+    assert_eq!(named, ["bump_stop", "friction"], "{}", d.verdict.message);
+    let total: f64 = d.verdict.effect_shares.iter().map(|s| s.1).sum();
+    assert!((total - 1.0).abs() < 1e-9, "{:?}", d.verdict.effect_shares);
+}
+
+/// A run of `sc` with a Coulomb friction of `force` N at `speed` m/s on class-E road
+/// `seed`, recorded at 200 Hz with 2 % white noise on each channel.
+fn friction_run(force: f64, speed: f64, seed: u64) -> MeasuredRun {
+    use frw_core::effects::Friction;
+    use frw_core::road::RoadClass;
+    use frw_core::simulate::Simulation;
+    use frw_core::travel::Speed;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let mut sc = nominal();
+    sc.road.class = RoadClass::E;
+    sc.road.seed = seed;
+    sc.run.speed = Speed::Constant(speed);
+    sc.run.duration = 30.0;
+    sc.run.output_rate = 200.0;
+    sc.run.dt = 1.0 / 800.0;
+    sc.effects.friction = Some(Friction {
+        force,
+        velocity_scale: 0.02,
+    });
+    let sim = Simulation::new(&sc, None).unwrap().run_collect().unwrap();
+    let mut rng = rand_chacha::ChaCha20Rng::seed_from_u64(seed);
+    let mut names = vec!["t".to_string(), "road_1".into()];
+    let mut columns = vec![sim.get("t").unwrap().to_vec(), sim.get("road_1").unwrap().to_vec()];
+    for c in ["body_acc", "pitch_rate", "defl_1", "defl_2", "defl_3", "defl_4", "defl_5"] {
+        let x = sim.get(c).unwrap();
+        let s = sd(x);
+        names.push(c.to_string());
+        columns.push(
+            x.iter()
+                .map(|v| {
+                    let e: f64 = StandardNormal.sample(&mut rng);
+                    v + 0.02 * s * e
+                })
+                .collect(),
+        );
+    }
+    MeasuredRun::new(&format!("run_{seed}.csv"), &names, &columns, Some(speed)).unwrap()
+}
+
+#[test]
+fn a_friction_whose_force_changes_with_speed_is_named_with_its_trend() {
+    // 600 N at 9 m/s, 1800 N at 14 m/s: the form is the library's, its size is not one
+    // number
+    let fit = friction_run(600.0, 9.0, 51);
+    let hold = friction_run(1800.0, 14.0, 52);
+    let d = diagnose(&nominal(), fit, Some(hold), &Options::default()).unwrap();
+    let table: Vec<String> = d
+        .candidates
+        .iter()
+        .map(|c| format!("{} fit {:.4} held-out {:.4} gain {:.3} {:?}", c.name, c.fit_cost, c.holdout_cost, c.gain, c.params.iter().skip(7).map(|p| p.value).collect::<Vec<_>>()))
+        .collect();
+    assert_eq!(d.verdict.kind, VerdictKind::Effect, "{}\n{}", table.join("\n"), d.verdict.message);
+    assert_eq!(d.verdict.effects, ["friction"], "{}", d.verdict.message);
+    let rd = d.verdict.run_dependent.as_ref().expect(&d.verdict.message);
+    let p = &rd.params[0];
+    assert!(
+        (p.fit / 600.0 - 1.0).abs() < 0.3 && (p.holdout / 1800.0 - 1.0).abs() < 0.3,
+        "{rd:?}"
+    );
+    assert!(rd.message.contains("would tell"), "{}", rd.message);
+}

@@ -41,6 +41,7 @@ pub mod quality;
 pub mod report;
 pub mod residual;
 pub mod texture;
+pub mod trend;
 pub mod verdict;
 
 use std::sync::Arc;
@@ -65,6 +66,9 @@ use crate::vehicle::{OperatingPoint, STATIONS};
 
 /// Parsimony penalty per effect parameter (see the module docs).
 pub const PENALTY: f64 = 0.01;
+/// Least relative held-out gain that keeps a further effect while the effects chosen so
+/// far leave a channel above its noise floor (the claim threshold holds otherwise).
+pub const MORE_THRESHOLD: f64 = 0.03;
 /// The analysis rate over the highest band centre.
 pub const RATE_OVER_BAND: f64 = 4.0;
 /// Highest band centre when none is given (Hz).
@@ -252,6 +256,9 @@ struct Fits {
     /// Whether the best single candidate is claimed.
     claimed: bool,
     candidates: Vec<CandidateRow>,
+    /// Each chosen effect's share of the held-out score's fall from the null's, in the
+    /// order chosen.
+    shares: Vec<(String, f64)>,
 }
 
 impl Fits {
@@ -719,19 +726,35 @@ fn fit_candidates(
         .filter(|j| j.score < null.score)
         .map(|j| j.st.effects[0])
         .collect();
-    let worth = |e: &Effect, chosen: &[Effect]| {
-        wanted(e) && e.applies(nominal, chosen) && (helped.contains(e) || !e.applies(nominal, &[]))
+    // a channel the chosen structure leaves above the nominal model's floor: while one
+    // does, every effect that applies is tried on top (one that did not help alone may
+    // help once the first is in), and a smaller gain keeps it
+    let floors: Vec<f64> = ng.gap_holdout.channels.iter().map(|c| c.floor).collect();
+    let leaves_unfit = |j: &Judged| {
+        j.holdout
+            .nmse
+            .iter()
+            .zip(&floors)
+            .any(|(n, f)| *n > verdict::FLOOR_FACTOR * f + verdict::FLOOR_MARGIN)
+    };
+    let worth = |e: &Effect, chosen: &[Effect], open: bool| {
+        wanted(e)
+            && e.applies(nominal, chosen)
+            && (open || helped.contains(e) || !e.applies(nominal, &[]))
     };
     let mut combined: Option<Judged> = None;
+    let mut steps = vec![];
     if claimed {
         let first = &ranked[0];
         let mut effects = first.st.effects.clone();
         let mut score = first.score;
         let mut values = first.fitted.values[..n_recal].to_vec();
+        steps.push((first.st.effects[0].name().to_string(), null.score - first.score));
+        let mut open = leaves_unfit(first);
         while effects.len() < opt.max_effects {
             let more: Vec<Judged> = Effect::ALL
                 .into_iter()
-                .filter(|e| worth(e, &effects))
+                .filter(|e| worth(e, &effects, open))
                 .collect::<Vec<_>>()
                 .into_par_iter()
                 .filter_map(|e| {
@@ -745,15 +768,26 @@ fn fit_candidates(
                 break;
             };
             candidates.push(row(&top, score));
-            if gain(top.score, score) < opt.threshold {
+            let needed = if open { MORE_THRESHOLD } else { opt.threshold };
+            if gain(top.score, score) < needed {
                 break;
             }
+            steps.push((
+                top.st.effects.last().expect("one more").name().to_string(),
+                score - top.score,
+            ));
             effects = top.st.effects.clone();
             score = top.score;
             values = top.fitted.values[..n_recal].to_vec();
+            open = leaves_unfit(&top);
             combined = Some(top);
         }
     }
+    let total: f64 = steps.iter().map(|s| s.1).sum();
+    let shares = steps
+        .into_iter()
+        .map(|(name, d)| (name, if total > 0.0 { d / total } else { 0.0 }))
+        .collect();
     cx.sims += sims;
     Ok(Fits {
         null,
@@ -761,6 +795,7 @@ fn fit_candidates(
         combined,
         claimed,
         candidates,
+        shares,
     })
 }
 

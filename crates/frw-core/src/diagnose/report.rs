@@ -14,6 +14,7 @@ use crate::diagnose::gap::{Gap, locate};
 use crate::diagnose::quality::Finding;
 use crate::diagnose::residual::{self, FloorSource, ResidualCheck};
 use crate::diagnose::texture;
+use crate::diagnose::trend::{self, RunDependence};
 use crate::error::Result;
 use crate::scenario::Scenario;
 use crate::spectra::welch;
@@ -190,6 +191,12 @@ pub struct Verdict {
     pub kind: VerdictKind,
     /// The effects claimed, in the order chosen.
     pub effects: Vec<String>,
+    /// A library form that explains each run on its own with values that change between
+    /// them ([`super::trend`]).
+    pub run_dependent: Option<RunDependence>,
+    /// Each claimed effect's share of the held-out gain over recalibration (they add up
+    /// to one), in the order chosen.
+    pub effect_shares: Vec<(String, f64)>,
     /// Bootstrap share in which the first verdict holds (0–1).
     pub confidence: f64,
     /// First effect's gain minus the runner-up's.
@@ -474,14 +481,63 @@ pub(super) fn assemble(
         opt.threshold,
         at_bound,
     );
+    let message = if fits.claimed && fits.shares.len() > 1 {
+        let parts: Vec<String> = fits
+            .shares
+            .iter()
+            .map(|(n, f)| format!("{n} {:.0} %", 100.0 * f))
+            .collect();
+        format!(
+            "{message}; of the gain over recalibration: {}",
+            parts.join(", ")
+        )
+    } else {
+        message
+    };
+    // a library form that explains each run on its own, with values that change
+    // between them, instead of "unexplained" (not where a line shows what no library
+    // form makes)
+    let lines = checks.iter().any(|c| !c.lines.is_empty());
+    let run_dependent = if !cx.split
+        && !lines
+        && (kind == VerdictKind::Unexplained || (kind == VerdictKind::Effect && !unfit.is_empty()))
+    {
+        let (rd, sims) = trend::run_dependence(
+            cx.nominal,
+            &cx.fits,
+            &cx.holds,
+            &fits.ranked,
+            null,
+            cx.bands.f_high - cx.bands.f_low,
+            opt.threshold,
+        );
+        cx.sims += sims;
+        rd
+    } else {
+        None
+    };
+    let (kind, message, effects) = match &run_dependent {
+        Some(rd) => (
+            VerdictKind::Effect,
+            rd.message.clone(),
+            vec![rd.effect.clone()],
+        ),
+        None => (kind, message, effects),
+    };
     let verdict = Verdict {
         kind,
+        run_dependent: run_dependent.clone(),
         effects: effects.clone(),
+        effect_shares: if fits.claimed {
+            fits.shares.clone()
+        } else {
+            vec![]
+        },
         confidence,
         margin,
         best: best.map_or("-".into(), |b| b.st.name()),
         best_gain,
-        low_confidence: confidence < 0.8 || at_bound || !unfit.is_empty(),
+        low_confidence: confidence < 0.8 || at_bound || !unfit.is_empty() || run_dependent.is_some(),
         excess_removed: removed,
         unfit,
         sensor_faults: faults,

@@ -7,6 +7,8 @@ use crate::spectra::welch;
 
 /// Family-wise false-alarm rate of the line test over the bins of one channel's band.
 pub const LINE_ALPHA: f64 = 1e-3;
+/// Widest half-power width of a line (bins).
+pub const MAX_WIDTH: usize = 3;
 /// Least share of the residual's variance a line must carry.
 pub const LINE_SHARE: f64 = 0.05;
 
@@ -123,12 +125,21 @@ fn peaks(r: &[f64], fs: f64, band: (f64, f64), alpha: f64) -> Vec<(f64, f64, f64
             around[around.len() / 2] / med
         })
         .collect();
+    // a line is as narrow as the window makes it: its half-power width at most
+    // MAX_WIDTH bins (Hann's is 1.44), where a resonance's spreads wider
+    let narrow = |i: usize| {
+        let half = 0.5 * p[i];
+        let left = (0..i).rev().take_while(|&j| p[j] > half).count();
+        let right = (i + 1..p.len()).take_while(|&j| p[j] > half).count();
+        left + right < MAX_WIDTH
+    };
     let mut out: Vec<(f64, f64, f64)> = (0..p.len())
         .filter(|&i| {
             bg[i] > 0.0
                 && p[i] > q * bg[i]
                 && (i == 0 || p[i] >= p[i - 1])
                 && (i + 1 == p.len() || p[i] >= p[i + 1])
+                && narrow(i)
         })
         .map(|i| {
             let (a, b) = (i.saturating_sub(2), (i + 3).min(p.len()));

@@ -12,7 +12,9 @@
 //!   ±2 bins left out) corrected to a mean for ν ≈ 2K/1.056 degrees of freedom of K
 //!   segments. A bin is a line when it exceeds the χ²_ν/ν quantile at
 //!   [`LINE_ALPHA`]/(bins tested) (Wilson–Hilferty), a family-wise false-alarm rate over
-//!   the band, and the line carries at least [`LINE_SHARE`] of the residual's variance.
+//!   the band, the line carries at least [`LINE_SHARE`] of the residual's variance, and
+//!   it is as narrow as the window makes a line (half-power width under three bins; a
+//!   resonance's is wider).
 //!   Its frequency on the fit run, where the fit run shows it too, says whether it is an
 //!   order of the distance travelled (f/v the same: a spatial period v/f, as track
 //!   shoes, sprocket teeth and wheel out-of-roundness give) or a fixed frequency.
