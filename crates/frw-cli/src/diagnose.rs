@@ -399,6 +399,46 @@ pub fn summary(d: &Diagnosis) -> String {
             f.channel, f.correction, f.nmse_uncorrected, f.nmse_corrected
         );
     }
+    for q in &v.data_quality {
+        let ranges: Vec<String> = q
+            .ranges
+            .iter()
+            .take(3)
+            .map(|r| format!("{:.2}–{:.2} s", r[0], r[1]))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  data quality: {:<12} {:?} on {}, {:.2} % of it ({}{}), {:?}: {}",
+            q.channel,
+            q.problem,
+            q.run,
+            100.0 * q.fraction,
+            ranges.join(", "),
+            if q.ranges.len() > 3 { ", …" } else { "" },
+            q.action,
+            q.detail
+        );
+    }
+    if let Some(rd) = &v.run_dependent {
+        let _ = writeln!(s, "  changes between runs: {}", rd.message);
+    }
+    let _ = writeln!(s, "  noise floors and residual tests (held-out run, NMSE units):");
+    let _ = writeln!(
+        s,
+        "    channel        floor  source       incoherent  texture  residual tests"
+    );
+    for r in &v.residual_tests {
+        let _ = writeln!(
+            s,
+            "    {:<12} {:.5}  {:<12} {:.5}     {:.5}  {}",
+            r.channel,
+            r.floor,
+            format!("{:?}", r.floor_source).to_lowercase(),
+            r.floor_incoherent,
+            r.floor_texture,
+            if r.passed { "passed" } else { "FAILED" }
+        );
+    }
     let _ = writeln!(s, "  sensors (kept apart from the physics):");
     for x in &d.sensors {
         let _ = writeln!(
