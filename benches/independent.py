@@ -41,7 +41,8 @@ them is the most expensive answer to get wrong):
   300–600 N at 10 m/s (expect friction named, its change between the runs reported).
 
 `--nulls N` adds N null cases (`none`) drawn across sensor noise of 1–6 % and the rates
-100–1000 Hz, and prints each residual test's and data-quality check's false-alarm rate
+100–1000 Hz, `--twin-nulls N` N null `frw twin` cases across 1–6 % and 100 Hz – 2 kHz,
+and prints each residual test's and data-quality check's false-alarm rate
 over every channel of the nulls and the share of nulls still called none; with
 `--write-docs` the table goes into `docs/benchmarks.md`.
 
@@ -79,6 +80,8 @@ from numpy_model import Bending, Vec, linear_road, paper_rhs, rk4_step
 ROOT = Path(__file__).resolve().parent.parent
 FRW = ROOT / "target" / "release" / "frw"
 MODEL = ROOT / "configs" / "paper_nonlinear.toml"
+TWIN_MODEL = ROOT / "configs" / "diagnose_nominal.toml"
+TWIN_RATES = [100, 200, 500, 1000, 2000]
 STATIONS = np.array([1.35, 0.69, 0.02, -0.66, -1.32])
 HULL = ["body_acc", "pitch_rate"] + [f"defl_{i}" for i in range(1, 6)]
 CHANNEL_SETS = {
@@ -341,6 +344,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--kinds", nargs="*", default=KINDS + NEW_KINDS, choices=KINDS + NEW_KINDS)
     ap.add_argument("--nulls", type=int, default=0, help="null cases across noise levels and rates, for the false-alarm rates")
+    ap.add_argument("--twin-nulls", type=int, default=0, help="null `frw twin` cases across noise levels and rates 100 Hz - 2 kHz, added to the nulls")
     ap.add_argument("--write-docs", action="store_true", help="write the false-alarm table into docs/benchmarks.md")
     ap.add_argument("--keep", type=Path, help="keep the runs and diagnoses in this directory")
     a = ap.parse_args()
@@ -385,6 +389,28 @@ def main() -> int:
                 f"  {seconds:5.1f} s  {'ok' if hit else 'MISS'}",
                 flush=True,
             )
+        for j in range(a.twin_nulls):
+            rate, noise = TWIN_RATES[j % len(TWIN_RATES)], 0.01 + 0.05 * ((j * 7) % 11) / 10.0
+            out_dir = Path(tmp) / f"twin_null_{j}"
+            subprocess.run([str(FRW), "twin", "--model", str(TWIN_MODEL), "--out", str(out_dir), "--effects", "none",
+                            "--rate", str(rate), "--noise", f"{noise:.3f}", "--seed", str(700 + j)],
+                           check=True, capture_output=True)
+            runs = out_dir / "runs"
+            start = time.perf_counter()
+            out = subprocess.run([str(FRW), "diagnose", "--model", str(TWIN_MODEL), "--fit", str(runs / "case_000_fit.csv"),
+                                  "--holdout", str(runs / "case_000_holdout.csv"), "--corrected", str(out_dir / "c.toml"), "--json"],
+                                 capture_output=True, text=True)
+            seconds = time.perf_counter() - start
+            label = f"twin none {j} {rate:>4} Hz noise {100 * noise:3.1f} %"
+            if out.returncode != 0:
+                print(f"{label} REFUSED {out.stderr.strip().splitlines()[-1]}", flush=True)
+                rows.append(("null", False, seconds, rate, None))
+                continue
+            d = json.loads(out.stdout)
+            nulls.append(d)
+            hit = d["verdict"]["kind"] == "none"
+            rows.append(("null", hit, seconds, rate, None))
+            print(f"{label} {d['verdict']['kind']}  {seconds:5.1f} s  {'ok' if hit else 'MISS'}", flush=True)
     if nulls:
         table = false_alarms(nulls)
         print()
@@ -426,7 +452,7 @@ def false_alarms(nulls: list[dict[str, Any]]) -> str:
     called = sum(d["verdict"]["kind"] == "none" for d in nulls)
     rates = sorted({round(d["analysis_rate"]) for d in nulls})
     lines = [
-        f"{len(nulls)} null cases (NumPy truth, no hidden effect; sensor noise 1–6 % coloured, logger rates 100–1000 Hz, analysed at {', '.join(map(str, rates))} Hz).",
+        f"{len(nulls)} null cases (NumPy truths and `frw twin` cases with no hidden effect; sensor noise 1–6 % coloured, logger rates 100 Hz – 2 kHz, analysed at {', '.join(map(str, rates))} Hz).",
         "",
         "| test | flagged | of | false-alarm rate |",
         "|---|---|---|---|",

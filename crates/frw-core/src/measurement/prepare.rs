@@ -176,9 +176,25 @@ pub(crate) fn prepare(
         out.runs.push(prep);
     }
     if out.fit.is_empty() {
-        return Err(Error::InvalidInput(
-            "no fit run has a usable segment (see the notes on dropouts and windows)".into(),
-        ));
+        // say why, run by run: the notes name each segment left out, its length and the
+        // length the diagnosis needs
+        let why: Vec<String> = out
+            .runs
+            .iter()
+            .filter(|r| r.role == Role::Fit)
+            .map(|r| {
+                let notes = if r.notes.is_empty() {
+                    format!("no segment of at least {min_seconds:.0} s")
+                } else {
+                    r.notes.join("; ")
+                };
+                format!("{}: {notes}", r.name)
+            })
+            .collect();
+        return Err(Error::InvalidInput(format!(
+            "no fit run has a usable segment of at least {min_seconds:.0} s ({}); give longer runs, fewer or shorter `exclude` windows, or bridge short dropouts with dropouts.max_gap",
+            why.join("; ")
+        )));
     }
     Ok(out)
 }
