@@ -69,6 +69,8 @@ pub const PENALTY: f64 = 0.01;
 /// Least relative held-out gain that keeps a further effect while the effects chosen so
 /// far leave a channel above its noise floor (the claim threshold holds otherwise).
 pub const MORE_THRESHOLD: f64 = 0.03;
+/// Effects that did not help alone tried on top while a channel stays unfit.
+pub const HIDDEN_TRIED: usize = 2;
 /// The analysis rate over the highest band centre.
 pub const RATE_OVER_BAND: f64 = 4.0;
 /// Highest band centre when none is given (Hz).
@@ -727,8 +729,8 @@ fn fit_candidates(
         .map(|j| j.st.effects[0])
         .collect();
     // a channel the chosen structure leaves above the nominal model's floor: while one
-    // does, every effect that applies is tried on top (one that did not help alone may
-    // help once the first is in), and a smaller gain keeps it
+    // does, the best of the effects that did not help alone are tried on top too (one
+    // may help once the first is in), and a smaller gain keeps it
     let floors: Vec<f64> = ng.gap_holdout.channels.iter().map(|c| c.floor).collect();
     let leaves_unfit = |j: &Judged| {
         j.holdout
@@ -737,10 +739,18 @@ fn fit_candidates(
             .zip(&floors)
             .any(|(n, f)| *n > verdict::FLOOR_FACTOR * f + verdict::FLOOR_MARGIN)
     };
+    // the two best of those that did not help alone, tried on top while a channel stays
+    // unfit (all of them would cost a fit each per round)
+    let hidden: Vec<Effect> = ranked
+        .iter()
+        .filter(|j| j.score >= null.score)
+        .take(HIDDEN_TRIED)
+        .map(|j| j.st.effects[0])
+        .collect();
     let worth = |e: &Effect, chosen: &[Effect], open: bool| {
         wanted(e)
             && e.applies(nominal, chosen)
-            && (open || helped.contains(e) || !e.applies(nominal, &[]))
+            && (helped.contains(e) || (open && hidden.contains(e)) || !e.applies(nominal, &[]))
     };
     let mut combined: Option<Judged> = None;
     let mut steps = vec![];
