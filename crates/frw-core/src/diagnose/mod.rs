@@ -731,14 +731,9 @@ fn fit_candidates(
     // a channel the chosen structure leaves above the nominal model's floor: while one
     // does, the best of the effects that did not help alone are tried on top too (one
     // may help once the first is in), and a smaller gain keeps it
-    let floors: Vec<f64> = ng.gap_holdout.channels.iter().map(|c| c.floor).collect();
-    let leaves_unfit = |j: &Judged| {
-        j.holdout
-            .nmse
-            .iter()
-            .zip(&floors)
-            .any(|(n, f)| *n > verdict::FLOOR_FACTOR * f + verdict::FLOOR_MARGIN)
-    };
+    // (judged as the verdict judges: its floors and its residual tests)
+    let (static_load, bands) = (cx.static_load, cx.bands);
+    let leaves_unfit = |j: &Judged| leaves_unfit(&hold_cases[0], j, ng, &static_load, bands, opt);
     // the two best of those that did not help alone, tried on top while a channel stays
     // unfit (all of them would cost a fit each per round)
     let hidden: Vec<Effect> = ranked
@@ -807,6 +802,36 @@ fn fit_candidates(
         candidates,
         shares,
     })
+}
+
+/// Whether structure `j` leaves a channel of held-out `case` unfit as the verdict judges
+/// it: each channel's floor the least of the nominal model's incoherent part and `j`'s
+/// own, and every residual test, with the texture floor.
+fn leaves_unfit(
+    case: &Case,
+    j: &Judged,
+    ng: &NominalGap,
+    static_load: &[f64; STATIONS],
+    bands: Bands,
+    opt: &Options,
+) -> bool {
+    let Ok(mut own) = locate(case, &j.holdout, &j.holdout_sim, static_load, bands) else {
+        return false;
+    };
+    for (ch, nominal) in own.channels.iter_mut().zip(&ng.gap_holdout.channels) {
+        ch.floor = ch.floor.min(nominal.floor);
+    }
+    let incoherent: Vec<f64> = own.channels.iter().map(|c| c.floor).collect();
+    let checks = residual::check(
+        case,
+        &j.holdout,
+        &j.holdout_sim,
+        None,
+        &incoherent,
+        &residual::described_floors(case),
+        &texture::floor(case, &j.scenario),
+    );
+    !verdict::unfit(&own, &checks, opt.unexplained).is_empty()
 }
 
 /// Each channel's (residual, variance) sums in `k` held-out segments.

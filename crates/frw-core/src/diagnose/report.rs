@@ -430,17 +430,7 @@ pub(super) fn assemble(
         .map(|sim| super::held_out(fit_case, &sim, &chosen.fitted.sensors));
     cx.sims += 1;
     let incoherent: Vec<f64> = gap_after.channels.iter().map(|c| c.floor).collect();
-    let bandwidth = hold_case.band.1 - hold_case.band.0;
-    let described: Vec<Option<f64>> = hold_case
-        .run
-        .sensors
-        .iter()
-        .enumerate()
-        .map(|(c, s)| {
-            s.noise
-                .map(|n| n.variance(bandwidth) * hold_case.window.len() as f64 / hold_case.energy[c])
-        })
-        .collect();
+    let described = residual::described_floors(hold_case);
     let checks = residual::check(
         hold_case,
         &chosen.holdout,
@@ -516,14 +506,20 @@ pub(super) fn assemble(
     } else {
         None
     };
+    // unexplained becomes the form with its trend; an effect already named keeps its
+    // effects, the trend said beside them when it is one of theirs
     let (kind, message, effects) = match &run_dependent {
-        Some(rd) => (
+        Some(rd) if kind == VerdictKind::Unexplained => (
             VerdictKind::Effect,
             rd.message.clone(),
             vec![rd.effect.clone()],
         ),
-        None => (kind, message, effects),
+        Some(rd) if effects.contains(&rd.effect) => {
+            (kind, format!("{message}; {}", rd.message), effects)
+        }
+        _ => (kind, message, effects),
     };
+    let run_dependent = run_dependent.filter(|rd| effects.contains(&rd.effect));
     let verdict = Verdict {
         kind,
         run_dependent: run_dependent.clone(),

@@ -355,6 +355,22 @@ impl Found {
 }
 
 
+/// Each channel's noise floor from the sensor noise its measurement description gives,
+/// if it gives one (NMSE units: the noise's variance over the analysed band over the
+/// channel's variance on `case`'s window).
+pub(crate) fn described_floors(case: &Case) -> Vec<Option<f64>> {
+    let bandwidth = case.band.1 - case.band.0;
+    case.run
+        .sensors
+        .iter()
+        .enumerate()
+        .map(|(c, s)| {
+            s.noise
+                .map(|n| n.variance(bandwidth) * case.window.len() as f64 / case.energy[c])
+        })
+        .collect()
+}
+
 /// What the tests found, in words, and the nearest library form.
 fn words(
     lines: &[Line],
