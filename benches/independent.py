@@ -443,10 +443,14 @@ def false_alarms(nulls: list[dict[str, Any]]) -> str:
     cases' channels, and the share of nulls called none, as a Markdown table."""
     channels = sum(len(d["verdict"]["residual_tests"]) for d in nulls)
     runs_channels = sum(2 * len(d["verdict"]["residual_tests"]) for d in nulls)
+    tests = [r for d in nulls for r in d["verdict"]["residual_tests"]]
     count = {
-        "spectral line": sum(bool(r["lines"]) for d in nulls for r in d["verdict"]["residual_tests"]),
-        "dependence on state": sum(r["state"] is not None for d in nulls for r in d["verdict"]["residual_tests"]),
-        "nonstationarity": sum(r["nonstationarity"] is not None for d in nulls for r in d["verdict"]["residual_tests"]),
+        "spectral line": sum(bool(r["lines"]) for r in tests),
+        "dependence on state (binned)": sum(r["state"] is not None for r in tests),
+        "predicted by the states": sum(r.get("predicted") is not None for r in tests),
+        "shared with other channels": sum(r.get("shared") is not None for r in tests),
+        "nonstationarity": sum(r["nonstationarity"] is not None for r in tests),
+        "predicted or shared on one physical group only (reported, not counted)": sum(bool(r.get("uncounted")) for r in tests),
     }
     quality = {p: sum(q["problem"] == p for d in nulls for q in d["verdict"]["data_quality"]) for p in ("clipping", "stuck", "spikes", "noisy")}
     called = sum(d["verdict"]["kind"] == "none" for d in nulls)
