@@ -371,6 +371,19 @@ pub(crate) fn described_floors(case: &Case) -> Vec<Option<f64>> {
         .collect()
 }
 
+/// The library form nearest to a residual that follows state `variable`.
+fn nearest_form(variable: &str) -> String {
+    if variable.contains("rubber") {
+        "rubber_damping or contact_patch (the wheel's rubber)".into()
+    } else if variable == "level" {
+        "bump_stop, or a sensor that clips or saturates".into()
+    } else if variable.ends_with("rate") {
+        "friction or damper_asymmetry (a hysteresis or an element with internal state is outside the library)".into()
+    } else {
+        "bump_stop (a stiffness that changes with deflection)".into()
+    }
+}
+
 /// What the tests found, in words, and the nearest library form.
 fn words(
     lines: &[Line],
@@ -406,13 +419,7 @@ fn words(
             "the residual's {} depends on {} (η² = {:.2}, {:.0} null σ): {}",
             s.moment, s.variable, s.eta2, s.z, s.condition
         ));
-        nearest = Some(if s.variable.ends_with("rate") {
-            "friction (a hysteresis or friction with internal state is its nearest form)".into()
-        } else if s.variable == "level" {
-            "bump_stop, or a sensor that clips or saturates".into()
-        } else {
-            "bump_stop (a stiffness that changes with deflection)".into()
-        });
+        nearest = Some(nearest_form(&s.variable));
     }
     if let Some(p) = predicted {
         parts.push(format!(
@@ -422,13 +429,7 @@ fn words(
             p.state
         ));
         if nearest.is_none() {
-            nearest = Some(if p.state.contains("rubber") {
-                "rubber_damping or contact_patch (the wheel's rubber)".into()
-            } else if p.state.ends_with("rate") {
-                "friction or damper_asymmetry".into()
-            } else {
-                "bump_stop".into()
-            });
+            nearest = Some(nearest_form(&p.state));
         }
     }
     if let Some(p) = shared {
