@@ -422,7 +422,10 @@ pub fn summary(d: &Diagnosis) -> String {
     if let Some(rd) = &v.run_dependent {
         let _ = writeln!(s, "  changes between runs: {}", rd.message);
     }
-    let _ = writeln!(s, "  noise floors and residual tests (held-out run, NMSE units):");
+    let _ = writeln!(
+        s,
+        "  noise floors and residual tests (held-out run, NMSE units):"
+    );
     let _ = writeln!(
         s,
         "    channel        floor  source       incoherent  texture  residual tests"

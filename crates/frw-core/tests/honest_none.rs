@@ -24,7 +24,8 @@ fn runs(seed: u64, noise: f64, edit: impl Fn(&mut Columns, f64)) -> (MeasuredRun
         noise,
         ..TwinOptions::default()
     };
-    let (_, [mut a, mut b]) = make_case(&nominal(), Hidden::parse("none").unwrap(), seed, &opt).unwrap();
+    let (_, [mut a, mut b]) =
+        make_case(&nominal(), Hidden::parse("none").unwrap(), seed, &opt).unwrap();
     let speed = |c: &Columns| {
         let k = c.names.iter().position(|n| n == "speed");
         k.map_or(10.0, |k| c.columns[k][0])
@@ -57,8 +58,16 @@ fn sd(x: &[f64]) -> f64 {
 fn the_untouched_null_is_still_none_with_every_residual_test_passed() {
     let d = run_case(21, |_, _| {});
     assert_eq!(d.verdict.kind, VerdictKind::None, "{}", d.verdict.message);
-    assert!(d.verdict.residual_tests.iter().all(|r| r.passed), "{:?}", d.verdict.residual_tests);
-    assert!(d.verdict.data_quality.is_empty(), "{:?}", d.verdict.data_quality);
+    assert!(
+        d.verdict.residual_tests.iter().all(|r| r.passed),
+        "{:?}",
+        d.verdict.residual_tests
+    );
+    assert!(
+        d.verdict.data_quality.is_empty(),
+        "{:?}",
+        d.verdict.data_quality
+    );
 }
 
 #[test]
@@ -76,7 +85,12 @@ fn a_track_shoe_order_the_road_does_not_carry_is_a_line_and_an_order_of_distance
             }
         }
     });
-    assert_eq!(d.verdict.kind, VerdictKind::Unexplained, "{}", d.verdict.message);
+    assert_eq!(
+        d.verdict.kind,
+        VerdictKind::Unexplained,
+        "{}",
+        d.verdict.message
+    );
     let line = d
         .verdict
         .residual_tests
@@ -136,11 +150,12 @@ fn spikes_are_repaired_and_named() {
         }
     });
     assert_eq!(d.verdict.kind, VerdictKind::Sensor, "{}", d.verdict.message);
-    assert!(d
-        .verdict
-        .data_quality
-        .iter()
-        .any(|q| q.channel == "pitch_rate" && q.problem == Problem::Spikes));
+    assert!(
+        d.verdict
+            .data_quality
+            .iter()
+            .any(|q| q.channel == "pitch_rate" && q.problem == Problem::Spikes)
+    );
 }
 
 #[test]
@@ -149,7 +164,11 @@ fn a_described_noise_is_the_floor_and_a_hidden_excess_is_a_gap() {
     // as 0.6 %, far below what is there: the channel is then above its described floor,
     // which the incoherent part (the noise itself) would have hidden
     let (fit, mut hold) = runs(26, 0.06, |_, _| {});
-    let c = hold.channels.iter().position(|c| c.0 == "body_acc").unwrap();
+    let c = hold
+        .channels
+        .iter()
+        .position(|c| c.0 == "body_acc")
+        .unwrap();
     let rms = sd(&hold.channels[c].1);
     hold.sensors[c] = Sensor {
         noise: Some(Noise::Rms(0.006 * rms)),
@@ -158,9 +177,18 @@ fn a_described_noise_is_the_floor_and_a_hidden_excess_is_a_gap() {
     let mut fit = fit;
     fit.sensors[c] = hold.sensors[c].clone();
     let d = diagnose(&nominal(), fit, Some(hold), &Options::default()).unwrap();
-    let check = d.verdict.residual_tests.iter().find(|r| r.channel == "body_acc").unwrap();
+    let check = d
+        .verdict
+        .residual_tests
+        .iter()
+        .find(|r| r.channel == "body_acc")
+        .unwrap();
     assert_eq!(check.floor_source, FloorSource::Description);
-    assert!(d.verdict.unfit.iter().any(|u| u.channel == "body_acc"), "{}", d.verdict.message);
+    assert!(
+        d.verdict.unfit.iter().any(|u| u.channel == "body_acc"),
+        "{}",
+        d.verdict.message
+    );
     assert_ne!(d.verdict.kind, VerdictKind::None);
 }
 
@@ -170,8 +198,13 @@ fn two_hidden_effects_are_both_named_with_their_shares() {
         duration: 30.0,
         ..TwinOptions::default()
     };
-    let (_, [a, b]) =
-        make_case(&nominal(), Hidden::parse("bump_stop+friction").unwrap(), 31, &opt).unwrap();
+    let (_, [a, b]) = make_case(
+        &nominal(),
+        Hidden::parse("bump_stop+friction").unwrap(),
+        31,
+        &opt,
+    )
+    .unwrap();
     let fit = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
     let hold = MeasuredRun::new("holdout.csv", &b.names, &b.columns, None).unwrap();
     let d = diagnose(&nominal(), fit, Some(hold), &Options::default()).unwrap();
@@ -206,8 +239,19 @@ fn friction_run(force: f64, speed: f64, seed: u64) -> MeasuredRun {
     let sim = Simulation::new(&sc, None).unwrap().run_collect().unwrap();
     let mut rng = rand_chacha::ChaCha20Rng::seed_from_u64(seed);
     let mut names = vec!["t".to_string(), "road_1".into()];
-    let mut columns = vec![sim.get("t").unwrap().to_vec(), sim.get("road_1").unwrap().to_vec()];
-    for c in ["body_acc", "pitch_rate", "defl_1", "defl_2", "defl_3", "defl_4", "defl_5"] {
+    let mut columns = vec![
+        sim.get("t").unwrap().to_vec(),
+        sim.get("road_1").unwrap().to_vec(),
+    ];
+    for c in [
+        "body_acc",
+        "pitch_rate",
+        "defl_1",
+        "defl_2",
+        "defl_3",
+        "defl_4",
+        "defl_5",
+    ] {
         let x = sim.get(c).unwrap();
         let s = sd(x);
         names.push(c.to_string());
@@ -233,9 +277,24 @@ fn a_friction_whose_force_changes_with_speed_is_named_with_its_trend() {
     let table: Vec<String> = d
         .candidates
         .iter()
-        .map(|c| format!("{} fit {:.4} held-out {:.4} gain {:.3} {:?}", c.name, c.fit_cost, c.holdout_cost, c.gain, c.params.iter().skip(7).map(|p| p.value).collect::<Vec<_>>()))
+        .map(|c| {
+            format!(
+                "{} fit {:.4} held-out {:.4} gain {:.3} {:?}",
+                c.name,
+                c.fit_cost,
+                c.holdout_cost,
+                c.gain,
+                c.params.iter().skip(7).map(|p| p.value).collect::<Vec<_>>()
+            )
+        })
         .collect();
-    assert_eq!(d.verdict.kind, VerdictKind::Effect, "{}\n{}", table.join("\n"), d.verdict.message);
+    assert_eq!(
+        d.verdict.kind,
+        VerdictKind::Effect,
+        "{}\n{}",
+        table.join("\n"),
+        d.verdict.message
+    );
     assert_eq!(d.verdict.effects, ["friction"], "{}", d.verdict.message);
     let rd = d.verdict.run_dependent.as_ref().expect(&d.verdict.message);
     let p = &rd.params[0];

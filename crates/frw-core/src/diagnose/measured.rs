@@ -185,9 +185,11 @@ impl MeasuredRun {
     /// Leaves out the channels flagged in `drop` (one flag per channel).
     pub(crate) fn drop_channels(&mut self, drop: &[bool]) {
         let mut keep = drop.iter().map(|d| !d);
-        self.channels.retain(|_| keep.next().expect("one per channel"));
+        self.channels
+            .retain(|_| keep.next().expect("one per channel"));
         let mut keep = drop.iter().map(|d| !d);
-        self.sensors.retain(|_| keep.next().expect("one per channel"));
+        self.sensors
+            .retain(|_| keep.next().expect("one per channel"));
     }
 
     /// Duration (s).

@@ -442,11 +442,15 @@ fn prepare<'a>(
         return Err(Error::MeasuredData {
             run: fit_runs[0].label.clone(),
             reason: "every channel is more than half clipped or stuck".into(),
-            hint: "check the sensors' ranges and wiring; the data-quality notes name each channel".into(),
+            hint: "check the sensors' ranges and wiring; the data-quality notes name each channel"
+                .into(),
         });
     }
     for q in &mut quality {
-        if dropped[first.iter().position(|n| *n == q.channel).expect("a channel")]
+        if dropped[first
+            .iter()
+            .position(|n| *n == q.channel)
+            .expect("a channel")]
             && q.action == quality::Action::Masked
         {
             q.action = quality::Action::Dropped;
@@ -754,7 +758,10 @@ fn fit_candidates(
         let mut effects = first.st.effects.clone();
         let mut score = first.score;
         let mut values = first.fitted.values[..n_recal].to_vec();
-        steps.push((first.st.effects[0].name().to_string(), null.score - first.score));
+        steps.push((
+            first.st.effects[0].name().to_string(),
+            null.score - first.score,
+        ));
         let mut open = leaves_unfit(first);
         while effects.len() < opt.max_effects {
             let more: Vec<Judged> = Effect::ALL
@@ -845,7 +852,10 @@ fn seg_costs(case: &Case, cmp: &Comparison, k: usize) -> Vec<Vec<(f64, f64)>> {
                 .map(|s| {
                     let r = w.start + s * len..w.start + (s + 1) * len;
                     let r: Vec<usize> = r.filter(|&i| case.kept(c, i)).collect();
-                    let rss: f64 = r.iter().map(|&i| (m[i] - cmp.predicted[c][i]).powi(2)).sum();
+                    let rss: f64 = r
+                        .iter()
+                        .map(|&i| (m[i] - cmp.predicted[c][i]).powi(2))
+                        .sum();
                     let e: f64 = r.iter().map(|&i| (m[i] - case.mean[c]).powi(2)).sum();
                     (rss, e)
                 })

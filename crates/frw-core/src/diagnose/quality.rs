@@ -131,7 +131,9 @@ fn clipped(x: &[f64]) -> Option<(Vec<bool>, String)> {
     let n = x.len();
     let (lo, hi) = x
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     let range = hi - lo;
     if !(range > 0.0) {
         return None;
@@ -171,7 +173,10 @@ fn clipped(x: &[f64]) -> Option<(Vec<bool>, String)> {
             }
             count
         };
-        if top as f64 >= need && top as f64 >= CLIP_PILE * next.max(1) as f64 && visits >= CLIP_VISITS {
+        if top as f64 >= need
+            && top as f64 >= CLIP_PILE * next.max(1) as f64
+            && visits >= CLIP_VISITS
+        {
             for (f, &v) in flag.iter_mut().zip(x) {
                 *f |= depth(v) <= w;
             }
@@ -190,7 +195,9 @@ fn stuck(x: &[f64], fs: f64) -> Option<Vec<bool>> {
     let same: Vec<bool> = (0..n).map(|k| k > 0 && x[k] == x[k - 1]).collect();
     for (a, b) in stretches(&same) {
         if b - a + 1 >= min_len {
-            flag[a.saturating_sub(1)..b].iter_mut().for_each(|f| *f = true);
+            flag[a.saturating_sub(1)..b]
+                .iter_mut()
+                .for_each(|f| *f = true);
         }
     }
     // a collapse of the window standard deviation (stuck, with noise on it)
@@ -311,7 +318,10 @@ pub(crate) fn inspect(run: &mut MeasuredRun) -> (Vec<Finding>, Vec<Vec<[f64; 2]>
     let mut findings = vec![];
     let mut masks = vec![vec![]; run.channels.len()];
     let noise: Vec<f64> = run.channels.iter().map(|(_, x)| hf_noise(x)).collect();
-    let family = |name: &str| name.trim_end_matches(|c: char| c.is_ascii_digit()).to_string();
+    let family = |name: &str| {
+        name.trim_end_matches(|c: char| c.is_ascii_digit())
+            .to_string()
+    };
     let fs = run.fs;
     let n = run.len;
     for c in 0..run.channels.len() {
@@ -366,7 +376,9 @@ pub(crate) fn inspect(run: &mut MeasuredRun) -> (Vec<Finding>, Vec<Vec<[f64; 2]>
                 Problem::Stuck,
                 &flag,
                 Action::Masked,
-                format!("the reading stops changing for {secs:.1} s in all; masked out of the cost"),
+                format!(
+                    "the reading stops changing for {secs:.1} s in all; masked out of the cost"
+                ),
             ));
             bad.iter_mut().zip(&flag).for_each(|(b, f)| *b |= f);
         }
@@ -407,7 +419,13 @@ pub(crate) fn inspect(run: &mut MeasuredRun) -> (Vec<Finding>, Vec<Vec<[f64; 2]>
 fn bridge(x: &mut [f64], flag: &[bool]) {
     let n = x.len();
     for (a, b) in stretches(flag) {
-        let left = if a > 0 { x[a - 1] } else if b < n { x[b] } else { 0.0 };
+        let left = if a > 0 {
+            x[a - 1]
+        } else if b < n {
+            x[b]
+        } else {
+            0.0
+        };
         let right = if b < n { x[b] } else { left };
         let len = (b - a + 1) as f64;
         for k in a..b {
@@ -460,6 +478,9 @@ mod tests {
         assert!(flag[3300] && !flag[5000]);
         let mut p = x.clone();
         p[777] += 30.0 * sd;
-        assert_eq!(spikes(&p).iter().map(|s| s.0).collect::<Vec<_>>(), vec![777]);
+        assert_eq!(
+            spikes(&p).iter().map(|s| s.0).collect::<Vec<_>>(),
+            vec![777]
+        );
     }
 }

@@ -533,7 +533,10 @@ pub(super) fn assemble(
         margin,
         best: best.map_or("-".into(), |b| b.st.name()),
         best_gain,
-        low_confidence: confidence < 0.8 || at_bound || !unfit.is_empty() || run_dependent.is_some(),
+        low_confidence: confidence < 0.8
+            || at_bound
+            || !unfit.is_empty()
+            || run_dependent.is_some(),
         excess_removed: removed,
         unfit,
         sensor_faults: faults,

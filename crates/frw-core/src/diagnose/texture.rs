@@ -70,7 +70,11 @@ pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, seed: u64) -> Resul
     rustfft::FftPlanner::<f64>::new()
         .plan_fft_inverse(n)
         .process(&mut spec);
-    let zt: Vec<f64> = z.iter().zip(&spec).map(|(a, b)| a + b.re / n as f64).collect();
+    let zt: Vec<f64> = z
+        .iter()
+        .zip(&spec)
+        .map(|(a, b)| a + b.re / n as f64)
+        .collect();
     Profile::new(road.x_start(), dx, zt)
 }
 

@@ -197,7 +197,11 @@ pub(crate) fn scale_with_speed(l: &mut Line, fit_lines: &[f64], v_hold: f64, v_f
             .iter()
             .copied()
             .filter(|f| (f / target - 1.0).abs() < tol)
-            .min_by(|a, b| (a / target - 1.0).abs().total_cmp(&(b / target - 1.0).abs()))
+            .min_by(|a, b| {
+                (a / target - 1.0)
+                    .abs()
+                    .total_cmp(&(b / target - 1.0).abs())
+            })
     };
     if let Some(f) = near(order).filter(|_| distinct) {
         l.fit_frequency = Some(f);

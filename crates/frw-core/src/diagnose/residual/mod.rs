@@ -61,8 +61,8 @@ use serde::Serialize;
 
 use self::drift::drift;
 pub use self::drift::{DRIFT_ALPHA, DRIFT_RATIO, Nonstationarity, SEGMENTS};
-use self::lines::{scale_with_speed, spectral_lines, spectral_lines_loose};
 pub use self::lines::{LINE_ALPHA, LINE_SHARE, Line};
+use self::lines::{scale_with_speed, spectral_lines, spectral_lines_loose};
 use self::state::{Features, grams, predictability, state_dependence};
 
 /// Lags of the other channels' residuals in the shared-residual test (s).
@@ -208,8 +208,10 @@ pub(crate) fn check(
                 l.spatial_period = v_hold / l.frequency;
             }
             let level: Vec<f64> = w.clone().map(|k| cmp.predicted[c][k]).collect();
-            let mut vars: Vec<(&str, &[f64])> =
-                states.iter().map(|(n, v)| (n.as_str(), v.as_slice())).collect();
+            let mut vars: Vec<(&str, &[f64])> = states
+                .iter()
+                .map(|(n, v)| (n.as_str(), v.as_slice()))
+                .collect();
             vars.push(("level", &level));
             let state = if var > 0.0 {
                 state_dependence(&r, &vars)
@@ -353,7 +355,6 @@ impl Found {
         }
     }
 }
-
 
 /// Each channel's noise floor from the sensor noise its measurement description gives,
 /// if it gives one (NMSE units: the noise's variance over the analysed band over the

@@ -69,9 +69,8 @@ pub(crate) fn state_dependence(r: &[f64], vars: &[(&str, &[f64])]) -> Option<Sta
     let lags: Vec<usize> = (0..SURROGATES)
         .map(|j| n / 10 + j * (8 * n / 10) / (SURROGATES - 1))
         .collect();
-    let shifted = |x: &[f64], lag: usize| -> Vec<f64> {
-        x[lag..].iter().chain(&x[..lag]).copied().collect()
-    };
+    let shifted =
+        |x: &[f64], lag: usize| -> Vec<f64> { x[lag..].iter().chain(&x[..lag]).copied().collect() };
     let r_shifts: Vec<Vec<f64>> = lags.iter().map(|&l| shifted(r, l)).collect();
     let mut best: Option<StateDependence> = None;
     for (name, v) in vars {
@@ -171,7 +170,11 @@ fn where_it_concentrates(name: &str, moment: &str, means: &[f64], x: &[f64]) -> 
             format!("its mean is {:+.2} σ in {}", (m - mean) / sd, part(b))
         }
     } else {
-        format!("its variance is {:.1}× the mean in {}", m / mean.max(1e-300), part(b))
+        format!(
+            "its variance is {:.1}× the mean in {}",
+            m / mean.max(1e-300),
+            part(b)
+        )
     }
 }
 
@@ -308,8 +311,11 @@ pub(crate) fn predictability(
         let mean = fit.clone().map(|k| r[k]).sum::<f64>() / fit.len() as f64;
         let rhs = DVector::from_iterator(
             p,
-            cols.iter()
-                .map(|&j| fit.clone().map(|k| features.x[j][k] * (r[k] - mean)).sum::<f64>()),
+            cols.iter().map(|&j| {
+                fit.clone()
+                    .map(|k| features.x[j][k] * (r[k] - mean))
+                    .sum::<f64>()
+            }),
         );
         let beta = chol.solve(&rhs);
         let test = half[b].clone();
@@ -344,7 +350,10 @@ pub(crate) fn predictability(
 /// 10⁻³ per sample on the diagonal (the features are standardised).
 pub(crate) fn grams(features: &Features, n: usize) -> [DMatrix<f64>; 2] {
     let lambda = 1e-3 * (n / 2) as f64;
-    [features.gram(0..n / 2, lambda), features.gram(n / 2..n, lambda)]
+    [
+        features.gram(0..n / 2, lambda),
+        features.gram(n / 2..n, lambda),
+    ]
 }
 
 /// `r` less its part coherent with `p` (both sampled at `fs`): the residual less the
@@ -378,7 +387,11 @@ pub(crate) fn less_coherent(r: &[f64], p: &[f64], fs: f64, nperseg: usize) -> Ve
     fwd.process(&mut rr);
     fwd.process(&mut pp);
     for k in 0..n {
-        let (kk, neg) = if k <= n / 2 { (k, false) } else { (n - k, true) };
+        let (kk, neg) = if k <= n / 2 {
+            (k, false)
+        } else {
+            (n - k, true)
+        };
         let hk = h(kk as f64 * fs / n as f64);
         let hk = if neg { hk.conj() } else { hk };
         rr[k] -= hk * pp[k];
