@@ -836,7 +836,7 @@ fn leaves_unfit(
         None,
         &incoherent,
         &residual::described_floors(case),
-        &texture::floor(case, &j.scenario),
+        &texture::floor(case, &j.scenario, &j.holdout_sim),
     );
     !verdict::unfit(&own, &checks, opt.unexplained).is_empty()
 }

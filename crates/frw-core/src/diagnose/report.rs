@@ -438,9 +438,9 @@ pub(super) fn assemble(
         fit_cmp.as_ref().map(|c| (fit_case, c)),
         &incoherent,
         &described,
-        &texture::floor(hold_case, &chosen.scenario),
+        &texture::floor(hold_case, &chosen.scenario, &chosen.holdout_sim),
     );
-    cx.sims += 1 + texture::REALISATIONS;
+    cx.sims += texture::REALISATIONS;
     let unfit = verdict::unfit(&gap_after, &checks, opt.unexplained);
     let effects: Vec<String> = chosen
         .st

@@ -21,6 +21,7 @@ use num_complex::Complex64;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 
+use crate::channels::Channels;
 use crate::diagnose::compare::Case;
 use crate::error::Result;
 use crate::road::Profile;
@@ -78,9 +79,9 @@ pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, seed: u64) -> Resul
     Profile::new(road.x_start(), dx, zt)
 }
 
-/// Each channel's texture floor on `case` under scenario `sc` (NMSE units; zeros when a
-/// simulation fails).
-pub(crate) fn floor(case: &Case, sc: &Scenario) -> Vec<f64> {
+/// Each channel's texture floor on `case` under scenario `sc`, whose plain simulation on
+/// the case is `plain` (NMSE units; zeros when a simulation fails).
+pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
     let m = case.measured.len();
     let zeros = vec![0.0; m];
     let (lo, hi) = case.run.speed_range();
@@ -90,9 +91,6 @@ pub(crate) fn floor(case: &Case, sc: &Scenario) -> Vec<f64> {
     // the run's rate, and texture beyond would alias into the band, as no logger's
     // anti-alias filter lets it
     let n_max = 0.5 * case.run.fs / hi.max(0.1);
-    let Ok(plain) = case.simulate(sc) else {
-        return zeros;
-    };
     let w = case.window.clone();
     let mut out = vec![0.0; m];
     for seed in 0..REALISATIONS as u64 {
@@ -103,7 +101,7 @@ pub(crate) fn floor(case: &Case, sc: &Scenario) -> Vec<f64> {
             return zeros;
         };
         for (c, o) in out.iter_mut().enumerate() {
-            let (a, _) = case.simulated(&plain, c);
+            let (a, _) = case.simulated(plain, c);
             let (b, _) = case.simulated(&sim, c);
             let e: f64 = w.clone().map(|k| (a[k] - b[k]).powi(2)).sum();
             *o += e / case.energy[c] / REALISATIONS as f64;
