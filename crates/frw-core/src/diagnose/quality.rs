@@ -223,13 +223,10 @@ fn stuck(x: &[f64], fs: f64) -> Option<Vec<bool>> {
     flag.iter().any(|&f| f).then_some(flag)
 }
 
-/// Spikes of `x`: each sample's local median where it is one.
-fn spikes(x: &[f64]) -> Vec<(usize, f64)> {
+/// The median of each sample's six neighbours (itself left out), and each sample's
+/// deviation from it.
+fn local_median(x: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = x.len();
-    if n < 16 {
-        return vec![];
-    }
-    // the median of each sample's six neighbours (itself left out)
     let med: Vec<f64> = (0..n)
         .map(|k| {
             let mut v: Vec<f64> = (k.saturating_sub(3)..(k + 4).min(n))
@@ -245,7 +242,17 @@ fn spikes(x: &[f64]) -> Vec<(usize, f64)> {
             }
         })
         .collect();
-    let d: Vec<f64> = x.iter().zip(&med).map(|(a, b)| a - b).collect();
+    let d = x.iter().zip(&med).map(|(a, b)| a - b).collect();
+    (med, d)
+}
+
+/// Spikes of `x`: each spike sample's local median with the spikes left out.
+fn spikes(x: &[f64]) -> Vec<(usize, f64)> {
+    let n = x.len();
+    if n < 16 {
+        return vec![];
+    }
+    let (med, d) = local_median(x);
     let mut abs: Vec<f64> = d.iter().map(|v| v.abs()).collect();
     abs.sort_by(f64::total_cmp);
     let mean = x.iter().sum::<f64>() / n as f64;
@@ -269,10 +276,17 @@ fn spikes(x: &[f64]) -> Vec<(usize, f64)> {
                 && (x[k - 1] - x[k + 1]).abs() < 0.25 * v.abs()
         })
         .collect();
+    // the neighbours are judged with the candidates replaced: a spike sits in its
+    // neighbours' medians too, and two spikes may be close
+    let mut clean = x.to_vec();
+    for k in (0..n).filter(|&k| far[k]) {
+        clean[k] = med[k];
+    }
+    let (med, d) = local_median(&clean);
     // a spike stands alone: its neighbours are ordinary (a sharp physical peak is not)
     let quiet = |a: usize, b: usize| {
         (a.saturating_sub(3)..(b + 3).min(n))
-            .filter(|&j| j < a || j >= b)
+            .filter(|&j| (j < a || j >= b) && !far[j])
             .all(|j| d[j].abs() < 8.0 * scale)
     };
     stretches(&far)
@@ -317,6 +331,13 @@ fn ranges(t0: f64, fs: f64, flag: &[bool]) -> Vec<[f64; 2]> {
 pub(crate) fn inspect(run: &mut MeasuredRun) -> (Vec<Finding>, Vec<Vec<[f64; 2]>>) {
     let mut findings = vec![];
     let mut masks = vec![vec![]; run.channels.len()];
+    // spikes first: they would raise a channel's high-frequency noise
+    let fixes: Vec<Vec<(usize, f64)>> = run.channels.iter().map(|(_, x)| spikes(x)).collect();
+    for ((_, x), fix) in run.channels.iter_mut().zip(&fixes) {
+        for &(k, v) in fix {
+            x[k] = v;
+        }
+    }
     let noise: Vec<f64> = run.channels.iter().map(|(_, x)| hf_noise(x)).collect();
     let family = |name: &str| {
         name.trim_end_matches(|c: char| c.is_ascii_digit())
@@ -336,10 +357,9 @@ pub(crate) fn inspect(run: &mut MeasuredRun) -> (Vec<Finding>, Vec<Vec<[f64; 2]>
             action,
             detail,
         };
-        let fixes = spikes(&run.channels[c].1);
-        if !fixes.is_empty() {
+        if !fixes[c].is_empty() {
             let mut flag = vec![false; n];
-            for &(k, _) in &fixes {
+            for &(k, _) in &fixes[c] {
                 flag[k] = true;
             }
             findings.push(finding(
@@ -348,12 +368,9 @@ pub(crate) fn inspect(run: &mut MeasuredRun) -> (Vec<Finding>, Vec<Vec<[f64; 2]>
                 Action::Repaired,
                 format!(
                     "{} spike sample(s) beyond {SPIKE_MADS} robust deviations of their neighbours, each replaced by its local median",
-                    fixes.len()
+                    fixes[c].len()
                 ),
             ));
-            for (k, v) in fixes {
-                run.channels[c].1[k] = v;
-            }
         }
         let x = &run.channels[c].1;
         let mut bad = vec![false; n];
@@ -481,6 +498,12 @@ mod tests {
         assert_eq!(
             spikes(&p).iter().map(|s| s.0).collect::<Vec<_>>(),
             vec![777]
+        );
+        // two spikes three samples apart: each sits in the other's neighbourhood
+        p[780] -= 20.0 * sd;
+        assert_eq!(
+            spikes(&p).iter().map(|s| s.0).collect::<Vec<_>>(),
+            vec![777, 780]
         );
     }
 }
