@@ -9,6 +9,8 @@ use crate::spectra::welch;
 pub const LINE_ALPHA: f64 = 1e-3;
 /// Widest half-power width of a line (bins).
 pub const MAX_WIDTH: usize = 3;
+/// Bins at either end of the band that are not judged (the band limit's roll-off).
+pub const EDGE_BINS: usize = 3;
 /// Least share of the residual's variance a line must carry.
 pub const LINE_SHARE: f64 = 0.05;
 
@@ -133,13 +135,11 @@ fn peaks(r: &[f64], fs: f64, band: (f64, f64), alpha: f64) -> Vec<(f64, f64, f64
         let right = (i + 1..p.len()).take_while(|&j| p[j] > half).count();
         left + right < MAX_WIDTH
     };
-    let mut out: Vec<(f64, f64, f64)> = (0..p.len())
+    // a line is a local maximum with band on both sides: the band's edge bins sit on
+    // the band limit's roll-off, where a residual's low end rises against nothing
+    let mut out: Vec<(f64, f64, f64)> = (EDGE_BINS..p.len().saturating_sub(EDGE_BINS))
         .filter(|&i| {
-            bg[i] > 0.0
-                && p[i] > q * bg[i]
-                && (i == 0 || p[i] >= p[i - 1])
-                && (i + 1 == p.len() || p[i] >= p[i + 1])
-                && narrow(i)
+            bg[i] > 0.0 && p[i] > q * bg[i] && p[i] >= p[i - 1] && p[i] >= p[i + 1] && narrow(i)
         })
         .map(|i| {
             let (a, b) = (i.saturating_sub(2), (i + 3).min(p.len()));

@@ -82,6 +82,8 @@ pub const TEXTURE_FACTOR: f64 = 2.0;
 /// test finds must carry for it to count: a significant structure below it is reported
 /// and does not make a channel unfit.
 pub const STRUCTURE_MIN: f64 = 3e-4;
+/// Least size of a spectral line (NMSE units): a tenth of [`STRUCTURE_MIN`].
+pub const LINE_MIN: f64 = 0.1 * STRUCTURE_MIN;
 
 /// Where a channel's noise floor comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -227,14 +229,16 @@ pub(crate) fn check(
                 .and_then(|g| predictability(&remainders[c].1, &others, g, Some(c)))
                 .filter(|p| p.r2 >= PREDICT_MIN);
             let nonstationarity = if var > 0.0 {
-                drift(&r, fs, case.run.t0 + w.start as f64 / fs)
+                drift(&r, &level, fs, case.run.t0 + w.start as f64 / fs)
             } else {
                 None
             };
             let nmse = cmp.nmse[c];
             // what each test found, in NMSE units: below STRUCTURE_MIN it does not count
             let matters = |share: f64| share * nmse >= STRUCTURE_MIN;
-            lines.retain(|l| matters(l.share));
+            // a line is told from noise by its narrowness and its significance: its
+            // size need only reach LINE_MIN, a tenth of the broadband tests' gate
+            lines.retain(|l| l.share * nmse >= LINE_MIN);
             // what follows the states, or is shared, must also stand above what road
             // texture finer than the measured road would leave
             let beyond = |share: f64| matters(share) && share * nmse >= TEXTURE_FACTOR * texture[c];
