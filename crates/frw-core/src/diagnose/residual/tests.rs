@@ -78,20 +78,28 @@ fn a_sign_of_rate_force_is_found_and_independent_noise_is_not() {
 #[test]
 fn a_burst_is_nonstationary_and_stationary_noise_is_not() {
     let (fs, n) = (200.0, 12_000);
+    let level = coloured(n, fs, 5.0, 77);
     for seed in 0..20 {
-        assert!(drift(&coloured(n, fs, 20.0, 100 + seed), fs, 0.0).is_none());
+        assert!(drift(&coloured(n, fs, 20.0, 100 + seed), &level, fs, 0.0).is_none());
     }
     // a stuck-like burst: one stretch (of eight) at three times the amplitude
     let mut x = coloured(n, fs, 20.0, 3);
     for v in &mut x[4500..6000] {
         *v *= 3.0;
     }
-    let d = drift(&x, fs, 0.0).expect("a burst");
+    let d = drift(&x, &level, fs, 0.0).expect("a burst");
     assert!(d.loudest == [22.5, 30.0], "{d:?}");
     // twice the amplitude (4x the mean square) is below DRIFT_RATIO
     let mut y = coloured(n, fs, 20.0, 3);
     for v in &mut y[4500..6000] {
         *v *= 2.0;
     }
-    assert!(drift(&y, fs, 0.0).is_none());
+    assert!(drift(&y, &level, fs, 0.0).is_none());
+    // the same burst where the response is three times as large too (a gain error over
+    // a rougher stretch) follows the level: no drift
+    let mut loud = level.clone();
+    for v in &mut loud[4500..6000] {
+        *v *= 3.0;
+    }
+    assert!(drift(&x, &loud, fs, 0.0).is_none());
 }
