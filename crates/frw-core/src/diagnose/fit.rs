@@ -22,6 +22,10 @@ pub const MAX_ITERATIONS: usize = 12;
 /// [`MAX_ITERATIONS`]; continued on runs that have moved by millimetres it needs a few
 /// more steps, not the whole crawl again.
 pub const WARM_ITERATIONS: usize = 3;
+/// Relative cost gain of an iteration below which the descent stops: the crawl along
+/// the recalibration's flat valley gains 0.05–0.1 % an iteration, far below what tells
+/// candidates apart (a 3 % gain at the least), and costs a fit's every later iteration.
+pub const STALL: f64 = 1e-3;
 /// A coordinate this close to 0 or 1 counts as at its bound.
 const AT_BOUND: f64 = 0.005;
 
@@ -109,7 +113,9 @@ fn score<'a>(cases: &[Case], sims: impl Iterator<Item = &'a Result<Channels>>) -
 
 /// Fits `st` on `cases` (jointly) from nominal scenario `sc`, the sensors' delays and gains with it
 /// (re-estimated at every evaluation: they are nuisance parameters, never physics).
-/// `recal` are starting recalibration factors (the null fit's), `bandwidth` (Hz) the
+/// `lead` are the leading parameters' starting values: the recalibration factors (the
+/// null fit's), and for a combination grown from a fitted structure that structure's
+/// every value (its parameters come first, in order), `bandwidth` (Hz) the
 /// analysed band, for the effective sample count, `iterations` the most it takes. With
 /// `warm` (every parameter's value, physical) the fit starts from there alone, for at
 /// most [`WARM_ITERATIONS`]: an earlier fit of the same structure on nearly the same
@@ -118,7 +124,7 @@ pub fn fit(
     st: &Structure,
     sc: &Scenario,
     cases: &[Case],
-    recal: &[f64],
+    lead: &[f64],
     bandwidth: f64,
     warm: Option<&[f64]>,
     iterations: usize,
@@ -132,10 +138,12 @@ pub fn fit(
             .collect();
         return descend(st, sc, cases, vec![u], bandwidth, WARM_ITERATIONS);
     }
-    // starting points: the recalibration given and the nominal one (factors of 1: the
-    // given one may already lean on the very mechanism the effect models), each with
-    // every combination of the effect parameters' starts
-    let given: Vec<f64> = recal
+    // starting points: the leading values given and the nominal recalibration (factors
+    // of 1: the given one may already lean on the very mechanism the effect models),
+    // each with every combination of the remaining parameters' starts; where the lead
+    // carries earlier effects' fitted values too (a combination grown from a fitted
+    // structure), from there alone
+    let given: Vec<f64> = lead
         .iter()
         .zip(&st.params)
         .map(|(&v, p)| p.to_unit(v))
@@ -144,12 +152,13 @@ pub fn fit(
         .iter()
         .map(|p| p.to_unit(1.0))
         .collect();
-    let mut starts: Vec<Vec<f64>> = if st.n_recal == st.params.len() || given == unit {
-        vec![given]
-    } else {
-        vec![given, unit]
-    };
-    for p in &st.params[st.n_recal..] {
+    let mut starts: Vec<Vec<f64>> =
+        if st.n_recal == st.params.len() || given == unit || given.len() > st.n_recal {
+            vec![given]
+        } else {
+            vec![given, unit]
+        };
+    for p in &st.params[starts[0].len()..] {
         starts = starts
             .into_iter()
             .flat_map(|s| {
@@ -249,7 +258,7 @@ fn descend(
                 u = ut;
                 cur = e;
                 lambda = (lam / 3.0).max(1e-7);
-                if gain < 1e-4 {
+                if gain < STALL {
                     break;
                 }
             }

@@ -658,7 +658,7 @@ fn fit_candidates(
     let (nominal, opt) = (cx.nominal, cx.opt);
     let bandwidth = cx.bands.f_high - cx.bands.f_low;
     let (fit_cases, hold_cases) = (&cx.fits, &cx.holds);
-    let judge = |effects: &[Effect], recal: &[f64]| -> Option<Judged> {
+    let judge = |effects: &[Effect], lead: &[f64]| -> Option<Judged> {
         let st = Structure::new(nominal, effects, ng.defl_rms);
         let warm: Option<Vec<f64>> = earlier
             .iter()
@@ -672,7 +672,7 @@ fn fit_candidates(
             &st,
             nominal,
             fit_cases,
-            recal,
+            lead,
             bandwidth,
             warm.as_deref(),
             iterations,
@@ -757,7 +757,8 @@ fn fit_candidates(
         let first = &ranked[0];
         let mut effects = first.st.effects.clone();
         let mut score = first.score;
-        let mut values = first.fitted.values[..n_recal].to_vec();
+        // each combination starts from the structure it grows: its every fitted value
+        let mut values = first.fitted.values.clone();
         steps.push((
             first.st.effects[0].name().to_string(),
             null.score - first.score,
@@ -790,7 +791,7 @@ fn fit_candidates(
             ));
             effects = top.st.effects.clone();
             score = top.score;
-            values = top.fitted.values[..n_recal].to_vec();
+            values = top.fitted.values.clone();
             open = leaves_unfit(&top);
             combined = Some(top);
         }
