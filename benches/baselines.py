@@ -39,7 +39,7 @@ Vec = npt.NDArray[np.float64]
 
 
 def model_rhs(sc: frw.Scenario) -> tuple[Callable[[float, Vec], Vec], Callable[[float], tuple[Vec, Vec]]]:
-    """The paper-mode equations of MODEL.md in NumPy, on frw's own road samples."""
+    """The paper-mode equations of docs/model.md in NumPy, on frw's own road samples."""
     v = sc.to_dict()["vehicle"]
     w = sc.to_dict()["wheel"]
 

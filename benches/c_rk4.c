@@ -1,5 +1,5 @@
 /* A hand-written C RK4 of frw's model, the baseline `benches/scale.py` times
- * `frw run --no-log` against: the 7-DOF half vehicle of MODEL.md in physical mode, the
+ * `frw run --no-log` against: the 7-DOF half vehicle of docs/model.md in physical mode, the
  * quadratic wheel law with unilateral contact, on a road profile read between its
  * samples by linear interpolation, at constant speed. No metrics, no output but the
  * final state (so that the compiler keeps the work), which the script checks against

@@ -1,4 +1,4 @@
-"""`frw diagnose` on runs from an independent truth: a NumPy implementation of MODEL.md's
+"""`frw diagnose` on runs from an independent truth: a NumPy implementation of docs/model.md's
 paper-mode equations, written apart from frw's Rust, with hidden effects in forms the
 library does not have.
 

@@ -1,4 +1,4 @@
-"""MODEL.md's paper-mode equations in NumPy, written apart from frw's Rust: the baselines'
+"""docs/model.md's paper-mode equations in NumPy, written apart from frw's Rust: the baselines'
 model and the independent truth's."""
 
 from __future__ import annotations

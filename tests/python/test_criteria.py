@@ -29,7 +29,7 @@ def test_a_4_hz_sine_absorbs_the_spec_figure() -> None:
     fs = 1000.0
     t = np.arange(0, 60, 1 / fs)
     acc = np.sqrt(2.0) * np.sin(2 * np.pi * 4.0 * t)
-    # ABSORBED_POWER.md: 2.1115 W for 1 m/s^2 rms at 4 Hz; the filter's start-up is
+    # docs/ride-criteria.md: 2.1115 W for 1 m/s^2 rms at 4 Hz; the filter's start-up is
     # in the first second
     assert abs(frw.comfort.absorbed_power(acc, fs) / 2.1115 - 1.0) < 5e-3
 

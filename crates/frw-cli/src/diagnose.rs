@@ -22,7 +22,7 @@ pub struct DiagnoseArgs {
     /// `scenario`].
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Measured run to fit on, in the ideal layout (CSV or MCAP, MODEL.md "Measured
+    /// Measured run to fit on, in the ideal layout (CSV or MCAP, docs/model.md "Measured
     /// runs").
     #[arg(
         long,

@@ -1,4 +1,4 @@
-//! The channel dictionary of `MODEL.md`: one set of names for MCAP fields, CSV columns,
+//! The channel dictionary of `docs/model.md`: one set of names for MCAP fields, CSV columns,
 //! Python keys and report tables, and the per-sample record the simulator emits.
 
 use crate::vehicle::STATIONS;

@@ -413,7 +413,7 @@ pub const FT_PER_M: f64 = 3.280_839_895;
 /// (1972), as used by NRMM and the US Army WES/TACOM ride tests; none of those texts is
 /// reachable here. This is the one complete public definition found, Project Chrono's
 /// `ChAbsorbedPowerVertical` (`src/chrono/utils/ChFilters.cpp`, "WES Ride- and Shock
-/// Performance"), which cites no source itself (`shared/spec/ABSORBED_POWER.md`).
+/// Performance"), which cites no source itself (`docs/ride-criteria.md`).
 pub fn absorbed_power_h(f: f64) -> Complex64 {
     let s = Complex64::new(0.0, 2.0 * PI * f);
     14.5 * s * (s + 44.0) / ((s + 63.0) * (s * s + 24.0 * s + 750.0))

@@ -2,7 +2,7 @@
 //!
 //! They are the physical candidates the sim-to-real diagnosis ([`crate::diagnose`]) tries,
 //! and a user can run any of them with `frw run` (scenario section `[effects.*]`). Sign
-//! conventions are those of `MODEL.md`: suspension deflection `defl` and its rate `v_s`
+//! conventions are those of `docs/model.md`: suspension deflection `defl` and its rate `v_s`
 //! are compression positive, and every suspension force below adds to the upward force
 //! `F_si` on the hull (so it pushes the wheel down). Deflections are measured from static
 //! equilibrium, like every state.

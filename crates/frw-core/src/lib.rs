@@ -1,7 +1,7 @@
 //! # frw-core
 //!
 //! Ride dynamics of a tracked vehicle with flexible road wheels: the 7-DOF half-vehicle
-//! model of the paper in `shared/seed` with the conventions of `MODEL.md`, classical RK4,
+//! model of the paper (`docs/paper.md`) with the conventions of `docs/model.md`, classical RK4,
 //! ISO 8608 road synthesis, spectra with `scipy.signal`'s conventions, modal analysis and
 //! linear frequency response, Tables 5–7 metrics, ISO 2631-1 comfort, and the wheel
 //! stiffness fit. Pure computation: no files, no printing.

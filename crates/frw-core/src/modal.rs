@@ -58,7 +58,7 @@ impl LinearModel {
     }
 
     /// Linearises `model` with the given wheel stiffness (N/m) per station (Table 3 uses
-    /// K = 6.24e5 N/m, see `MODEL.md`).
+    /// K = 6.24e5 N/m, see `docs/model.md`).
     pub(crate) fn with_wheel_stiffness(model: &Model, kt: [f64; STATIONS]) -> Self {
         let p = &model.params;
         let mut m = Mat::zeros();

@@ -2,7 +2,7 @@
 //! model, in its own unit.
 //!
 //! Readings in SI (small angles, as the model; x is m ahead of the hull's centre of mass,
-//! z up, pitch nose-up positive, `MODEL.md`):
+//! z up, pitch nose-up positive, `docs/model.md`):
 //! - **vertical accelerometer at hull point x**: `body_acc + x·pitch_acc`, plus g
 //!   (9.80665 m/s²) when it includes gravity (a resting accelerometer reads +1 g);
 //! - **seat**: the same at the seat's x (default `comfort.seat_x`);
@@ -362,7 +362,7 @@ impl SensorSpec {
                     .copied();
                 Reads::Channel(found.ok_or_else(|| {
                     let hint = channels::nearest(c, channels::NAMES.iter().copied())
-                        .map_or("see MODEL.md's channel dictionary".to_string(), |n| {
+                        .map_or("see docs/model.md's channel dictionary".to_string(), |n| {
                             format!("did you mean `{n}`?")
                         });
                     Error::param(&k("channel"), c, "is not a dictionary channel", &hint)

@@ -1,6 +1,6 @@
 //! The 7-DOF half-vehicle model: parameters (Table 2), operating point and equations of motion.
 //!
-//! Conventions (`MODEL.md`): z up positive (m), pitch θ nose-up positive (rad), stations
+//! Conventions (`docs/model.md`): z up positive (m), pitch θ nose-up positive (rad), stations
 //! 1..5 front to rear with `l_i` positive ahead of the hull centre of mass. The hull point
 //! above station i moves by `z_b + l_i·θ`. Suspension deflection
 //! `defl_i = z_wi − z_b − l_i·θ` is compression positive; its force on the hull, upward, is
@@ -199,7 +199,7 @@ impl VehicleParams {
     }
 }
 
-/// The operating mode (`MODEL.md`, "Two operating modes").
+/// The operating mode (`docs/model.md`, "Two operating modes").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {

@@ -1,4 +1,4 @@
-//! Measured runs for the diagnosis (CSV or MCAP, `MODEL.md` "Measured runs"), and the
+//! Measured runs for the diagnosis (CSV or MCAP, `docs/model.md` "Measured runs"), and the
 //! files `frw twin` writes.
 
 use std::path::{Path, PathBuf};

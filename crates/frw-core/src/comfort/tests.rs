@@ -112,7 +112,7 @@ fn annex_c_reactions() {
     assert_eq!(reaction(3.0), "extremely uncomfortable");
 }
 
-/// K(f) = |H(j2πf)|² and P of a 1 m/s² rms sine, from `shared/spec/ABSORBED_POWER.md`.
+/// K(f) = |H(j2πf)|² and P of a 1 m/s² rms sine, from the definition's test figures (`docs/ride-criteria.md`).
 const SPEC: [(f64, f64, f64); 7] = [
     (1.0, 0.007754, 0.0835),
     (2.0, 0.038153, 0.4107),

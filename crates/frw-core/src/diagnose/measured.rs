@@ -1,4 +1,4 @@
-//! A measured run (`MODEL.md`, "Measured runs"), checked and turned into the road the
+//! A measured run (`docs/model.md`, "Measured runs"), checked and turned into the road the
 //! model drives over.
 //!
 //! In the ideal layout, columns are `t` first (s, constant sample rate), the road under
@@ -31,7 +31,7 @@ pub(crate) fn is_response(name: &str) -> bool {
 #[derive(Debug, Clone)]
 pub enum RoadInput {
     /// Sampled in time under the front station (one value per sample, m), and under the
-    /// rear one if it was measured (the ideal layout of `MODEL.md`).
+    /// rear one if it was measured (the ideal layout of `docs/model.md`).
     Sampled {
         /// Under the front station (m).
         front: Vec<f64>,
@@ -73,7 +73,7 @@ pub struct MeasuredRun {
 }
 
 impl MeasuredRun {
-    /// Checks `names`/`columns` in the ideal layout of `MODEL.md` (as read from a CSV or
+    /// Checks `names`/`columns` in the ideal layout of `docs/model.md` (as read from a CSV or
     /// MCAP file): time regular and increasing, every value finite, every name known, a
     /// road present, a speed given by a `speed` column (m/s, which may vary) or by
     /// `speed` (the scenario's constant one).
@@ -101,7 +101,7 @@ impl MeasuredRun {
         if !unknown.is_empty() {
             return Err(bad(
                 format!("unknown column(s) {}", unknown.join(", ")),
-                "name columns as in the channel dictionary of MODEL.md (t, body_acc, defl_1, road_1, speed, ...), or describe the logger's names in a measurement description",
+                "name columns as in the channel dictionary of docs/model.md (t, body_acc, defl_1, road_1, speed, ...), or describe the logger's names in a measurement description",
             ));
         }
         let col = |name: &str| names.iter().position(|n| n == name).map(|i| &columns[i]);
@@ -498,7 +498,7 @@ pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
                 reason: format!(
                     "channel `{name}` has an RMS {ratio:.3} times the nominal model's; it looks {guess}"
                 ),
-                hint: "give every channel in SI units as MODEL.md's dictionary says, or its unit in the measurement description".into(),
+                hint: "give every channel in SI units as docs/model.md's dictionary says, or its unit in the measurement description".into(),
             });
         }
     }

@@ -1,4 +1,4 @@
-//! Random road profiles per ISO 8608 / GB 7031 (`MODEL.md`, "Road").
+//! Random road profiles per ISO 8608 / GB 7031 (`docs/model.md`, "Road").
 //!
 //! Profiles live in **space**: `z(x)` in m over x in m, sampled on a uniform grid and read
 //! between samples by linear interpolation (so the slope is piecewise constant). Every

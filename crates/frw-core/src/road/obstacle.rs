@@ -1,5 +1,5 @@
 //! Discrete obstacles on a course (`[[road.obstacles]]`): half-rounds, trapezoids, steps
-//! and potholes, added to the random or measured profile (`MODEL.md`, "Road").
+//! and potholes, added to the random or measured profile (`docs/model.md`, "Road").
 
 use serde::{Deserialize, Serialize};
 
