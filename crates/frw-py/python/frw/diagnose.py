@@ -12,6 +12,7 @@ shrinks — judged on a held-out run (``frw diagnose`` in Python).
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Mapping
 from typing import Any, Union
 
@@ -107,7 +108,10 @@ class Measurement:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Measurement:
         """The description in TOML file ``path`` (read and checked by the library)."""
-        import tomllib
+        if sys.version_info >= (3, 11):
+            import tomllib
+        else:  # Python 3.10: the same parser, published as tomli
+            import tomli as tomllib
 
         with open(path, "rb") as f:
             spec = tomllib.load(f)
