@@ -69,8 +69,9 @@ pub const PENALTY: f64 = 0.01;
 /// Least relative held-out gain that keeps a further effect while the effects chosen so
 /// far leave a channel above its noise floor (the claim threshold holds otherwise).
 pub const MORE_THRESHOLD: f64 = 0.03;
-/// Effects that did not help alone tried on top while a channel stays unfit.
-pub const HIDDEN_TRIED: usize = 2;
+/// Most Levenberg–Marquardt iterations of a combination: it starts from the fitted
+/// structure it grows, so only the added effect's parameters start afar.
+pub const COMBINE_ITERATIONS: usize = 6;
 /// The analysis rate over the highest band centre.
 pub const RATE_OVER_BAND: f64 = 4.0;
 /// Highest band centre when none is given (Hz).
@@ -592,7 +593,7 @@ fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
         .collect::<Result<Vec<_>>>()?;
     cx.sims += fit_sims.len() + hold_sims.len();
     for (case, sim) in cx.fits.iter().zip(&fit_sims) {
-        measured::check_units(case, sim)?;
+        compare::check_units(case, sim)?;
     }
     // polarity and delay belong to the sensor: found on the first fit run, used on all
     cx.fits[0].set_priors(&fit_sims[0]);
@@ -668,6 +669,12 @@ fn fit_candidates(
                     && r.params.iter().zip(&st.params).all(|(a, b)| a.key == b.key)
             })
             .map(|r| r.params.iter().map(|p| p.value).collect());
+        // a combination starts from the fitted structure it grows: it needs fewer steps
+        let most = if effects.len() > 1 {
+            iterations.min(COMBINE_ITERATIONS)
+        } else {
+            iterations
+        };
         let fitted = fit(
             &st,
             nominal,
@@ -675,7 +682,7 @@ fn fit_candidates(
             lead,
             bandwidth,
             warm.as_deref(),
-            iterations,
+            most,
         )?;
         let scenario = st.scenario(nominal, &fitted.values);
         let mut holdout_sim = None;
@@ -732,24 +739,18 @@ fn fit_candidates(
         .filter(|j| j.score < null.score)
         .map(|j| j.st.effects[0])
         .collect();
-    // a channel the chosen structure leaves above the nominal model's floor: while one
-    // does, the best of the effects that did not help alone are tried on top too (one
-    // may help once the first is in), and a smaller gain keeps it
-    // (judged as the verdict judges: its floors and its residual tests)
+    // a channel the chosen structure leaves above its floor (judged as the verdict
+    // judges: its floors and its residual tests): while one does, every effect is tried
+    // on top, those that did not help alone too (their single fits were judged against
+    // the first effect's whole gap, so their order says nothing of what they add to it;
+    // each combination starts from the fitted structure, so it costs a few iterations),
+    // and a smaller gain keeps one
     let (static_load, bands) = (cx.static_load, cx.bands);
     let leaves_unfit = |j: &Judged| leaves_unfit(&hold_cases[0], j, ng, &static_load, bands, opt);
-    // the two best of those that did not help alone, tried on top while a channel stays
-    // unfit (all of them would cost a fit each per round)
-    let hidden: Vec<Effect> = ranked
-        .iter()
-        .filter(|j| j.score >= null.score)
-        .take(HIDDEN_TRIED)
-        .map(|j| j.st.effects[0])
-        .collect();
     let worth = |e: &Effect, chosen: &[Effect], open: bool| {
         wanted(e)
             && e.applies(nominal, chosen)
-            && (helped.contains(e) || (open && hidden.contains(e)) || !e.applies(nominal, &[]))
+            && (open || helped.contains(e) || !e.applies(nominal, &[]))
     };
     let mut combined: Option<Judged> = None;
     let mut steps = vec![];
