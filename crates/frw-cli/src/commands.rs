@@ -71,15 +71,6 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
     }
 }
 
-/// Prints a report as pretty JSON with its keys sorted (as `--json` always has).
-pub fn print_json(report: &impl serde::Serialize) -> Result<()> {
-    println!(
-        "{}",
-        serde_json::to_string_pretty(&serde_json::to_value(report)?)?
-    );
-    Ok(())
-}
-
 /// Runs a prepared simulation, streaming to `out`, with a progress bar on long runs.
 fn execute(sf: &ScenarioFile, sim: Simulation, out: Outputs<'_>) -> Result<Executed> {
     let total = sim.steps / sim.decimation + 1;
@@ -219,7 +210,7 @@ fn run(
         },
     );
     if json_out {
-        return print_json(&r);
+        return tables::print_json(&r);
     }
     println!("{}\n", describe(&sf));
     println!("{}", static_text(&out.sim));
@@ -289,7 +280,7 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
         _ => None,
     };
     if json_out {
-        return print_json(&r);
+        return tables::print_json(&r);
     }
     println!(
         "A = {}\nB = {}\n(same road: B runs on A's profile)\n",
@@ -311,7 +302,7 @@ fn modes(scenario: &Path, k: Option<f64>, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(scenario)?;
     let r = ops::analysis::modes(&sf, k)?;
     if json_out {
-        return print_json(&r);
+        return tables::print_json(&r);
     }
     println!(
         "{}\nwheel stiffness used: {:.4e} N/m (tangent at the operating point unless overridden)\n",
@@ -348,7 +339,7 @@ fn road(
     }
     r.output = output;
     if json_out {
-        return print_json(&r);
+        return tables::print_json(&r);
     }
     let c = &r.check;
     println!(
@@ -387,7 +378,7 @@ fn road(
 fn fit_wheel(data: &Path, json_out: bool) -> Result<()> {
     let r = ops::analysis::fit_wheel(data)?;
     if json_out {
-        return print_json(&r);
+        return tables::print_json(&r);
     }
     println!(
         "{}: {} load-deflection samples, deflection up to {:.1} mm\n",
@@ -431,7 +422,7 @@ fn spectra(
     }
     r.output = output;
     if json_out {
-        return print_json(&r);
+        return tables::print_json(&r);
     }
     let unit = frw_core::channels::unit(channel);
     println!(
@@ -471,7 +462,7 @@ fn check(scenario: &Path, json_out: bool) -> Result<()> {
     let sf = ScenarioFile::load(scenario)?;
     let (sim, r) = ops::run::check(&sf)?;
     if json_out {
-        return print_json(&r);
+        return tables::print_json(&r);
     }
     println!(
         "{}\nvalid: {} steps, {} samples; dt = {} s (RK4 stable up to {:.3e} s)",

@@ -5,7 +5,7 @@ use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use frw_core::channels::Sample;
-use frw_core::simulate::Sink;
+use frw_core::channels::Sink;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// Watches a run's samples; shows a bar once the run has taken a second.

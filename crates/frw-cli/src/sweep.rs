@@ -278,7 +278,7 @@ pub fn run(
         report: index,
     };
     match form {
-        Form::Json => return crate::commands::print_json(&r),
+        Form::Json => return crate::tables::print_json(&r),
         Form::JsonLines => {
             let mut v = serde_json::to_value(&r)?;
             if let Some(o) = v.as_object_mut() {

@@ -1,4 +1,4 @@
-//! Readable tables in the layout of the paper.
+//! How reports are rendered: readable tables in the layout of the paper, and JSON.
 
 use frw_core::channels::unit;
 use frw_core::comfort::Comfort;
@@ -135,4 +135,13 @@ pub fn modes_table(undamped: &[NormalMode], damped: &[DampedMode]) -> String {
         ));
     }
     out
+}
+
+/// Prints a report as pretty JSON with its keys sorted (as `--json` always has).
+pub fn print_json(report: &impl serde::Serialize) -> anyhow::Result<()> {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&serde_json::to_value(report)?)?
+    );
+    Ok(())
 }

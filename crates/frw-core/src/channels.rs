@@ -1,6 +1,8 @@
 //! The channel dictionary of `docs/model.md`: one set of names for MCAP fields, CSV columns,
 //! Python keys and report tables, and the per-sample record the simulator emits.
 
+use std::ops::ControlFlow;
+
 use crate::vehicle::STATIONS;
 
 /// Number of channels, `t` included.
@@ -164,7 +166,7 @@ impl Sample {
     }
 }
 
-/// A whole run in memory, column by column (the [`crate::simulate::Sink`] for analysis).
+/// A whole run in memory, column by column (the [`Sink`] for analysis).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Channels {
     /// One column per entry of [`NAMES`].
@@ -271,5 +273,36 @@ mod tests {
         // one edit from both; the dropped letter wins whichever comes first
         assert_eq!(nearest("sped", ["seed", "speed"]), Some("speed"));
         assert_eq!(nearest("sped", ["speed", "seed"]), Some("speed"));
+    }
+}
+
+/// Where a run's samples go. Return `ControlFlow::Break(())` to stop the run early (the
+/// sink keeps its own error, e.g. a failed write).
+pub trait Sink {
+    /// Receives one output sample.
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()>;
+}
+
+impl Sink for Channels {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        self.push(sample);
+        ControlFlow::Continue(())
+    }
+}
+
+impl<F: FnMut(&Sample) -> ControlFlow<()>> Sink for F {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        self(sample)
+    }
+}
+
+/// Sends every sample to two sinks; stops when either stops.
+#[derive(Debug)]
+pub struct Tee<'a, A: Sink, B: Sink>(pub &'a mut A, pub &'a mut B);
+
+impl<A: Sink, B: Sink> Sink for Tee<'_, A, B> {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        self.0.record(sample)?;
+        self.1.record(sample)
     }
 }

@@ -24,9 +24,10 @@
 use std::sync::Arc;
 
 use crate::channels::Channels;
+use crate::channels::Sink;
 use crate::error::{Error, Result};
 use crate::metrics::{Accumulator, Summary};
-use crate::simulate::{RunInfo, Simulation, Sink, StageRoad};
+use crate::simulate::{RunInfo, Simulation, StageRoad};
 use crate::vehicle::{DOF, STATE_LEN, STATE_NAMES, STATIONS, State};
 use crate::wheel::{Contact, WheelLaw};
 

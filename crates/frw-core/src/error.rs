@@ -89,6 +89,15 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// Shorthand for [`Error::MeasuredData`].
+    pub fn measured(run: &str, reason: String, hint: &str) -> Self {
+        Error::MeasuredData {
+            run: run.to_string(),
+            reason,
+            hint: hint.to_string(),
+        }
+    }
+
     /// Shorthand for [`Error::InvalidParameter`].
     pub fn param(key: &str, value: impl ToString, reason: &str, hint: &str) -> Self {
         Error::InvalidParameter {

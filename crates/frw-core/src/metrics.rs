@@ -5,11 +5,11 @@ use serde::{Deserialize, Serialize};
 
 use std::ops::ControlFlow;
 
+use crate::channels::Sink;
 use crate::channels::{Channels, N_CHANNELS, NAMES, Sample};
 use crate::comfort::{Comfort, Meter, ShockFilter};
 use crate::error::Result;
 use crate::road::Obstacle;
-use crate::simulate::Sink;
 use crate::spectra::rms;
 
 /// Table 5 (hull): BA, AA, BD, PA.

@@ -1,9 +1,8 @@
 //! Running a scenario: the model, the road under each station, RK4, and streaming output.
 
-use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use crate::channels::{Channels, Sample};
+use crate::channels::{Channels, Sample, Sink, Tee};
 use crate::error::{Error, Result};
 use crate::integrate::{Rhs, max_stable_step, rk4_step};
 use crate::modal::LinearModel;
@@ -11,37 +10,6 @@ use crate::road::Profile;
 use crate::scenario::Scenario;
 use crate::travel::Travel;
 use crate::vehicle::{DOF, Model, STATE_LEN, STATE_NAMES, STATIONS, State};
-
-/// Where a run's samples go. Return `ControlFlow::Break(())` to stop the run early (the
-/// sink keeps its own error, e.g. a failed write).
-pub trait Sink {
-    /// Receives one output sample.
-    fn record(&mut self, sample: &Sample) -> ControlFlow<()>;
-}
-
-impl Sink for Channels {
-    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
-        self.push(sample);
-        ControlFlow::Continue(())
-    }
-}
-
-impl<F: FnMut(&Sample) -> ControlFlow<()>> Sink for F {
-    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
-        self(sample)
-    }
-}
-
-/// Sends every sample to two sinks; stops when either stops.
-#[derive(Debug)]
-pub struct Tee<'a, A: Sink, B: Sink>(pub &'a mut A, pub &'a mut B);
-
-impl<A: Sink, B: Sink> Sink for Tee<'_, A, B> {
-    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
-        self.0.record(sample)?;
-        self.1.record(sample)
-    }
-}
 
 /// What a finished run reports besides its samples.
 #[derive(Debug, Clone, Copy, PartialEq)]

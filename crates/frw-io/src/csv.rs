@@ -8,10 +8,10 @@ use std::io::{BufRead, BufReader, Write};
 use std::ops::ControlFlow;
 use std::path::Path;
 
+use frw_core::channels::Sink;
 use frw_core::channels::{Columns, NAMES, Sample};
 use frw_core::road::Profile;
 use frw_core::sensors::Sensor;
-use frw_core::simulate::Sink;
 
 use crate::atomic::{Pending, open};
 use crate::error::{Error, Result};

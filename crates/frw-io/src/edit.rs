@@ -112,13 +112,13 @@ impl ScenarioFile {
     /// The scenario as a TOML table, as written (keys it leaves out absent).
     pub fn table(&self) -> Result<toml::Table> {
         toml::from_str(&self.text)
-            .map_err(|e| crate::scenario_file::toml_error(&self.text, &self.path, &e))
+            .map_err(|e| crate::located::toml_error(&self.text, &self.path, &e))
     }
 
     /// The scenario as a TOML table with every key explicit: what [`resolve_key`] reads.
     pub fn keys(&self) -> Result<toml::Table> {
         let text = crate::scenario_file::to_toml(&self.scenario);
-        toml::from_str(&text).map_err(|e| crate::scenario_file::toml_error(&text, &self.path, &e))
+        toml::from_str(&text).map_err(|e| crate::located::toml_error(&text, &self.path, &e))
     }
 
     /// A copy with the values at the dotted `keys` changed, validated like a file (and

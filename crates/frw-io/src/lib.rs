@@ -12,6 +12,7 @@ pub mod decimal;
 pub mod diagnosis_log;
 pub mod edit;
 pub mod error;
+mod located;
 pub mod mcap_fields;
 pub mod mcap_log;
 pub mod measured;

@@ -34,7 +34,7 @@ use frw_core::road::Profile;
 use frw_core::scenario::Scenario;
 
 use crate::error::{Error, Result};
-use crate::scenario_file::locate;
+use crate::located::{locate_entry, toml_error};
 
 /// Measurement descriptions larger than this are refused (they are hand-written text).
 pub const MAX_DESCRIPTION_BYTES: u64 = 1 << 20;
@@ -66,8 +66,7 @@ impl MeasurementFile {
 
     /// Parses TOML text; `path` is used in messages and to resolve the files.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let spec: MeasurementSpec =
-            toml::from_str(text).map_err(|e| crate::scenario_file::toml_error(text, path, &e))?;
+        let spec: MeasurementSpec = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
         let me = MeasurementFile {
             path: path.to_path_buf(),
             text: text.to_string(),
@@ -228,47 +227,6 @@ impl MeasurementFile {
             })
             .collect()
     }
-}
-
-/// (line, column) of a key such as `sensors[2].unit` or `runs[0].windows[1]` (the k-th
-/// `[[array]]` table, then the key in it), or any dotted key as [`locate`] finds it.
-pub(crate) fn locate_entry(text: &str, key: &str) -> (usize, usize) {
-    let Some((array, rest)) = key.split_once('[') else {
-        return locate(text, key);
-    };
-    let Some((idx, field)) = rest.split_once("].") else {
-        return locate(text, array);
-    };
-    let Ok(idx) = idx.parse::<usize>() else {
-        return (0, 0);
-    };
-    let field = field.split('[').next().unwrap_or(field);
-    let header = format!("[[{array}]]");
-    let mut seen = 0usize;
-    let mut inside = false;
-    let mut table_line = (0, 0);
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.trim();
-        if line.starts_with('[') {
-            if line.starts_with(&header) {
-                inside = seen == idx;
-                if inside {
-                    table_line = (i + 1, 1);
-                }
-                seen += 1;
-            } else {
-                inside = false;
-            }
-            continue;
-        }
-        if inside
-            && let Some((k, _)) = line.split_once('=')
-            && k.trim().trim_matches('"') == field
-        {
-            return (i + 1, raw.find(field).map_or(1, |c| c + 1));
-        }
-    }
-    table_line
 }
 
 #[cfg(test)]

@@ -3,13 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use frw_core::channels::levenshtein;
 use frw_core::road::Profile;
 use frw_core::scenario::Scenario;
 use frw_core::travel::Speed;
 
 use crate::csv::read_profile;
 use crate::error::{Error, Result};
+use crate::located::{locate, toml_error};
 
 /// Scenario files larger than this are refused (they are hand-written text).
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
@@ -128,88 +128,6 @@ pub fn to_toml(s: &Scenario) -> String {
     toml::to_string(s).unwrap_or_else(|e| format!("# could not serialise the scenario: {e}\n"))
 }
 
-/// 1-based (line, column) of a byte offset.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
-}
-
-/// Finds the line of a dotted key such as `vehicle.hull_mass` or `vehicle.wheel_mass[2]`
-/// (table headers tracked line by line); (0, 0) if the key is not written in the file.
-pub(crate) fn locate(text: &str, dotted: &str) -> (usize, usize) {
-    let dotted = dotted.split('[').next().unwrap_or(dotted);
-    let (section, key) = match dotted.rsplit_once('.') {
-        Some((s, k)) => (s, k),
-        None => ("", dotted),
-    };
-    let mut current = String::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.trim();
-        if let Some(h) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
-            current = h.trim().to_string();
-            continue;
-        }
-        let Some((k, _)) = line.split_once('=') else {
-            continue;
-        };
-        let k = k.trim().trim_matches('"');
-        let full = if current.is_empty() {
-            k.to_string()
-        } else {
-            format!("{current}.{k}")
-        };
-        if full == format!("{section}.{key}")
-            || (section.is_empty() && current.is_empty() && k == key)
-            || full == dotted
-        {
-            let col = raw.find(k).map_or(1, |c| c + 1);
-            return (i + 1, col);
-        }
-    }
-    (0, 0)
-}
-
-pub(crate) fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
-    let (line, column) = e.span().map_or((0, 0), |s| line_col(text, s.start));
-    let source_line = text
-        .lines()
-        .nth(line.saturating_sub(1))
-        .map(str::trim)
-        .filter(|l| line > 0 && !l.is_empty());
-    let message = match source_line {
-        Some(l) => format!("{} (in `{l}`)", e.message().trim()),
-        None => e.message().trim().to_string(),
-    };
-    let hint = unknown_field_hint(&message).or_else(|| {
-        if message.contains("invalid type") {
-            Some("check the value's type: numbers without quotes, names in quotes, per-station values as a number or [5 numbers]".into())
-        } else {
-            None
-        }
-    });
-    Error::Scenario {
-        path: path.to_path_buf(),
-        line,
-        column,
-        message,
-        hint,
-    }
-}
-
-/// For serde's "unknown field `x`, expected one of `a`, `b`" message: the nearest valid key.
-fn unknown_field_hint(message: &str) -> Option<String> {
-    let rest = message.strip_prefix("unknown field `")?;
-    let (bad, tail) = rest.split_once('`')?;
-    let candidates: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
-    let best = candidates.iter().min_by_key(|c| levenshtein(bad, c))?;
-    Some(format!(
-        "did you mean `{best}`? valid keys here: {}",
-        candidates.join(", ")
-    ))
-}
-
 /// Maps a core validation error to the scenario file, with the key's line.
 pub(crate) fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
     match &e {
@@ -219,7 +137,7 @@ pub(crate) fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
             reason,
             hint,
         } => {
-            let (line, column) = crate::measurement::locate_entry(text, key);
+            let (line, column) = crate::located::locate_entry(text, key);
             Error::Scenario {
                 path: path.to_path_buf(),
                 line,

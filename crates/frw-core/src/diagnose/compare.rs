@@ -744,5 +744,48 @@ pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
     }
     out
 }
+/// Refuses a channel whose RMS in the compared band is far from the nominal model's
+/// (outside ×1/8–8, beyond any model error worth fitting; a hull bending mode makes the
+/// hull accelerometer read up to about 4.5× the rigid model): most likely a unit
+/// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
+/// physics.
+pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
+    for (c, (name, _)) in case.run.channels.iter().enumerate() {
+        let (full, _) = case.simulated(sim, c);
+        let s = &full[case.window.clone()];
+        let sm = s.iter().sum::<f64>() / s.len() as f64;
+        let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();
+        let ms = (case.energy[c] / case.window.len() as f64).sqrt();
+        let ratio = ms / ss;
+        if !(0.125..=8.0).contains(&ratio) {
+            let guess = [
+                (1.0 / 9.81, "in g rather than m/s² (multiply by 9.81)"),
+                (1000.0, "in mm rather than m (divide by 1000)"),
+                (180.0 / std::f64::consts::PI, "in degrees rather than rad"),
+                (0.001, "in km or kN rather than m or N"),
+            ]
+            .iter()
+            .min_by(|a, b| {
+                (ratio / a.0)
+                    .ln()
+                    .abs()
+                    .total_cmp(&(ratio / b.0).ln().abs())
+            })
+            .filter(|g| (ratio / g.0).ln().abs() < 0.7)
+            .map_or("in another unit or from another channel".to_string(), |g| {
+                g.1.to_string()
+            });
+            return Err(Error::MeasuredData {
+                run: case.run.label.clone(),
+                reason: format!(
+                    "channel `{name}` has an RMS {ratio:.3} times the nominal model's; it looks {guess}"
+                ),
+                hint: "give every channel in SI units as docs/model.md's dictionary says, or its unit in the measurement description".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests;

@@ -12,9 +12,10 @@ use crate::diagnose::compare::{Case, Comparison, GAIN_RANGE};
 use crate::diagnose::fit::{MAX_ITERATIONS, fit};
 use crate::diagnose::gap::{Gap, locate};
 use crate::diagnose::quality::Finding;
-use crate::diagnose::residual::{self, FloorSource, ResidualCheck};
+use crate::diagnose::residual::{self, ResidualCheck};
 use crate::diagnose::texture;
 use crate::diagnose::trend::{self, RunDependence};
+pub use crate::diagnose::verdict::{SensorFault, Unfit, VerdictKind};
 use crate::error::Result;
 use crate::scenario::Scenario;
 use crate::spectra::welch;
@@ -96,92 +97,6 @@ pub struct RunRow {
     /// effects gain at least the threshold; or, when none was claimed, no candidate
     /// does).
     pub holds: Option<bool>,
-}
-
-/// The kind of answer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VerdictKind {
-    /// One or more library effects close the gap.
-    Effect,
-    /// Recalibration leaves every channel at its noise floor: the model's structure fits.
-    None,
-    /// Sensor faults (delay, polarity) explain the gap; with them corrected every channel
-    /// is at its noise floor.
-    Sensor,
-    /// A gap remains on some channel that no candidate closes: a mechanism outside the
-    /// library (or a sensor fault of a kind not modelled).
-    Unexplained,
-}
-
-impl VerdictKind {
-    /// Its name in reports: `effect`, `none`, `sensor` or `unexplained`.
-    pub fn name(self) -> &'static str {
-        match self {
-            VerdictKind::Effect => "effect",
-            VerdictKind::None => "none",
-            VerdictKind::Sensor => "sensor",
-            VerdictKind::Unexplained => "unexplained",
-        }
-    }
-}
-
-impl std::fmt::Display for VerdictKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// A channel the final model does not fit on the held-out run, and what its gap looks
-/// like.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Unfit {
-    /// Channel.
-    pub channel: String,
-    /// Held-out NMSE of the final model.
-    pub nmse: f64,
-    /// The channel's noise floor (NMSE units), from [`Unfit::floor_source`].
-    pub floor: f64,
-    /// Where the floor comes from.
-    pub floor_source: FloorSource,
-    /// What the residual tests found (empty when they passed).
-    pub residual_tests: String,
-    /// The nearest library form of what they found, if any.
-    pub nearest: Option<String>,
-    /// Road-coherent part of the residual (fraction of the measured variance).
-    pub coherent_nmse: f64,
-    /// Whether the residual is coherent with the road (above the unexplained level).
-    pub road_coherent: bool,
-    /// Centre (Hz) of the 1/3-octave band carrying most of its residual.
-    pub band: f64,
-    /// That band's share of the channel's residual.
-    pub band_share: f64,
-    /// Measured minus model level in that band (dB).
-    pub band_diff_db: f64,
-    /// The state condition under which its gap concentrates most, if any does (lift >
-    /// 1.5), with the lift.
-    pub condition: Option<(String, f64)>,
-    /// What it looks like, in words.
-    pub description: String,
-}
-
-/// A sensor fault: a channel whose own sensor, not the physics, makes the gap.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SensorFault {
-    /// Channel.
-    pub channel: String,
-    /// What is wrong: `delay`, `polarity`, or both.
-    pub faults: Vec<String>,
-    /// Fitted delay (s).
-    pub delay: f64,
-    /// Fitted gain (negative: flipped).
-    pub gain: f64,
-    /// Held-out NMSE with a normal sensor (the other channels' delay, positive polarity).
-    pub nmse_uncorrected: f64,
-    /// Held-out NMSE with the fitted sensor.
-    pub nmse_corrected: f64,
-    /// The correction, in words.
-    pub correction: String,
 }
 
 /// The answer to "which effect".

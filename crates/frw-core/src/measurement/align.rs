@@ -4,10 +4,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::prepare::bad;
 use crate::diagnose::compare::shaped;
 use crate::diagnose::measured::{MeasuredRun, resample};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
 use crate::simulate::Simulation;
@@ -41,7 +40,7 @@ pub fn align(
     // the model over the whole course at the mean speed
     let span = course.x_end() - course.x_start() - wheelbase - 1.0;
     if span < total {
-        return Err(bad(
+        return Err(Error::measured(
             label,
             format!(
                 "the course profile covers {:.1} m, but the run travels {total:.1} m (and the vehicle is {wheelbase:.2} m long)",
@@ -82,7 +81,7 @@ pub fn align(
     let travel_sim = Travel::Constant(v);
     let s_len = sim.len();
     if s_len < m_len + 2 {
-        return Err(bad(
+        return Err(Error::measured(
             label,
             "the course is too short for the run".into(),
             "give the whole course",
@@ -139,7 +138,7 @@ pub fn align(
         .filter(|&k| (k as f64) >= lo && (k as f64) <= hi)
         .max_by(|&a, &b| score[a].total_cmp(&score[b]))
         .ok_or_else(|| {
-            bad(
+            Error::measured(
                 label,
                 "the alignment's search range holds no start that fits the run on the course"
                     .into(),

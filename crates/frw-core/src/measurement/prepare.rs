@@ -207,25 +207,17 @@ struct Gridded {
     dropouts: Vec<[f64; 2]>,
 }
 
-pub(super) fn bad(run: &str, reason: String, hint: &str) -> Error {
-    Error::MeasuredData {
-        run: run.to_string(),
-        reason,
-        hint: hint.to_string(),
-    }
-}
-
 /// Median step of increasing times `t`, or an error naming the first row that is not.
 fn median_step(run: &str, col: &str, t: &[f64]) -> Result<f64> {
     if t.len() < 3 {
-        return Err(bad(
+        return Err(Error::measured(
             run,
             format!("column `{col}` has only {} samples", t.len()),
             "give at least a few seconds of data",
         ));
     }
     if let Some(k) = (1..t.len()).find(|&k| !(t[k] > t[k - 1])) {
-        return Err(bad(
+        return Err(Error::measured(
             run,
             format!(
                 "column `{col}`: time does not increase at sample {} (t = {} s after {} s)",
@@ -269,7 +261,7 @@ fn grid(
             .map(|(a, b)| (*a, *b))
             .unzip();
     if t.len() < 2 {
-        return Err(bad(
+        return Err(Error::measured(
             run,
             format!("column `{col}` has no finite values"),
             "check the column, or leave the sensor out",
@@ -371,7 +363,7 @@ fn prepare_run(
         if dp.handle == Dropouts::Refuse
             && let Some(d) = g.dropouts.first()
         {
-            return Err(bad(
+            return Err(Error::measured(
                 &label,
                 format!("column `{col}` drops out from t = {} s to {} s", d[0], d[1]),
                 "set dropouts.handle = \"split\" to use the data around it, or \"interpolate\"",
@@ -468,7 +460,7 @@ fn prepare_run(
             let smooth = Arc::new(low_passed(course, 0.45 * ALIGN_RATE / vhi.max(1e-3))?);
             let (s, r) = align(&whole, &ok, nominal, &smooth, spec.align.search)?;
             if r < spec.align.min_correlation {
-                return Err(bad(
+                return Err(Error::measured(
                     &label,
                     format!(
                         "its best alignment to the course (start = {s:.2} m) correlates only {r:.2}, below align.min_correlation = {}",
@@ -482,7 +474,7 @@ fn prepare_run(
     };
     let (need_from, need_to) = (start - wheelbase, start + total);
     if need_from < course.x_start() - 1e-9 || need_to > course.x_end() + 1e-9 {
-        return Err(bad(
+        return Err(Error::measured(
             &label,
             format!(
                 "the run needs the course from {need_from:.1} m to {need_to:.1} m (start {start:.1} m, {total:.1} m travelled, wheelbase {wheelbase:.2} m), the profile covers {:.1} m to {:.1} m",

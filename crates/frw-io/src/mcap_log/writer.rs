@@ -10,8 +10,9 @@ use std::sync::mpsc::{Receiver, SyncSender, channel, sync_channel};
 use std::thread::JoinHandle;
 
 use foxglove::schemas::{FrameTransforms, SceneUpdate};
+use frw_core::channels::Sink;
 use frw_core::channels::{NAMES, Sample};
-use frw_core::simulate::{Simulation, Sink};
+use frw_core::simulate::Simulation;
 use tempfile::NamedTempFile;
 
 use super::{

@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use frw_core::channels::{Channels, NAMES, Sample};
+use frw_core::channels::{Sink, Tee};
 use frw_core::comfort;
 use frw_core::metrics::{ChannelStats, ComparisonRow, Summary, channel_stats, variations};
-use frw_core::simulate::{Simulation, Sink, Tee};
+use frw_core::simulate::Simulation;
 use frw_core::vehicle::Mode;
 use frw_core::wheel::Contact;
 use serde::Serialize;
