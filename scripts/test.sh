@@ -11,11 +11,35 @@ echo "== Rust: cargo test (release)"
 cargo build --release --workspace --exclude frw-py
 cargo test --release --workspace --exclude frw-py 2>&1 | tee "$log"
 
-echo "== Python: .venv with requirements-dev.txt and the frw wheel"
+echo "== Python: .venv with requirements-dev.txt; the frw wheel (abi3, CPython >= 3.10) and sdist"
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet -r requirements-dev.txt
-.venv/bin/python -m pip install --quiet --force-reinstall --no-deps ./crates/frw-py
+rm -rf target/wheels
+.venv/bin/maturin build --quiet --release -m crates/frw-py/Cargo.toml --out target/wheels
+.venv/bin/maturin sdist --quiet -m crates/frw-py/Cargo.toml --out target/wheels
+wheel=$(ls target/wheels/frw-*-abi3-*.whl)
+ls target/wheels/frw-*.tar.gz >/dev/null
+.venv/bin/python -m pip install --quiet --force-reinstall --no-deps "$wheel"
+
+echo "== Python: the wheel in a fresh venv without a Rust toolchain, on the oldest Python here"
+oldest=""
+for cand in python3.10 "$(pyenv root 2>/dev/null)"/versions/3.10*/bin/python3.10; do
+  if "$cand" -c "import sys; assert sys.version_info[:2] == (3, 10)" 2>/dev/null; then oldest=$cand; break; fi
+done
+if [ -z "$oldest" ]; then oldest=python3; echo "no Python 3.10 here: the fresh venv runs $(python3 --version)"; fi
+fresh=$(mktemp -d)
+"$oldest" -m venv "$fresh/venv"
+"$fresh/venv/bin/python" -m pip install --quiet "$wheel" matplotlib
+(
+  cd "$fresh"
+  PATH="$fresh/venv/bin:/usr/bin:/bin"
+  python -c "import sys, frw; print('frw', frw.__version__ if hasattr(frw, '__version__') else '', 'on Python', sys.version.split()[0])"
+  python "$OLDPWD/examples/fig7.py" "$fresh/fig7.png"
+  python -c "import frw, sys; m = frw.Measurement.load(sys.argv[1]); print('measurement description read:', sorted(m.spec))" "$OLDPWD/configs/measurement_example.toml"
+  if command -v cargo >/dev/null; then echo "cargo is on the fresh venv's PATH: the wheel test proves nothing"; exit 1; fi
+)
+rm -rf "$fresh"
 
 echo "== Python: mypy --strict"
 .venv/bin/python -m mypy --strict crates/frw-py/python/frw tests/python examples benches

@@ -104,6 +104,41 @@ fn a_track_shoe_order_the_road_does_not_carry_is_a_line_and_an_order_of_distance
 }
 
 #[test]
+fn a_hysteresis_with_internal_state_is_never_called_none() {
+    // a play (backlash) operator of half-width w on each suspension's deflection: its
+    // output lags the deflection by up to w and turns only when the deflection has come
+    // back by 2w, a memory no library form has; half its departure from the deflection
+    // is read on every deflection channel
+    let d = run_case(23, |run, _| {
+        for i in 1..=5 {
+            let c = column(run, &format!("defl_{i}"));
+            let w = 0.3 * sd(c);
+            let mut y = c[0];
+            for x in c.iter_mut() {
+                y = y.clamp(*x - w, *x + w);
+                *x += 0.5 * (y - *x);
+            }
+        }
+    });
+    assert!(
+        !matches!(d.verdict.kind, VerdictKind::None | VerdictKind::Sensor),
+        "{}",
+        d.verdict.message
+    );
+    // unexplained: a deflection channel's residual test says where (a friction, the
+    // nearest library form, may instead claim part of it)
+    assert!(
+        d.verdict.kind == VerdictKind::Effect
+            || d.verdict
+                .residual_tests
+                .iter()
+                .any(|r| r.channel.starts_with("defl") && !r.passed),
+        "{:?}",
+        d.verdict.residual_tests
+    );
+}
+
+#[test]
 fn a_clipping_channel_is_a_sensor_problem_masked_not_physics() {
     let d = run_case(23, |run, _| {
         let c = column(run, "body_acc");

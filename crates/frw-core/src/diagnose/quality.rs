@@ -229,13 +229,17 @@ fn local_median(x: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = x.len();
     let med: Vec<f64> = (0..n)
         .map(|k| {
-            let mut v: Vec<f64> = (k.saturating_sub(3)..(k + 4).min(n))
-                .filter(|&j| j != k)
-                .map(|j| x[j])
-                .collect();
-            v.sort_by(f64::total_cmp);
-            let h = v.len() / 2;
-            if v.len().is_multiple_of(2) {
+            // at most six neighbours, on the stack: this runs for every logged sample
+            let mut buf = [0.0; 6];
+            let mut len = 0;
+            for j in (k.saturating_sub(3)..(k + 4).min(n)).filter(|&j| j != k) {
+                buf[len] = x[j];
+                len += 1;
+            }
+            let v = &mut buf[..len];
+            v.sort_unstable_by(f64::total_cmp);
+            let h = len / 2;
+            if len.is_multiple_of(2) {
                 0.5 * (v[h - 1] + v[h])
             } else {
                 v[h]
