@@ -16,8 +16,8 @@ echo "== Python: .venv with requirements-dev.txt; the frw wheel (abi3, CPython >
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet -r requirements-dev.txt
 rm -rf target/wheels
-.venv/bin/maturin build --quiet --release -m crates/frw-py/Cargo.toml --out target/wheels
-.venv/bin/maturin sdist --quiet -m crates/frw-py/Cargo.toml --out target/wheels
+.venv/bin/maturin build --release -m crates/frw-py/Cargo.toml --out target/wheels 2>&1 | tail -1
+.venv/bin/maturin sdist -m crates/frw-py/Cargo.toml --out target/wheels 2>&1 | tail -1
 wheel=$(ls target/wheels/frw-*-abi3-*.whl)
 ls target/wheels/frw-*.tar.gz >/dev/null
 .venv/bin/python -m pip install --quiet --force-reinstall --no-deps "$wheel"
