@@ -9,7 +9,7 @@ use frw_core::diagnose::residual::FloorSource;
 use frw_core::diagnose::{Diagnosis, Options, VerdictKind, diagnose, measured::MeasuredRun};
 use frw_core::scenario::Scenario;
 use frw_core::sensors::{Noise, Sensor};
-use frw_core::twin::{Hidden, TwinOptions, make_case};
+use frw_core::twin::{Hidden, RECORDABLE, TwinOptions, make_case};
 use frw_core::wheel::Contact;
 
 fn nominal() -> Scenario {
@@ -278,15 +278,8 @@ fn friction_run(force: f64, speed: f64, seed: u64) -> MeasuredRun {
         sim.get("t").unwrap().to_vec(),
         sim.get("road_1").unwrap().to_vec(),
     ];
-    for c in [
-        "body_acc",
-        "pitch_rate",
-        "defl_1",
-        "defl_2",
-        "defl_3",
-        "defl_4",
-        "defl_5",
-    ] {
+    // the hull and the deflections: the twin's recordable channels before the wheels'
+    for &c in &RECORDABLE[..7] {
         let x = sim.get(c).unwrap();
         let s = sd(x);
         names.push(c.to_string());
