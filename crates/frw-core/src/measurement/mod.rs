@@ -523,12 +523,12 @@ pub(crate) fn min_seconds(opt: &Options) -> f64 {
 ///
 /// Runs aligned automatically are placed first with the nominal model, then, after a
 /// diagnosis, where the model it chose fits them best, each sensor's delay held at
-/// what the diagnosis found less the channels' median, and diagnosed again when a
-/// start moved by 1 mm or more. A start misplaced by δ is a time shift δ/v(t) that
-/// varies with the speed, which no sensor delay absorbs: on a 60 s logger twin 7 mm
-/// raised the held-out cost 2.7×. The first diagnosis's fits take at most 6 iterations
-/// (half a diagnosis's own), and the second one continues each from where it ended
-/// ([`diagnose_again`]). The first starts are kept in [`RunPrep::first_start`].
+/// what the diagnosis found less the channels' median, and diagnosed again. A start
+/// misplaced by δ is a time shift δ/v(t) that varies with the speed, which no sensor
+/// delay absorbs: on a 60 s logger twin 7 mm raised the held-out cost 2.7×. The first
+/// diagnosis fits single effects only, each in at most [`FIRST_PASS`] iterations; the
+/// second one continues each from where it ended ([`diagnose_again`]) and grows the
+/// combinations. The first starts are kept in [`RunPrep::first_start`].
 pub fn diagnose_measurement(
     spec: &MeasurementSpec,
     nominal: &Scenario,
@@ -546,13 +546,15 @@ pub fn diagnose_measurement(
             runs: first.runs,
         });
     }
-    let d = diagnose_again(nominal, first.fit, first.holdout, opt, &[], FIRST_PASS)?;
+    let placing = Options {
+        max_effects: 1,
+        ..opt.clone()
+    };
+    let d = diagnose_again(nominal, first.fit, first.holdout, &placing, &[], FIRST_PASS)?;
     // the chosen model places the runs better (a second pass, placing them by the model
     // fitted after the first, did not bring the held-out cost down on a 60 s logger twin,
     // and each pass costs a diagnosis)
     let mut prep = first_copy;
-    let mut d = d;
-    let mut moved: f64 = 0.0;
     let delays = relative_delays(&d);
     for i in 0..prep.runs.len() {
         if prep.runs[i].correlation.is_none() || prep.segments(i).is_empty() {
@@ -562,19 +564,18 @@ pub fn diagnose_measurement(
         if delta != 0.0 {
             prep.runs[i].first_start = Some(prep.runs[i].start);
             prep.shift(i, delta);
-            moved = moved.max(delta.abs());
         }
     }
-    if moved >= 0.001 {
-        d = diagnose_again(
-            nominal,
-            prep.fit.clone(),
-            prep.holdout.clone(),
-            opt,
-            &d.candidates,
-            MAX_ITERATIONS,
-        )?;
-    }
+    // the continuation, on the runs as placed again: every structure, combinations
+    // too, to its full iterations
+    let d = diagnose_again(
+        nominal,
+        prep.fit.clone(),
+        prep.holdout.clone(),
+        opt,
+        &d.candidates,
+        MAX_ITERATIONS,
+    )?;
     Ok(MeasurementDiagnosis {
         diagnosis: d,
         runs: prep.runs,
@@ -591,6 +592,12 @@ fn relative_delays(d: &Diagnosis) -> Vec<f64> {
 
 /// Most iterations of each fit in the first diagnosis of runs placed automatically:
 /// half a diagnosis's own, as its fits are continued once the runs are placed again.
+/// That diagnosis fits single effects only: it has to find the model that places the
+/// runs, and combinations are grown once, in the continuation. (With combinations
+/// searched in both passes, a 60 s logger twin of a damper asymmetry took 34 s against
+/// 17 s for its ideal-layout copy; with single effects first, 26 s, the same verdict and
+/// held-out cost. At a quarter, four logger twins took as long within ±3 s and fitted
+/// no better.)
 const FIRST_PASS: usize = MAX_ITERATIONS / 2;
 
 /// How far either way of the first start [`realign`] looks first (m): the first
