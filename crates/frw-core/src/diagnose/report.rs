@@ -401,11 +401,13 @@ pub(super) fn assemble(
     };
     // a library form that explains each run on its own, with values that change
     // between them, instead of "unexplained" (not where a line shows what no library
-    // form makes)
+    // form makes), or beside a named effect that leaves channels unfit (a line there
+    // may be the misfit's own: a friction of the wrong size left a 1 Hz peak at the
+    // hull's bounce)
     let lines = checks.iter().any(|c| !c.lines.is_empty());
     let run_dependent = if !cx.split
-        && !lines
-        && (kind == VerdictKind::Unexplained || (kind == VerdictKind::Effect && !unfit.is_empty()))
+        && ((kind == VerdictKind::Unexplained && !lines)
+            || (kind == VerdictKind::Effect && !unfit.is_empty()))
     {
         let (rd, sims) = trend::run_dependence(
             cx.nominal,
