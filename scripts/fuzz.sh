@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 seconds="${1:-20}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(scenario_toml csv_table mcap_log)
+[ ${#targets[@]} -gt 0 ] || targets=(scenario_toml csv_table mcap_log measurement_toml course_csv logger_csv)
 command -v cargo-fuzz >/dev/null 2>&1 || cargo install cargo-fuzz --locked --version 0.13.2
 rustup toolchain list | grep -q nightly || { echo "fuzz: a nightly toolchain is needed (rustup toolchain install nightly)"; exit 1; }
 cd fuzz

@@ -49,6 +49,11 @@ pub fn parse_table(reader: impl BufRead, path: &Path) -> Result<Columns> {
     parse_with(reader, path, false)
 }
 
+/// As [`parse_table`], empty cells read as missing (NaN): a data logger's file.
+pub fn parse_logger_table(reader: impl BufRead, path: &Path) -> Result<Columns> {
+    parse_with(reader, path, true)
+}
+
 fn parse_with(mut reader: impl BufRead, path: &Path, missing: bool) -> Result<Columns> {
     let mut raw = Vec::new();
     let mut table = Columns::default();

@@ -26,6 +26,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use frw_core::channels::Columns;
 use frw_core::diagnose::Options;
 use frw_core::measurement::{
     MeasurementDiagnosis, MeasurementSpec, RawRun, Series, course_profile, diagnose_measurement,
@@ -154,17 +155,7 @@ impl MeasurementFile {
             col(&spec.course.z_column)?,
         )
         .map_err(|e| Error::csv(&cpath, 0, e.to_string()))?;
-        let columns: Vec<String> = spec
-            .sensors
-            .iter()
-            .map(|s| s.column.clone().expect("validated"))
-            .chain(
-                spec.speed_columns()
-                    .map_err(|e| self.located(e))?
-                    .into_iter()
-                    .map(|c| c.0),
-            )
-            .collect();
+        let columns = self.columns()?;
         let mut raw = Vec::with_capacity(spec.runs.len());
         for (i, r) in spec.runs.iter().enumerate() {
             let p = self.resolve(&r.file);
@@ -188,12 +179,39 @@ impl MeasurementFile {
         diagnose_measurement(&self.spec, nominal, course, &raw, opt).map_err(|e| self.located(e))
     }
 
+    /// The columns a run file must hold: every sensor's, then the speed source's.
+    fn columns(&self) -> Result<Vec<String>> {
+        let speed = self.spec.speed_columns().map_err(|e| self.located(e))?;
+        Ok(self
+            .spec
+            .sensors
+            .iter()
+            .map(|s| s.column.clone().expect("validated"))
+            .chain(speed.into_iter().map(|c| c.0))
+            .collect())
+    }
+
     /// One file's series for `columns` (CSV with the time column, or MCAP fields).
     fn read_run(&self, p: &Path, columns: &[String]) -> Result<Vec<Series>> {
         if crate::mcap_log::is_mcap(p) {
             return crate::mcap_fields::read_fields(p, columns);
         }
-        let t = crate::csv::read_logger_table(p)?;
+        self.series_of(&crate::csv::read_logger_table(p)?, p, columns)
+    }
+
+    /// A logger CSV from any reader (`path` names it in errors: the fuzz target's
+    /// entry), as one run's series for the description: its sensors', then its speed
+    /// source's (empty cells read as missing).
+    pub fn parse_run(&self, reader: impl std::io::BufRead, path: &Path) -> Result<RawRun> {
+        let table = crate::csv::parse_logger_table(reader, path)?;
+        Ok(RawRun {
+            file: path.display().to_string(),
+            series: self.series_of(&table, path, &self.columns()?)?,
+        })
+    }
+
+    /// `columns` of logger table `t` (read from `p`) with the time column, scaled to s.
+    fn series_of(&self, t: &Columns, p: &Path, columns: &[String]) -> Result<Vec<Series>> {
         let scale = self.spec.time.scale().map_err(|e| self.located(e))?;
         let get = |n: &str| {
             t.get(n).ok_or_else(|| {
@@ -275,6 +293,36 @@ role = "fit"
                 .unwrap()
                 .ends_with("diagnose_nominal.toml")
         );
+    }
+
+    #[test]
+    fn a_logger_file_is_read_and_gridded_or_refused_with_its_span() {
+        let m = MeasurementFile::parse(GOOD, Path::new("d/m.toml")).unwrap();
+        let sensors = m.spec.validate(0.5).unwrap();
+        let speed = m.spec.speed_columns().unwrap();
+        let rows: String = (0..200)
+            .map(|k| {
+                // the deflection's cells are empty from 1.0 to 1.2 s
+                let p = if (100..120).contains(&k) {
+                    String::new()
+                } else {
+                    "2.0".into()
+                };
+                format!("{},1.0,{p},36\n", k as f64 / 100.0)
+            })
+            .collect();
+        let csv = format!("t,A,P,V\n{rows}");
+        let raw = m.parse_run(csv.as_bytes(), Path::new("r1.csv")).unwrap();
+        let g = frw_core::measurement::on_grid(&m.spec, &sensors, &speed, &raw, "r1").unwrap();
+        assert_eq!((g.len, g.channels.len()), (200, 2));
+        assert!((g.fs - 100.0).abs() < 1e-6 && (g.speed[50] - 10.0).abs() < 1e-9);
+        assert_eq!(g.dropouts.len(), 1);
+        assert!(!g.ok[110] && g.ok[90] && g.ok[130]);
+        // one stray time stamp: a grid of 1e11 samples is refused, not allocated
+        let stray = format!("{csv}1e9,1.0,2.0,36\n");
+        let raw = m.parse_run(stray.as_bytes(), Path::new("r1.csv")).unwrap();
+        let e = frw_core::measurement::on_grid(&m.spec, &sensors, &speed, &raw, "r1").unwrap_err();
+        assert!(e.to_string().contains("over 50000000 samples"), "{e}");
     }
 
     #[test]

@@ -43,7 +43,9 @@ use serde::{Deserialize, Serialize};
 use self::align::REALIGN_SPAN;
 pub use self::align::align;
 pub(crate) use self::prepare::prepare;
-pub use self::prepare::{Prepared, RawRun, RunPrep, Series, course_profile};
+pub use self::prepare::{
+    MAX_GRID_SAMPLES, OnGrid, Prepared, RawRun, RunPrep, Series, course_profile, on_grid,
+};
 use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, median};
 use crate::diagnose::fit::MAX_ITERATIONS;
 pub use crate::diagnose::measured::Between;
@@ -114,9 +116,16 @@ pub struct CourseSpec {
     /// Column of the elevation (default `z`).
     #[serde(default = "default_z")]
     pub z_column: String,
-    /// Unit of both columns: `m` (default) or `mm`.
+    /// Unit of both columns: `m` (default), `cm` or `mm`.
     #[serde(default = "default_m")]
     pub unit: String,
+    /// Unit of the distance column alone, over `unit` (a profilometer's usual file has
+    /// x in m and z in mm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_unit: Option<String>,
+    /// Unit of the elevation column alone, over `unit`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z_unit: Option<String>,
     /// Sample spacing (m) the profile is interpolated to when its x is not uniform
     /// (default: the median spacing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -126,6 +135,32 @@ pub struct CourseSpec {
     /// samples).
     #[serde(default)]
     pub between: Between,
+}
+
+impl CourseSpec {
+    /// The factors (m per unit) of the distance and the elevation columns, each from
+    /// its own `x_unit` / `z_unit` or else from `unit`.
+    pub fn scales(&self) -> Result<(f64, f64)> {
+        let factor = |key: &str, unit: &str| match unit {
+            "m" => Ok(1.0),
+            "cm" => Ok(1e-2),
+            "mm" => Ok(1e-3),
+            _ => Err(Error::param(
+                key,
+                unit,
+                "is not a length unit for the course",
+                "use \"m\", \"cm\" or \"mm\"",
+            )),
+        };
+        let own = |key: &str, unit: &Option<String>| match unit {
+            Some(u) => factor(key, u),
+            None => factor("course.unit", &self.unit),
+        };
+        Ok((
+            own("course.x_unit", &self.x_unit)?,
+            own("course.z_unit", &self.z_unit)?,
+        ))
+    }
 }
 
 fn default_x() -> String {
@@ -341,14 +376,7 @@ impl MeasurementSpec {
             }
         }
         self.speed_columns()?;
-        if !matches!(self.course.unit.as_str(), "m" | "mm") {
-            return Err(Error::param(
-                "course.unit",
-                &self.course.unit,
-                "is not a length unit for the course",
-                "use \"m\" or \"mm\"",
-            ));
-        }
+        self.course.scales()?;
         self.time.scale()?;
         if !(self.dropouts.max_gap >= 0.0 && self.dropouts.max_gap.is_finite()) {
             return Err(Error::param(

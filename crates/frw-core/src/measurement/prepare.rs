@@ -103,9 +103,9 @@ impl Prepared {
 /// A course profile from (x, z) as read, in the course's unit: uniform, or
 /// interpolated to `dx` (default the median spacing).
 pub fn course_profile(spec: &CourseSpec, x: &[f64], z: &[f64]) -> Result<Profile> {
-    let f = if spec.unit == "mm" { 1e-3 } else { 1.0 };
-    let x: Vec<f64> = x.iter().map(|v| v * f).collect();
-    let z: Vec<f64> = z.iter().map(|v| v * f).collect();
+    let (fx, fz) = spec.scales()?;
+    let x: Vec<f64> = x.iter().map(|v| v * fx).collect();
+    let z: Vec<f64> = z.iter().map(|v| v * fz).collect();
     if let Ok(p) = Profile::from_samples(&x, &z)
         && spec.dx.is_none()
     {
@@ -316,25 +316,55 @@ fn smooth(x: &[f64], w: usize) -> Vec<f64> {
         .collect()
 }
 
-#[allow(clippy::too_many_arguments)]
-fn prepare_run(
+/// The most samples a run's grid may hold (14 h at 1 kHz): a time column in the wrong
+/// unit or one stray time stamp would otherwise ask for a grid of terabytes.
+pub const MAX_GRID_SAMPLES: usize = 50_000_000;
+
+/// One run's data on one uniform time grid, before it is placed on the course.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnGrid {
+    /// Grid rate (Hz): the fastest channel's.
+    pub fs: f64,
+    /// Time of the first grid sample (s): the latest first sample of the channels.
+    pub t0: f64,
+    /// Grid samples.
+    pub len: usize,
+    /// Rate of the slowest sensor channel (Hz).
+    pub slowest: f64,
+    /// Each sensor's name and values on the grid (SI).
+    pub channels: Vec<(String, Vec<f64>)>,
+    /// Whether every channel has data at each grid sample.
+    pub ok: Vec<bool>,
+    /// Dropouts longer than `dropouts.max_gap` (s, from–to), sorted.
+    pub dropouts: Vec<[f64; 2]>,
+    /// Speed on the grid (m/s, ≥ 0).
+    pub speed: Vec<f64>,
+}
+
+/// Puts run `rr` (read for `spec`, its sensors `sensors` and speed columns
+/// `speed_cols` as [`MeasurementSpec::validate`] and [`MeasurementSpec::speed_columns`]
+/// give them) on one grid: the fastest channel's rate over the span every channel
+/// covers, gaps up to `dropouts.max_gap` bridged, the speed derived from its source.
+/// `label` names the run in errors.
+pub fn on_grid(
     spec: &MeasurementSpec,
-    rs: &RunSpec,
-    rr: &RawRun,
     sensors: &[Sensor],
     speed_cols: &[(String, f64)],
-    nominal: &Scenario,
-    shared: &Arc<Course>,
-    min_seconds: f64,
-) -> Result<(Vec<MeasuredRun>, RunPrep)> {
-    let course = shared.profile();
-    let label = format!("{} ({})", rs.name, rr.file);
+    rr: &RawRun,
+    label: &str,
+) -> Result<OnGrid> {
     let ns = sensors.len();
-    assert_eq!(
-        rr.series.len(),
-        ns + speed_cols.len(),
-        "one series per column"
-    );
+    if rr.series.len() != ns + speed_cols.len() {
+        return Err(Error::measured(
+            label,
+            format!(
+                "{} series for {ns} sensors and {} speed columns",
+                rr.series.len(),
+                speed_cols.len()
+            ),
+            "read one series per sensor, then one per speed column",
+        ));
+    }
     // the grid: the fastest channel's rate, over the span every channel covers
     let mut fs: f64 = 0.0;
     let (mut t_lo, mut t_hi) = (f64::NEG_INFINITY, f64::INFINITY);
@@ -344,12 +374,32 @@ fn prepare_run(
             .map(|s| s.column.clone().unwrap_or_default())
             .chain(speed_cols.iter().map(|c| c.0.clone())),
     ) {
-        let step = median_step(&label, &name, &s.t)?;
+        let step = median_step(label, &name, &s.t)?;
         fs = fs.max(1.0 / step);
         t_lo = t_lo.max(s.t[0]);
         t_hi = t_hi.min(*s.t.last().expect("checked"));
     }
-    let n = ((t_hi - t_lo) * fs * (1.0 + 1e-9)).floor() as usize + 1;
+    if !(t_hi > t_lo) {
+        return Err(Error::measured(
+            label,
+            format!(
+                "its channels share no time span (the latest start is {t_lo} s, the earliest end {t_hi} s)"
+            ),
+            "check the time column of each file and channel",
+        ));
+    }
+    let span = (t_hi - t_lo) * fs * (1.0 + 1e-9);
+    if !(span < MAX_GRID_SAMPLES as f64) {
+        return Err(Error::measured(
+            label,
+            format!(
+                "it spans {} s at {fs:.4} Hz: over {MAX_GRID_SAMPLES} samples",
+                t_hi - t_lo
+            ),
+            "check the time column's unit ([time] unit) and look for a stray time stamp",
+        ));
+    }
+    let n = span.floor() as usize + 1;
     let gr = Grid { t0: t_lo, fs, n };
     let dp = &spec.dropouts;
     let bridge_all = dp.handle == Dropouts::Interpolate;
@@ -359,12 +409,12 @@ fn prepare_run(
     let mut dropouts: Vec<[f64; 2]> = Vec::new();
     for (i, s) in rr.series[..ns].iter().enumerate() {
         let col = spec.sensors[i].column.as_deref().unwrap_or_default();
-        let g = grid(&label, col, s, gr, dp.max_gap, bridge_all)?;
+        let g = grid(label, col, s, gr, dp.max_gap, bridge_all)?;
         if dp.handle == Dropouts::Refuse
             && let Some(d) = g.dropouts.first()
         {
             return Err(Error::measured(
-                &label,
+                label,
                 format!("column `{col}` drops out from t = {} s to {} s", d[0], d[1]),
                 "set dropouts.handle = \"split\" to use the data around it, or \"interpolate\"",
             ));
@@ -382,9 +432,31 @@ fn prepare_run(
     }
     dropouts.sort_by(|a, b| a[0].total_cmp(&b[0]));
     dropouts.dedup();
-    // the speed on the grid (its own gaps always bridged)
+    let speed = speed_on_grid(spec, speed_cols, &rr.series[ns..], gr, label)?;
+    Ok(OnGrid {
+        fs,
+        t0: t_lo,
+        len: n,
+        slowest,
+        channels,
+        ok,
+        dropouts,
+        speed,
+    })
+}
+
+/// The speed (m/s, ≥ 0) on grid `gr` from the speed source's `series` (its own gaps
+/// always bridged), smoothed over `speed.smoothing`.
+fn speed_on_grid(
+    spec: &MeasurementSpec,
+    speed_cols: &[(String, f64)],
+    series: &[Series],
+    gr: Grid,
+    label: &str,
+) -> Result<Vec<f64>> {
+    let Grid { fs, n, .. } = gr;
     let smooth_n = ((spec.speed.smoothing * fs).round() as usize) | 1;
-    let speed: Vec<f64> = match spec.speed.source {
+    Ok(match spec.speed.source {
         SpeedKind::Constant => {
             let f = spec
                 .speed
@@ -394,7 +466,7 @@ fn prepare_run(
             vec![spec.speed.value.expect("validated") * f; n]
         }
         SpeedKind::Speed => {
-            let g = grid(&label, &speed_cols[0].0, &rr.series[ns], gr, 0.0, true)?;
+            let g = grid(label, &speed_cols[0].0, &series[0], gr, 0.0, true)?;
             smooth(&g.v, smooth_n)
                 .iter()
                 .map(|v| (v * speed_cols[0].1).max(0.0))
@@ -402,11 +474,11 @@ fn prepare_run(
         }
         SpeedKind::Distance | SpeedKind::Gnss => {
             let d: Vec<f64> = if spec.speed.source == SpeedKind::Distance {
-                let g = grid(&label, &speed_cols[0].0, &rr.series[ns], gr, 0.0, true)?;
+                let g = grid(label, &speed_cols[0].0, &series[0], gr, 0.0, true)?;
                 g.v.iter().map(|v| v * speed_cols[0].1).collect()
             } else {
-                let lat = grid(&label, &speed_cols[0].0, &rr.series[ns], gr, 0.0, true)?;
-                let lon = grid(&label, &speed_cols[1].0, &rr.series[ns + 1], gr, 0.0, true)?;
+                let lat = grid(label, &speed_cols[0].0, &series[0], gr, 0.0, true)?;
+                let lon = grid(label, &speed_cols[1].0, &series[1], gr, 0.0, true)?;
                 let r = 6_371_000.0f64;
                 let mut d = vec![0.0; n];
                 for k in 1..n {
@@ -427,7 +499,32 @@ fn prepare_run(
             v = smooth(&v, smooth_n);
             v.iter().map(|x| x.max(0.0)).collect()
         }
-    };
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prepare_run(
+    spec: &MeasurementSpec,
+    rs: &RunSpec,
+    rr: &RawRun,
+    sensors: &[Sensor],
+    speed_cols: &[(String, f64)],
+    nominal: &Scenario,
+    shared: &Arc<Course>,
+    min_seconds: f64,
+) -> Result<(Vec<MeasuredRun>, RunPrep)> {
+    let course = shared.profile();
+    let label = format!("{} ({})", rs.name, rr.file);
+    let OnGrid {
+        fs,
+        t0: t_lo,
+        len: n,
+        slowest,
+        channels,
+        mut ok,
+        dropouts,
+        speed,
+    } = on_grid(spec, sensors, speed_cols, rr, &label)?;
     let travel = speed_travel(&label, fs, &speed)?;
     let duration = (n - 1) as f64 / fs;
     let total = travel.distance(duration);
@@ -562,6 +659,34 @@ fn prepare_run(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_course_in_m_and_mm_is_read_at_its_own_units() {
+        let spec = |unit: &str, x_unit: Option<&str>, z_unit: Option<&str>| CourseSpec {
+            profile: "course.csv".into(),
+            x_column: "x".into(),
+            z_column: "z".into(),
+            unit: unit.into(),
+            x_unit: x_unit.map(Into::into),
+            z_unit: z_unit.map(Into::into),
+            dx: None,
+            between: Default::default(),
+        };
+        // a profilometer's file: x in m every 5 cm, z in mm
+        let x: Vec<f64> = (0..200).map(|k| 0.05 * k as f64).collect();
+        let z: Vec<f64> = x.iter().map(|x| 12.0 * (x * 0.7).sin()).collect();
+        let p = course_profile(&spec("m", None, Some("mm")), &x, &z).unwrap();
+        assert!((p.dx() - 0.05).abs() < 1e-12);
+        assert!((p.z()[100] - 0.012 * (5.0f64 * 0.7).sin()).abs() < 1e-12);
+        // one unit for both reads the same file 1000x too short
+        let both = course_profile(&spec("mm", None, None), &x, &z).unwrap();
+        assert!((both.dx() - 5e-5).abs() < 1e-15);
+        // x_unit over unit
+        let cm = course_profile(&spec("mm", Some("cm"), None), &x, &z).unwrap();
+        assert!((cm.dx() - 5e-4).abs() < 1e-15);
+        let e = course_profile(&spec("m", None, Some("inch")), &x, &z).unwrap_err();
+        assert!(e.to_string().contains("course.z_unit"), "{e}");
+    }
 
     #[test]
     fn gaps_are_bridged_up_to_max_gap_and_marked_beyond() {

@@ -288,6 +288,10 @@ pub struct Profile {
     slope: Vec<f64>,
 }
 
+/// The most samples [`Profile::through`] resamples a course to (500 km at 1 cm): a
+/// distance column in the wrong unit would otherwise ask for terabytes.
+pub const MAX_RESAMPLED: usize = 50_000_000;
+
 impl Profile {
     /// A profile from uniform samples. Needs at least two finite samples and dx > 0.
     pub fn new(x0: f64, dx: f64, z: Vec<f64>) -> Result<Self> {
@@ -375,7 +379,14 @@ impl Profile {
         }
         require_positive("road.dx", dx)?;
         // the grid reaches the last point (the last sample holds its value)
-        let n = ((x[x.len() - 1] - x[0]) / dx * (1.0 - 1e-12)).ceil() as usize + 1;
+        let length = x[x.len() - 1] - x[0];
+        let cells = (length / dx * (1.0 - 1e-12)).ceil();
+        if !(cells < MAX_RESAMPLED as f64) {
+            return Err(Error::InvalidInput(format!(
+                "a road profile {length} m long at a spacing of {dx} m needs over {MAX_RESAMPLED} samples; give a coarser spacing (dx), or check the distance column's unit"
+            )));
+        }
+        let n = cells as usize + 1;
         let mut out = Vec::with_capacity(n);
         let mut k = 0;
         for j in 0..n {

@@ -174,3 +174,12 @@ fn kept_slopes_follow_the_samples() {
     slopes_match_the_samples(&p);
     slopes_match_the_samples(&p.averaged(0.3));
 }
+
+#[test]
+fn a_course_resampled_finer_than_it_can_hold_is_refused() {
+    // a distance column in mm read as m: 1 km of course at a 1 µm median spacing
+    let x = [0.0, 1e-6, 2e-6, 1e3];
+    let e = Profile::through(&x, &[0.0; 4], 1e-6).unwrap_err();
+    assert!(e.to_string().contains("coarser spacing"), "{e}");
+    assert!(Profile::through(&x, &[0.0; 4], 0.1).is_ok());
+}

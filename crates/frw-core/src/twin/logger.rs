@@ -247,6 +247,8 @@ pub fn make_logger_case(
             x_column: "x".into(),
             z_column: "z".into(),
             unit: "m".into(),
+            x_unit: None,
+            z_unit: None,
             dx: None,
             // the truth drove the course's linear interpolant
             between: Between::Linear,
