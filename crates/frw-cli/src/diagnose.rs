@@ -47,14 +47,14 @@ pub struct DiagnoseArgs {
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// Lowest 1/3-octave band centre (Hz).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = Options::default().f_low)]
     pub f_low: f64,
     /// Highest 1/3-octave band centre (Hz) [default: 50, or the highest the data's
     /// sample rate allows].
     #[arg(long)]
     pub f_high: Option<f64>,
     /// Least relative held-out improvement that counts as evidence.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = Options::default().threshold)]
     pub threshold: f64,
     /// Write the held-out run, measured and as the nominal, recalibrated and corrected
     /// models predict it, and the residual, as an MCAP log for Foxglove (with the
@@ -64,23 +64,6 @@ pub struct DiagnoseArgs {
     /// Encoding of the `--log` messages.
     #[arg(long, value_enum, default_value_t = crate::LogEncoding::Protobuf, requires = "log")]
     pub encoding: crate::LogEncoding,
-}
-
-fn effects_from(names: &[String]) -> Result<Vec<Effect>> {
-    names
-        .iter()
-        .map(|n| {
-            Effect::parse(n).with_context(|| {
-                let all: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
-                let near =
-                    frw_core::channels::nearest(n, all.iter().copied()).unwrap_or("bump_stop");
-                format!(
-                    "unknown effect `{n}` (did you mean `{near}`?); candidates are {}",
-                    all.join(", ")
-                )
-            })
-        })
-        .collect()
 }
 
 /// Runs `frw diagnose`.
@@ -105,7 +88,11 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         f_low: a.f_low,
         f_high: a.f_high,
         threshold: a.threshold,
-        only: effects_from(&a.only)?,
+        only: a
+            .only
+            .iter()
+            .map(|n| Effect::named(n))
+            .collect::<frw_core::Result<_>>()?,
         ..Options::default()
     };
     opt.validate()?;

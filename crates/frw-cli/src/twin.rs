@@ -3,15 +3,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
-use frw_core::diagnose::candidates::Effect;
+use anyhow::Result;
 use frw_core::road::RoadClass;
-use frw_core::twin::logger::make_logger_case;
-use frw_core::twin::{Hidden, TwinOptions, make_case};
-use frw_io::measured::{write_logger_case, write_twin_case};
-use frw_io::ops::diagnose::{TwinFiles, TwinReport};
-use frw_io::scenario_file::ScenarioFile;
-use rayon::prelude::*;
+use frw_core::twin::TwinOptions;
+use frw_io::ops::diagnose::{TwinFiles, TwinRequest, twin};
 
 /// The arguments of `frw twin`.
 #[derive(Debug, clap::Args)]
@@ -34,17 +29,17 @@ pub struct TwinArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Duration of each run (s).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = TwinOptions::default().duration)]
     pub duration: f64,
     /// Road class of the runs.
-    #[arg(long, default_value = "E")]
+    #[arg(long, default_value_t = format!("{:?}", TwinOptions::default().class))]
     pub class: String,
     /// Sample rate of the run files (Hz).
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = TwinOptions::default().rate)]
     pub rate: f64,
     /// Sensor noise, as a fraction of each channel's RMS (coloured: white noise through
     /// a first-order low-pass).
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = TwinOptions::default().noise)]
     pub noise: f64,
     /// Channels to record (comma-separated) [default: body_acc, pitch_rate, defl_1..5,
     /// wheel_acc_1..5]; load_1..5 may be added.
@@ -58,45 +53,9 @@ pub struct TwinArgs {
     pub layout: String,
 }
 
-/// Runs `frw twin`.
+/// Runs `frw twin`: the request from the arguments, then the report printed.
 pub fn run(a: TwinArgs, json_out: bool) -> Result<()> {
-    let sf = ScenarioFile::load(&a.model)?;
-    let nominal = &sf.scenario;
-    let hidden: Vec<Hidden> = if a.effects.is_empty() {
-        std::iter::once(Hidden::None)
-            .chain(
-                Effect::ALL
-                    .into_iter()
-                    .filter(|e| e.applies(nominal, &[]))
-                    .map(Hidden::Effect),
-            )
-            .chain(std::iter::once(Hidden::HullBending))
-            .collect()
-    } else {
-        a.effects
-            .iter()
-            .map(|n| Hidden::parse(n).with_context(|| format!("unknown hidden effect `{n}`: give none, hull_bending, quadratic_wheel_damper, sensor_delay, sensor_polarity, a candidate name or two joined by +")))
-            .collect::<Result<_>>()?
-    };
-    if !(a.duration >= 20.0) {
-        bail!(
-            "--duration {} s is too short: the diagnosis needs at least 20 s after a 3 s warm-up",
-            a.duration
-        );
-    }
-    if !(a.rate >= 50.0 && a.rate <= 5000.0) {
-        bail!(
-            "--rate {} Hz: give a logger rate from 50 to 5000 Hz",
-            a.rate
-        );
-    }
-    if !(a.noise >= 0.0 && a.noise <= 0.5) {
-        bail!(
-            "--noise {}: give the sensor noise as a fraction of each channel's RMS, 0 to 0.5",
-            a.noise
-        );
-    }
-    let mut opt = TwinOptions {
+    let mut options = TwinOptions {
         duration: a.duration,
         class: RoadClass::parse(&a.class)?,
         rate: a.rate,
@@ -104,94 +63,37 @@ pub fn run(a: TwinArgs, json_out: bool) -> Result<()> {
         ..TwinOptions::default()
     };
     if !a.channels.is_empty() {
-        opt.channels = a.channels.clone();
+        options.channels = a.channels;
     }
-    let jobs: Vec<(String, Hidden, u64)> = hidden
-        .iter()
-        .flat_map(|h| (0..a.per_effect).map(move |k| (*h, k)))
-        .enumerate()
-        .map(|(i, (h, _))| {
-            (
-                format!("case_{i:03}"),
-                h,
-                a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
-            )
-        })
-        .collect();
-    if a.layout == "logger" {
-        let written: Vec<(String, PathBuf)> = jobs
-            .par_iter()
-            .map(|(id, h, seed)| -> Result<(String, PathBuf)> {
-                let (answer, case) = make_logger_case(nominal, *h, *seed, &opt, id)
-                    .with_context(|| format!("making {id} ({})", h.name()))?;
-                Ok((id.clone(), write_logger_case(&a.out, id, &answer, &case)?))
-            })
-            .collect::<Result<_>>()?;
-        if json_out {
-            let cases = written
-                .iter()
-                .map(|(id, p)| TwinFiles::Logger {
-                    id: id.clone(),
-                    measurement: p.clone(),
-                })
-                .collect();
-            println!("{}", twin_json(&a, Some("logger"), cases, &opt)?);
-        } else {
-            println!(
-                "{} logger-style cases in {} (runs/ with their measurement descriptions, the same runs in the ideal layout in ideal/, answers apart in answers/)",
-                written.len(),
-                a.out.display()
-            );
-            for (id, p) in &written {
-                println!("  {id}: {}", p.display());
-            }
-        }
+    let report = twin(TwinRequest {
+        model: a.model,
+        out: a.out,
+        effects: a.effects,
+        per_effect: a.per_effect,
+        seed: a.seed,
+        logger: a.layout == "logger",
+        options,
+    })?;
+    if json_out {
+        println!("{}", serde_json::to_value(&report)?);
         return Ok(());
     }
-    let written: Vec<(String, [PathBuf; 3])> = jobs
-        .par_iter()
-        .map(|(id, h, seed)| -> Result<(String, [PathBuf; 3])> {
-            let (answer, runs) = make_case(nominal, *h, *seed, &opt)
-                .with_context(|| format!("making {id} ({})", h.name()))?;
-            Ok((id.clone(), write_twin_case(&a.out, id, &answer, &runs)?))
-        })
-        .collect::<Result<_>>()?;
-    if json_out {
-        let cases = written
-            .iter()
-            .map(|(id, [fit, holdout, answer])| TwinFiles::Ideal {
-                id: id.clone(),
-                fit: fit.clone(),
-                holdout: holdout.clone(),
-                answer: answer.clone(),
-            })
-            .collect();
-        println!("{}", twin_json(&a, None, cases, &opt)?);
-    } else {
+    let n = report.cases.len();
+    let out = report.out.display();
+    if report.layout.is_some() {
         println!(
-            "{} cases in {} (runs in runs/, answers kept apart in answers/)",
-            written.len(),
-            a.out.display()
+            "{n} logger-style cases in {out} (runs/ with their measurement descriptions, the same runs in the ideal layout in ideal/, answers apart in answers/)"
         );
-        for (id, p) in &written {
-            println!("  {id}: {} {}", p[0].display(), p[1].display());
+    } else {
+        println!("{n} cases in {out} (runs in runs/, answers kept apart in answers/)");
+    }
+    for c in &report.cases {
+        match c {
+            TwinFiles::Logger { id, measurement } => println!("  {id}: {}", measurement.display()),
+            TwinFiles::Ideal {
+                id, fit, holdout, ..
+            } => println!("  {id}: {} {}", fit.display(), holdout.display()),
         }
     }
     Ok(())
-}
-
-/// `frw twin --json`: one line, keys sorted.
-fn twin_json(
-    a: &TwinArgs,
-    layout: Option<&'static str>,
-    cases: Vec<TwinFiles>,
-    options: &TwinOptions,
-) -> Result<serde_json::Value> {
-    Ok(serde_json::to_value(TwinReport {
-        model: a.model.clone(),
-        out: a.out.clone(),
-        layout,
-        cases,
-        options,
-    })?)
 }

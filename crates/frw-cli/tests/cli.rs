@@ -761,7 +761,10 @@ fn diagnose_refuses_bad_runs_with_the_place_and_a_fix() {
             "diagnose", "--model", &model, "--fit", "bad.csv", "--only", "bumpstop",
         ],
         d,
-        &["unknown effect `bumpstop`", "bump_stop"],
+        &[
+            "`only`: bumpstop (is not a candidate effect)",
+            "did you mean `bump_stop`",
+        ],
     );
     assert!(
         !d.join("corrected.toml").exists(),

@@ -9,6 +9,7 @@
 use serde::Serialize;
 
 use crate::effects::{BumpStop, Damper, Friction, Patch, Rubber, Track};
+use crate::error::{Error, Result};
 use crate::scenario::{LawKind, Scenario};
 use crate::vehicle::{Mode, PerStation};
 use crate::wheel::{Contact, PAPER_K, PAPER_K1, PAPER_K2};
@@ -20,7 +21,7 @@ pub const RECAL_RANGE: (f64, f64) = (0.8, 1.25);
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize,
 )]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", try_from = "String")]
 pub enum Effect {
     /// Gravity preload: the physical operating point instead of the paper's.
     Preload,
@@ -38,6 +39,13 @@ pub enum Effect {
     ContactPatch,
     /// Stiffness-proportional rubber damping of the wheels.
     RubberDamping,
+}
+
+impl TryFrom<String> for Effect {
+    type Error = Error;
+    fn try_from(s: String) -> Result<Effect> {
+        Effect::named(&s)
+    }
 }
 
 impl Effect {
@@ -70,6 +78,24 @@ impl Effect {
     /// The candidate named `s`.
     pub fn parse(s: &str) -> Option<Effect> {
         Effect::ALL.into_iter().find(|e| e.name() == s)
+    }
+
+    /// The candidate named `s`, or an error with the nearest name and the list: what
+    /// `--only` and the options' `only` are read by.
+    pub fn named(s: &str) -> Result<Effect> {
+        Effect::parse(s).ok_or_else(|| {
+            let all: Vec<&str> = Effect::ALL.iter().map(|e| e.name()).collect();
+            let near = crate::channels::nearest(s, all.iter().copied()).unwrap_or("bump_stop");
+            Error::param(
+                "only",
+                s,
+                "is not a candidate effect",
+                &format!(
+                    "did you mean `{near}`? The candidates are {}",
+                    all.join(", ")
+                ),
+            )
+        })
     }
 
     /// Whether the candidate adds something to `sc` together with `others` (already

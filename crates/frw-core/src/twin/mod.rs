@@ -93,7 +93,32 @@ impl Hidden {
     }
 
     /// The hidden effect named `s` (`a+b` for a pair).
-    pub fn parse(s: &str) -> Option<Hidden> {
+    pub fn parse(s: &str) -> Result<Hidden> {
+        Self::named(s).ok_or_else(|| {
+            Error::param(
+                "effects",
+                s,
+                "is not a hidden effect",
+                "give none, hull_bending, quadratic_wheel_damper, sensor_delay, sensor_polarity, a candidate name or two joined by +",
+            )
+        })
+    }
+
+    /// Every case [`make_case`] makes when none is named: none, every library effect
+    /// that applies to `nominal`, and a hull bending mode outside the library.
+    pub fn defaults(nominal: &Scenario) -> Vec<Hidden> {
+        std::iter::once(Hidden::None)
+            .chain(
+                Effect::ALL
+                    .into_iter()
+                    .filter(|e| e.applies(nominal, &[]))
+                    .map(Hidden::Effect),
+            )
+            .chain(std::iter::once(Hidden::HullBending))
+            .collect()
+    }
+
+    fn named(s: &str) -> Option<Hidden> {
         match s {
             "none" => Some(Hidden::None),
             "hull_bending" => Some(Hidden::HullBending),
@@ -168,6 +193,38 @@ pub struct TwinOptions {
     pub param_error: f64,
     /// Channels recorded (from [`RECORDABLE`]).
     pub channels: Vec<String>,
+}
+
+impl TwinOptions {
+    /// Refuses options no diagnosis could use: runs too short for its lowest band, a
+    /// rate no logger has, a noise that is not a fraction of the signal.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.duration >= 20.0 && self.duration.is_finite()) {
+            return Err(Error::param(
+                "duration",
+                self.duration,
+                "is too short: the diagnosis needs at least 20 s after a 3 s warm-up",
+                "give at least 20 s",
+            ));
+        }
+        if !(self.rate >= 50.0 && self.rate <= 5000.0) {
+            return Err(Error::param(
+                "rate",
+                self.rate,
+                "is not a logger rate",
+                "give 50 to 5000 Hz",
+            ));
+        }
+        if !(self.noise >= 0.0 && self.noise <= 0.5) {
+            return Err(Error::param(
+                "noise",
+                self.noise,
+                "is not a fraction of each channel's RMS",
+                "give 0 to 0.5",
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for TwinOptions {
@@ -257,6 +314,7 @@ pub fn make_case(
 /// sensors, and the two runs' road seeds and speeds.
 fn draw_truth(nominal: &Scenario, hidden: Hidden, seed: u64, opt: &TwinOptions) -> Result<Truth> {
     nominal.validate()?;
+    opt.validate()?;
     let effects = hidden.effects();
     for (k, e) in effects.iter().enumerate() {
         if !e.applies(nominal, &effects[..k]) {
