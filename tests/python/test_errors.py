@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -71,3 +73,48 @@ def test_scenario_editing_round_trips() -> None:
     assert q["wheel.law"] == "quadratic" and "k" not in q.to_dict()["wheel"]
     assert frw.Scenario.from_toml(sc.to_toml()) == sc
     assert sc.with_(**{"road.class": "E"})["road.class"] == "E"
+
+
+@pytest.mark.parametrize(
+    ("python", "cli"),
+    [
+        ({"hidden": "none", "duration": 5.0}, ["--effects", "none", "--duration", "5"]),
+        ({"hidden": "bump_stp"}, ["--effects", "bump_stp"]),
+    ],
+)
+def test_twin_options_are_refused_alike_by_both_front_ends(
+    python: dict[str, Any], cli: list[str], frw_bin: Path, root: Path, tmp_path: Path
+) -> None:
+    """The twin's options are checked once, in the library: Python's message is the CLI's."""
+    model = root / "configs" / "diagnose_nominal.toml"
+    with pytest.raises(frw.InputError) as e:
+        frw.twin(frw.Scenario.from_file(model), **python)
+    out = subprocess.run([str(frw_bin), "twin", "--model", str(model), "--out", str(tmp_path), *cli],
+                         capture_output=True, text=True)
+    assert out.returncode != 0
+    message = str(e.value)
+    assert "invalid value for" in message
+    assert message in out.stderr, (message, out.stderr)
+
+
+def test_diagnosis_options_are_refused_alike_by_both_front_ends(frw_bin: Path, root: Path, tmp_path: Path) -> None:
+    """An unknown candidate and a threshold out of range: one message, from the library."""
+    model = root / "configs" / "diagnose_nominal.toml"
+    sc = frw.Scenario.from_file(model)
+    _, fit, holdout = frw.twin(sc, "none", seed=2, duration=20.0)
+    files = []
+    for name, run in (("fit", fit), ("holdout", holdout)):
+        p = tmp_path / f"{name}.csv"
+        names = list(run)
+        np.savetxt(p, np.column_stack([run[n] for n in names]), delimiter=",", header=",".join(names), comments="")
+        files.append(p)
+    for python, cli in (({"only": ["bump_stp"]}, ["--only", "bump_stp"]), ({"threshold": 2.0}, ["--threshold", "2"])):
+        with pytest.raises(frw.InputError) as e:
+            frw.diagnose(sc, files[0], files[1], **python)
+        out = subprocess.run([str(frw_bin), "diagnose", "--model", str(model), "--fit", str(files[0]),
+                              "--holdout", str(files[1]), "--corrected", str(tmp_path / "c.toml"), *cli],
+                             capture_output=True, text=True)
+        assert out.returncode != 0
+        # the library's own sentence, whatever prefix Python's option reader puts before it
+        core = str(e.value).removeprefix("diagnose options: ")
+        assert core in out.stderr, (core, out.stderr)

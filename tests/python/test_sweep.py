@@ -91,9 +91,6 @@ def test_python_limited_speeds_equal_the_cli_sweep(frw_bin: Path, tmp_path: Path
         assert len(py) == len(cli) > 0
         for p, c in zip(sorted(py, key=lambda r: json.dumps(r["group"], sort_keys=True) + r["criterion"]),
                         sorted(cli, key=lambda r: json.dumps(r["group"], sort_keys=True) + r["criterion"]), strict=True):
-            assert p["criterion"] == c["criterion"] and p["group"] == c["group"]
-            assert p["values"] == c["values"], (p, c)
-            want = c["speed"]["at"] if isinstance(c["speed"], dict) else None
-            assert p["speed"] == want and p["crossing"] == (c["speed"] if want is None else "at")
+            assert p == c, (p, c)
     with pytest.raises(frw.InputError, match="absorbed_power must be a positive limit"):
         frw.limits(rows, ride_limit={"absorbed_power": -1.0})

@@ -8,7 +8,7 @@ use frw_core::diagnose::measured::MeasuredRun;
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
 
-use crate::error::{Error, Result, depythonize};
+use crate::error::{Result, depythonize};
 use crate::scenario::PyScenario;
 use crate::{Columns, columns, to_py, vec};
 
@@ -99,16 +99,13 @@ fn twin_case<'py>(
     scenario: &PyScenario,
     hidden: &str,
     seed: u64,
-    duration: f64,
+    duration: Option<f64>,
 ) -> Result<TwinCase<'py>> {
-    let h = frw_core::twin::Hidden::parse(hidden).ok_or_else(|| {
-        Error::Input(format!(
-            "unknown hidden effect `{hidden}`: give none, hull_bending, quadratic_wheel_damper, sensor_delay, sensor_polarity, a candidate name or two joined by +"
-        ))
-    })?;
+    let h = frw_core::twin::Hidden::parse(hidden)?;
+    let defaults = frw_core::twin::TwinOptions::default();
     let opt = frw_core::twin::TwinOptions {
-        duration,
-        ..Default::default()
+        duration: duration.unwrap_or(defaults.duration),
+        ..defaults
     };
     let sc = &scenario.file().scenario;
     let (answer, [a, b]) = py.detach(|| frw_core::twin::make_case(sc, h, seed, &opt))?;

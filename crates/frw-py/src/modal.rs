@@ -1,7 +1,9 @@
 //! The linearised model: modes, FRFs and analytic response PSDs.
 
 use frw_core::channels::NAMES;
-use frw_core::modal::{LinearModel, frf as model_frf, response_psd as model_psd};
+use frw_core::modal::{
+    LinearModel, frf as model_frf, response_psd as model_psd, response_rms as model_rms,
+};
 use frw_io::ops::analysis;
 use num_complex::Complex64;
 use numpy::{PyArray1, PyReadonlyArray1};
@@ -77,7 +79,23 @@ fn response_psd<'py>(
     Ok((names(), columns(py, cols)))
 }
 
+/// Analytic RMS of every channel on the scenario's synthetic road: the trapezoidal
+/// integral of the response PSDs over `f` (Hz, increasing) → (names, values).
+#[pyfunction]
+fn response_rms(
+    py: Python<'_>,
+    scenario: &PyScenario,
+    f: PyReadonlyArray1<'_, f64>,
+) -> Result<(Vec<String>, Vec<f64>)> {
+    let (lm, speed) = linear(scenario)?;
+    let spec = scenario.file().scenario.road.spec();
+    let f = vec(&f);
+    let rms = py.detach(|| model_rms(&lm, speed, |n| spec.profile_psd(n), &f));
+    Ok((names(), rms.to_vec()))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(response_rms, m)?)?;
     m.add_function(wrap_pyfunction!(modes, m)?)?;
     m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(response_psd, m)?)?;

@@ -15,6 +15,14 @@ use crate::{Columns, Pair, columns, to_py, vec};
 /// Channel names, their columns, and a report.
 type Table<'py> = (Vec<String>, Columns<'py>, Bound<'py, PyAny>);
 
+/// A log read back: its table and the static wheel loads and deflections, if logged.
+type LogTable<'py> = (
+    Vec<String>,
+    Columns<'py>,
+    Bound<'py, PyAny>,
+    Option<(Vec<f64>, Vec<f64>)>,
+);
+
 fn names() -> Vec<String> {
     NAMES.iter().map(|s| s.to_string()).collect()
 }
@@ -56,12 +64,21 @@ fn scenario_road<'py>(py: Python<'py>, scenario: &PyScenario) -> Result<Pair<'py
     Ok(crate::road::xz(py, &sim.road))
 }
 
-/// Reads an frw log (.mcap or .csv) → (names, columns, metadata records).
+/// Reads an frw log (.mcap or .csv) → (names, columns, metadata records, the static
+/// wheel loads (N) and deflections (m) or None).
 #[pyfunction]
-fn read_log<'py>(py: Python<'py>, path: PathBuf) -> Result<Table<'py>> {
+fn read_log<'py>(py: Python<'py>, path: PathBuf) -> Result<LogTable<'py>> {
     let log = py.detach(|| frw_io::mcap_log::read_log(&path))?;
     let md = to_py(py, &log.metadata)?;
-    Ok((log.channels.names, columns(py, log.channels.columns), md))
+    let loads = log
+        .static_loads(&path)?
+        .map(|(l, d)| (l.to_vec(), d.to_vec()));
+    Ok((
+        log.channels.names,
+        columns(py, log.channels.columns),
+        md,
+        loads,
+    ))
 }
 
 /// Tables 5–7 statistics and ISO 2631-1 comfort of named columns at `fs` Hz →
@@ -72,7 +89,7 @@ fn channel_figures<'py>(
     names: Vec<String>,
     cols: Vec<PyReadonlyArray1<'py, f64>>,
     fs: f64,
-    seat_x: f64,
+    seat_x: Option<f64>,
 ) -> Result<Bound<'py, PyAny>> {
     let data: Vec<Vec<f64>> = cols.iter().map(vec).collect();
     let f = py.detach(|| ops::run::channel_figures(&names, data, fs, seat_x))?;

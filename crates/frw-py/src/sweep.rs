@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use frw_io::sweep::{Grid, RideLimit, ShockLimit, SweepRow, limits};
+use frw_io::sweep::{Grid, RideLimit, ShockLimit, SweepPoint, SweepRow, limits, run_rows};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
@@ -62,6 +62,42 @@ impl PyGrid {
             self.0.coordinates(i).into_iter().collect();
         to_py(py, &c)
     }
+
+    /// Points `indices`, ready to run anywhere (each pickles as its index, coordinates
+    /// and scenario TOML): what [`sweep_rows`] takes.
+    fn points<'py>(&self, py: Python<'py>, indices: Vec<usize>) -> Result<Vec<PointArg<'py>>> {
+        indices
+            .into_iter()
+            .map(|i| {
+                let p = self.0.sweep_point(i)?;
+                Ok((p.index, to_py(py, &p.coordinates)?, PyScenario(p.scenario)))
+            })
+            .collect()
+    }
+}
+
+/// A sweep point as it crosses to a worker: (index, coordinates, scenario).
+type PointArg<'py> = (usize, Bound<'py, PyAny>, PyScenario);
+
+/// Runs sweep points (from `Grid.points`), those on one road together in the ensemble
+/// → their rows, as `frw sweep --json` prints them.
+#[pyfunction]
+fn sweep_rows<'py>(
+    py: Python<'py>,
+    points: Vec<(usize, Bound<'py, PyAny>, PyRef<'py, PyScenario>)>,
+) -> Result<Vec<Bound<'py, PyAny>>> {
+    let points: Vec<SweepPoint> = points
+        .iter()
+        .map(|(index, coordinates, scenario)| {
+            Ok(SweepPoint {
+                index: *index,
+                coordinates: depythonize(coordinates, "sweep point coordinates")?,
+                scenario: scenario.file().clone(),
+            })
+        })
+        .collect::<Result<_>>()?;
+    let rows = py.detach(|| run_rows(&points));
+    rows.into_iter().map(|r| to_py(py, &r?)).collect()
 }
 
 /// The limited speeds of sweep rows (as `frw sweep`'s `limits`); `ride_limit` and
@@ -87,5 +123,6 @@ fn sweep_limits<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyGrid>()?;
     m.add_function(wrap_pyfunction!(sweep_limits, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_rows, m)?)?;
     Ok(())
 }

@@ -37,7 +37,7 @@ use crate::decimal::push_sci;
 use crate::proto;
 
 pub(crate) use read::read_mcap;
-pub use read::{Log, MAX_CHUNK_BYTES, MAX_MCAP_BYTES, is_mcap, parse_mcap, read_log};
+pub use read::{Log, MAX_CHUNK_BYTES, MAX_MCAP_BYTES, StaticState, is_mcap, parse_mcap, read_log};
 pub(crate) use read::{check_fields, for_each_record, verify_framing};
 pub use writer::McapSink;
 pub(crate) use writer::{Batch, LogWriter};
@@ -207,15 +207,22 @@ pub(crate) fn standard_metadata(
     );
     let mut loads = BTreeMap::new();
     for i in 0..STATIONS {
-        loads.insert(
-            format!("static_load.{}", i + 1),
-            sim.model.op.static_load[i].to_string(),
-        );
-        loads.insert(
-            format!("static_deflection.{}", i + 1),
-            sim.model.op.delta0[i].to_string(),
-        );
+        let (load, deflection) = static_keys(i);
+        loads.insert(load, sim.model.op.static_load[i].to_string());
+        loads.insert(deflection, sim.model.op.delta0[i].to_string());
     }
-    md.insert("static_loads".into(), loads);
+    md.insert(STATIC_LOADS.into(), loads);
     md
+}
+
+/// The metadata record of the static wheel loads and deflections.
+pub(crate) const STATIC_LOADS: &str = "static_loads";
+
+/// The keys of station `i`'s (0-based) static load (N) and static deflection (m) in the
+/// [`STATIC_LOADS`] record.
+pub(crate) fn static_keys(i: usize) -> (String, String) {
+    (
+        format!("static_load.{}", i + 1),
+        format!("static_deflection.{}", i + 1),
+    )
 }

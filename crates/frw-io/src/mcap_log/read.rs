@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use frw_core::channels::{Columns, NAMES};
+use frw_core::vehicle::STATIONS;
 
 use super::{Encoding, STATE_TOPIC};
 use crate::error::{Error, Result};
@@ -18,6 +19,35 @@ pub struct Log {
     /// Metadata records by name.
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
+
+impl Log {
+    /// The static wheel loads (N) and deflections (m) the log's run started from, station
+    /// by station: `None` for a log without them (a CSV), an error for a damaged record.
+    pub fn static_loads(&self, path: &Path) -> Result<Option<StaticState>> {
+        let Some(rec) = self.metadata.get(super::STATIC_LOADS) else {
+            return Ok(None);
+        };
+        let mut out: StaticState = ([0.0; STATIONS], [0.0; STATIONS]);
+        for i in 0..STATIONS {
+            let (load, deflection) = super::static_keys(i);
+            for (key, slot) in [(load, &mut out.0[i]), (deflection, &mut out.1[i])] {
+                *slot = rec
+                    .get(&key)
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .ok_or_else(|| {
+                        Error::mcap(
+                            path,
+                            format!("the {} record has no number `{key}`", super::STATIC_LOADS),
+                        )
+                    })?;
+            }
+        }
+        Ok(Some(out))
+    }
+}
+
+/// Static wheel loads (N) and deflections (m), station by station.
+pub type StaticState = ([f64; STATIONS], [f64; STATIONS]);
 
 /// Whether `path` names an MCAP file (by its extension, in any case).
 pub fn is_mcap(path: &Path) -> bool {

@@ -466,13 +466,15 @@ pub struct ChannelFigures {
 }
 
 /// The figures of named columns sampled at `fs` Hz, with the seat `seat_x` m ahead of the
-/// centre of mass. Names outside the channel dictionary are ignored.
+/// centre of mass (a scenario's default `[comfort] seat_x` when `None`). Names outside
+/// the channel dictionary are ignored.
 pub fn channel_figures(
     names: &[String],
     columns: Vec<Vec<f64>>,
     fs: f64,
-    seat_x: f64,
+    seat_x: Option<f64>,
 ) -> frw_core::Result<ChannelFigures> {
+    let seat_x = seat_x.unwrap_or(frw_core::scenario::ComfortSection::default().seat_x);
     let mut ch = Channels {
         columns: vec![Vec::new(); NAMES.len()],
     };

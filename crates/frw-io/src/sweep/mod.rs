@@ -33,7 +33,7 @@ use crate::ops::run::run_figures;
 use crate::scenario_file::ScenarioFile;
 
 mod stream;
-pub use stream::{SweepCsv, cell};
+pub use stream::{SweepCsv, SweepPoint, cell, run_rows};
 
 /// An axis's values: a list, or an evenly spaced range.
 #[derive(Debug, Clone, PartialEq, Deserialize)]

@@ -16,28 +16,59 @@ use crate::atomic::Pending;
 use crate::error::{Error, Result};
 use crate::ops::run::run_batch;
 use crate::ops::stats_in_order;
+use crate::scenario_file::ScenarioFile;
+
+/// One point of a grid, ready to run anywhere (a worker thread, another process): its
+/// index, its coordinates and its validated scenario.
+#[derive(Debug, Clone)]
+pub struct SweepPoint {
+    /// Point index in the grid.
+    pub index: usize,
+    /// Axis values by dotted key.
+    pub coordinates: BTreeMap<String, toml::Value>,
+    /// The point's scenario.
+    pub scenario: ScenarioFile,
+}
+
+/// Runs `points` ([`run_batch`]: those on one road together) into their rows.
+pub fn run_rows(points: &[SweepPoint]) -> Vec<Result<SweepRow>> {
+    let files: Vec<ScenarioFile> = points.iter().map(|p| p.scenario.clone()).collect();
+    run_batch(&files)
+        .figures
+        .into_iter()
+        .zip(points)
+        .map(|(f, p)| {
+            Ok(SweepRow {
+                index: p.index,
+                coordinates: p.coordinates.clone(),
+                figures: f?,
+            })
+        })
+        .collect()
+}
 
 impl Grid {
-    /// Runs points `indices` ([`run_batch`]: those on one road together).
+    /// Point `i`, ready to run ([`run_rows`]).
+    pub fn sweep_point(&self, i: usize) -> Result<SweepPoint> {
+        Ok(SweepPoint {
+            index: i,
+            coordinates: self.coordinates(i).into_iter().collect(),
+            scenario: self.point(i)?,
+        })
+    }
+
+    /// Runs points `indices` ([`run_rows`]; a point that does not validate is its error).
     pub fn run_points(&self, indices: &[usize]) -> Vec<Result<SweepRow>> {
-        let points: Vec<Result<_>> = indices.iter().map(|&i| self.point(i)).collect();
-        let ok: Vec<_> = points
+        let points: Vec<Result<SweepPoint>> =
+            indices.iter().map(|&i| self.sweep_point(i)).collect();
+        let ok: Vec<SweepPoint> = points
             .iter()
             .filter_map(|p| p.as_ref().ok().cloned())
             .collect();
-        let mut figures = run_batch(&ok).figures.into_iter();
-        indices
-            .iter()
-            .zip(points)
-            .map(|(&i, p)| {
-                p.and_then(|_| {
-                    Ok(SweepRow {
-                        index: i,
-                        coordinates: self.coordinates(i).into_iter().collect(),
-                        figures: figures.next().expect("one result per point")?,
-                    })
-                })
-            })
+        let mut rows = run_rows(&ok).into_iter();
+        points
+            .into_iter()
+            .map(|p| p.and_then(|_| rows.next().expect("one row per point")))
             .collect()
     }
 

@@ -160,11 +160,12 @@ def diagnose(
 
 
 def twin(
-    model: Scenario, hidden: str, seed: int = 1, duration: float = 60.0
+    model: Scenario, hidden: str, seed: int = 1, duration: float | None = None
 ) -> tuple[dict[str, Any], dict[str, Array], dict[str, Array]]:
     """One ``frw twin`` case in memory: (answer, fit run, held-out run); the runs map
     channel names to arrays, as measured files would hold them. ``hidden`` is ``none``,
     ``hull_bending``, ``quadratic_wheel_damper``, ``sensor_delay``, ``sensor_polarity``,
-    a candidate name, or two joined by ``+``."""
+    a candidate name, or two joined by ``+``. ``duration`` (s) is the twin's default
+    (``frw twin --help``) when None; options are checked by the library, as for the CLI."""
     answer, (fn, fc), (hn, hc) = _frw.twin_case(model._native, hidden, seed, duration)
     return answer, dict(zip(fn, fc, strict=True)), dict(zip(hn, hc, strict=True))

@@ -35,5 +35,5 @@ def response_psd(scenario: Scenario, f: npt.ArrayLike) -> dict[str, Array]:
 
 def response_rms(scenario: Scenario, f: npt.ArrayLike) -> dict[str, float]:
     """Analytic RMS of each channel: the trapezoidal integral of :func:`response_psd` over f."""
-    fa = np.asarray(f, dtype=np.float64)
-    return {n: float(np.sqrt(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(fa)))) for n, p in response_psd(scenario, fa).items()}
+    names, rms = _frw.response_rms(scenario._native, np.ascontiguousarray(f, dtype=np.float64))
+    return {n: r for n, r in zip(names, rms, strict=True) if n not in ("t",) and not n.startswith("contact")}

@@ -81,7 +81,7 @@ class Run:
         """Tables 5–7 and ISO 2631-1 figures, as ``frw run --json`` prints them:
         ``{"channels": {name: {"max", "rms"}}, "comfort": {"cg", "seat", "seat_x"}}``."""
         if self._metrics is None:
-            seat = float(self.scenario["comfort.seat_x"]) if self.scenario is not None else 0.5
+            seat = float(self.scenario["comfort.seat_x"]) if self.scenario is not None else None
             names = [n for n in self._channels if n != "t"]
             self._metrics = _frw.channel_figures(names, [self._channels[n] for n in names], self.fs, seat)
         return copy.deepcopy(self._metrics)
@@ -105,11 +105,9 @@ def simulate(scenario: Scenario) -> Run:
 def read_log(path: str | os.PathLike[str]) -> Run:
     """Reads an frw log: the MCAP files ``frw run`` writes (CRCs checked) or a CSV whose
     header holds dictionary channel names, ``t`` first."""
-    names, cols, md = _frw.read_log(os.fspath(path))
+    names, cols, md, loads = _frw.read_log(os.fspath(path))
     scenario = Scenario.from_toml(md["scenario"]["toml"]) if "scenario" in md else None
     info: dict[str, Any] = {"metadata": md}
-    if "static_loads" in md:
-        sl = md["static_loads"]
-        info["static_load"] = [float(sl[f"static_load.{i}"]) for i in range(1, 6)]
-        info["delta0"] = [float(sl[f"static_deflection.{i}"]) for i in range(1, 6)]
+    if loads is not None:
+        info["static_load"], info["delta0"] = loads
     return Run(dict(zip(names, cols, strict=True)), info, scenario)

@@ -15,10 +15,10 @@ from . import _frw
 from .scenario import Scenario
 
 
-def _chunk(scenarios: list[_frw.ScenarioFile]) -> list[dict[str, Any]]:
-    """Runs a few consecutive points (module level, so executors can pickle it by
-    reference); those on one road run together in the library's ensemble."""
-    return _frw.run_figures_batch(scenarios)
+def _chunk(points: list[tuple[int, dict[str, Any], _frw.ScenarioFile]]) -> list[dict[str, Any]]:
+    """Runs a few consecutive points into their rows (module level, so executors can
+    pickle it by reference); those on one road run together in the library's ensemble."""
+    return _frw.sweep_rows(points)
 
 
 def sweep_iter(base: Scenario, axes: Mapping[str, Any], executor: Executor | None = None) -> Iterator[dict[str, Any]]:
@@ -39,15 +39,14 @@ def sweep_iter(base: Scenario, axes: Mapping[str, Any], executor: Executor | Non
         todo = iter(chunks)
         depth = 2 * (os.cpu_count() or 1)
         for c in itertools.islice(todo, depth):
-            in_flight.append((c, pool.submit(_chunk, [grid.point(i) for i in c])))
+            in_flight.append((c, pool.submit(_chunk, grid.points(list(c)))))
         while in_flight:
             c, fut = in_flight.popleft()
             results = fut.result()
             nxt = next(todo, None)
             if nxt is not None:
-                in_flight.append((nxt, pool.submit(_chunk, [grid.point(i) for i in nxt])))
-            for i, r in zip(c, results, strict=True):
-                yield {"index": i, "coordinates": grid.coordinates(i), **r}
+                in_flight.append((nxt, pool.submit(_chunk, grid.points(list(nxt)))))
+            yield from results
     finally:
         if own:
             pool.shutdown(cancel_futures=True)
@@ -79,18 +78,13 @@ def limits(
     ``ride_limit`` takes ``a_w`` (m/s² limits), ``absorbed_power`` (W, 6.0 in NRMM
     practice) and ``position`` (``"seat"`` or ``"cg"``); ``shock_limit`` takes ``peak``
     (g, 2.5). One dict per group of the other axes and limit (and per obstacle for the
-    shock): ``group`` (coordinates), ``criterion``, ``position``, ``obstacle``, ``limit``,
-    ``unit``, ``speed`` (m/s, or None), ``crossing`` (``at``, ``below_range`` or
-    ``not_reached``), ``speeds`` and ``values``.
+    shock), exactly as ``frw sweep --json`` prints its ``limits``: ``group``
+    (coordinates), ``criterion``, ``position``, ``obstacle`` (shock only), ``limit``,
+    ``unit``, ``speed`` (``{"at": m/s}``, ``"below_range"`` or ``"not_reached"``),
+    ``speeds`` and ``values``.
     """
-    out = _frw.sweep_limits(
+    return _frw.sweep_limits(
         [dict(r) for r in rows],
         None if ride_limit is None else dict(ride_limit),
         None if shock_limit is None else dict(shock_limit),
     )
-    for row in out:
-        # The library's crossing is "below_range", "not_reached" or {"at": speed}.
-        c = row.pop("speed")
-        row["crossing"], row["speed"] = ("at", c["at"]) if isinstance(c, dict) else (c, None)
-        row.setdefault("obstacle", None)
-    return out
