@@ -137,13 +137,18 @@ impl Simulation {
 
     /// Prepares `sc` on a shared road (e.g. another run's, to compare on the same road).
     pub fn on_road(sc: &Scenario, road: Arc<Profile>) -> Result<Self> {
+        Self::on_road_with(sc, road, sc.travel()?)
+    }
+
+    /// As [`Simulation::on_road`], driven by `travel` instead of the scenario's speed:
+    /// a measured run's speed profile, built once and shared by every simulation of it.
+    pub(crate) fn on_road_with(sc: &Scenario, road: Arc<Profile>, travel: Travel) -> Result<Self> {
         let model = sc.model()?;
         let felt_road = match model.effects.patch {
             Some(p) if p.length > 0.0 => Arc::new(road.averaged(p.length)),
             _ => road.clone(),
         };
         let max_stable_dt = check_step(&model, sc.run.dt)?;
-        let travel = sc.travel()?;
         let l = model.params.stations;
         let x0 = road.x_start() - l[STATIONS - 1];
         let need_to = x0 + l[0] + travel.distance(sc.run.duration);

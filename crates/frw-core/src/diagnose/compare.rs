@@ -39,7 +39,6 @@ use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
 use crate::simulate::Simulation;
-use crate::travel::{Speed, Travel};
 
 /// Widest sensor delay looked for, either way (s).
 pub const MAX_DELAY: f64 = 0.5;
@@ -335,17 +334,11 @@ impl Case {
         let run = &self.run;
         let mut sc = sc.clone();
         let sub = (1.0 / (run.fs * self.dt_max)).ceil().max(1.0);
-        sc.run.speed = match &run.travel {
-            Travel::Constant(v) => Speed::Constant(*v),
-            Travel::Profile(p) => Speed::Profile {
-                t: p.times().to_vec(),
-                v: p.speeds().to_vec(),
-            },
-        };
         sc.run.output_rate = run.fs;
         sc.run.dt = 1.0 / (run.fs * sub);
         sc.run.duration = run.duration();
-        let mut sim = Simulation::on_road(&sc, road)?;
+        // the run's own travel, shared (a speed profile is not rebuilt per simulation)
+        let mut sim = Simulation::on_road_with(&sc, road, run.travel.clone())?;
         // where the run starts on its road (see MeasuredRun::profile)
         sim.x0 = self.x0;
         Ok(sim)

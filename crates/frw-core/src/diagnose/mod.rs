@@ -324,6 +324,39 @@ pub fn diagnose_again(
     assemble(cx, ng, fits, confidence)
 }
 
+/// The model a first pass over runs placed roughly on their course fits, to place them
+/// again: the chosen structure's scenario, each sensor's fitted delay (s), and the
+/// candidates' rows to continue from ([`diagnose_again`]). Only the fits of a
+/// diagnosis run, each to at most `iterations`; nothing is assembled into a report.
+#[derive(Debug, Clone)]
+pub struct Placing {
+    /// The chosen structure's scenario (recalibration alone when nothing is claimed).
+    pub model: Scenario,
+    /// Each channel's fitted delay (s), in the runs' channel order.
+    pub delays: Vec<f64>,
+    /// Every structure fitted, to continue from.
+    pub candidates: Vec<CandidateRow>,
+}
+
+/// The fits of [`diagnose_again`] alone (see [`Placing`]).
+pub fn fit_for_placing(
+    nominal: &Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &Options,
+    iterations: usize,
+) -> Result<Placing> {
+    let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
+    let ng = judge_gap(&mut cx)?;
+    let fits = fit_candidates(&mut cx, &ng, &[], iterations)?;
+    let chosen = fits.chosen();
+    Ok(Placing {
+        model: chosen.scenario.clone(),
+        delays: chosen.fitted.sensors.iter().map(|s| s.delay).collect(),
+        candidates: fits.candidates,
+    })
+}
+
 /// The highest band centre to analyse: the option, or [`DEFAULT_F_HIGH`] lowered to the
 /// highest 1/3-octave centre whose upper edge stays below 0.4·fs, where data loggers'
 /// anti-alias filters begin to cut.

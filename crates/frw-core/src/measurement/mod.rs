@@ -50,7 +50,7 @@ use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, median};
 use crate::diagnose::fit::MAX_ITERATIONS;
 pub use crate::diagnose::measured::Between;
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
-use crate::diagnose::{Diagnosis, Options, diagnose_again, diagnose_runs};
+use crate::diagnose::{Diagnosis, Options, diagnose_again, diagnose_runs, fit_for_placing};
 use crate::error::{Error, Result};
 use crate::road::Profile;
 use crate::scenario::Scenario;
@@ -554,9 +554,9 @@ pub(crate) fn min_seconds(opt: &Options) -> f64 {
 /// what the diagnosis found less the channels' median, and diagnosed again. A start
 /// misplaced by δ is a time shift δ/v(t) that varies with the speed, which no sensor
 /// delay absorbs: on a 60 s logger twin 7 mm raised the held-out cost 2.7×. The first
-/// diagnosis fits single effects only, each in at most [`FIRST_PASS`] iterations; the
-/// second one continues each from where it ended ([`diagnose_again`]) and grows the
-/// combinations. The first starts are kept in [`RunPrep::first_start`].
+/// pass only fits ([`fit_for_placing`]: no report is assembled), single effects only,
+/// each in at most [`FIRST_PASS`] iterations; the diagnosis then continues each fit
+/// from where it ended ([`diagnose_again`]) and grows the combinations. The first starts are kept in [`RunPrep::first_start`].
 pub fn diagnose_measurement(
     spec: &MeasurementSpec,
     nominal: &Scenario,
@@ -578,17 +578,16 @@ pub fn diagnose_measurement(
         max_effects: 1,
         ..opt.clone()
     };
-    let d = diagnose_again(nominal, first.fit, first.holdout, &placing, &[], FIRST_PASS)?;
-    // the chosen model places the runs better (a second pass, placing them by the model
-    // fitted after the first, did not bring the held-out cost down on a 60 s logger twin,
-    // and each pass costs a diagnosis)
+    let placed = fit_for_placing(nominal, first.fit, first.holdout, &placing, FIRST_PASS)?;
+    // the chosen model places the runs better (a second placing, by the model fitted
+    // after the first, did not bring the held-out cost down on a 60 s logger twin)
     let mut prep = first_copy;
-    let delays = relative_delays(&d);
+    let delays = relative_delays(&placed.delays);
     for i in 0..prep.runs.len() {
         if prep.runs[i].correlation.is_none() || prep.segments(i).is_empty() {
             continue;
         }
-        let delta = realign(&prep.segments(i), &d.corrected, opt, &delays, REALIGN_SPAN)?;
+        let delta = realign(&prep.segments(i), &placed.model, opt, &delays, REALIGN_SPAN)?;
         if delta != 0.0 {
             prep.runs[i].first_start = Some(prep.runs[i].start);
             prep.shift(i, delta);
@@ -601,7 +600,7 @@ pub fn diagnose_measurement(
         prep.fit.clone(),
         prep.holdout.clone(),
         opt,
-        &d.candidates,
+        &placed.candidates,
         MAX_ITERATIONS,
     )?;
     Ok(MeasurementDiagnosis {
@@ -610,22 +609,23 @@ pub fn diagnose_measurement(
     })
 }
 
-/// Each channel's delay (s) in diagnosis `d` less the median over the channels: what
-/// a sensor has apart from the others (a fault) stays with it, and what all share is
-/// left to [`crate::diagnose::run_cost`] to find at each trial start.
-fn relative_delays(d: &Diagnosis) -> Vec<f64> {
-    let m = median(d.sensors.iter().map(|s| s.delay).collect());
-    d.sensors.iter().map(|s| s.delay - m).collect()
+/// Each channel's fitted delay (s) less the median over the channels: what a sensor
+/// has apart from the others (a fault) stays with it, and what all share is left to
+/// [`crate::diagnose::run_cost`] to find at each trial start.
+fn relative_delays(delays: &[f64]) -> Vec<f64> {
+    let m = median(delays.to_vec());
+    delays.iter().map(|d| d - m).collect()
 }
 
-/// Most iterations of each fit in the first diagnosis of runs placed automatically:
-/// half a diagnosis's own, as its fits are continued once the runs are placed again.
-/// That diagnosis fits single effects only: it has to find the model that places the
-/// runs, and combinations are grown once, in the continuation. (With combinations
-/// searched in both passes, a 60 s logger twin of a damper asymmetry took 34 s against
-/// 17 s for its ideal-layout copy; with single effects first, 26 s, the same verdict and
-/// held-out cost. At a quarter, four logger twins took as long within ±3 s and fitted
-/// no better.)
+/// Most iterations of each fit in the first pass over runs placed automatically: half
+/// a diagnosis's own, as its fits are continued once the runs are placed again. That
+/// pass fits single effects only and assembles no report: it has to find the model
+/// that places the runs, and combinations are grown once, in the continuation. (With
+/// a whole diagnosis, combinations included, as the first pass, a 60 s logger twin of a
+/// damper asymmetry took 34 s against 17 s for its ideal-layout copy; with the fits of
+/// single effects alone, 22.5 s, the same verdict and held-out cost. Placing by the
+/// recalibrated model alone was cheaper but left a contact-patch twin's held-out cost
+/// 5× higher, and its continuation had no single fits to start from.)
 const FIRST_PASS: usize = MAX_ITERATIONS / 2;
 
 /// How far either way of the first start [`realign`] looks first (m): the first
