@@ -3,8 +3,9 @@
     .venv/bin/python benches/scale.py [--quick]
 
 1. One run against hand-written C: `frw run --no-log` on 100 s (whole process, best of
-   9, interleaved) against benches/c_rk4.c built here with the system compiler
-   (`cc -O2`), on the same model, road and step; the C program's final state must
+   9, interleaved) against benches/c_rk4.c built here with the system compiler at frw's
+   own optimisation and target (`cc -O3 -march=x86-64-v3`; `cc -O2` as a second row),
+   on the same model, road and step; the C program's final state must
    match frw's before the times count.
 2. Start-up: the fixed cost of a run, the intercept of wall time against simulated time
    (0.01 s and 10 s runs), and what of it is frw's own (less `frw --version`).
@@ -78,9 +79,15 @@ def c_case(sc: frw.Scenario, path: Path) -> np.ndarray:
 
 
 def against_c(tmp: Path, quick: bool) -> list[str]:
-    exe = tmp / "c_rk4"
     cc = os.environ.get("CC", "cc")
-    subprocess.run([cc, "-O2", "-o", str(exe), str(ROOT / "benches" / "c_rk4.c"), "-lm"], check=True)
+    # like for like first: frw's release build is opt-level 3 for x86-64-v3
+    # (.cargo/config.toml); the plain -O2 build is kept as a second row
+    flags = {"-O3 -march=x86-64-v3": ["-O3", "-march=x86-64-v3"], "-O2": ["-O2"]}
+    exes = {}
+    for name, fl in flags.items():
+        exes[name] = tmp / f"c_rk4{fl[0]}"
+        subprocess.run([cc, *fl, "-o", str(exes[name]), str(ROOT / "benches" / "c_rk4.c"), "-lm"], check=True)
+    exe = exes["-O3 -march=x86-64-v3"]
     version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     law = "[wheel]\nlaw = \"quadratic\"\ncontact = \"unilateral\"\n"
     spec = tmp / "run100.toml"
@@ -92,10 +99,12 @@ def against_c(tmp: Path, quick: bool) -> list[str]:
     got = np.array([float(v) for v in out[: len(want)]])
     scale = np.maximum(np.abs(want), 1e-12)
     agree = float(np.max(np.abs(got - want) / scale))
-    t_frw, t_c = float("inf"), float("inf")
+    t_frw = float("inf")
+    t_c = {name: float("inf") for name in exes}
     for _ in range(3 if quick else 9):  # interleaved
         t_frw = min(t_frw, best(lambda: run("run", str(spec), "--no-log"), 1))
-        t_c = min(t_c, best(lambda: subprocess.run([str(exe), str(case)], check=True, capture_output=True), 1))
+        for name, e in exes.items():
+            t_c[name] = min(t_c[name], best(lambda: subprocess.run([str(e), str(case)], check=True, capture_output=True), 1))
     # start-up: intercept of wall time against simulated time, and frw's own share of it
     short, ten = tmp / "short.toml", tmp / "ten.toml"
     short.write_text(law + "[run]\nduration = 0.01\n")
@@ -109,8 +118,12 @@ def against_c(tmp: Path, quick: bool) -> list[str]:
     return [
         "| what | frw | baseline | ratio | target |",
         "|---|---|---|---|---|",
-        f"| `frw run --no-log`, 100 s (whole process, best of {3 if quick else 9}, interleaved) | {1e3 * t_frw:.1f} ms | "
-        f"C RK4 `cc -O2` ({version}): {1e3 * t_c:.1f} ms | **{t_frw / t_c:.2f}×** | ≤ 1.0× |",
+        *(
+            f"| `frw run --no-log`, 100 s (whole process, best of {3 if quick else 9}, interleaved) | {1e3 * t_frw:.1f} ms | "
+            f"C RK4 `cc {name}` ({version}): {1e3 * t:.1f} ms | **{t_frw / t:.2f}×** | "
+            f"{'≤ 1.0× (equal optimisation and target)' if i == 0 else '— (the weaker C build, for reference)'} |"
+            for i, (name, t) in enumerate(t_c.items())
+        ),
         f"| the C program's final state against frw's | largest relative difference {agree:.1e} | | | same model |",
         f"| fixed start-up of a run (intercept of wall time against simulated time) | {1e3 * intercept:.2f} ms | "
         f"`frw --version` {1e3 * t_version:.2f} ms | frw's own {1e3 * (intercept - t_version):.2f} ms | < 2 ms |",

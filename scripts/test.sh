@@ -8,7 +8,9 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
 echo "== Rust: cargo test (release)"
-cargo build --release --workspace --exclude frw-py
+# one build: `cargo test` builds the frw binary the CLI tests and pytest run (a separate
+# `cargo build` first compiled frw-core, frw-io and frw-cli twice, 5 min on 2 cores, as
+# the test build unifies the dev-dependencies' features)
 cargo test --release --workspace --exclude frw-py 2>&1 | tee "$log"
 
 echo "== Python: .venv with requirements-dev.txt; the frw wheel (abi3, CPython >= 3.10) and sdist"
