@@ -6,12 +6,17 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
+# each phase's wall time, printed as it ends and summed up at the close
+phase_start=$SECONDS
+phases=""
+took() { phases="$phases$1 $((SECONDS - phase_start)) s; "; echo "   ($1 took $((SECONDS - phase_start)) s)"; phase_start=$SECONDS; }
 
 echo "== Rust: cargo test (release)"
 # one build: `cargo test` builds the frw binary the CLI tests and pytest run (a separate
 # `cargo build` first compiled frw-core, frw-io and frw-cli twice, 5 min on 2 cores, as
 # the test build unifies the dev-dependencies' features)
 cargo test --release --workspace --exclude frw-py 2>&1 | tee "$log"
+took "cargo test"
 
 echo "== Python: .venv with requirements-dev.txt; the frw wheel (abi3, CPython >= 3.10) and sdist"
 [ -x .venv/bin/python ] || python3 -m venv .venv
@@ -23,6 +28,7 @@ rm -rf target/wheels
 wheel=$(ls target/wheels/frw-*-abi3-*.whl)
 ls target/wheels/frw-*.tar.gz >/dev/null
 .venv/bin/python -m pip install --quiet --force-reinstall --no-deps "$wheel"
+took "wheel and sdist"
 
 echo "== Python: the wheel in a fresh venv without a Rust toolchain, on the oldest Python here"
 oldest=""
@@ -42,17 +48,22 @@ fresh=$(mktemp -d)
   if command -v cargo >/dev/null; then echo "cargo is on the fresh venv's PATH: the wheel test proves nothing"; exit 1; fi
 )
 rm -rf "$fresh"
+took "fresh venv"
 
 echo "== Python: mypy --strict"
 .venv/bin/python -m mypy --strict crates/frw-py/python/frw tests/python examples benches
+took "mypy"
 
 echo "== Python: pytest"
 FRW_BIN="$PWD/target/release/frw" .venv/bin/python -m pytest tests/python -q 2>&1 | tee -a "$log"
+took "pytest"
 
 echo "== Fuzz: each reader briefly on its corpus (FRW_FUZZ_SECONDS, default 15; 0 skips)"
 if [ "${FRW_FUZZ_SECONDS:-15}" != 0 ]; then
   bash scripts/fuzz.sh "${FRW_FUZZ_SECONDS:-15}"
 fi
+took "fuzz"
+echo "phases: $phases"
 
 # One closing line over both runners (cargo's last line is often a crate with no doc tests).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i == "passed;") p += $(i-1); if ($i == "failed;") f += $(i-1) } }

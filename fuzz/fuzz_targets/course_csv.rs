@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use frw_core::measurement::{Between, CourseSpec, course_profile};
+use frw_diagnosis::measurement::{Between, CourseSpec, course_profile};
 use libfuzzer_sys::fuzz_target;
 
 const UNITS: [&str; 4] = ["m", "cm", "mm", "inch"];

@@ -8,7 +8,7 @@
 use std::path::Path;
 use std::sync::LazyLock;
 
-use frw_core::measurement::on_grid;
+use frw_diagnosis::measurement::on_grid;
 use frw_io::measurement::MeasurementFile;
 use libfuzzer_sys::fuzz_target;
 
@@ -58,7 +58,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(raw) = m.parse_run(csv, Path::new("r1.csv")) else { return };
     let sensors = m.spec.validate(0.5).expect("validated");
     let speed = m.spec.speed_columns().expect("validated");
-    let span = |s: &frw_core::measurement::Series| {
+    let span = |s: &frw_diagnosis::measurement::Series| {
         let (a, b) = (s.t.first().copied().unwrap_or(0.0), s.t.last().copied().unwrap_or(0.0));
         let step = s.t.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
         (b - a) / step

@@ -2,17 +2,15 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use frw_core::comfort::Comfort;
 use frw_core::metrics::Summary;
 use frw_core::road::{Method, RoadClass};
 use frw_core::simulate::Simulation;
 use frw_core::vehicle::{Mode, STATIONS};
-use frw_io::csv::write_table;
-use frw_io::mcap_log::Encoding;
-use frw_io::ops;
-use frw_io::ops::run::{CompareReport, Executed, Outputs, RunFiles, RunReport};
 use frw_io::scenario_file::ScenarioFile;
+use frw_ops::analysis::{FitWheelRequest, ModesRequest, RoadRequest, SpectraRequest};
+use frw_ops::run::{CheckRequest, CompareRequest, Compared, Executed, RunRequest};
 
 use crate::progress::Progress;
 use crate::{Command, MethodArg, report, tables};
@@ -27,14 +25,29 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
             csv,
             report,
         } => {
-            let log = (!no_log).then_some((output, encoding.encoding()));
-            run(&scenario, log, csv, report, json_out)
+            let req = RunRequest {
+                scenario,
+                log: output,
+                no_log,
+                encoding: encoding.encoding(),
+                csv,
+                keep: false,
+            };
+            run(req, report, json_out)
         }
-        Command::Compare { a, b, report } => compare_cmd(&a, &b, report, json_out),
+        Command::Compare { a, b, report } => {
+            compare_cmd(CompareRequest { a, b, keep: false }, report, json_out)
+        }
         Command::Modes {
             scenario,
             wheel_stiffness,
-        } => modes(&scenario, wheel_stiffness, json_out),
+        } => modes(
+            &ModesRequest {
+                scenario,
+                wheel_stiffness,
+            },
+            json_out,
+        ),
         Command::Road {
             class,
             length,
@@ -42,15 +55,36 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
             seed,
             dx,
             output,
-        } => road(&class, length, method, seed, dx, output, json_out),
-        Command::FitWheel { data } => fit_wheel(&data, json_out),
+        } => {
+            let req = RoadRequest {
+                class: RoadClass::parse(&class)?,
+                length,
+                method: match method {
+                    MethodArg::Fwn => Method::Fwn,
+                    MethodArg::Harmonic => Method::Harmonic,
+                },
+                seed,
+                dx,
+                output,
+            };
+            road(&req, json_out)
+        }
+        Command::FitWheel { data } => fit_wheel(&FitWheelRequest { data }, json_out),
         Command::Spectra {
             log,
             channel,
             nperseg,
             output,
-        } => spectra(&log, &channel, nperseg, output, json_out),
-        Command::Check { scenario } => check(&scenario, json_out),
+        } => spectra(
+            &SpectraRequest {
+                log,
+                channel,
+                nperseg,
+                output,
+            },
+            json_out,
+        ),
+        Command::Check { scenario } => check(&CheckRequest { scenario }, json_out),
         Command::Diagnose(a) => crate::diagnose::run(a, json_out),
         Command::Twin(a) => crate::twin::run(a, json_out),
         Command::Sweep {
@@ -66,19 +100,15 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
                 (_, true) => crate::sweep::Form::JsonLines,
                 _ => crate::sweep::Form::Text,
             };
-            crate::sweep::run(&sweep, output, report, threads, form)
+            let req = frw_ops::sweep::SweepRequest {
+                sweep,
+                output,
+                threads,
+                ..Default::default()
+            };
+            crate::sweep::run(req, report, form)
         }
     }
-}
-
-/// Runs a prepared simulation, streaming to `out`, with a progress bar on long runs.
-fn execute(sf: &ScenarioFile, sim: Simulation, out: Outputs<'_>) -> Result<Executed> {
-    let total = sim.steps / sim.decimation + 1;
-    let mut bar = Progress::new(total, &sf.path.display().to_string());
-    let run = ops::run::execute(sf, sim, out, &mut bar)
-        .with_context(|| format!("simulating {}", sf.path.display()))?;
-    bar.finish();
-    Ok(run)
 }
 
 /// The comfort table's rows: centre of mass, then the seat.
@@ -149,47 +179,19 @@ fn gd(sf: &ScenarioFile) -> Option<f64> {
         .then(|| sf.scenario.road.class.gd_n0())
 }
 
-fn default_log(scenario: &Path) -> Result<PathBuf> {
-    let stem = scenario
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("run");
-    std::fs::create_dir_all("out").context("creating the default output directory out/")?;
-    Ok(PathBuf::from("out").join(format!("{stem}.mcap")))
-}
-
-/// `frw run`; `log` is the MCAP output (its path, or the default one) and encoding, if any.
-fn run(
-    scenario: &Path,
-    log: Option<(Option<PathBuf>, Encoding)>,
-    csv: Option<PathBuf>,
-    report_dir: Option<PathBuf>,
-    json_out: bool,
-) -> Result<()> {
-    let sf = ScenarioFile::load(scenario)?;
-    let sim = sf.simulation()?;
-    let log = match log {
-        Some((path, encoding)) => Some((path.map_or_else(|| default_log(scenario), Ok)?, encoding)),
-        None => None,
+/// `frw run`: the library runs the request; the layout and the HTML report are written
+/// beside its files, then the report is printed.
+fn run(req: RunRequest, report_dir: Option<PathBuf>, json_out: bool) -> Result<()> {
+    let req = RunRequest {
+        keep: report_dir.is_some(),
+        ..req
     };
-    let out = execute(
-        &sf,
-        sim,
-        Outputs {
-            mcap: log.as_ref().map(|(p, e)| (p.as_path(), *e)),
-            csv: csv.as_deref(),
-            keep: report_dir.is_some(),
-        },
-    )?;
-    let layout = log
-        .as_ref()
-        .map(|(p, _)| crate::write_layout(p))
-        .transpose()?;
+    let (sf, out, mut r) = frw_ops::run::run(&req, Progress::of)?;
     let comfort = comfort_rows(&out.summary);
-    let index = match (&report_dir, &out.channels) {
+    r.outputs.report = match (&report_dir, &out.channels) {
         (Some(dir), Some(ch)) => Some(report::write(
             dir,
-            &[(stem(scenario).as_str(), ch)],
+            &[(stem(&req.scenario).as_str(), ch)],
             &out.sim,
             gd(&sf),
             &report::Tables::Run(&out.summary.stats),
@@ -197,18 +199,6 @@ fn run(
         )?),
         _ => None,
     };
-    let r = RunReport::new(
-        &sf,
-        &out,
-        RunFiles {
-            mcap: log.as_ref().map(|(p, _)| p.clone()),
-            layout,
-            encoding: log.as_ref().map(|(_, e)| e.name()),
-            csv,
-            report: index,
-            messages: out.messages,
-        },
-    );
     if json_out {
         return tables::print_json(&r);
     }
@@ -248,19 +238,17 @@ fn stem(p: &Path) -> String {
         .to_string()
 }
 
-fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) -> Result<()> {
-    let sa = ScenarioFile::load(a)?;
-    let sb = ScenarioFile::load(b)?;
-    let sim_a = sa.simulation()?;
-    let sim_b = ops::run::on_same_road(&sim_a, &sb)?;
-    let keep = Outputs {
+fn compare_cmd(req: CompareRequest, report_dir: Option<PathBuf>, json_out: bool) -> Result<()> {
+    let req = CompareRequest {
         keep: report_dir.is_some(),
-        ..Outputs::default()
+        ..req
     };
-    let ra = execute(&sa, sim_a, keep)?;
-    let rb = execute(&sb, sim_b, keep)?;
-    // the comparison lives once, in the report type; the HTML report renders it too
-    let mut r = CompareReport::new((&sa, &ra), (&sb, &rb), None);
+    let Compared {
+        a: (sa, ra),
+        b: (sb, rb),
+        report: mut r,
+    } = frw_ops::run::compare(&req, Progress::of)?;
+    let (a, b) = (&req.a, &req.b);
     let (na, nb) = (stem(a), stem(b));
     let labelled = |n: &str, r: &Executed| {
         comfort_rows(&r.summary)
@@ -298,9 +286,8 @@ fn compare_cmd(a: &Path, b: &Path, report_dir: Option<PathBuf>, json_out: bool) 
     Ok(())
 }
 
-fn modes(scenario: &Path, k: Option<f64>, json_out: bool) -> Result<()> {
-    let sf = ScenarioFile::load(scenario)?;
-    let r = ops::analysis::modes(&sf, k)?;
+fn modes(req: &ModesRequest, json_out: bool) -> Result<()> {
+    let (sf, r) = frw_ops::analysis::modes(req)?;
     if json_out {
         return tables::print_json(&r);
     }
@@ -316,35 +303,15 @@ fn modes(scenario: &Path, k: Option<f64>, json_out: bool) -> Result<()> {
     Ok(())
 }
 
-fn road(
-    class: &str,
-    length: f64,
-    method: MethodArg,
-    seed: u64,
-    dx: f64,
-    output: Option<PathBuf>,
-    json_out: bool,
-) -> Result<()> {
-    let class = RoadClass::parse(class)?;
-    let method = match method {
-        MethodArg::Fwn => Method::Fwn,
-        MethodArg::Harmonic => Method::Harmonic,
-    };
-    let (profile, mut r) = ops::analysis::road(class, method, seed, dx, length)?;
-    if let Some(p) = &output {
-        let x: Vec<f64> = (0..profile.z().len())
-            .map(|k| profile.x_start() + k as f64 * profile.dx())
-            .collect();
-        write_table(p, &["x", "z"], &[&x, profile.z()])?;
-    }
-    r.output = output;
+fn road(req: &RoadRequest, json_out: bool) -> Result<()> {
+    let (_, r) = frw_ops::analysis::road(req)?;
     if json_out {
         return tables::print_json(&r);
     }
     let c = &r.check;
     println!(
-        "road class {class:?} (Gd(n0) = {:.3e} m^3), {method:?}, seed {seed}, {length} m at dx = {dx} m, RMS {:.4} m",
-        c.gd_n0, r.rms
+        "road class {:?} (Gd(n0) = {:.3e} m^3), {:?}, seed {}, {} m at dx = {} m, RMS {:.4} m",
+        c.class, c.gd_n0, r.method, r.seed, r.length, r.dx, r.rms
     );
     println!(
         "Welch PSD vs Gd(n) in 1/3-octave bands, {}–{} cycles/m:",
@@ -375,8 +342,9 @@ fn road(
     Ok(())
 }
 
-fn fit_wheel(data: &Path, json_out: bool) -> Result<()> {
-    let r = ops::analysis::fit_wheel(data)?;
+fn fit_wheel(req: &FitWheelRequest, json_out: bool) -> Result<()> {
+    let r = frw_ops::analysis::fit_wheel(req)?;
+    let data = &req.data;
     if json_out {
         return tables::print_json(&r);
     }
@@ -409,18 +377,9 @@ fn fit_wheel(data: &Path, json_out: bool) -> Result<()> {
     Ok(())
 }
 
-fn spectra(
-    log: &Path,
-    channel: &str,
-    nperseg: Option<usize>,
-    output: Option<PathBuf>,
-    json_out: bool,
-) -> Result<()> {
-    let mut r = ops::analysis::spectra(log, channel, nperseg)?;
-    if let Some(p) = &output {
-        write_table(p, &["f", "psd"], &[&r.f, &r.psd])?;
-    }
-    r.output = output;
+fn spectra(req: &SpectraRequest, json_out: bool) -> Result<()> {
+    let r = frw_ops::analysis::spectra(req)?;
+    let (log, channel) = (&req.log, req.channel.as_str());
     if json_out {
         return tables::print_json(&r);
     }
@@ -458,9 +417,8 @@ fn spectra(
     Ok(())
 }
 
-fn check(scenario: &Path, json_out: bool) -> Result<()> {
-    let sf = ScenarioFile::load(scenario)?;
-    let (sim, r) = ops::run::check(&sf)?;
+fn check(req: &CheckRequest, json_out: bool) -> Result<()> {
+    let (sf, sim, r) = frw_ops::run::check(req)?;
     if json_out {
         return tables::print_json(&r);
     }

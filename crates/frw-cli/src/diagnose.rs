@@ -2,16 +2,12 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use frw_core::diagnose::candidates::Effect;
-use frw_core::diagnose::{Diagnosis, Options, diagnose};
-use frw_core::measurement::{Role, RunPrep};
-use frw_io::measured::read_measured;
-use frw_io::measurement::MeasurementFile;
-use frw_io::ops::diagnose::DiagnoseReport;
-use frw_io::scenario_file::{ScenarioFile, to_toml};
+use anyhow::{Context, Result};
+use frw_diagnosis::diagnose::candidates::Effect;
+use frw_diagnosis::diagnose::{Diagnosis, Options};
+use frw_diagnosis::measurement::{Role, RunPrep};
+use frw_ops::diagnose::{DiagnoseRequest, Measured};
 
 use crate::plot::{Frame, Series, bars, heatmap, svg};
 
@@ -66,121 +62,70 @@ pub struct DiagnoseArgs {
     pub encoding: crate::LogEncoding,
 }
 
-/// Runs `frw diagnose`.
+/// Runs `frw diagnose`: the request from the arguments, the diagnosis by the library,
+/// then the report rendered (text, `--json`, HTML) beside the files it wrote.
 pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
-    let mf = a
-        .measurement
-        .as_deref()
-        .map(MeasurementFile::load)
-        .transpose()?;
-    let model = match (
-        &a.model,
-        mf.as_ref().and_then(MeasurementFile::scenario_path),
-    ) {
-        (Some(m), _) => m.clone(),
-        (None, Some(m)) => m,
-        (None, None) => {
-            bail!("no nominal model: give --model, or `scenario` in the measurement description")
-        }
-    };
-    let sf = ScenarioFile::load(&model)?;
-    let opt = Options {
-        f_low: a.f_low,
-        f_high: a.f_high,
-        threshold: a.threshold,
-        only: a
-            .only
-            .iter()
-            .map(|n| Effect::named(n))
-            .collect::<frw_core::Result<_>>()?,
-        ..Options::default()
-    };
-    opt.validate()?;
-    let start = Instant::now();
-    let (d, prepared) = if let Some(mf) = &mf {
-        let spinner = crate::progress::spinner("aligning the runs and diagnosing");
-        let md = mf
-            .diagnose(&sf.scenario, &opt)
-            .with_context(|| format!("diagnosing {}", mf.path.display()))?;
-        if let Some(s) = spinner {
-            s.finish_and_clear();
-        }
-        (md.diagnosis, Some(md.runs))
-    } else {
-        let fit_path = a
-            .fit
-            .as_deref()
-            .expect("clap requires --fit without --measurement");
-        let speed = sf.scenario.run.speed.constant("run.speed").ok();
-        let fit = read_measured(fit_path, speed)?;
-        let holdout = a
-            .holdout
-            .as_deref()
-            .map(|p| read_measured(p, speed))
-            .transpose()?;
-        let spinner = crate::progress::spinner("diagnosing (fitting every candidate)");
-        let d = diagnose(&sf.scenario, fit, holdout, &opt)
-            .with_context(|| format!("diagnosing {}", fit_path.display()))?;
-        if let Some(s) = spinner {
-            s.finish_and_clear();
-        }
-        (d, None)
-    };
-    let seconds = start.elapsed().as_secs_f64();
-    let header = format!(
-        "# frw diagnose: {} corrected ({}), fitted on {}, held out {}\n",
-        model.display(),
-        if d.verdict.effects.is_empty() {
-            "recalibration".to_string()
-        } else {
-            d.verdict.effects.join(" + ")
+    let measured = match (a.measurement, a.fit) {
+        (Some(m), _) => Measured::Description(m),
+        (None, Some(fit)) => Measured::Runs {
+            fit,
+            holdout: a.holdout,
         },
-        d.fit_run,
-        d.holdout_run
-    );
-    let text = header + &to_toml(&d.corrected);
-    frw_io::atomic::write_atomic(&a.corrected, |w| w.write_all(text.as_bytes()))?;
+        (None, None) => unreachable!("clap requires --fit without --measurement"),
+    };
+    let spinning = match measured {
+        Measured::Description(_) => "aligning the runs and diagnosing",
+        Measured::Runs { .. } => "diagnosing (fitting every candidate)",
+    };
+    let req = DiagnoseRequest {
+        model: a.model,
+        measured,
+        options: Options {
+            f_low: a.f_low,
+            f_high: a.f_high,
+            threshold: a.threshold,
+            only: a
+                .only
+                .iter()
+                .map(|n| Effect::named(n))
+                .collect::<frw_diagnosis::Result<_>>()?,
+            ..Options::default()
+        },
+        corrected: a.corrected,
+        log: a.log,
+        encoding: a.encoding.encoding(),
+    };
+    let spinner = crate::progress::spinner(spinning);
+    let done = frw_ops::diagnose::diagnose(&req)?;
+    if let Some(s) = spinner {
+        s.finish_and_clear();
+    }
+    let d = &done.diagnosis;
     let index = a
         .report
         .as_deref()
-        .map(|dir| write_report(dir, &d))
+        .map(|dir| write_report(dir, d))
         .transpose()?;
-    let log = match &a.log {
-        Some(p) => {
-            frw_io::diagnosis_log::write(p, &d, a.encoding.encoding())?;
-            Some((p.clone(), crate::write_layout(p)?))
-        }
-        None => None,
-    };
     if json_out {
-        let r = DiagnoseReport {
-            diagnosis: &d,
-            corrected_path: a.corrected.clone(),
-            log: log.as_ref().map(|(p, _)| p.clone()),
-            layout: log.as_ref().map(|(_, l)| l.clone()),
-            report: index,
-            seconds,
-            measurement: prepared.as_deref(),
-        };
-        println!("{}", serde_json::to_value(&r)?);
-    } else {
-        if let Some(p) = &prepared {
-            print!("{}", measurement_summary(p));
-        }
-        print!("{}", summary(&d));
-        println!("corrected scenario: {}", a.corrected.display());
-        if let Some(p) = index {
-            println!("report: {}", p.display());
-        }
-        if let Some((p, l)) = &log {
-            println!(
-                "log: {} (the held-out run: /measured, /nominal, /recalibrated, /corrected, /residual)",
-                p.display()
-            );
-            println!("layout: {} (its Diagnosis tab overlays them)", l.display());
-        }
-        println!("{} simulations in {seconds:.1} s", d.simulations);
+        println!("{}", serde_json::to_value(done.report(index))?);
+        return Ok(());
     }
+    if let Some(p) = &done.measurement {
+        print!("{}", measurement_summary(p));
+    }
+    print!("{}", summary(d));
+    println!("corrected scenario: {}", done.corrected.display());
+    if let Some(p) = index {
+        println!("report: {}", p.display());
+    }
+    if let (Some(p), Some(l)) = (&done.log, &done.layout) {
+        println!(
+            "log: {} (the held-out run: /measured, /nominal, /recalibrated, /corrected, /residual)",
+            p.display()
+        );
+        println!("layout: {} (its Diagnosis tab overlays them)", l.display());
+    }
+    println!("{} simulations in {:.1} s", d.simulations, done.seconds);
     Ok(())
 }
 

@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use frw_ops::analysis::RoadRequest;
 
 /// Ride-dynamics simulator for tracked vehicles with flexible road wheels (7-DOF half vehicle).
 #[derive(Debug, Parser)]
@@ -52,21 +53,6 @@ impl LogEncoding {
             LogEncoding::Json => frw_io::mcap_log::Encoding::Json,
         }
     }
-}
-
-/// The Foxglove layout shipped in `configs/`, written beside each log.
-pub(crate) const LAYOUT: &str = include_str!("../../../configs/foxglove_layout.json");
-
-/// Writes [`LAYOUT`] as `foxglove_layout.json` in the directory of `log` (atomically)
-/// and returns its path.
-pub(crate) fn write_layout(log: &std::path::Path) -> anyhow::Result<PathBuf> {
-    let dir = log.parent().filter(|d| !d.as_os_str().is_empty());
-    let path = dir.map_or_else(
-        || PathBuf::from("foxglove_layout.json"),
-        |d| d.join("foxglove_layout.json"),
-    );
-    frw_io::atomic::write_atomic(&path, |w| w.write_all(LAYOUT.as_bytes()))?;
-    Ok(path)
 }
 
 #[derive(Debug, Subcommand)]
@@ -112,19 +98,19 @@ enum Command {
     /// Synthesise an ISO 8608 road profile and check its PSD against Gd(n).
     Road {
         /// Road class A–H.
-        #[arg(long, default_value = "D")]
+        #[arg(long, default_value_t = format!("{:?}", RoadRequest::default().class))]
         class: String,
         /// Length (m).
-        #[arg(long, default_value_t = 2000.0)]
+        #[arg(long, default_value_t = RoadRequest::default().length)]
         length: f64,
         /// Synthesis method.
         #[arg(long, value_enum, default_value = "fwn")]
         method: MethodArg,
         /// ChaCha20 seed.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = RoadRequest::default().seed)]
         seed: u64,
         /// Sample spacing (m).
-        #[arg(long, default_value_t = 0.025)]
+        #[arg(long, default_value_t = RoadRequest::default().dx)]
         dx: f64,
         /// CSV file for the profile (x, z).
         #[arg(short, long)]

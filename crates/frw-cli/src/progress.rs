@@ -6,6 +6,8 @@ use std::time::{Duration, Instant};
 
 use frw_core::channels::Sample;
 use frw_core::channels::Sink;
+use frw_core::simulate::Simulation;
+use frw_io::scenario_file::ScenarioFile;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// Watches a run's samples; shows a bar once the run has taken a second.
@@ -30,9 +32,19 @@ impl Progress {
         }
     }
 
-    /// Clears the bar.
-    pub fn finish(self) {
-        if let Some(b) = self.bar {
+    /// The bar of a prepared run of `sf`.
+    pub fn of(sf: &ScenarioFile, sim: &Simulation) -> Self {
+        Progress::new(
+            sim.steps / sim.decimation + 1,
+            &sf.path.display().to_string(),
+        )
+    }
+}
+
+/// The bar is cleared once its run is over.
+impl Drop for Progress {
+    fn drop(&mut self) {
+        if let Some(b) = self.bar.take() {
             b.finish_and_clear();
         }
     }

@@ -1,14 +1,13 @@
-//! `frw sweep`: a grid of runs on every core ([`frw_io::sweep::Grid::stream`]), each row
+//! `frw sweep`: a grid of runs on every core ([`frw_ops::sweep::Grid::stream`]), each row
 //! printed and written as soon as it is done, with a progress bar, and the ride- and
 //! shock-limited speeds (computed by [`Sweep::limits`]; rendered here).
 
 use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::{Context, Result};
-use frw_io::sweep::{Crossing, LimitRow, Sweep, SweepCsv, SweepReport, SweepRow, as_f64, cell};
+use frw_ops::sweep::{Crossing, LimitRow, Sweep, SweepRequest, SweepRow, as_f64, cell};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::plot::{Frame, Series, svg};
@@ -187,19 +186,18 @@ pub enum Form {
     JsonLines,
 }
 
-pub fn run(
-    path: &Path,
-    output: Option<PathBuf>,
-    report: Option<PathBuf>,
-    threads: Option<usize>,
-    form: Form,
-) -> Result<()> {
-    let sweep = Sweep::load(path)?;
+/// `frw sweep`: the library runs the request; rows are printed as they come (a table or
+/// JSON lines), the HTML report is written from the kept rows, then the summary.
+pub fn run(req: SweepRequest, report: Option<PathBuf>, form: Form) -> Result<()> {
+    let req = SweepRequest {
+        rows: form == Form::Json,
+        keep: report.is_some(),
+        ..req
+    };
+    let sweep = Sweep::load(&req.sweep)?;
     let grid = &sweep.grid;
     let n = grid.len();
-    let threads = threads
-        .filter(|&t| t > 0)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |p| p.get()));
+    let threads = req.threads();
     let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template("sweep [{bar:40}] {pos}/{len} runs, eta {eta}")
@@ -209,7 +207,7 @@ pub fn run(
     if form == Form::Text {
         println!(
             "{}: {n} runs on {threads} thread{}",
-            path.display(),
+            req.sweep.display(),
             if threads == 1 { "" } else { "s" }
         );
         println!(
@@ -223,64 +221,29 @@ pub fn run(
             "a_w seat"
         );
     }
-    // What is kept of each row: all of it for --json; for the limits and the report
-    // only the coordinates, comfort and shock; otherwise nothing.
-    let keep_all = form == Form::Json;
-    let keep_some = sweep.ride_limit.is_some() || sweep.shock_limit.is_some() || report.is_some();
-    let mut kept: Vec<SweepRow> = vec![];
-    let mut csv = output
-        .as_deref()
-        .map(|p| SweepCsv::create(p, grid))
-        .transpose()?;
-    let start = Instant::now();
     let stdout = std::io::stdout();
-    grid.stream(threads, &|| bar.inc(1), &mut |mut r: SweepRow| {
-        if let Some(c) = csv.as_mut() {
-            c.write(&r)?;
-        }
+    let mut swept = frw_ops::sweep::sweep(&req, &sweep, &|| bar.inc(1), &mut |r: &SweepRow| {
         match form {
             Form::JsonLines => {
-                let line =
-                    serde_json::json!({ "row": serde_json::to_value(&r).map_err(io_error)? });
+                let line = serde_json::json!({ "row": serde_json::to_value(r).map_err(io_error)? });
                 writeln!(stdout.lock(), "{line}")
                     .map_err(|e| frw_io::Error::io("write", Path::new("<stdout>"), e))?;
             }
-            Form::Text => bar.suspend(|| print_row(&keys, &r)),
+            Form::Text => bar.suspend(|| print_row(&keys, r)),
             Form::Json => {}
-        }
-        if keep_all {
-            kept.push(r);
-        } else if keep_some {
-            r.figures.metrics.clear();
-            kept.push(r);
         }
         Ok(())
     })?;
     bar.finish_and_clear();
-    let elapsed = start.elapsed().as_secs_f64();
-    if let Some(c) = csv {
-        c.finish()?;
-    }
-    let limits = sweep.limits(&kept)?;
-    let index = report
+    swept.report.report = report
         .as_deref()
-        .map(|d| write_report(d, &sweep, &kept, &limits))
+        .map(|d| write_report(d, &sweep, swept.rows(), &swept.report.limits))
         .transpose()?;
-    let r = SweepReport {
-        sweep: path.to_path_buf(),
-        points: n,
-        threads,
-        elapsed_s: elapsed,
-        axes: grid.axes.clone(),
-        rows: if keep_all { kept } else { vec![] },
-        limits,
-        output,
-        report: index,
-    };
+    let r = &swept.report;
     match form {
-        Form::Json => return crate::tables::print_json(&r),
+        Form::Json => return crate::tables::print_json(r),
         Form::JsonLines => {
-            let mut v = serde_json::to_value(&r)?;
+            let mut v = serde_json::to_value(r)?;
             if let Some(o) = v.as_object_mut() {
                 o.remove("rows");
             }
@@ -289,7 +252,7 @@ pub fn run(
         }
         Form::Text => {}
     }
-    println!("{n} runs in {elapsed:.2} s");
+    println!("{n} runs in {:.2} s", r.elapsed_s);
     if !r.limits.is_empty() {
         println!("\nlimited speeds:");
         for l in &r.limits {
@@ -312,8 +275,8 @@ pub fn run(
     Ok(())
 }
 
-fn io_error(e: serde_json::Error) -> frw_io::Error {
-    frw_io::Error::Input(format!("a sweep row could not be written as JSON: {e}"))
+fn io_error(e: serde_json::Error) -> frw_ops::Error {
+    frw_ops::Error::Input(format!("a sweep row could not be written as JSON: {e}"))
 }
 
 /// The width of a coordinate's column in the text table: its key's, at least 10.

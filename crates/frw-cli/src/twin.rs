@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use frw_core::road::RoadClass;
-use frw_core::twin::TwinOptions;
-use frw_io::ops::diagnose::{TwinFiles, TwinRequest, twin};
+use frw_diagnosis::twin::TwinOptions;
+use frw_ops::diagnose::{TwinFiles, TwinRequest, twin};
 
 /// The arguments of `frw twin`.
 #[derive(Debug, clap::Args)]

@@ -1,6 +1,6 @@
 //! Mechanisms beyond the paper's model, each off unless a scenario switches it on.
 //!
-//! They are the physical candidates the sim-to-real diagnosis ([`crate::diagnose`]) tries,
+//! They are the physical candidates the sim-to-real diagnosis (the `frw-diagnosis` crate) tries,
 //! and a user can run any of them with `frw run` (scenario section `[effects.*]`). Sign
 //! conventions are those of `docs/model.md`: suspension deflection `defl` and its rate `v_s`
 //! are compression positive, and every suspension force below adds to the upward force

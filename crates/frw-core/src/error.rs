@@ -73,31 +73,12 @@ pub enum Error {
     /// An argument of an analysis function is unusable (signal too short, …).
     #[error("{0}")]
     InvalidInput(String),
-    /// A measured run given to the diagnosis is unusable.
-    #[error("measured run `{run}`: {reason}; {hint}")]
-    MeasuredData {
-        /// Which run (its file name).
-        run: String,
-        /// What is wrong, and where (column, row).
-        reason: String,
-        /// How to fix it.
-        hint: String,
-    },
 }
 
 /// `Result` with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
-    /// Shorthand for [`Error::MeasuredData`].
-    pub fn measured(run: &str, reason: String, hint: &str) -> Self {
-        Error::MeasuredData {
-            run: run.to_string(),
-            reason,
-            hint: hint.to_string(),
-        }
-    }
-
     /// Shorthand for [`Error::InvalidParameter`].
     pub fn param(key: &str, value: impl ToString, reason: &str, hint: &str) -> Self {
         Error::InvalidParameter {
@@ -110,7 +91,7 @@ impl Error {
 }
 
 /// Checks that `value` is finite and strictly positive.
-pub(crate) fn require_positive(key: &str, value: f64) -> Result<()> {
+pub fn require_positive(key: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
@@ -124,7 +105,7 @@ pub(crate) fn require_positive(key: &str, value: f64) -> Result<()> {
 }
 
 /// Checks that `value` is finite and not negative.
-pub(crate) fn require_non_negative(key: &str, value: f64) -> Result<()> {
+pub fn require_non_negative(key: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {

@@ -18,12 +18,10 @@
 
 pub mod channels;
 pub mod comfort;
-pub mod diagnose;
 pub mod effects;
 pub mod ensemble;
 pub mod error;
 pub mod integrate;
-pub mod measurement;
 pub mod metrics;
 pub mod modal;
 pub mod road;
@@ -32,7 +30,6 @@ pub mod sensors;
 pub mod simulate;
 pub mod spectra;
 pub mod travel;
-pub mod twin;
 pub mod vehicle;
 pub mod wheel;
 

@@ -257,7 +257,7 @@ pub struct ComparisonRow {
 
 /// Run B's variation against run A per channel (the paper: A = linear model, B =
 /// nonlinear model; `frw compare`). Named apart from the diagnosis's
-/// [`crate::diagnose::compare::compare`], which compares a simulation with a measurement.
+/// `frw_diagnosis::diagnose::compare::compare`, which compares a simulation with a measurement.
 pub fn variations(a: &[ChannelStats], b: &[ChannelStats]) -> Vec<ComparisonRow> {
     let var = |x: f64, y: f64| {
         if x != 0.0 {

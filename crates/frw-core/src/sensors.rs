@@ -70,7 +70,7 @@ pub enum Quantity {
 
 impl Quantity {
     /// The SI unit.
-    pub(crate) fn si(self) -> &'static str {
+    pub fn si(self) -> &'static str {
         match self {
             Quantity::Acceleration => "m/s^2",
             Quantity::Length => "m",
@@ -176,7 +176,7 @@ pub struct SensorSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub column: Option<String>,
     /// The sensor's noise as an rms in its unit (raw unit), over the analysed band: the
-    /// diagnosis's noise floor for the channel ([`crate::diagnose::residual`]).
+    /// diagnosis's noise floor for the channel (`frw_diagnosis::diagnose::residual`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<f64>,
     /// The sensor's noise as a white density (raw unit per √Hz), instead of `noise`.
@@ -485,7 +485,7 @@ pub(crate) fn kind_name(k: Kind) -> &'static str {
 }
 
 /// Checks a list of entries, refusing repeated names.
-pub(crate) fn resolve_all(specs: &[SensorSpec], seat_x: f64) -> Result<Vec<Sensor>> {
+pub fn resolve_all(specs: &[SensorSpec], seat_x: f64) -> Result<Vec<Sensor>> {
     let mut out: Vec<Sensor> = Vec::with_capacity(specs.len());
     for (i, s) in specs.iter().enumerate() {
         let sensor = s.resolve(&format!("sensors[{i}]"), seat_x)?;
@@ -559,13 +559,13 @@ impl Sensor {
 
     /// A raw measured value in SI.
     #[inline]
-    pub(crate) fn to_si(&self, raw: f64) -> f64 {
+    pub fn to_si(&self, raw: f64) -> f64 {
         self.scale * (raw - self.offset)
     }
 
     /// The SI reading over a collected run `ch` driven with `travel` (time from `ch`'s
     /// `t`).
-    pub(crate) fn si_over(&self, ch: &Channels, travel: &Travel) -> Vec<f64> {
+    pub fn si_over(&self, ch: &Channels, travel: &Travel) -> Vec<f64> {
         let get = |n: &str| ch.get(n).expect("dictionary");
         match self.reads {
             Reads::Vertical { x } => {

@@ -142,7 +142,7 @@ impl Simulation {
 
     /// As [`Simulation::on_road`], driven by `travel` instead of the scenario's speed:
     /// a measured run's speed profile, built once and shared by every simulation of it.
-    pub(crate) fn on_road_with(sc: &Scenario, road: Arc<Profile>, travel: Travel) -> Result<Self> {
+    pub fn on_road_with(sc: &Scenario, road: Arc<Profile>, travel: Travel) -> Result<Self> {
         let model = sc.model()?;
         let felt_road = match model.effects.patch {
             Some(p) if p.length > 0.0 => Arc::new(road.averaged(p.length)),
@@ -177,12 +177,12 @@ impl Simulation {
 
     /// Road elevation (m) and rate (m/s) the wheel at each station feels at time t.
     #[inline]
-    pub(crate) fn road_at(&self, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
+    pub fn road_at(&self, t: f64) -> ([f64; STATIONS], [f64; STATIONS]) {
         self.under_stations(&self.felt_road, t)
     }
 
     /// Road elevation (m) under each station at time t, as recorded.
-    pub(crate) fn road_under(&self, t: f64) -> [f64; STATIONS] {
+    pub fn road_under(&self, t: f64) -> [f64; STATIONS] {
         self.under_stations(&self.road, t).0
     }
 

@@ -332,7 +332,7 @@ impl Travel {
 
     /// First time (s) the distance reaches `x` (m), by bisection (the distance never
     /// decreases); `None` if it is not reached by `t_max`.
-    pub(crate) fn time_at(&self, x: f64, t_max: f64) -> Option<f64> {
+    pub fn time_at(&self, x: f64, t_max: f64) -> Option<f64> {
         if let Travel::Constant(v) = self {
             let t = x / v;
             return (t <= t_max).then_some(t.max(0.0));

@@ -254,7 +254,7 @@ impl OperatingPoint {
     ///
     /// Unknowns: `z_b, θ, z_w1..5` measured from the unloaded reference, where every spring
     /// is at free length and each wheel just touches the road (δ_i = −z_wi).
-    pub(crate) fn solve(p: &VehicleParams, laws: &[WheelLaw; STATIONS]) -> Result<Self> {
+    pub fn solve(p: &VehicleParams, laws: &[WheelLaw; STATIONS]) -> Result<Self> {
         let g = p.gravity;
         let k = p.suspension_stiffness.0;
         let l = p.stations;
@@ -415,7 +415,7 @@ impl Model {
     /// As [`Model::derivatives`], with the hull surface above station i displaced by
     /// `hull[0][i]` (m) moving at `hull[1][i]` (m/s) beyond its rigid-body motion: a
     /// flexible hull's deformation, which the rigid model does not have.
-    pub(crate) fn derivatives_deformed(
+    pub fn derivatives_deformed(
         &self,
         y: &State,
         zr: &[f64; STATIONS],

@@ -49,7 +49,7 @@ impl Pending {
     }
 
     /// Flushes, syncs and renames the file into place.
-    pub(crate) fn commit(self) -> Result<()> {
+    pub fn commit(self) -> Result<()> {
         let path = self.path;
         let tmp = self
             .file
@@ -93,7 +93,7 @@ pub fn write_atomic(
 }
 
 /// Reads a whole file, refusing one larger than `limit` bytes.
-pub(crate) fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
+pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io("read", path, e))?;
     if meta.len() > limit {
         return Err(Error::io(

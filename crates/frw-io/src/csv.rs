@@ -188,7 +188,7 @@ pub fn read_profile(path: &Path) -> Result<Profile> {
 }
 
 /// Reads load–deflection samples: columns `deflection` (m) and `load` (N).
-pub(crate) fn read_load_deflection(path: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
+pub fn read_load_deflection(path: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
     let t = read_table(path)?;
     let x = require(&t, path, "deflection", "a load-deflection file")?.to_vec();
     let y = require(&t, path, "load", "a load-deflection file")?.to_vec();

@@ -4,7 +4,7 @@
 //!
 //! Topics, each a flat record `frw.Traces` with the same fields (`t`, then the measured
 //! channels under their names, in their units), at the analysis rate over the scored
-//! window ([`frw_core::diagnose::Traces`]):
+//! window ([`frw_diagnosis::diagnose::Traces`]):
 //! - `/measured`: the measured channels, in the analysed band;
 //! - `/nominal`, `/recalibrated`, `/corrected`: the three models' predictions, each
 //!   channel's sensor model (delay, gain, offset) applied;
@@ -17,7 +17,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use frw_core::diagnose::{Diagnosis, Traces};
+use frw_diagnosis::diagnose::{Diagnosis, Traces};
 
 use crate::error::{Error, Result};
 use crate::mcap_log::{Batch, Encoding, LogWriter, Record};

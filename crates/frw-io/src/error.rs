@@ -55,6 +55,9 @@ pub enum Error {
     /// A computation refused its input.
     #[error(transparent)]
     Core(#[from] frw_core::Error),
+    /// The diagnosis refused its input (a measured run, an option).
+    #[error(transparent)]
+    Diagnosis(#[from] frw_diagnosis::Error),
 }
 
 fn scenario_display(

@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use frw_core::channels::Columns;
-use frw_core::diagnose::measured::MeasuredRun;
-use frw_core::twin::Answer;
+use frw_diagnosis::diagnose::measured::MeasuredRun;
+use frw_diagnosis::twin::Answer;
 
 use crate::error::{Error, Result};
 
@@ -62,7 +62,7 @@ pub fn write_logger_case(
     dir: &Path,
     id: &str,
     answer: &Answer,
-    case: &frw_core::twin::logger::LoggerCase,
+    case: &frw_diagnosis::twin::logger::LoggerCase,
 ) -> Result<PathBuf> {
     let run_dir = dir.join("runs");
     let ideal_dir = dir.join("ideal");

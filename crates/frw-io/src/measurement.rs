@@ -1,5 +1,5 @@
 //! Measurement descriptions: a TOML file that says what a ride test's files hold
-//! (`frw_core::measurement`), read with errors that name the file, line and key, and the
+//! (`frw_diagnosis::measurement`), read with errors that name the file, line and key, and the
 //! files it names read into the runs the diagnosis takes.
 //!
 //! ```toml
@@ -27,12 +27,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use frw_core::channels::Columns;
-use frw_core::diagnose::Options;
-use frw_core::measurement::{
-    MeasurementDiagnosis, MeasurementSpec, RawRun, Series, course_profile, diagnose_measurement,
-};
 use frw_core::road::Profile;
 use frw_core::scenario::Scenario;
+use frw_diagnosis::diagnose::Options;
+use frw_diagnosis::measurement::{
+    MeasurementDiagnosis, MeasurementSpec, RawRun, Series, course_profile, diagnose_measurement,
+};
 
 use crate::error::{Error, Result};
 use crate::located::{locate_entry, toml_error};
@@ -98,14 +98,14 @@ impl MeasurementFile {
         self.spec.scenario.as_deref().map(|s| self.resolve(s))
     }
 
-    /// A core error with the key's line in this file.
-    fn located(&self, e: frw_core::Error) -> Error {
-        if let frw_core::Error::InvalidParameter {
+    /// A diagnosis error with the key's line in this file.
+    fn located(&self, e: frw_diagnosis::Error) -> Error {
+        if let frw_diagnosis::Error::Model(frw_core::Error::InvalidParameter {
             key,
             value,
             reason,
             hint,
-        } = &e
+        }) = &e
         {
             let (line, column) = locate_entry(&self.text, key);
             return Error::Scenario {
@@ -116,7 +116,7 @@ impl MeasurementFile {
                 hint: Some(hint.clone()),
             };
         }
-        Error::Core(e)
+        Error::Diagnosis(e)
     }
 
     /// Reads the course profile and every run's file.
@@ -170,7 +170,7 @@ impl MeasurementFile {
         Ok((Arc::new(course), raw))
     }
 
-    /// Diagnoses `nominal` on the described runs (`frw_core::measurement::diagnose_measurement`).
+    /// Diagnoses `nominal` on the described runs (`frw_diagnosis::measurement::diagnose_measurement`).
     pub fn diagnose(&self, nominal: &Scenario, opt: &Options) -> Result<MeasurementDiagnosis> {
         self.spec
             .validate(nominal.comfort.seat_x)
@@ -313,7 +313,7 @@ role = "fit"
             .collect();
         let csv = format!("t,A,P,V\n{rows}");
         let raw = m.parse_run(csv.as_bytes(), Path::new("r1.csv")).unwrap();
-        let g = frw_core::measurement::on_grid(&m.spec, &sensors, &speed, &raw, "r1").unwrap();
+        let g = frw_diagnosis::measurement::on_grid(&m.spec, &sensors, &speed, &raw, "r1").unwrap();
         assert_eq!((g.len, g.channels.len()), (200, 2));
         assert!((g.fs - 100.0).abs() < 1e-6 && (g.speed[50] - 10.0).abs() < 1e-9);
         assert_eq!(g.dropouts.len(), 1);
@@ -321,7 +321,8 @@ role = "fit"
         // one stray time stamp: a grid of 1e11 samples is refused, not allocated
         let stray = format!("{csv}1e9,1.0,2.0,36\n");
         let raw = m.parse_run(stray.as_bytes(), Path::new("r1.csv")).unwrap();
-        let e = frw_core::measurement::on_grid(&m.spec, &sensors, &speed, &raw, "r1").unwrap_err();
+        let e =
+            frw_diagnosis::measurement::on_grid(&m.spec, &sensors, &speed, &raw, "r1").unwrap_err();
         assert!(e.to_string().contains("over 50000000 samples"), "{e}");
     }
 
@@ -332,7 +333,7 @@ role = "fit"
         assert_eq!(m.resolve("r1.csv"), Path::new("d/r1.csv"));
         assert_eq!(
             m.spec.course.between,
-            frw_core::measurement::Between::Linear
+            frw_diagnosis::measurement::Between::Linear
         );
         let bl = GOOD.replace(
             "profile = \"course.csv\"",
@@ -341,7 +342,7 @@ role = "fit"
         let m = MeasurementFile::parse(&bl, Path::new("d/m.toml")).unwrap();
         assert_eq!(
             m.spec.course.between,
-            frw_core::measurement::Between::BandLimited
+            frw_diagnosis::measurement::Between::BandLimited
         );
     }
 

@@ -129,7 +129,7 @@ pub fn to_toml(s: &Scenario) -> String {
 }
 
 /// Maps a core validation error to the scenario file, with the key's line.
-pub(crate) fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
+pub fn core_error(text: &str, path: &Path, e: frw_core::Error) -> Error {
     match &e {
         frw_core::Error::InvalidParameter {
             key,

@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use frw_core::diagnose::Options;
-use frw_core::diagnose::measured::MeasuredRun;
+use frw_diagnosis::diagnose::Options;
+use frw_diagnosis::diagnose::measured::MeasuredRun;
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
 
@@ -50,7 +50,7 @@ fn diagnose<'py>(
     let speed = sc.run.speed.constant("run.speed").ok();
     let fit = measured(fit, "fit", speed)?;
     let holdout = holdout.map(|h| measured(h, "holdout", speed)).transpose()?;
-    let d = py.detach(|| frw_core::diagnose::diagnose(sc, fit, holdout, &opt))?;
+    let d = py.detach(|| frw_diagnosis::diagnose::diagnose(sc, fit, holdout, &opt))?;
     to_py(py, &d)
 }
 
@@ -76,7 +76,8 @@ fn diagnose_measurement<'py>(
     let mf = match measurement {
         MeasurementArg::Path(p) => frw_io::measurement::MeasurementFile::load(&p)?,
         MeasurementArg::Spec(spec, base) => {
-            let spec: frw_core::measurement::MeasurementSpec = depythonize(&spec, "measurement")?;
+            let spec: frw_diagnosis::measurement::MeasurementSpec =
+                depythonize(&spec, "measurement")?;
             frw_io::measurement::MeasurementFile::from_spec(spec, &base)?
         }
     };
@@ -101,14 +102,14 @@ fn twin_case<'py>(
     seed: u64,
     duration: Option<f64>,
 ) -> Result<TwinCase<'py>> {
-    let h = frw_core::twin::Hidden::parse(hidden)?;
-    let defaults = frw_core::twin::TwinOptions::default();
-    let opt = frw_core::twin::TwinOptions {
+    let h = frw_diagnosis::twin::Hidden::parse(hidden)?;
+    let defaults = frw_diagnosis::twin::TwinOptions::default();
+    let opt = frw_diagnosis::twin::TwinOptions {
         duration: duration.unwrap_or(defaults.duration),
         ..defaults
     };
     let sc = &scenario.file().scenario;
-    let (answer, [a, b]) = py.detach(|| frw_core::twin::make_case(sc, h, seed, &opt))?;
+    let (answer, [a, b]) = py.detach(|| frw_diagnosis::twin::make_case(sc, h, seed, &opt))?;
     Ok((
         to_py(py, &answer)?,
         (a.names, columns(py, a.columns)),

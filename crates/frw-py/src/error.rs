@@ -18,18 +18,38 @@ pub enum Error {
 /// `Result` with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
+impl Error {
+    /// A file error (`OSError`) where the operating system refused a read or write, an
+    /// input error otherwise.
+    fn classed(is_io: bool, message: String) -> Self {
+        if is_io {
+            Error::File(message)
+        } else {
+            Error::Input(message)
+        }
+    }
+}
+
 impl From<frw_io::Error> for Error {
     fn from(e: frw_io::Error) -> Self {
-        if e.is_io() {
-            Error::File(e.to_string())
-        } else {
-            Error::Input(e.to_string())
-        }
+        Error::classed(e.is_io(), e.to_string())
     }
 }
 
 impl From<frw_core::Error> for Error {
     fn from(e: frw_core::Error) -> Self {
+        Error::Input(e.to_string())
+    }
+}
+
+impl From<frw_ops::Error> for Error {
+    fn from(e: frw_ops::Error) -> Self {
+        Error::classed(e.is_io(), e.to_string())
+    }
+}
+
+impl From<frw_diagnosis::Error> for Error {
+    fn from(e: frw_diagnosis::Error) -> Self {
         Error::Input(e.to_string())
     }
 }

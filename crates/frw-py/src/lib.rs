@@ -1,5 +1,5 @@
 //! `frw._frw`: the compiled core of the `frw` Python package, thin bindings of
-//! `frw_io::ops` and `frw_core`.
+//! `frw_ops` and `frw_core`.
 //!
 //! Scenarios cross the boundary as [`scenario::PyScenario`] objects, which hold the
 //! validated Rust scenario; reports cross as Python objects built from the Rust report
@@ -8,9 +8,11 @@
 //! parallel. Errors are raised as the Python classes of `frw.errors` ([`error`]).
 //!
 //! One file per area, as the Python package has: [`scenario`], [`simulate`], [`road`],
-//! [`spectra`], [`modal`], [`comfort`], [`diagnose`], [`sweep`].
+//! [`spectra`], [`modal`], [`comfort`], [`diagnose`], [`sweep`]; and [`commands`], the ten
+//! commands of `frw` by name, each with the CLI's request and report.
 
 mod comfort;
+mod commands;
 mod diagnose;
 mod error;
 mod modal;
@@ -57,6 +59,7 @@ fn _frw(m: &Bound<'_, PyModule>) -> PyResult<()> {
     road::register(m)?;
     spectra::register(m)?;
     modal::register(m)?;
+    commands::register(m)?;
     comfort::register(m)?;
     diagnose::register(m)?;
     sweep::register(m)?;

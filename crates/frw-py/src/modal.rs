@@ -4,7 +4,7 @@ use frw_core::channels::NAMES;
 use frw_core::modal::{
     LinearModel, frf as model_frf, response_psd as model_psd, response_rms as model_rms,
 };
-use frw_io::ops::analysis;
+use frw_ops::analysis;
 use num_complex::Complex64;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
@@ -35,7 +35,7 @@ fn modes<'py>(
     scenario: &PyScenario,
     wheel_stiffness: Option<f64>,
 ) -> Result<Bound<'py, PyAny>> {
-    to_py(py, &analysis::modes(scenario.file(), wheel_stiffness)?)
+    to_py(py, &analysis::modes_of(scenario.file(), wheel_stiffness)?)
 }
 
 /// Linear FRFs from the road under station 1 → (names, complex columns over f).

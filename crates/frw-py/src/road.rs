@@ -1,7 +1,7 @@
 //! Roads: ISO 8608 class profiles and their PSD check.
 
 use frw_core::road::{Method, Profile, RoadClass, RoadSpec, iso_psd as target};
-use frw_io::ops::analysis::psd_report;
+use frw_ops::analysis::psd_report;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 

@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 
 use frw_core::channels::NAMES;
-use frw_io::ops;
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
 
@@ -31,7 +30,7 @@ fn names() -> Vec<String> {
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, scenario: &PyScenario) -> Result<Table<'py>> {
     let sf = scenario.file();
-    let (ch, info) = py.detach(|| ops::run::simulate(sf))?;
+    let (ch, info) = py.detach(|| frw_ops::run::simulate(sf))?;
     Ok((names(), columns(py, ch.columns), to_py(py, &info)?))
 }
 
@@ -39,7 +38,7 @@ fn simulate<'py>(py: Python<'py>, scenario: &PyScenario) -> Result<Table<'py>> {
 #[pyfunction]
 fn run_figures<'py>(py: Python<'py>, scenario: &PyScenario) -> Result<Bound<'py, PyAny>> {
     let sf = scenario.file();
-    let f = py.detach(|| ops::run::run_figures(sf))?;
+    let f = py.detach(|| frw_ops::run::run_figures(sf))?;
     to_py(py, &f)
 }
 
@@ -52,7 +51,7 @@ fn run_figures_batch<'py>(
 ) -> Result<Vec<Bound<'py, PyAny>>> {
     let files: Vec<frw_io::scenario_file::ScenarioFile> =
         scenarios.iter().map(|s| s.file().clone()).collect();
-    let batch = py.detach(|| ops::run::run_batch(&files));
+    let batch = py.detach(|| frw_ops::run::run_batch(&files));
     batch.figures.into_iter().map(|f| to_py(py, &f?)).collect()
 }
 
@@ -92,7 +91,7 @@ fn channel_figures<'py>(
     seat_x: Option<f64>,
 ) -> Result<Bound<'py, PyAny>> {
     let data: Vec<Vec<f64>> = cols.iter().map(vec).collect();
-    let f = py.detach(|| ops::run::channel_figures(&names, data, fs, seat_x))?;
+    let f = py.detach(|| frw_ops::run::channel_figures(&names, data, fs, seat_x))?;
     to_py(py, &f)
 }
 

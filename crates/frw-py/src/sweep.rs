@@ -1,9 +1,9 @@
-//! Design sweeps: the grid of `frw_io::sweep` (one expansion of axes into points for
+//! Design sweeps: the grid of `frw_ops::sweep` (one expansion of axes into points for
 //! the CLI and Python), and the limited speeds of its rows.
 
 use std::path::Path;
 
-use frw_io::sweep::{Grid, RideLimit, ShockLimit, SweepPoint, SweepRow, limits, run_rows};
+use frw_ops::sweep::{Grid, RideLimit, ShockLimit, SweepPoint, SweepRow, limits, run_rows};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 

@@ -43,7 +43,8 @@ pub use writer::McapSink;
 pub(crate) use writer::{Batch, LogWriter};
 
 /// How the log's messages are encoded.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Encoding {
     /// JSON with `jsonschema` schemas, for reading the log with a text tool.
     Json,
@@ -183,7 +184,7 @@ pub const DIGITS: u32 = 7;
 pub const TIME_DIGITS: u32 = 12;
 
 /// The metadata records frw writes with every log.
-pub(crate) fn standard_metadata(
+pub fn standard_metadata(
     scenario_toml: &str,
     sim: &Simulation,
 ) -> BTreeMap<String, BTreeMap<String, String>> {

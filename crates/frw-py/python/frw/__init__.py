@@ -8,6 +8,7 @@
 
 from . import comfort, modal, road, spectra, wheel
 from ._frw import CHANNELS, __version__
+from .command import command
 from .diagnose import Diagnosis, Measurement, diagnose, twin
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
@@ -25,6 +26,7 @@ __all__ = [
     "Scenario",
     "__version__",
     "comfort",
+    "command",
     "diagnose",
     "modal",
     "read_log",

@@ -1,0 +1,372 @@
+//! Stage 6 of the diagnosis: the report assembled from the chosen fit — the verdict per
+//! channel, the shrink of the held-out gap, the residual tests, the parameters' drift when
+//! refitted on the held-out run, the run dependence, and the spectra of the three models.
+
+use super::report::*;
+use super::{Context, Fits, NominalGap, gain, rows, verdict};
+use crate::diagnose::compare::{Case, GAIN_RANGE};
+use crate::diagnose::fit::{MAX_ITERATIONS, fit};
+use crate::diagnose::gap::locate;
+use crate::diagnose::residual;
+use crate::diagnose::texture;
+use crate::diagnose::trend;
+use crate::error::Result;
+use frw_core::spectra::welch;
+
+/// Stage 6: the verdict, the shrink, the evidence, the drift and the spectra.
+pub(super) fn assemble(
+    mut cx: Context,
+    mut ng: NominalGap,
+    fits: Fits,
+    confidence: f64,
+) -> Result<Diagnosis> {
+    let opt = cx.opt;
+    let chosen = fits.chosen();
+    let null = &fits.null;
+    let (fit_case, hold_case) = (&cx.fits[0], &cx.holds[0]);
+    let mut gap_after = locate(
+        hold_case,
+        &chosen.holdout,
+        &chosen.holdout_sim,
+        &cx.static_load,
+        cx.bands,
+    )?;
+    let mut gap_null = locate(
+        hold_case,
+        &null.holdout,
+        &null.holdout_sim,
+        &cx.static_load,
+        cx.bands,
+    )?;
+    // the noise floor belongs to the measurement: the least of what each model's
+    // prediction leaves incoherent
+    verdict::share_floor(&mut [&mut ng.gap_holdout, &mut gap_null, &mut gap_after]);
+    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.holdout);
+    // the residual tests: the chosen model's held-out residual, with its fit-run
+    // residual for the lines' scaling with speed
+    let fit_cmp = fit_case
+        .simulate(&chosen.scenario)
+        .ok()
+        .map(|sim| super::held_out(fit_case, &sim, &chosen.fitted.sensors));
+    cx.sims += 1;
+    let incoherent: Vec<f64> = gap_after.channels.iter().map(|c| c.floor).collect();
+    let described = residual::described_floors(hold_case);
+    let checks = residual::check(
+        hold_case,
+        &chosen.holdout,
+        &chosen.holdout_sim,
+        fit_cmp.as_ref().map(|c| (fit_case, c)),
+        &incoherent,
+        &described,
+        &texture::floor(hold_case, &chosen.scenario, &chosen.holdout_sim),
+    );
+    cx.sims += texture::REALISATIONS;
+    let unfit = verdict::unfit(&gap_after, &checks, opt.unexplained);
+    let effects: Vec<String> = chosen
+        .st
+        .effects
+        .iter()
+        .map(|e| e.name().to_string())
+        .collect();
+    let best = fits.ranked.first();
+    let best_gain = best.map_or(0.0, |b| gain(b.score, null.score));
+    let margin = match (fits.ranked.first(), fits.ranked.get(1)) {
+        (Some(a), Some(b)) => gain(a.score, null.score) - gain(b.score, null.score),
+        (Some(a), None) => gain(a.score, null.score),
+        _ => 0.0,
+    };
+    let at_bound = fits.claimed && chosen.effect_at_bound();
+    let null_excess = verdict::excess(&gap_null, &hold_case.weights);
+    let removed = if null_excess > 0.0 {
+        1.0 - verdict::excess(&gap_after, &hold_case.weights) / null_excess
+    } else {
+        1.0
+    };
+    let (kind, message) = verdict::decide(
+        fits.claimed
+            .then(|| (effects.as_slice(), gain(chosen.score, null.score), removed)),
+        &unfit,
+        &faults,
+        &cx.quality,
+        opt.threshold,
+        at_bound,
+    );
+    let message = if fits.claimed && fits.shares.len() > 1 {
+        let parts: Vec<String> = fits
+            .shares
+            .iter()
+            .map(|(n, f)| format!("{n} {:.0} %", 100.0 * f))
+            .collect();
+        format!(
+            "{message}; of the gain over recalibration: {}",
+            parts.join(", ")
+        )
+    } else {
+        message
+    };
+    // a library form that explains each run on its own, with values that change
+    // between them, instead of "unexplained" (not where a line shows what no library
+    // form makes), or beside a named effect that leaves channels unfit (a line there
+    // may be the misfit's own: a friction of the wrong size left a 1 Hz peak at the
+    // hull's bounce)
+    let lines = checks.iter().any(|c| !c.lines.is_empty());
+    let run_dependent = if !cx.split
+        && ((kind == VerdictKind::Unexplained && !lines)
+            || (kind == VerdictKind::Effect && !unfit.is_empty()))
+    {
+        let (rd, sims) = trend::run_dependence(
+            cx.nominal,
+            &cx.fits,
+            &cx.holds,
+            &fits.ranked,
+            null,
+            cx.bands.f_high - cx.bands.f_low,
+            opt.threshold,
+        );
+        cx.sims += sims;
+        rd
+    } else {
+        None
+    };
+    // unexplained becomes the form with its trend; an effect already named keeps its
+    // effects, the trend said beside them when it is one of theirs
+    let (kind, message, effects) = match &run_dependent {
+        Some(rd) if kind == VerdictKind::Unexplained => (
+            VerdictKind::Effect,
+            rd.message.clone(),
+            vec![rd.effect.clone()],
+        ),
+        Some(rd) if effects.contains(&rd.effect) => {
+            (kind, format!("{message}; {}", rd.message), effects)
+        }
+        _ => (kind, message, effects),
+    };
+    let run_dependent = run_dependent.filter(|rd| effects.contains(&rd.effect));
+    let verdict = Verdict {
+        kind,
+        run_dependent: run_dependent.clone(),
+        effects: effects.clone(),
+        effect_shares: if fits.claimed {
+            fits.shares.clone()
+        } else {
+            vec![]
+        },
+        confidence,
+        margin,
+        best: best.map_or("-".into(), |b| b.st.name()),
+        best_gain,
+        low_confidence: confidence < 0.8
+            || at_bound
+            || !unfit.is_empty()
+            || run_dependent.is_some(),
+        excess_removed: removed,
+        unfit,
+        sensor_faults: faults,
+        data_quality: cx.quality.clone(),
+        residual_tests: checks,
+        message,
+    };
+
+    // drift: the chosen structure refitted on the held-out run
+    let n_recal = chosen.st.n_recal;
+    let drift = if cx.split {
+        vec![]
+    } else {
+        let f2 = fit(
+            &chosen.st,
+            cx.nominal,
+            &cx.holds,
+            &chosen.fitted.values[..n_recal],
+            cx.bands.f_high - cx.bands.f_low,
+            None,
+            MAX_ITERATIONS,
+        );
+        cx.sims += f2.as_ref().map_or(0, |f| f.simulations);
+        f2.map_or_else(Vec::new, |f2| {
+            chosen
+                .st
+                .params
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let s = chosen.fitted.sigma[i].hypot(f2.sigma[i]).max(1e-300);
+                    let z = (chosen.fitted.values[i] - f2.values[i]).abs() / s;
+                    Drift {
+                        key: p.key.to_string(),
+                        fit: chosen.fitted.values[i],
+                        holdout: f2.values[i],
+                        z,
+                        drifted: z > 3.0,
+                    }
+                })
+                .collect()
+        })
+    };
+
+    let nominal_cost = ng.hold_costs.iter().sum::<f64>() / ng.hold_costs.len() as f64;
+    let shrink = Shrink {
+        nominal_cost,
+        null_cost: null.holdout_cost,
+        chosen_cost: chosen.holdout_cost,
+        total_fraction: 1.0 - chosen.holdout_cost / nominal_cost,
+        channels: ng
+            .gap_holdout
+            .channels
+            .iter()
+            .zip(&gap_after.channels)
+            .map(|(a, b)| ShrinkRow {
+                channel: a.channel.clone(),
+                before: a.nrmse,
+                after: b.nrmse,
+                change_percent: 100.0 * (b.nrmse / a.nrmse - 1.0),
+            })
+            .collect(),
+        bands: ng
+            .gap_holdout
+            .bands
+            .iter()
+            .zip(&gap_after.bands)
+            .map(|(a, b)| (a.channel.clone(), a.center, a.diff_db, b.diff_db))
+            .collect(),
+    };
+    let fingerprint = Fingerprint {
+        conditions: gap_null
+            .conditions
+            .iter()
+            .zip(&gap_after.conditions)
+            .map(|(a, b)| (a.name.clone(), a.lift, b.lift))
+            .collect(),
+        bands: gap_null
+            .bands
+            .iter()
+            .zip(&gap_after.bands)
+            .map(|(a, b)| {
+                (
+                    a.channel.clone(),
+                    a.center,
+                    a.residual,
+                    b.residual,
+                    a.coherence,
+                    b.coherence,
+                )
+            })
+            .collect(),
+    };
+    let fs = hold_case.run.fs;
+    let nperseg = cx.bands.nperseg(fs).min(hold_case.window.len());
+    let (lo, hi) = (0.9 * cx.bands.f_low, 1.12 * cx.bands.f_high);
+    let spectra = hold_case
+        .run
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(c, (name, _))| {
+            let w = hold_case.window.clone();
+            let pm = welch(&hold_case.measured[c][w.clone()], fs, nperseg)?;
+            let pn = welch(&ng.hold_cmp.predicted[c][w.clone()], fs, nperseg)?;
+            let pc = welch(&chosen.holdout.predicted[c][w], fs, nperseg)?;
+            let keep: Vec<usize> = (0..pm.f.len())
+                .filter(|&k| pm.f[k] >= lo && pm.f[k] <= hi)
+                .collect();
+            let sel = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+            Ok(SpectrumRow {
+                channel: name.clone(),
+                f: sel(&pm.f),
+                measured: sel(&pm.p),
+                nominal: sel(&pn.p),
+                corrected: sel(&pc.p),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let traces = Traces::of(hold_case, &ng.hold_cmp, &null.holdout, &chosen.holdout);
+    let sensors = fit_case
+        .run
+        .channels
+        .iter()
+        .zip(&chosen.fitted.sensors)
+        .map(|((n, _), s)| SensorRow {
+            channel: n.clone(),
+            delay: s.delay,
+            gain: s.gain,
+            offset: s.offset,
+            drift: s.drift,
+            gain_at_bound: [GAIN_RANGE.0, GAIN_RANGE.1]
+                .iter()
+                .any(|b| (s.gain.abs() / b - 1.0).abs() < 1e-9),
+            delay_at_bound: s.delay_at_bound,
+        })
+        .collect();
+    let t_of = |c: &Case, k: usize| c.run.t0 + k as f64 / c.run.fs;
+    let window = |c: &Case| [t_of(c, c.window.start), t_of(c, c.window.end)];
+    let pen = chosen.penalty();
+    let mut runs: Vec<RunRow> = cx
+        .fits
+        .iter()
+        .enumerate()
+        .map(|(i, c)| RunRow {
+            run: c.run.label.clone(),
+            role: "fit".into(),
+            window: window(c),
+            nominal_cost: ng.fit_costs[i],
+            null_cost: null.fitted.costs[i],
+            chosen_cost: chosen.fitted.costs[i],
+            gain: gain(chosen.fitted.costs[i] * pen, null.fitted.costs[i]),
+            holds: None,
+        })
+        .collect();
+    for (i, c) in cx.holds.iter().enumerate() {
+        let n = null.holdouts[i].cost();
+        let g = gain(chosen.holdouts[i].cost() * pen, n);
+        let holds = if fits.claimed {
+            g >= opt.threshold
+        } else {
+            fits.ranked
+                .iter()
+                .all(|j| gain(j.holdouts[i].cost() * j.penalty(), n) < opt.threshold)
+        };
+        runs.push(RunRow {
+            run: c.run.label.clone(),
+            role: "holdout".into(),
+            window: window(c),
+            nominal_cost: ng.hold_costs[i],
+            null_cost: n,
+            chosen_cost: chosen.holdouts[i].cost(),
+            gain: g,
+            holds: Some(holds),
+        });
+    }
+    let holds_on_every_run = runs.iter().all(|r| r.holds != Some(false));
+    Ok(Diagnosis {
+        fit_run: fit_case.run.label.clone(),
+        holdout_run: hold_case.run.label.clone(),
+        runs,
+        holds_on_every_run,
+        split: cx.split,
+        windows: [
+            [
+                t_of(fit_case, fit_case.window.start),
+                t_of(fit_case, fit_case.window.end),
+            ],
+            [
+                t_of(hold_case, hold_case.window.start),
+                t_of(hold_case, hold_case.window.end),
+            ],
+        ],
+        options: opt.clone(),
+        band: [cx.bands.f_low, cx.bands.f_high],
+        analysis_rate: fit_case.run.fs,
+        gap_fit: ng.gap_fit,
+        gap_holdout: ng.gap_holdout,
+        candidates: fits.candidates.clone(),
+        verdict,
+        sensors,
+        fingerprint,
+        shrink,
+        params: rows(&chosen.st, &chosen.fitted),
+        drift,
+        corrected: chosen.scenario.clone(),
+        spectra,
+        simulations: cx.sims,
+        traces,
+    })
+}

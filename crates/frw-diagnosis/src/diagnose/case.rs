@@ -1,0 +1,232 @@
+//! A measured run prepared for comparison ([`Case`]): its road and scored window, the
+//! measured channels drift-free and band-limited, each channel's weight and sensor
+//! priors, and its simulation under any scenario on the run's own road and speed.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::diagnose::compare::{Prior, coarse, detrend, shaped, weights};
+use crate::diagnose::measured::MeasuredRun;
+use crate::error::{Error, Result};
+use frw_core::channels::Channels;
+use frw_core::ensemble::{self, LANES};
+use frw_core::road::Profile;
+use frw_core::scenario::Scenario;
+use frw_core::simulate::Simulation;
+
+/// A measured run prepared for comparison: its road as a profile and the scored window.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// The run.
+    pub run: Arc<MeasuredRun>,
+    /// Its road.
+    pub road: Arc<Profile>,
+    /// Position of the hull's centre of mass on `road` at the first sample (m).
+    pub x0: f64,
+    /// The road under the front station at every sample (m), for the coherence.
+    pub road_front: Vec<f64>,
+    /// Samples that count (after the warm-up, before the tail).
+    pub window: Range<usize>,
+    /// Measured mean of each channel over the window (after the band limit).
+    pub mean: Vec<f64>,
+    /// Σ (m − m̄)² of each channel over the window.
+    pub energy: Vec<f64>,
+    /// Each channel's weight in the cost ([`weights`]).
+    pub weights: Vec<f64>,
+    /// Slope of each measured channel's least-squares line (unit/s), taken out.
+    pub slope: Vec<f64>,
+    /// Each channel's polarity and coarse delay (set once from the nominal model).
+    pub priors: Vec<Prior>,
+    /// Largest RK4 step the fit simulations use (s).
+    pub dt_max: f64,
+    /// The compared band (Hz): both sides are limited to it before any comparison, so
+    /// that content the model cannot resolve (road texture beyond the measured road's
+    /// resolution, noise beyond the sensors' band) does not count as a gap.
+    pub band: (f64, f64),
+    /// The measured channels, drift taken out and limited to `band`.
+    pub measured: Vec<Vec<f64>>,
+    /// Each channel's samples that count, where data-quality checks masked some
+    /// ([`super::quality`]); `None`: every sample of the window.
+    pub keep: Vec<Option<Vec<bool>>>,
+}
+
+impl Case {
+    /// Prepares `run` for vehicle `stations`, scoring samples in `window`.
+    pub fn new(
+        run: Arc<MeasuredRun>,
+        stations: &[f64; 5],
+        window: Range<usize>,
+        dt_max: f64,
+        band: (f64, f64),
+    ) -> Result<Self> {
+        let (road, x0) = run.profile(stations)?;
+        let road_front = run.road_front();
+        let mut mean = Vec::new();
+        let mut energy = Vec::new();
+        let mut slope = Vec::new();
+        let mut measured = Vec::new();
+        for (name, c) in &run.channels {
+            let (flat, b) = detrend(c, run.fs);
+            let c = shaped(&flat, 0.0, run.fs, Some(band));
+            let w = &c[window.clone()];
+            let m = w.iter().sum::<f64>() / w.len() as f64;
+            let e: f64 = w.iter().map(|v| (v - m) * (v - m)).sum();
+            if !(e > 0.0) {
+                return Err(Error::MeasuredData {
+                    run: run.label.clone(),
+                    reason: format!("channel `{name}` is constant over the scored window"),
+                    hint: "drop a dead channel from the file".into(),
+                });
+            }
+            mean.push(m);
+            energy.push(e);
+            slope.push(b);
+            measured.push(c);
+        }
+        let names: Vec<&str> = run.sensors.iter().map(|s| s.family()).collect();
+        Ok(Case {
+            weights: weights(&names),
+            priors: vec![Prior::default(); names.len()],
+            run,
+            road,
+            x0,
+            road_front,
+            window,
+            mean,
+            energy,
+            slope,
+            dt_max,
+            band,
+            keep: vec![None; names.len()],
+            measured,
+        })
+    }
+
+    /// Whether sample `k` of channel `c` counts (not masked by a data-quality check).
+    pub fn kept(&self, c: usize, k: usize) -> bool {
+        self.keep[c].as_ref().is_none_or(|m| m[k])
+    }
+
+    /// Masks each channel's `ranges` (s, the run's clock), widened by the period of the
+    /// band's lowest frequency either way, out of every sum the comparison takes, its
+    /// mean and energy taken again over what is left.
+    pub(crate) fn exclude(&mut self, ranges: &[Vec<[f64; 2]>]) -> Result<()> {
+        let (fs, t0) = (self.run.fs, self.run.t0);
+        // the band limit smears a bridged stretch over about a period of its lowest
+        // frequency either way
+        let smear = 1.0 / self.band.0;
+        for (c, rs) in ranges.iter().enumerate() {
+            if rs.is_empty() {
+                continue;
+            }
+            let mut keep = vec![true; self.run.len];
+            for r in rs {
+                let a = (((r[0] - smear - t0) * fs).floor().max(0.0) as usize).min(self.run.len);
+                let b = (((r[1] + smear - t0) * fs).ceil().max(0.0) as usize).min(self.run.len);
+                keep[a..b].iter_mut().for_each(|k| *k = false);
+            }
+            let kept: Vec<usize> = self.window.clone().filter(|&k| keep[k]).collect();
+            let m = &self.measured[c];
+            let mean = kept.iter().map(|&k| m[k]).sum::<f64>() / kept.len().max(1) as f64;
+            let e: f64 = kept.iter().map(|&k| (m[k] - mean) * (m[k] - mean)).sum();
+            if kept.len() < self.window.len() / 4 || !(e > 0.0) {
+                return Err(Error::MeasuredData {
+                    run: self.run.label.clone(),
+                    reason: format!(
+                        "channel `{}` keeps {} of {} samples after masking its clipped and stuck stretches",
+                        self.run.channels[c].0,
+                        kept.len(),
+                        self.window.len()
+                    ),
+                    hint: "drop the channel, or give a run where the sensor works".into(),
+                });
+            }
+            self.mean[c] = mean;
+            self.energy[c] = e;
+            self.keep[c] = Some(keep);
+        }
+        Ok(())
+    }
+
+    /// Simulates scenario `sc` on this run's road and speed, sampled as the run is.
+    pub fn simulate(&self, sc: &Scenario) -> Result<Channels> {
+        Ok(self.simulation(sc)?.run_collect()?)
+    }
+
+    /// Simulates every scenario of `scs` as [`Case::simulate`] does, on all threads;
+    /// when they can share an ensemble (the same road and speed, no mechanism inside
+    /// the equations: a fit's Jacobian columns, its line search, its starts), they run
+    /// [`LANES`] at a time in lockstep, with the same numbers.
+    pub fn simulate_many(&self, scs: &[Scenario]) -> Vec<Result<Channels>> {
+        let sims: Vec<Result<Simulation>> = scs.par_iter().map(|sc| self.simulation(sc)).collect();
+        if sims.len() < 2 || sims.iter().any(Result::is_err) {
+            return sims
+                .into_par_iter()
+                .map(|s| s.and_then(|s| Ok(s.run_collect()?)))
+                .collect();
+        }
+        let sims: Vec<Simulation> = sims.into_iter().flatten().collect();
+        if !sims[1..].iter().all(|s| ensemble::compatible(&sims[0], s)) {
+            return sims.par_iter().map(|s| Ok(s.run_collect()?)).collect();
+        }
+        sims.par_chunks(LANES)
+            .flat_map_iter(|group| {
+                ensemble::run_collect(group)
+                    .unwrap_or_else(|_| group.iter().map(Simulation::run_collect).collect())
+                    .into_iter()
+                    .map(|r| r.map_err(Error::from))
+            })
+            .collect()
+    }
+
+    /// The prepared simulation of `sc` on this run's road and speed, sampled as the run
+    /// is.
+    fn simulation(&self, sc: &Scenario) -> Result<Simulation> {
+        self.simulation_on(sc, self.road.clone())
+    }
+
+    /// Simulates `sc` on `road` instead of this run's own (placed as it is), sampled as
+    /// the run is.
+    pub(crate) fn simulate_on(&self, sc: &Scenario, road: Arc<Profile>) -> Result<Channels> {
+        Ok(self.simulation_on(sc, road)?.run_collect()?)
+    }
+
+    fn simulation_on(&self, sc: &Scenario, road: Arc<Profile>) -> Result<Simulation> {
+        let run = &self.run;
+        let mut sc = sc.clone();
+        let sub = (1.0 / (run.fs * self.dt_max)).ceil().max(1.0);
+        sc.run.output_rate = run.fs;
+        sc.run.dt = 1.0 / (run.fs * sub);
+        sc.run.duration = run.duration();
+        // the run's own travel, shared (a speed profile is not rebuilt per simulation)
+        let mut sim = Simulation::on_road_with(&sc, road, run.travel.clone())?;
+        // where the run starts on its road (see MeasuredRun::profile)
+        sim.x0 = self.x0;
+        Ok(sim)
+    }
+
+    /// What sensor `c`'s virtual twin reads in simulation `sim`, drift taken out and
+    /// limited to the band as the measured channel is, with the slope taken out (unit/s).
+    pub fn simulated(&self, sim: &Channels, c: usize) -> (Vec<f64>, f64) {
+        let s = self.run.sensors[c].si_over(sim, &self.run.travel);
+        let (flat, b) = detrend(&s, self.run.fs);
+        (shaped(&flat, 0.0, self.run.fs, Some(self.band)), b)
+    }
+
+    /// Sets each channel's polarity and coarse delay from simulation `sim` ([`coarse`]).
+    pub(crate) fn set_priors(&mut self, sim: &Channels) {
+        self.priors = (0..self.measured.len())
+            .map(|c| {
+                let (s, _) = self.simulated(sim, c);
+                coarse(&self.measured[c], &s, &self.window, self.run.fs)
+            })
+            .collect();
+    }
+
+    /// The weighted sum of per-channel values `v` (the cost's form).
+    pub fn weighted(&self, v: &[f64]) -> f64 {
+        v.iter().zip(&self.weights).map(|(a, w)| a * w).sum()
+    }
+}

@@ -1,0 +1,566 @@
+//! Measured against simulated: the sensor model (polarity, delay, gain, offset and drift
+//! per channel) and the cost every candidate is fitted and ranked by.
+//!
+//! The prediction of a measured channel m from a simulated one s is
+//! `p(t) = gain·s(t − delay) + offset`, on both sides after a least-squares line over
+//! the whole record is taken out (a sensor's slow drift) and both are limited to the
+//! analysed band. Sensor artefacts are fitted here, apart from the physics, so that a
+//! sensor delay is never blamed on a damper:
+//! - **polarity and coarse delay** once per channel, from the nominal model: the peak of
+//!   the normalised cross-correlation over ±[`MAX_DELAY`] (FFT), kept near zero delay
+//!   and positive polarity unless the far peak explains clearly more of the channel
+//!   ([`coarse`]);
+//! - **fine delay** within ±[`FINE_DELAY`] of the coarse one, and the gain's magnitude
+//!   within [`GAIN_RANGE`] (its sign is the polarity), at every evaluation;
+//! - the **offset** per run (sensors are zeroed per run). Delay, gain and polarity belong
+//!   to the sensor and carry over from the fit run to the held-out one.
+//!
+//! The cost of a model on a run is a weighted mean of the channels' normalised
+//! mean-square errors `NMSE_c = Σ (m − p)² / Σ (m − m̄)²` over the scored window. Each
+//! physical group of channels (hull, suspension, wheel, load: [`Group`]) weighs the
+//! same, shared equally among the group's channels, so that five load cells do not
+//! outvote the one hull accelerometer and the answer does not depend on how many
+//! channels of one kind were measured.
+//!
+//! The run prepared for comparison, with its simulations, is [`Case`] (`case.rs`); the
+//! tests are in `compare/tests.rs`.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use num_complex::Complex64;
+use serde::Serialize;
+
+pub use crate::diagnose::case::Case;
+use crate::error::{Error, Result};
+use frw_core::channels::Channels;
+
+/// Widest sensor delay looked for, either way (s).
+pub const MAX_DELAY: f64 = 0.5;
+/// Fine delay search around the coarse delay, either way (s); also the spread of delays
+/// between channels of one data logger taken as normal.
+pub const FINE_DELAY: f64 = 0.01;
+/// Range the magnitude of the sensor gain is kept in.
+pub const GAIN_RANGE: (f64, f64) = (0.8, 1.25);
+
+/// Physical group of a channel, for the cost's weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Group {
+    /// Hull motion: bounce, pitch, and sensors on the hull.
+    Hull,
+    /// Suspension deflections.
+    Suspension,
+    /// Road-wheel motion.
+    Wheel,
+    /// Wheel loads.
+    Load,
+}
+
+impl Group {
+    /// Every group.
+    pub const ALL: [Group; 4] = [Group::Hull, Group::Suspension, Group::Wheel, Group::Load];
+
+    /// The group of channel `name`.
+    pub fn of(name: &str) -> Group {
+        if name.starts_with("defl_") {
+            Group::Suspension
+        } else if name.starts_with("wheel_") {
+            Group::Wheel
+        } else if name.starts_with("load_") || name.starts_with("dyn_load_") {
+            Group::Load
+        } else {
+            Group::Hull
+        }
+    }
+}
+
+/// Each channel's weight in the cost (they add up to one): groups weigh the same, and a
+/// group's weight is shared equally among its channels.
+pub(crate) fn weights(names: &[&str]) -> Vec<f64> {
+    let groups: Vec<Group> = names.iter().map(|n| Group::of(n)).collect();
+    let count = |g: Group| groups.iter().filter(|&&h| h == g).count();
+    let present = Group::ALL.iter().filter(|&&g| count(g) > 0).count();
+    groups
+        .iter()
+        .map(|&g| 1.0 / (present * count(g)) as f64)
+        .collect()
+}
+
+/// One sensor's artefacts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sensor {
+    /// Delay of the measurement behind the motion (s).
+    pub delay: f64,
+    /// Gain (measured over true); negative for a sensor mounted or wired the wrong way
+    /// round.
+    pub gain: f64,
+    /// Offset (channel unit), per run.
+    pub offset: f64,
+    /// Drift of the measured channel beyond the model's (channel unit per s), taken out
+    /// before comparing.
+    pub drift: f64,
+    /// Whether the fine delay ended at the edge of its search around the coarse one.
+    pub delay_at_bound: bool,
+}
+
+impl Default for Sensor {
+    fn default() -> Self {
+        Sensor {
+            delay: 0.0,
+            gain: 1.0,
+            offset: 0.0,
+            drift: 0.0,
+            delay_at_bound: false,
+        }
+    }
+}
+
+impl Sensor {
+    /// One sensor per channel from the comparisons of several runs: delay and gain
+    /// averaged (a sensor's own, the same in every run), offset and drift the first
+    /// run's (they are per run), at a bound if it was on any run.
+    pub(crate) fn pooled(cmps: &[Comparison]) -> Vec<Sensor> {
+        let n = cmps.len() as f64;
+        let mut out = cmps[0].sensors.clone();
+        for (c, s) in out.iter_mut().enumerate() {
+            s.delay = cmps.iter().map(|m| m.sensors[c].delay).sum::<f64>() / n;
+            s.gain = cmps.iter().map(|m| m.sensors[c].gain).sum::<f64>() / n;
+            s.delay_at_bound = cmps.iter().any(|m| m.sensors[c].delay_at_bound);
+        }
+        out
+    }
+}
+
+/// A channel's polarity and coarse delay, found once from the nominal model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Prior {
+    /// Coarse delay (s): the centre of the fine search; zero for a normal sensor.
+    pub delay: f64,
+    /// +1, or −1 for a flipped sensor.
+    pub polarity: f64,
+}
+
+impl Default for Prior {
+    fn default() -> Self {
+        Prior {
+            delay: 0.0,
+            polarity: 1.0,
+        }
+    }
+}
+
+/// `x` less its least-squares line, and the line's slope (unit/s at rate `fs`).
+pub fn detrend(x: &[f64], fs: f64) -> (Vec<f64>, f64) {
+    let n = x.len() as f64;
+    let mid = (n - 1.0) / 2.0;
+    let mean = x.iter().sum::<f64>() / n;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let u = k as f64 - mid;
+        sxy += u * (v - mean);
+        sxx += u * u;
+    }
+    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let out = x
+        .iter()
+        .enumerate()
+        .map(|(k, v)| v - mean - b * (k as f64 - mid))
+        .collect();
+    (out, b * fs)
+}
+
+/// `x` delayed by `tau` seconds at sample rate `fs` and, with `band` = (f_lo, f_hi) in
+/// Hz, limited to that band: a phase shift and a mask of its spectrum (exact for a
+/// band-limited signal; the first and last few samples wrap around, which the scored
+/// window leaves out).
+pub(crate) fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> Vec<f64> {
+    if tau == 0.0 && band.is_none() {
+        return x.to_vec();
+    }
+    let n = x.len();
+    let (forward, inverse) = plans(n);
+    let mut buf: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
+    forward.process(&mut buf);
+    // e^{−i·2π·f_k·τ} for k = 0..=n/2 by recurrence (one sincos, not one per bin)
+    let step = Complex64::from_polar(1.0, -2.0 * std::f64::consts::PI * fs / n as f64 * tau);
+    let mut rot = Vec::with_capacity(n / 2 + 1);
+    let mut r = Complex64::new(1.0, 0.0);
+    for _ in 0..=n / 2 {
+        rot.push(r);
+        r *= step;
+    }
+    for (k, b) in buf.iter_mut().enumerate() {
+        // signed frequency index; negative frequencies get the conjugate factor, and the
+        // Nyquist bin of an even length a real one
+        let (kk, neg) = if k <= n / 2 {
+            (k, false)
+        } else {
+            (n - k, true)
+        };
+        let f = kk as f64 * fs / n as f64;
+        if let Some((lo, hi)) = band
+            && !(f >= lo && f <= hi)
+        {
+            *b = Complex64::new(0.0, 0.0);
+            continue;
+        }
+        *b *= if n.is_multiple_of(2) && k == n / 2 {
+            Complex64::new(rot[kk].re, 0.0)
+        } else if neg {
+            rot[kk].conj()
+        } else {
+            rot[kk]
+        };
+    }
+    inverse.process(&mut buf);
+    buf.iter().map(|c| c.re / n as f64).collect()
+}
+
+type Plan = Arc<dyn rustfft::Fft<f64>>;
+
+/// Forward and inverse FFT plans of length `n`, cached per thread: the fits shape
+/// signals of one length thousands of times.
+fn plans(n: usize) -> (Plan, Plan) {
+    thread_local! {
+        static PLANNER: std::cell::RefCell<rustfft::FftPlanner<f64>> =
+            std::cell::RefCell::new(rustfft::FftPlanner::new());
+    }
+    PLANNER.with(|p| {
+        let mut p = p.borrow_mut();
+        (p.plan_fft_forward(n), p.plan_fft_inverse(n))
+    })
+}
+
+/// `x` delayed by `tau` seconds (see [`shaped`]).
+pub fn delayed(x: &[f64], tau: f64, fs: f64) -> Vec<f64> {
+    shaped(x, tau, fs, None)
+}
+
+/// `x` (sampled at `fs`) low-passed at `cutoff` Hz and decimated by `q`: an anti-alias
+/// filter and a data logger's lower rate. The record is mirrored first, so the spectral
+/// filter sees a continuous periodic signal and the ends do not wrap into each other.
+pub fn decimate(x: &[f64], q: usize, fs: f64, cutoff: f64) -> Vec<f64> {
+    let mirrored: Vec<f64> = x.iter().chain(x.iter().rev()).copied().collect();
+    shaped(&mirrored, 0.0, fs, Some((0.0, cutoff)))
+        .into_iter()
+        .take(x.len())
+        .step_by(q.max(1))
+        .collect()
+}
+
+/// Polarity and coarse delay of measured `m` against simulated `s` (both band-limited),
+/// over window `w` at rate `fs`: the normalised cross-correlation ρ(τ) over
+/// |τ| ≤ [`MAX_DELAY`] by FFT. The near answer is the best positive ρ within
+/// ±[`FINE_DELAY`]; the far one the largest |ρ| anywhere. The far one is taken only when
+/// it explains clearly more of the channel: ρ_far² − ρ_near² > max(0.05, (1 − ρ_near²)/4)
+/// (so a narrow-band channel's next peak, one period away, is never mistaken for a
+/// delay). Otherwise the sensor is a normal one: zero coarse delay, positive polarity.
+pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
+    let n = m.len();
+    let lmax = ((MAX_DELAY * fs).ceil() as usize).min(n / 2);
+    let len = (n + lmax + 1).next_power_of_two();
+    let (forward, inverse) = plans(len);
+    let mut a = vec![Complex64::new(0.0, 0.0); len];
+    for k in w.clone() {
+        a[k] = Complex64::new(m[k], 0.0);
+    }
+    let mut b: Vec<Complex64> = (0..len)
+        .map(|k| Complex64::new(if k < n { s[k] } else { 0.0 }, 0.0))
+        .collect();
+    forward.process(&mut a);
+    forward.process(&mut b);
+    for (x, y) in a.iter_mut().zip(&b) {
+        *x *= y.conj();
+    }
+    inverse.process(&mut a);
+    // a[lag] = Σ_k m[k]·s[k − lag] (negative lags wrap to the end)
+    let em: f64 = w.clone().map(|k| m[k] * m[k]).sum();
+    let es: f64 = w.clone().map(|k| s[k] * s[k]).sum();
+    let norm = (em * es).sqrt().max(1e-300) * len as f64;
+    let rho = |lag: isize| -> f64 {
+        let i = if lag >= 0 {
+            lag as usize
+        } else {
+            len - (-lag) as usize
+        };
+        a[i].re / norm
+    };
+    let fine = ((FINE_DELAY * fs).round() as isize).max(1);
+    let lm = lmax as isize;
+    let near = (-fine..=fine)
+        .max_by(|&x, &y| rho(x).total_cmp(&rho(y)))
+        .unwrap_or(0);
+    let far = (-lm..=lm)
+        .max_by(|&x, &y| rho(x).abs().total_cmp(&rho(y).abs()))
+        .unwrap_or(0);
+    let e_near = rho(near).max(0.0).powi(2);
+    let e_far = rho(far).powi(2);
+    let far_wins = e_far - e_near > 0.05f64.max(0.25 * (1.0 - e_near));
+    if !far_wins {
+        // a normal sensor: the fine search covers ±FINE_DELAY around zero
+        return Prior::default();
+    }
+    let lag = far;
+    let polarity = if rho(lag) < 0.0 { -1.0 } else { 1.0 };
+    // parabola through |ρ| at the best lag and its neighbours
+    let (y0, y1, y2) = (
+        polarity * rho(lag - 1),
+        polarity * rho(lag),
+        polarity * rho(lag + 1),
+    );
+    let denom = y0 - 2.0 * y1 + y2;
+    let frac = if denom < 0.0 {
+        (0.5 * (y0 - y2) / denom).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    Prior {
+        delay: (lag as f64 + frac) / fs,
+        polarity,
+    }
+}
+
+/// The delay (s) within ±[`FINE_DELAY`] of `prior`'s that best lines `s` up with `m`
+/// over `w` given the polarity: the peak of their cross-correlation, refined by a
+/// parabola through the best lag and its neighbours; and whether the peak sat at the
+/// edge of the search.
+pub(crate) fn estimate_delay(
+    m: &[f64],
+    s: &[f64],
+    w: &Range<usize>,
+    fs: f64,
+    prior: Prior,
+) -> (f64, bool) {
+    let center = (prior.delay * fs).round() as isize;
+    let lmax = (FINE_DELAY * fs).ceil() as isize;
+    let corr = |lag: isize| -> f64 {
+        prior.polarity
+            * w.clone()
+                .map(|k| {
+                    let j = k as isize - lag;
+                    if j < 0 || j as usize >= s.len() {
+                        0.0
+                    } else {
+                        m[k] * s[j as usize]
+                    }
+                })
+                .sum::<f64>()
+    };
+    let lags: Vec<isize> = (center - lmax - 1..=center + lmax + 1).collect();
+    let c: Vec<f64> = lags.iter().map(|&l| corr(l)).collect();
+    let (best, _) = (1..c.len() - 1).fold((1, f64::NEG_INFINITY), |(b, v), i| {
+        if c[i] > v { (i, c[i]) } else { (b, v) }
+    });
+    let (a, b, d) = (c[best - 1], c[best], c[best + 1]);
+    let denom = a - 2.0 * b + d;
+    let frac = if denom < 0.0 {
+        0.5 * (a - d) / denom
+    } else {
+        0.0
+    };
+    let at_bound = best == 1 || best == c.len() - 2;
+    ((lags[best] as f64 + frac.clamp(-0.5, 0.5)) / fs, at_bound)
+}
+
+/// How a model's simulation compares with one run.
+#[derive(Debug, Clone)]
+pub struct Comparison {
+    /// The sensor model used per channel.
+    pub sensors: Vec<Sensor>,
+    /// Prediction of each measured channel (full run length).
+    pub predicted: Vec<Vec<f64>>,
+    /// NMSE per channel over the window.
+    pub nmse: Vec<f64>,
+    /// Each channel's weight in the cost.
+    pub weights: Vec<f64>,
+}
+
+impl Comparison {
+    /// The cost: the weighted mean of the channels' NMSE ([`weights`]).
+    pub fn cost(&self) -> f64 {
+        self.nmse
+            .iter()
+            .zip(&self.weights)
+            .map(|(a, w)| a * w)
+            .sum()
+    }
+
+    /// Residuals over the window scaled so that their sum of squares is the cost: what
+    /// the least-squares fit minimises.
+    pub(crate) fn scaled_residuals(&self, case: &Case) -> Vec<f64> {
+        let mut out = Vec::with_capacity(case.window.len() * self.nmse.len());
+        for (c, m) in case.measured.iter().enumerate() {
+            let s = (self.weights[c] / case.energy[c]).sqrt();
+            out.extend(case.window.clone().map(|k| {
+                if case.kept(c, k) {
+                    (m[k] - self.predicted[c][k]) * s
+                } else {
+                    0.0
+                }
+            }));
+        }
+        out
+    }
+}
+
+/// The median of `v` (the upper of the middle two of an even count); 0 for none.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// What [`compare`] keeps from earlier comparisons instead of fitting it.
+#[derive(Debug, Clone, Copy)]
+pub enum Held<'a> {
+    /// Nothing: each channel's delay is fitted near its prior's, its gain by least
+    /// squares.
+    Nothing,
+    /// Each channel's delay (s); the gains are fitted.
+    Delays(&'a [f64]),
+    /// Each channel's delay and gain (from the fit run).
+    Sensors(&'a [Sensor]),
+}
+
+/// [`compare`] with `held`'s delays all shifted by one delay common to every channel,
+/// fitted: the median over the channels of each one's own best delay less its held
+/// one. For a run placed on its course by a start found from the data, a delay that
+/// every channel shares cannot be told from the placement (a start off by δ delays all
+/// channels by about δ/v̄), so it is the run's, not the sensors'.
+pub(crate) fn compare_shifted(case: &Case, sim: &Channels, held: Held) -> Comparison {
+    let free = compare(case, sim, Held::Nothing);
+    let common = |delays: &mut dyn Iterator<Item = f64>| {
+        median(
+            free.sensors
+                .iter()
+                .zip(delays)
+                .map(|(s, d)| s.delay - d)
+                .collect(),
+        )
+    };
+    match held {
+        Held::Nothing => free,
+        Held::Delays(d) => {
+            let c = common(&mut d.iter().copied());
+            let shifted: Vec<f64> = d.iter().map(|x| x + c).collect();
+            compare(case, sim, Held::Delays(&shifted))
+        }
+        Held::Sensors(sn) => {
+            let c = common(&mut sn.iter().map(|s| s.delay));
+            let shifted: Vec<Sensor> = sn
+                .iter()
+                .map(|s| Sensor {
+                    delay: s.delay + c,
+                    ..*s
+                })
+                .collect();
+            compare(case, sim, Held::Sensors(&shifted))
+        }
+    }
+}
+
+/// Compares simulation `sim` with `case` in its band. What is not `held`, is fitted:
+/// each channel's delay near its prior's, its gain by least squares, its magnitude
+/// within [`GAIN_RANGE`] and its sign the prior's polarity.
+pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
+    let run = &case.run;
+    let w = &case.window;
+    let mut out = Comparison {
+        sensors: vec![],
+        predicted: vec![],
+        nmse: vec![],
+        weights: case.weights.clone(),
+    };
+    for c in 0..run.channels.len() {
+        let m = &case.measured[c];
+        let raw = run.sensors[c].si_over(sim, &run.travel);
+        let (s, slope) = detrend(&raw, run.fs);
+        let prior = case.priors[c];
+        // m is band-limited, so its correlation with s is that with s's in-band part
+        let (delay, delay_at_bound) = match held {
+            Held::Sensors(sn) => (sn[c].delay, sn[c].delay_at_bound),
+            Held::Delays(d) => (d[c], false),
+            Held::Nothing => estimate_delay(m, &s, w, run.fs, prior),
+        };
+        let sd = shaped(&s, delay, run.fs, Some(case.band));
+        let (ssum, nk) = w
+            .clone()
+            .filter(|&k| case.kept(c, k))
+            .fold((0.0, 0usize), |(s, n), k| (s + sd[k], n + 1));
+        let sm = ssum / nk.max(1) as f64;
+        let gain = match held {
+            Held::Sensors(sn) => sn[c].gain,
+            Held::Delays(_) | Held::Nothing => {
+                let (mut sxy, mut sxx) = (0.0, 0.0);
+                for k in w.clone().filter(|&k| case.kept(c, k)) {
+                    sxy += (sd[k] - sm) * (m[k] - case.mean[c]);
+                    sxx += (sd[k] - sm) * (sd[k] - sm);
+                }
+                let g = if sxx > 0.0 { sxy / sxx } else { 1.0 };
+                prior.polarity * (prior.polarity * g).clamp(GAIN_RANGE.0, GAIN_RANGE.1)
+            }
+        };
+        let offset = case.mean[c] - gain * sm;
+        let p: Vec<f64> = sd.iter().map(|v| gain * v + offset).collect();
+        let rss: f64 = w
+            .clone()
+            .filter(|&k| case.kept(c, k))
+            .map(|k| (m[k] - p[k]).powi(2))
+            .sum();
+        out.nmse.push(rss / case.energy[c]);
+        out.predicted.push(p);
+        out.sensors.push(Sensor {
+            delay,
+            gain,
+            offset,
+            drift: case.slope[c] - gain * slope,
+            delay_at_bound,
+        });
+    }
+    out
+}
+/// Refuses a channel whose RMS in the compared band is far from the nominal model's
+/// (outside ×1/8–8, beyond any model error worth fitting; a hull bending mode makes the
+/// hull accelerometer read up to about 4.5× the rigid model): most likely a unit
+/// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
+/// physics.
+pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
+    for (c, (name, _)) in case.run.channels.iter().enumerate() {
+        let (full, _) = case.simulated(sim, c);
+        let s = &full[case.window.clone()];
+        let sm = s.iter().sum::<f64>() / s.len() as f64;
+        let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();
+        let ms = (case.energy[c] / case.window.len() as f64).sqrt();
+        let ratio = ms / ss;
+        if !(0.125..=8.0).contains(&ratio) {
+            let guess = [
+                (1.0 / 9.81, "in g rather than m/s² (multiply by 9.81)"),
+                (1000.0, "in mm rather than m (divide by 1000)"),
+                (180.0 / std::f64::consts::PI, "in degrees rather than rad"),
+                (0.001, "in km or kN rather than m or N"),
+            ]
+            .iter()
+            .min_by(|a, b| {
+                (ratio / a.0)
+                    .ln()
+                    .abs()
+                    .total_cmp(&(ratio / b.0).ln().abs())
+            })
+            .filter(|g| (ratio / g.0).ln().abs() < 0.7)
+            .map_or("in another unit or from another channel".to_string(), |g| {
+                g.1.to_string()
+            });
+            return Err(Error::MeasuredData {
+                run: case.run.label.clone(),
+                reason: format!(
+                    "channel `{name}` has an RMS {ratio:.3} times the nominal model's; it looks {guess}"
+                ),
+                hint: "give every channel in SI units as docs/model.md's dictionary says, or its unit in the measurement description".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,312 @@
+//! Fitting a structure's parameters by simulation error: Levenberg–Marquardt on the free
+//! run's residuals (not one-step prediction), bounded by working in coordinates u ∈ [0, 1]
+//! per parameter, with forward-difference Jacobians whose simulations run in parallel.
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::diagnose::candidates::Structure;
+use crate::diagnose::compare::{Case, Comparison, Held, Sensor, compare};
+use crate::error::Result;
+use frw_core::channels::Channels;
+use frw_core::scenario::Scenario;
+
+/// Forward-difference step in the unit coordinates.
+const FD_STEP: f64 = 1e-3;
+/// Most Levenberg–Marquardt iterations of a fit from its own starts.
+pub const MAX_ITERATIONS: usize = 12;
+/// Most iterations from a warm start. A fit from its starts gains most in its first
+/// few iterations, then crawls (0.05–0.1 % an iteration) along the nearly flat valley
+/// of the recalibration, masses and stiffnesses scaled together, until
+/// [`MAX_ITERATIONS`]; continued on runs that have moved by millimetres it needs a few
+/// more steps, not the whole crawl again.
+pub const WARM_ITERATIONS: usize = 3;
+/// Relative cost gain of an iteration below which the descent stops: the crawl along
+/// the recalibration's flat valley gains 0.05–0.1 % an iteration, far below what tells
+/// candidates apart (a 3 % gain at the least), and costs a fit's every later iteration.
+pub const STALL: f64 = 1e-3;
+/// A coordinate this close to 0 or 1 counts as at its bound.
+const AT_BOUND: f64 = 0.005;
+
+/// A fitted structure.
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    /// Parameter values (physical; recalibration as factors).
+    pub values: Vec<f64>,
+    /// Their 1-σ uncertainty (same units), from the Gauss–Newton covariance with the
+    /// residuals' correlation accounted for by an effective sample count.
+    pub sigma: Vec<f64>,
+    /// Whether each ended at a bound.
+    pub at_bound: Vec<bool>,
+    /// Cost on the fit runs (the mean of their costs, each a weighted mean NMSE).
+    pub cost: f64,
+    /// Cost on each fit run.
+    pub costs: Vec<f64>,
+    /// Sensor delays and gains fitted with it on the fit runs (pooled over them: the
+    /// same sensors logged every run).
+    pub sensors: Vec<Sensor>,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Simulations run.
+    pub simulations: usize,
+}
+
+struct Eval {
+    cost: f64,
+    costs: Vec<f64>,
+    residuals: Vec<f64>,
+    sensors: Vec<Sensor>,
+}
+
+/// The model at each of the unit coordinates `us` on every case: for each, the cost is
+/// the mean of the cases' costs, and the residuals (each case's scaled by 1/√cases) are
+/// stacked, so their sum of squares is that mean. The simulations of one case run
+/// together ([`Case::simulate_many`]).
+fn evaluate_many(
+    st: &Structure,
+    sc: &Scenario,
+    cases: &[Case],
+    us: &[Vec<f64>],
+) -> Vec<Option<Eval>> {
+    let scenarios: Vec<Scenario> = us
+        .iter()
+        .map(|u| {
+            let v: Vec<f64> = st
+                .params
+                .iter()
+                .zip(u)
+                .map(|(p, &u)| p.from_unit(u))
+                .collect();
+            st.scenario(sc, &v)
+        })
+        .collect();
+    let sims: Vec<Vec<Result<Channels>>> =
+        cases.iter().map(|c| c.simulate_many(&scenarios)).collect();
+    (0..us.len())
+        .into_par_iter()
+        .map(|k| score(cases, sims.iter().map(|per_case| &per_case[k])))
+        .collect()
+}
+
+/// The cost, residuals and pooled sensors of one model's simulations of `cases`.
+fn score<'a>(cases: &[Case], sims: impl Iterator<Item = &'a Result<Channels>>) -> Option<Eval> {
+    let w = 1.0 / (cases.len() as f64).sqrt();
+    let mut residuals = Vec::new();
+    let mut costs = Vec::with_capacity(cases.len());
+    let mut cmps: Vec<Comparison> = Vec::with_capacity(cases.len());
+    for (case, sim) in cases.iter().zip(sims) {
+        let sim = sim.as_ref().ok()?;
+        let cmp = compare(case, sim, Held::Nothing);
+        costs.push(cmp.cost());
+        residuals.extend(cmp.scaled_residuals(case).into_iter().map(|r| r * w));
+        cmps.push(cmp);
+    }
+    let cost = costs.iter().sum::<f64>() / costs.len() as f64;
+    cost.is_finite().then(|| Eval {
+        cost,
+        costs,
+        residuals,
+        sensors: Sensor::pooled(&cmps),
+    })
+}
+
+/// Fits `st` on `cases` (jointly) from nominal scenario `sc`, the sensors' delays and gains with it
+/// (re-estimated at every evaluation: they are nuisance parameters, never physics).
+/// `lead` are the leading parameters' starting values: the recalibration factors (the
+/// null fit's), and for a combination grown from a fitted structure that structure's
+/// every value (its parameters come first, in order), `bandwidth` (Hz) the
+/// analysed band, for the effective sample count, `iterations` the most it takes. With
+/// `warm` (every parameter's value, physical) the fit starts from there alone, for at
+/// most [`WARM_ITERATIONS`]: an earlier fit of the same structure on nearly the same
+/// runs, whose starts were all tried then.
+pub fn fit(
+    st: &Structure,
+    sc: &Scenario,
+    cases: &[Case],
+    lead: &[f64],
+    bandwidth: f64,
+    warm: Option<&[f64]>,
+    iterations: usize,
+) -> Option<Fitted> {
+    let n = st.params.len();
+    if let Some(w) = warm.filter(|w| w.len() == n) {
+        let u: Vec<f64> = w
+            .iter()
+            .zip(&st.params)
+            .map(|(&v, p)| p.to_unit(v))
+            .collect();
+        return descend(st, sc, cases, vec![u], bandwidth, WARM_ITERATIONS);
+    }
+    // starting points: the leading values given and the nominal recalibration (factors
+    // of 1: the given one may already lean on the very mechanism the effect models),
+    // each with every combination of the remaining parameters' starts; where the lead
+    // carries earlier effects' fitted values too (a combination grown from a fitted
+    // structure), from there alone
+    let given: Vec<f64> = lead
+        .iter()
+        .zip(&st.params)
+        .map(|(&v, p)| p.to_unit(v))
+        .collect();
+    let unit: Vec<f64> = st.params[..st.n_recal]
+        .iter()
+        .map(|p| p.to_unit(1.0))
+        .collect();
+    let mut starts: Vec<Vec<f64>> =
+        if st.n_recal == st.params.len() || given == unit || given.len() > st.n_recal {
+            vec![given]
+        } else {
+            vec![given, unit]
+        };
+    for p in &st.params[starts[0].len()..] {
+        starts = starts
+            .into_iter()
+            .flat_map(|s| {
+                p.starts.iter().map(move |&v| {
+                    let mut s = s.clone();
+                    s.push(p.to_unit(v));
+                    s
+                })
+            })
+            .collect();
+    }
+    descend(st, sc, cases, starts, bandwidth, iterations)
+}
+
+/// Levenberg–Marquardt from the best of `starts` (unit coordinates).
+fn descend(
+    st: &Structure,
+    sc: &Scenario,
+    cases: &[Case],
+    starts: Vec<Vec<f64>>,
+    bandwidth: f64,
+    max_iterations: usize,
+) -> Option<Fitted> {
+    let n = st.params.len();
+    let mut sims = starts.len();
+    let evals = evaluate_many(st, sc, cases, &starts);
+    let (mut u, mut cur) = starts
+        .into_iter()
+        .zip(evals)
+        .filter_map(|(u, e)| e.map(|e| (u, e)))
+        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))?;
+    let mut lambda = 1e-2;
+    let mut iterations = 0;
+    let mut jac = DMatrix::<f64>::zeros(0, 0);
+    for _ in 0..max_iterations {
+        iterations += 1;
+        let steps: Vec<f64> = (0..n)
+            .map(|j| {
+                if u[j] + FD_STEP > 1.0 {
+                    -FD_STEP
+                } else {
+                    FD_STEP
+                }
+            })
+            .collect();
+        let probes: Vec<Vec<f64>> = (0..n)
+            .map(|j| {
+                let mut uj = u.clone();
+                uj[j] += steps[j];
+                uj
+            })
+            .collect();
+        let cols: Vec<Vec<f64>> = evaluate_many(st, sc, cases, &probes)
+            .into_iter()
+            .zip(&steps)
+            .map(|(e, &h)| match e {
+                Some(e) => e
+                    .residuals
+                    .iter()
+                    .zip(&cur.residuals)
+                    .map(|(a, b)| (a - b) / h)
+                    .collect(),
+                None => vec![0.0; cur.residuals.len()],
+            })
+            .collect();
+        sims += n;
+        jac = DMatrix::from_fn(cur.residuals.len(), n, |i, j| cols[j][i]);
+        let a = jac.transpose() * &jac;
+        let g = jac.transpose() * DVector::from_column_slice(&cur.residuals);
+        let lambdas = [lambda / 10.0, lambda, lambda * 10.0];
+        let points: Vec<Vec<f64>> = lambdas
+            .iter()
+            .map(|&lam| {
+                let mut m = a.clone();
+                for k in 0..n {
+                    m[(k, k)] += lam * a[(k, k)].max(1e-12) + 1e-15;
+                }
+                let step = m.lu().solve(&(-&g)).unwrap_or_else(|| DVector::zeros(n));
+                (0..n).map(|k| (u[k] + step[k]).clamp(0.0, 1.0)).collect()
+            })
+            .collect();
+        let evals = evaluate_many(st, sc, cases, &points);
+        let trials: Vec<(f64, Vec<f64>, Option<Eval>)> = lambdas
+            .into_iter()
+            .zip(points)
+            .zip(evals)
+            .map(|((lam, ut), e)| (lam, ut, e))
+            .collect();
+        sims += 3;
+        let best = trials
+            .into_iter()
+            .filter_map(|(l, ut, e)| e.map(|e| (l, ut, e)))
+            .min_by(|a, b| a.2.cost.total_cmp(&b.2.cost));
+        match best {
+            Some((lam, ut, e)) if e.cost < cur.cost => {
+                let gain = (cur.cost - e.cost) / cur.cost;
+                u = ut;
+                cur = e;
+                lambda = (lam / 3.0).max(1e-7);
+                if gain < STALL {
+                    break;
+                }
+            }
+            _ => {
+                lambda *= 100.0;
+                if lambda > 1e4 {
+                    break;
+                }
+            }
+        }
+    }
+    // covariance in unit coordinates, inflated for correlated residuals
+    let nres = cur.residuals.len() as f64;
+    let fs = cases[0].run.fs;
+    let n_eff = (nres * (2.0 * bandwidth / fs).min(1.0)).max(n as f64 + 1.0);
+    let s2 = cur.cost / (n_eff - n as f64);
+    let mut a = jac.transpose() * &jac;
+    for k in 0..n {
+        a[(k, k)] += 1e-12;
+    }
+    let cov = a
+        .try_inverse()
+        .unwrap_or_else(|| DMatrix::from_element(n, n, f64::INFINITY));
+    let values: Vec<f64> = st
+        .params
+        .iter()
+        .zip(&u)
+        .map(|(p, &u)| p.from_unit(u))
+        .collect();
+    let sigma = (0..n)
+        .map(|k| {
+            let p = &st.params[k];
+            let dvdu = (p.from_unit((u[k] + 1e-6).min(1.0)) - p.from_unit((u[k] - 1e-6).max(0.0)))
+                / ((u[k] + 1e-6).min(1.0) - (u[k] - 1e-6).max(0.0));
+            (s2 * cov[(k, k)]).max(0.0).sqrt() * dvdu.abs()
+        })
+        .collect();
+    Some(Fitted {
+        values,
+        sigma,
+        at_bound: u
+            .iter()
+            .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
+            .collect(),
+        cost: cur.cost,
+        costs: cur.costs,
+        sensors: cur.sensors,
+        iterations,
+        simulations: sims,
+    })
+}

@@ -1,0 +1,880 @@
+//! The sim-to-real gap: where it lies, which unmodelled effect causes it, and how far it
+//! shrinks once that effect is added — judged on a held-out run the fit never saw.
+//!
+//! [`diagnose`] runs in stages, each a function over one private context:
+//!
+//! 1. **Prepare.** The analysed band is fixed (up to 50 Hz, or what the logged rate
+//!    allows), each run is brought to about four times its top (an anti-alias low-pass
+//!    and integer decimation, so the cost depends on a run's duration and band, not on
+//!    how fast it was logged), and the scored windows are cut.
+//! 2. **Judge the gap.** The nominal model is simulated on each run's road and speed; each
+//!    channel's polarity and coarse delay are found (over ±0.5 s); the gap is located
+//!    by channel, band, window and state ([`gap`]), with each channel's noise floor.
+//! 3. **Fit candidates.** Every candidate of [`candidates::Effect`] that applies is
+//!    fitted on the fit run by simulation error together with the recalibration of the
+//!    base parameters ([`fit()`]); recalibration alone is the null hypothesis. The cost
+//!    weighs each physical group of channels equally ([`compare::weights`]).
+//! 4. **Select.** Candidates are ranked by their **held-out** cost with a parsimony
+//!    penalty, `score = cost_holdout·(1 + PENALTY·k)` for k effect parameters (an AIC
+//!    factor exp(2k/N_eff) with N_eff = 200 independent samples, deliberately
+//!    conservative). A candidate is claimed only if its score is at least
+//!    [`Options::threshold`] (10 %) below the null's; the chosen effect is kept and the
+//!    others that helped on their own (or that apply only on top of it) are re-ranked on
+//!    top of it until the held-out gain stops. The verdict is then decided **per
+//!    channel** ([`verdict`]).
+//! 5. **Confidence.** The share of bootstrap resamples of held-out segments in which the
+//!    same winner stays best and claimed.
+//! 6. **Report.** The held-out gap before (nominal) and after (chosen model), per channel
+//!    and band, the fitted parameters with uncertainties and bound flags, their drift
+//!    when refitted on the held-out run, and the corrected scenario.
+//!
+//! (Over 600 lines on purpose: the six stages above share one private context, in the
+//! order they run; split across files, their context types would have to be crate-wide.)
+
+mod assemble;
+pub mod candidates;
+mod case;
+pub mod compare;
+pub mod course;
+pub mod fit;
+pub mod gap;
+pub mod measured;
+mod options;
+pub mod quality;
+pub mod report;
+pub mod residual;
+pub mod texture;
+pub mod trend;
+pub mod verdict;
+
+use std::sync::Arc;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha20Rng;
+use rayon::prelude::*;
+
+use crate::diagnose::candidates::{Effect, Structure};
+use crate::diagnose::compare::{
+    Case, Comparison, FINE_DELAY, Held, MAX_DELAY, compare, compare_shifted,
+};
+use crate::diagnose::fit::{Fitted, MAX_ITERATIONS, fit};
+use crate::diagnose::gap::{Bands, Gap, locate};
+use crate::diagnose::measured::{MeasuredRun, RoadInput};
+pub use crate::diagnose::options::Options;
+pub use crate::diagnose::report::*;
+use crate::error::{Error, Result};
+use frw_core::channels::Channels;
+use frw_core::scenario::Scenario;
+use frw_core::vehicle::{OperatingPoint, STATIONS};
+
+/// Parsimony penalty per effect parameter (see the module docs).
+pub const PENALTY: f64 = 0.01;
+/// Least relative held-out gain that keeps a further effect while the effects chosen so
+/// far leave a channel above its noise floor (the claim threshold holds otherwise).
+pub const MORE_THRESHOLD: f64 = 0.03;
+/// Most Levenberg–Marquardt iterations of a combination: it starts from the fitted
+/// structure it grows, so only the added effect's parameters start afar.
+pub const COMBINE_ITERATIONS: usize = 6;
+/// The analysis rate over the highest band centre.
+pub const RATE_OVER_BAND: f64 = 4.0;
+/// Highest band centre when none is given (Hz).
+pub const DEFAULT_F_HIGH: f64 = 50.0;
+
+/// One fitted structure, judged on the held-out runs.
+struct Judged {
+    st: Structure,
+    fitted: Fitted,
+    scenario: Scenario,
+    /// The fitted model's simulation of the first held-out run, and its comparison.
+    holdout_sim: Channels,
+    holdout: Comparison,
+    /// Its comparison on every held-out run (the first is `holdout`'s run).
+    holdouts: Vec<Comparison>,
+    /// Mean held-out cost over the runs.
+    holdout_cost: f64,
+    score: f64,
+}
+
+impl Judged {
+    fn extra_params(&self) -> usize {
+        self.st.params.len() - self.st.n_recal
+    }
+
+    fn penalty(&self) -> f64 {
+        1.0 + PENALTY * self.extra_params() as f64
+    }
+
+    /// Whether any of its effect parameters (not the recalibration) ended at a bound.
+    fn effect_at_bound(&self) -> bool {
+        self.fitted.at_bound[self.st.n_recal..].iter().any(|&b| b)
+    }
+}
+
+/// Stage 1's result: what every later stage reads.
+struct Context<'a> {
+    nominal: &'a Scenario,
+    opt: &'a Options,
+    /// Data-quality findings of every run.
+    quality: Vec<quality::Finding>,
+    bands: Bands,
+    /// Fit runs (windows); the first is the one whose gap is reported in detail.
+    fits: Vec<Case>,
+    /// Held-out runs; the first is the one whose gap is reported in detail.
+    holds: Vec<Case>,
+    split: bool,
+    static_load: [f64; STATIONS],
+    sims: usize,
+}
+
+/// Stage 2's result.
+struct NominalGap {
+    hold_cmp: Comparison,
+    /// The nominal model's cost on each fit run and each held-out run.
+    fit_costs: Vec<f64>,
+    hold_costs: Vec<f64>,
+    gap_fit: Gap,
+    gap_holdout: Gap,
+    defl_rms: f64,
+}
+
+/// Stage 3's result: the null, the single candidates ranked, the combinations.
+struct Fits {
+    null: Judged,
+    ranked: Vec<Judged>,
+    /// The best combination beyond the first claimed effect, if one was kept.
+    combined: Option<Judged>,
+    /// Whether the best single candidate is claimed.
+    claimed: bool,
+    candidates: Vec<CandidateRow>,
+    /// Each chosen effect's share of the held-out score's fall from the null's, in the
+    /// order chosen.
+    shares: Vec<(String, f64)>,
+}
+
+impl Fits {
+    fn chosen(&self) -> &Judged {
+        match (&self.combined, self.claimed) {
+            (Some(c), _) => c,
+            (None, true) => &self.ranked[0],
+            (None, false) => &self.null,
+        }
+    }
+}
+
+fn gain(score: f64, base: f64) -> f64 {
+    1.0 - score / base
+}
+
+/// Diagnoses `nominal` against a fit run and a held-out run (or one run split in time
+/// when `holdout` is `None`).
+pub fn diagnose(
+    nominal: &Scenario,
+    fit_run: MeasuredRun,
+    holdout: Option<MeasuredRun>,
+    opt: &Options,
+) -> Result<Diagnosis> {
+    diagnose_runs(nominal, vec![fit_run], holdout.into_iter().collect(), opt)
+}
+
+/// Diagnoses `nominal` fitted on several runs jointly and judged on several held-out
+/// runs (one fit run and none held out: it is split in time). Every run must carry the
+/// same sensors. The gap is located in detail on the first fit and first held-out run;
+/// every run is scored, and [`Diagnosis::runs`] says on which held-out runs the verdict
+/// holds.
+pub fn diagnose_runs(
+    nominal: &Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &Options,
+) -> Result<Diagnosis> {
+    diagnose_again(nominal, fit_runs, holdouts, opt, &[], MAX_ITERATIONS)
+}
+
+/// As [`diagnose_runs`], each structure's fit from its own starts taking at most
+/// `iterations`, and started from its row in `earlier` (the candidates of a diagnosis
+/// of nearly the same runs, [`Diagnosis::candidates`]) alone where it has one: the
+/// continuation of that diagnosis once its runs were placed again on their course
+/// ([`fit()`] with a warm start). A first pass of fewer iterations and a continued one
+/// together cost about what one diagnosis does.
+pub fn diagnose_again(
+    nominal: &Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &Options,
+    earlier: &[CandidateRow],
+    iterations: usize,
+) -> Result<Diagnosis> {
+    let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
+    let ng = judge_gap(&mut cx)?;
+    let fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
+    let confidence = confidence(&cx, &fits);
+    assemble::assemble(cx, ng, fits, confidence)
+}
+
+/// The model a first pass over runs placed roughly on their course fits, to place them
+/// again: the chosen structure's scenario, each sensor's fitted delay (s), and the
+/// candidates' rows to continue from ([`diagnose_again`]). Only the fits of a
+/// diagnosis run, each to at most `iterations`; nothing is assembled into a report.
+#[derive(Debug, Clone)]
+pub struct Placing {
+    /// The chosen structure's scenario (recalibration alone when nothing is claimed).
+    pub model: Scenario,
+    /// Each channel's fitted delay (s), in the runs' channel order.
+    pub delays: Vec<f64>,
+    /// Every structure fitted, to continue from.
+    pub candidates: Vec<CandidateRow>,
+}
+
+/// The fits of [`diagnose_again`] alone (see [`Placing`]).
+pub fn fit_for_placing(
+    nominal: &Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &Options,
+    iterations: usize,
+) -> Result<Placing> {
+    let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
+    let ng = judge_gap(&mut cx)?;
+    let fits = fit_candidates(&mut cx, &ng, &[], iterations)?;
+    let chosen = fits.chosen();
+    Ok(Placing {
+        model: chosen.scenario.clone(),
+        delays: chosen.fitted.sensors.iter().map(|s| s.delay).collect(),
+        candidates: fits.candidates,
+    })
+}
+
+/// The highest band centre to analyse: the option, or [`DEFAULT_F_HIGH`] lowered to the
+/// highest 1/3-octave centre whose upper edge stays below 0.4·fs, where data loggers'
+/// anti-alias filters begin to cut.
+fn f_high(opt: &Options, fs: f64) -> f64 {
+    opt.f_high.unwrap_or_else(|| {
+        let mut k = (10.0 * DEFAULT_F_HIGH.log10()).round() as i32;
+        while k > 0 && 10f64.powf((k as f64 + 0.5) / 10.0) >= 0.4 * fs {
+            k -= 1;
+        }
+        frw_core::spectra::nominal_center(10f64.powf(k as f64 / 10.0))
+    })
+}
+
+/// `run` at the rate the diagnosis analyses it under `opt` ([`RATE_OVER_BAND`] times
+/// its highest band): to resample once a run that [`run_cost`] scores many times (it
+/// takes it as it is when it is at that rate already).
+pub(crate) fn at_analysis_rate(run: MeasuredRun, opt: &Options) -> MeasuredRun {
+    let rate = RATE_OVER_BAND * f_high(opt, run.slowest);
+    run.at_analysis_rate(rate)
+}
+
+/// The cost of `model` on `run` as the diagnosis scores it (its band and analysis
+/// rate, warm-up and tail left out, each sensor's polarity and gain fitted): for
+/// placing a run on its course by the model's own fit. Without `relative`, each
+/// channel's delay is fitted on its own; with `relative` (s, one per channel), each is
+/// held at its relative delay plus one delay common to all, the median of the channels'
+/// own best delays less their relative ones ([`compare_shifted`]).
+pub(crate) fn run_cost(
+    model: &Scenario,
+    run: MeasuredRun,
+    opt: &Options,
+    relative: Option<&[f64]>,
+) -> Result<f64> {
+    let f_high = f_high(opt, run.slowest);
+    let upper = f_high * 10f64.powf(0.05);
+    let band = (opt.f_low * 10f64.powf(-0.05), upper);
+    let run = Arc::new(at_analysis_rate(run, opt));
+    let edge = MAX_DELAY + FINE_DELAY;
+    let warm = (opt.warmup.max(edge) * run.fs).ceil() as usize;
+    let tail = ((edge * run.fs).ceil() as usize + 2).min(run.len);
+    let mut case = Case::new(
+        run.clone(),
+        &model.vehicle.stations,
+        warm..run.len - tail,
+        opt.dt_max,
+        band,
+    )?;
+    let sim = case.simulate(model)?;
+    case.set_priors(&sim);
+    let held = relative.map_or(Held::Nothing, Held::Delays);
+    Ok(compare_shifted(&case, &sim, held).cost())
+}
+
+/// A held-out run compared with its simulation, the sensors as fitted on the fit runs:
+/// with their delays shifted by one common delay when the run was placed on a course
+/// ([`compare_shifted`]), as they are.
+fn held_out(case: &Case, sim: &Channels, sensors: &[compare::Sensor]) -> Comparison {
+    match case.run.road {
+        RoadInput::Course { .. } => compare_shifted(case, sim, Held::Sensors(sensors)),
+        RoadInput::Sampled { .. } => compare(case, sim, Held::Sensors(sensors)),
+    }
+}
+
+/// Stage 1: the band, the analysis rate, the scored windows.
+fn prepare<'a>(
+    nominal: &'a Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &'a Options,
+) -> Result<Context<'a>> {
+    nominal.validate()?;
+    opt.validate()?;
+    if fit_runs.is_empty() {
+        return Err(Error::input(
+            "the diagnosis needs at least one fit run".into(),
+        ));
+    }
+    let names = |r: &MeasuredRun| r.channels.iter().map(|c| c.0.clone()).collect::<Vec<_>>();
+    let first = names(&fit_runs[0]);
+    if let Some(r) = fit_runs.iter().chain(&holdouts).find(|r| names(r) != first) {
+        return Err(Error::MeasuredData {
+            run: r.label.clone(),
+            reason: format!(
+                "its channels ({}) differ from {}'s ({})",
+                names(r).join(", "),
+                fit_runs[0].label,
+                first.join(", ")
+            ),
+            hint: "give every run the same sensors".into(),
+        });
+    }
+    // data quality, at the logged rate, before anything is resampled or fitted
+    let (mut fit_runs, mut holdouts) = (fit_runs, holdouts);
+    let mut quality = vec![];
+    let mut masks_of = |runs: &mut Vec<MeasuredRun>| -> Vec<Vec<Vec<[f64; 2]>>> {
+        runs.iter_mut()
+            .map(|r| {
+                let (f, m) = quality::inspect(r);
+                quality.extend(f);
+                m
+            })
+            .collect()
+    };
+    let mut fit_masks = masks_of(&mut fit_runs);
+    let mut hold_masks = masks_of(&mut holdouts);
+    let n_ch = first.len();
+    let dropped: Vec<bool> = (0..n_ch)
+        .map(|c| {
+            fit_runs
+                .iter()
+                .zip(&fit_masks)
+                .chain(holdouts.iter().zip(&hold_masks))
+                .any(|(r, m)| quality::masked_share(&m[c], r.duration()) > quality::DROP_FRACTION)
+        })
+        .collect();
+    if dropped.iter().all(|&d| d) {
+        return Err(Error::MeasuredData {
+            run: fit_runs[0].label.clone(),
+            reason: "every channel is more than half clipped or stuck".into(),
+            hint: "check the sensors' ranges and wiring; the data-quality notes name each channel"
+                .into(),
+        });
+    }
+    for q in &mut quality {
+        if dropped[first
+            .iter()
+            .position(|n| *n == q.channel)
+            .expect("a channel")]
+            && q.action == quality::Action::Masked
+        {
+            q.action = quality::Action::Dropped;
+        }
+    }
+    for (r, m) in fit_runs
+        .iter_mut()
+        .zip(&mut fit_masks)
+        .chain(holdouts.iter_mut().zip(&mut hold_masks))
+    {
+        r.drop_channels(&dropped);
+        let mut keep = dropped.iter().map(|d| !d);
+        m.retain(|_| keep.next().expect("one per channel"));
+    }
+    let slowest = fit_runs
+        .iter()
+        .chain(&holdouts)
+        .map(|r| r.slowest)
+        .fold(f64::INFINITY, f64::min);
+    let bands = Bands {
+        f_low: opt.f_low,
+        f_high: f_high(opt, slowest),
+    };
+    let upper = bands.f_high * 10f64.powf(0.05);
+    let rate = RATE_OVER_BAND * bands.f_high;
+    let check_run = |r: &MeasuredRun, start: usize, end: usize| -> Result<()> {
+        if upper >= r.slowest / 2.0 {
+            return Err(Error::MeasuredData {
+                run: r.label.clone(),
+                reason: format!(
+                    "sampled at {:.1} Hz, too slow for bands up to {} Hz",
+                    r.slowest, bands.f_high
+                ),
+                hint: format!(
+                    "lower the highest band (f_high) below {:.1} Hz, or leave it unset to follow the rate",
+                    r.slowest / 2.0 / 10f64.powf(0.05)
+                ),
+            });
+        }
+        let need = 2.0 * 5.0 / opt.f_low;
+        let have = (end.saturating_sub(start)) as f64 / r.fs;
+        if have < need {
+            return Err(Error::MeasuredData {
+                run: r.label.clone(),
+                reason: format!(
+                    "{have:.1} s left to score after the {} s warm-up; the {} Hz band needs {need:.0} s",
+                    opt.warmup, opt.f_low
+                ),
+                hint: "give a longer run, or raise the lowest band (f_low)".into(),
+            });
+        }
+        Ok(())
+    };
+    for r in fit_runs.iter().chain(&holdouts) {
+        if upper >= r.slowest / 2.0 {
+            check_run(r, 0, r.len)?;
+        }
+    }
+    let band = (opt.f_low * 10f64.powf(-0.05), upper);
+    // delays of up to ±MAX_DELAY wrap around the record's ends: keep them out
+    let edge = MAX_DELAY + FINE_DELAY;
+    let warm = |r: &MeasuredRun| (opt.warmup.max(edge) * r.fs).ceil() as usize;
+    let tail = |r: &MeasuredRun| ((edge * r.fs).ceil() as usize + 2).min(r.len);
+    let stations = nominal.vehicle.stations;
+    let whole = |(r, masks): (MeasuredRun, Vec<Vec<[f64; 2]>>)| -> Result<Case> {
+        let r = Arc::new(r.at_analysis_rate(rate));
+        let w = warm(&r)..r.len - tail(&r);
+        check_run(&r, w.start, w.end)?;
+        let mut case = Case::new(r, &stations, w, opt.dt_max, band)?;
+        case.exclude(&masks)?;
+        Ok(case)
+    };
+    let split = holdouts.is_empty() && fit_runs.len() == 1;
+    let (fits, holds) = if split {
+        let run = Arc::new(
+            fit_runs
+                .into_iter()
+                .next()
+                .expect("one run")
+                .at_analysis_rate(rate),
+        );
+        let cut = (opt.split * run.len as f64) as usize;
+        let fw = warm(&run)..cut;
+        let hw = cut..run.len - tail(&run);
+        check_run(&run, fw.start, fw.end)?;
+        check_run(&run, hw.start, hw.end)?;
+        let masks = &fit_masks[0];
+        let mut f = Case::new(run.clone(), &stations, fw, opt.dt_max, band)?;
+        let mut h = Case::new(run, &stations, hw, opt.dt_max, band)?;
+        f.exclude(masks)?;
+        h.exclude(masks)?;
+        (vec![f], vec![h])
+    } else if holdouts.is_empty() {
+        return Err(Error::input(
+            "several fit runs need at least one held-out run".into(),
+        ));
+    } else {
+        (
+            fit_runs
+                .into_iter()
+                .zip(fit_masks)
+                .map(whole)
+                .collect::<Result<Vec<_>>>()?,
+            holdouts
+                .into_iter()
+                .zip(hold_masks)
+                .map(whole)
+                .collect::<Result<Vec<_>>>()?,
+        )
+    };
+    let static_load = OperatingPoint::solve(&nominal.vehicle, &[nominal.wheel.law()?; STATIONS])
+        .map(|op| op.static_load)
+        .unwrap_or([nominal.vehicle.total_weight() / STATIONS as f64; STATIONS]);
+    Ok(Context {
+        nominal,
+        opt,
+        quality,
+        bands,
+        fits,
+        holds,
+        split,
+        static_load,
+        sims: 0,
+    })
+}
+
+/// Stage 2: the nominal model on both runs, the sensors' polarity and coarse delay, and
+/// where the gap lies.
+fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
+    let fit_sims = cx
+        .fits
+        .iter()
+        .map(|c| c.simulate(cx.nominal))
+        .collect::<Result<Vec<_>>>()?;
+    let hold_sims = cx
+        .holds
+        .iter()
+        .map(|c| c.simulate(cx.nominal))
+        .collect::<Result<Vec<_>>>()?;
+    cx.sims += fit_sims.len() + hold_sims.len();
+    for (case, sim) in cx.fits.iter().zip(&fit_sims) {
+        compare::check_units(case, sim)?;
+    }
+    // polarity and delay belong to the sensor: found on the first fit run, used on all
+    cx.fits[0].set_priors(&fit_sims[0]);
+    let priors = cx.fits[0].priors.clone();
+    for c in cx.fits.iter_mut().chain(cx.holds.iter_mut()) {
+        c.priors = priors.clone();
+    }
+    let fit_cmps: Vec<Comparison> = cx
+        .fits
+        .iter()
+        .zip(&fit_sims)
+        .map(|(c, s)| compare(c, s, Held::Nothing))
+        .collect();
+    let sensors = compare::Sensor::pooled(&fit_cmps);
+    let hold_cmps: Vec<Comparison> = cx
+        .holds
+        .iter()
+        .zip(&hold_sims)
+        .map(|(c, s)| held_out(c, s, &sensors))
+        .collect();
+    let gap_fit = locate(
+        &cx.fits[0],
+        &fit_cmps[0],
+        &fit_sims[0],
+        &cx.static_load,
+        cx.bands,
+    )?;
+    let gap_holdout = locate(
+        &cx.holds[0],
+        &hold_cmps[0],
+        &hold_sims[0],
+        &cx.static_load,
+        cx.bands,
+    )?;
+    let defl_rms = (1..=STATIONS)
+        .map(|i| {
+            frw_core::spectra::rms(
+                &fit_sims[0].get(&format!("defl_{i}")).expect("dictionary")
+                    [cx.fits[0].window.clone()],
+            )
+        })
+        .sum::<f64>()
+        / STATIONS as f64;
+    let fit_costs = fit_cmps.iter().map(Comparison::cost).collect();
+    let hold_costs = hold_cmps.iter().map(Comparison::cost).collect();
+    Ok(NominalGap {
+        hold_cmp: hold_cmps.into_iter().next().expect("one held-out run"),
+        fit_costs,
+        hold_costs,
+        gap_fit,
+        gap_holdout,
+        defl_rms,
+    })
+}
+
+/// Stage 3: the null, every single candidate, then combinations on top of the winner.
+fn fit_candidates(
+    cx: &mut Context,
+    ng: &NominalGap,
+    earlier: &[CandidateRow],
+    iterations: usize,
+) -> Result<Fits> {
+    let (nominal, opt) = (cx.nominal, cx.opt);
+    let bandwidth = cx.bands.f_high - cx.bands.f_low;
+    let (fit_cases, hold_cases) = (&cx.fits, &cx.holds);
+    let judge = |effects: &[Effect], lead: &[f64]| -> Option<Judged> {
+        let st = Structure::new(nominal, effects, ng.defl_rms);
+        let warm: Option<Vec<f64>> = earlier
+            .iter()
+            .find(|r| r.name == st.name())
+            .filter(|r| {
+                r.params.len() == st.params.len()
+                    && r.params.iter().zip(&st.params).all(|(a, b)| a.key == b.key)
+            })
+            .map(|r| r.params.iter().map(|p| p.value).collect());
+        // a combination starts from the fitted structure it grows: it needs fewer steps
+        let most = if effects.len() > 1 {
+            iterations.min(COMBINE_ITERATIONS)
+        } else {
+            iterations
+        };
+        let fitted = fit(
+            &st,
+            nominal,
+            fit_cases,
+            lead,
+            bandwidth,
+            warm.as_deref(),
+            most,
+        )?;
+        let scenario = st.scenario(nominal, &fitted.values);
+        let mut holdout_sim = None;
+        let mut holdouts = Vec::with_capacity(hold_cases.len());
+        for case in hold_cases {
+            let sim = case.simulate(&scenario).ok()?;
+            holdouts.push(held_out(case, &sim, &fitted.sensors));
+            holdout_sim.get_or_insert(sim);
+        }
+        let holdout_cost =
+            holdouts.iter().map(Comparison::cost).sum::<f64>() / holdouts.len() as f64;
+        let k = st.params.len() - st.n_recal;
+        let score = holdout_cost * (1.0 + PENALTY * k as f64);
+        Some(Judged {
+            st,
+            fitted,
+            scenario,
+            holdout_sim: holdout_sim?,
+            holdout: holdouts[0].clone(),
+            holdouts,
+            holdout_cost,
+            score,
+        })
+    };
+    let spent = |js: &[Judged]| {
+        js.iter()
+            .map(|j| j.fitted.simulations + j.holdouts.len())
+            .sum::<usize>()
+    };
+    let n_recal = candidates::recal_params(nominal).len();
+    let null = judge(&[], &vec![1.0; n_recal]).ok_or_else(|| diverged("recalibration"))?;
+    let mut sims = spent(std::slice::from_ref(&null));
+    let recal0: Vec<f64> = null.fitted.values[..n_recal].to_vec();
+    let wanted = |e: &Effect| opt.only.is_empty() || opt.only.contains(e);
+    let mut candidates = vec![row(&null, null.score)];
+    let mut ranked: Vec<Judged> = Effect::ALL
+        .into_iter()
+        .filter(|e| wanted(e) && e.applies(nominal, &[]))
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .filter_map(|e| judge(&[e], &recal0))
+        .collect();
+    sims += spent(&ranked);
+    ranked.sort_by(|a, b| a.score.total_cmp(&b.score));
+    candidates.extend(ranked.iter().map(|j| row(j, null.score)));
+    let claimed = ranked
+        .first()
+        .is_some_and(|b| gain(b.score, null.score) >= opt.threshold);
+
+    // combinations: only effects that helped on their own, or that apply only on top
+    // of those chosen (contact loss after preload), can pay for their parameters
+    let helped: Vec<Effect> = ranked
+        .iter()
+        .filter(|j| j.score < null.score)
+        .map(|j| j.st.effects[0])
+        .collect();
+    // a channel the chosen structure leaves above its floor (judged as the verdict
+    // judges: its floors and its residual tests): while one does, every effect is tried
+    // on top, those that did not help alone too (their single fits were judged against
+    // the first effect's whole gap, so their order says nothing of what they add to it;
+    // each combination starts from the fitted structure, so it costs a few iterations),
+    // and a smaller gain keeps one
+    let (static_load, bands) = (cx.static_load, cx.bands);
+    let leaves_unfit = |j: &Judged| leaves_unfit(&hold_cases[0], j, ng, &static_load, bands, opt);
+    let worth = |e: &Effect, chosen: &[Effect], open: bool| {
+        wanted(e)
+            && e.applies(nominal, chosen)
+            && (open || helped.contains(e) || !e.applies(nominal, &[]))
+    };
+    let mut combined: Option<Judged> = None;
+    let mut steps = vec![];
+    if claimed {
+        let first = &ranked[0];
+        let mut effects = first.st.effects.clone();
+        let mut score = first.score;
+        // each combination starts from the structure it grows: its every fitted value
+        let mut values = first.fitted.values.clone();
+        steps.push((
+            first.st.effects[0].name().to_string(),
+            null.score - first.score,
+        ));
+        let mut open = leaves_unfit(first);
+        while effects.len() < opt.max_effects {
+            let more: Vec<Judged> = Effect::ALL
+                .into_iter()
+                .filter(|e| worth(e, &effects, open))
+                .collect::<Vec<_>>()
+                .into_par_iter()
+                .filter_map(|e| {
+                    let mut effs = effects.clone();
+                    effs.push(e);
+                    judge(&effs, &values)
+                })
+                .collect();
+            sims += spent(&more);
+            let Some(top) = more.into_iter().min_by(|a, b| a.score.total_cmp(&b.score)) else {
+                break;
+            };
+            candidates.push(row(&top, score));
+            let needed = if open { MORE_THRESHOLD } else { opt.threshold };
+            if gain(top.score, score) < needed {
+                break;
+            }
+            steps.push((
+                top.st.effects.last().expect("one more").name().to_string(),
+                score - top.score,
+            ));
+            effects = top.st.effects.clone();
+            score = top.score;
+            values = top.fitted.values.clone();
+            open = leaves_unfit(&top);
+            combined = Some(top);
+        }
+    }
+    let total: f64 = steps.iter().map(|s| s.1).sum();
+    let shares = steps
+        .into_iter()
+        .map(|(name, d)| (name, if total > 0.0 { d / total } else { 0.0 }))
+        .collect();
+    cx.sims += sims;
+    Ok(Fits {
+        null,
+        ranked,
+        combined,
+        claimed,
+        candidates,
+        shares,
+    })
+}
+
+/// Whether structure `j` leaves a channel of held-out `case` unfit as the verdict judges
+/// it: each channel's floor the least of the nominal model's incoherent part and `j`'s
+/// own, and every residual test, with the texture floor.
+fn leaves_unfit(
+    case: &Case,
+    j: &Judged,
+    ng: &NominalGap,
+    static_load: &[f64; STATIONS],
+    bands: Bands,
+    opt: &Options,
+) -> bool {
+    let Ok(mut own) = locate(case, &j.holdout, &j.holdout_sim, static_load, bands) else {
+        return false;
+    };
+    for (ch, nominal) in own.channels.iter_mut().zip(&ng.gap_holdout.channels) {
+        ch.floor = ch.floor.min(nominal.floor);
+    }
+    let incoherent: Vec<f64> = own.channels.iter().map(|c| c.floor).collect();
+    let checks = residual::check(
+        case,
+        &j.holdout,
+        &j.holdout_sim,
+        None,
+        &incoherent,
+        &residual::described_floors(case),
+        &texture::floor(case, &j.scenario, &j.holdout_sim),
+    );
+    !verdict::unfit(&own, &checks, opt.unexplained).is_empty()
+}
+
+/// Each channel's (residual, variance) sums in `k` held-out segments.
+fn seg_costs(case: &Case, cmp: &Comparison, k: usize) -> Vec<Vec<(f64, f64)>> {
+    let w = &case.window;
+    let len = w.len() / k;
+    (0..case.measured.len())
+        .map(|c| {
+            let m = &case.measured[c];
+            (0..k)
+                .map(|s| {
+                    let r = w.start + s * len..w.start + (s + 1) * len;
+                    let r: Vec<usize> = r.filter(|&i| case.kept(c, i)).collect();
+                    let rss: f64 = r
+                        .iter()
+                        .map(|&i| (m[i] - cmp.predicted[c][i]).powi(2))
+                        .sum();
+                    let e: f64 = r.iter().map(|&i| (m[i] - case.mean[c]).powi(2)).sum();
+                    (rss, e)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The cost over segments `pick` (with repeats) from [`seg_costs`].
+fn boot_cost(case: &Case, seg: &[Vec<(f64, f64)>], pick: &[usize]) -> f64 {
+    let per_channel: Vec<f64> = seg
+        .iter()
+        .map(|ch| {
+            let (r, e) = pick
+                .iter()
+                .fold((0.0, 0.0), |(r, e), &s| (r + ch[s].0, e + ch[s].1));
+            r / e
+        })
+        .collect();
+    case.weighted(&per_channel)
+}
+
+/// Stage 5: the share of bootstrap resamples of held-out segments in which the same
+/// first answer (the winner claimed, or nothing claimed) holds.
+fn confidence(cx: &Context, fits: &Fits) -> f64 {
+    let opt = cx.opt;
+    let per_run = opt.segments.max(2);
+    // every held-out run's segments, pooled
+    let pooled = |j: &Judged| -> Vec<Vec<(f64, f64)>> {
+        let mut out: Vec<Vec<(f64, f64)>> = vec![vec![]; cx.holds[0].measured.len()];
+        for (case, cmp) in cx.holds.iter().zip(&j.holdouts) {
+            for (o, s) in out.iter_mut().zip(seg_costs(case, cmp, per_run)) {
+                o.extend(s);
+            }
+        }
+        out
+    };
+    let k = per_run * cx.holds.len();
+    let null_seg = pooled(&fits.null);
+    let segs: Vec<_> = fits
+        .ranked
+        .iter()
+        .map(|j| (pooled(j), j.penalty()))
+        .collect();
+    let mut rng = ChaCha20Rng::seed_from_u64(opt.seed);
+    let mut agree = 0usize;
+    for _ in 0..opt.bootstrap {
+        let pick: Vec<usize> = (0..k).map(|_| rng.random_range(0..k)).collect();
+        let n0 = boot_cost(&cx.holds[0], &null_seg, &pick);
+        let best = segs
+            .iter()
+            .map(|(s, p)| boot_cost(&cx.holds[0], s, &pick) * p)
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, s)| (i, gain(s, n0)));
+        let same = match (fits.claimed, best) {
+            (true, Some((0, g))) => g >= opt.threshold,
+            (false, Some((_, g))) => g < opt.threshold,
+            (false, None) => true,
+            _ => false,
+        };
+        agree += usize::from(same);
+    }
+    agree as f64 / opt.bootstrap.max(1) as f64
+}
+
+fn rows(st: &Structure, f: &Fitted) -> Vec<ParamRow> {
+    st.params
+        .iter()
+        .enumerate()
+        .map(|(k, p)| ParamRow {
+            key: p.key.to_string(),
+            unit: p.unit.to_string(),
+            value: f.values[k],
+            sigma: f.sigma[k],
+            at_bound: f.at_bound[k],
+        })
+        .collect()
+}
+
+/// The candidate table's row of `j`, its gain taken over `base` (the score of the
+/// structure it extends).
+fn row(j: &Judged, base: f64) -> CandidateRow {
+    CandidateRow {
+        name: j.st.name(),
+        extra_params: j.extra_params(),
+        fit_cost: j.fitted.cost,
+        holdout_cost: j.holdout_cost,
+        score: j.score,
+        gain: gain(j.score, base),
+        params: rows(&j.st, &j.fitted),
+        simulations: j.fitted.simulations,
+    }
+}
+
+fn diverged(what: &str) -> Error {
+    Error::input(format!(
+        "the {what} fit could not simulate the nominal model on the measured road; check the scenario and the run's speed"
+    ))
+}

@@ -1,0 +1,111 @@
+//! The floor the measured road's resolution leaves: what road texture finer than the
+//! measured road resolves would do to each channel.
+//!
+//! A measured road is known up to about 0.4 of the rate it was recorded at (in
+//! wavenumber, n_c = 0.4·f_s/v). The vehicle drives over the road's finer texture all the
+//! same, and through the wheels' nonlinear stiffness and the suspension that texture
+//! also reaches the analysed band: a response no road-driven prediction can carry, that
+//! follows the model's states and is shared by the channels the wheels drive. It is
+//! neither sensor noise nor a mechanism the model lacks. Its size is estimated with the
+//! model itself: the road is extended above n_c with random-phase texture continuing the
+//! measured road's own spectrum at the ISO 8608 slope G(n) ∝ n⁻², up to the run's
+//! Nyquist frequency (the model's outputs are sampled at the run's rate: finer texture
+//! would alias into the band, as no logger lets it), the
+//! model is driven over [`REALISATIONS`] such roads, and each channel's band-limited
+//! difference from the plain run, over its measured energy, is its texture floor (NMSE
+//! units). What the residual tests find on a channel counts only above a multiple of it.
+
+use std::sync::Arc;
+
+use num_complex::Complex64;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha20Rng;
+
+use crate::diagnose::compare::Case;
+use crate::error::Result;
+use frw_core::channels::Channels;
+use frw_core::road::Profile;
+use frw_core::scenario::Scenario;
+use frw_core::spectra::welch;
+
+/// Texture roads the floor is averaged over.
+pub const REALISATIONS: usize = 2;
+
+/// `road` with random-phase texture (seeded by `seed`) added between wavenumbers `n_c`
+/// and `n_max` (cycles/m), its level continuing the road's own spectrum just below n_c
+/// at slope n⁻².
+pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, seed: u64) -> Result<Profile> {
+    let (dx, z) = (road.dx(), road.z());
+    let n = z.len();
+    let nyq = 0.5 / dx;
+    let seg = (n / 8).clamp(16, 8192);
+    let psd = welch(z, 1.0 / dx, seg)?;
+    // the road's level just below n_c, referred to n_c at slope n^-2
+    let (lo, hi) = (0.5 * n_c, 0.9 * n_c);
+    let picked: Vec<f64> = psd
+        .f
+        .iter()
+        .zip(&psd.p)
+        .filter(|(f, _)| **f >= lo && **f <= hi)
+        .map(|(f, p)| p * (f / n_c).powi(2))
+        .collect();
+    if picked.is_empty() || n_c >= nyq {
+        return Ok(road.clone());
+    }
+    let g_c = picked.iter().sum::<f64>() / picked.len() as f64;
+    let mut rng = ChaCha20Rng::seed_from_u64(seed);
+    let dn = 1.0 / (n as f64 * dx);
+    let mut spec = vec![Complex64::new(0.0, 0.0); n];
+    for k in 1..n.div_ceil(2) {
+        let f = k as f64 * dn;
+        if f < n_c || f > n_max.min(nyq) {
+            continue;
+        }
+        // one-sided G(n): amplitude of a bin sqrt(2 G dn), split over ±k
+        let amp = (2.0 * g_c * (n_c / f).powi(2) * dn).sqrt() * n as f64 / 2.0;
+        let phase = 2.0 * std::f64::consts::PI * rng.random::<f64>();
+        let c = Complex64::from_polar(amp, phase);
+        spec[k] = c;
+        spec[n - k] = c.conj();
+    }
+    rustfft::FftPlanner::<f64>::new()
+        .plan_fft_inverse(n)
+        .process(&mut spec);
+    let zt: Vec<f64> = z
+        .iter()
+        .zip(&spec)
+        .map(|(a, b)| a + b.re / n as f64)
+        .collect();
+    Ok(Profile::new(road.x_start(), dx, zt)?)
+}
+
+/// Each channel's texture floor on `case` under scenario `sc`, whose plain simulation on
+/// the case is `plain` (NMSE units; zeros when a simulation fails).
+pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
+    let m = case.measured.len();
+    let zeros = vec![0.0; m];
+    let (lo, hi) = case.run.speed_range();
+    let v = 0.5 * (lo + hi);
+    let n_c = 0.4 * case.run.fs / v.max(0.1);
+    // up to the run's Nyquist frequency at its fastest: the model's outputs are sampled at
+    // the run's rate, and texture beyond would alias into the band, as no logger's
+    // anti-alias filter lets it
+    let n_max = 0.5 * case.run.fs / hi.max(0.1);
+    let w = case.window.clone();
+    let mut out = vec![0.0; m];
+    for seed in 0..REALISATIONS as u64 {
+        let Ok(road) = textured(&case.road, n_c, n_max, 1000 + seed) else {
+            return zeros;
+        };
+        let Ok(sim) = case.simulate_on(sc, Arc::new(road)) else {
+            return zeros;
+        };
+        for (c, o) in out.iter_mut().enumerate() {
+            let (a, _) = case.simulated(plain, c);
+            let (b, _) = case.simulated(&sim, c);
+            let e: f64 = w.clone().map(|k| (a[k] - b[k]).powi(2)).sum();
+            *o += e / case.energy[c] / REALISATIONS as f64;
+        }
+    }
+    out
+}

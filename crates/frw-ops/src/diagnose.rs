@@ -1,0 +1,393 @@
+//! `frw diagnose` and `frw twin`: each a request, the one function that runs it
+//! ([`diagnose`], [`twin`]) and its report — the diagnosis with the files it wrote, and
+//! the twin cases written.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use frw_diagnosis::diagnose::{Diagnosis, Options};
+use frw_diagnosis::measurement::RunPrep;
+use frw_diagnosis::twin::logger::make_logger_case;
+use frw_diagnosis::twin::{Hidden, TwinOptions, make_case};
+use frw_io::mcap_log::Encoding;
+use frw_io::measured::{read_measured, write_logger_case, write_twin_case};
+use frw_io::measurement::MeasurementFile;
+use frw_io::scenario_file::{ScenarioFile, to_toml};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// The measured data a diagnosis is given.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Measured {
+    /// Runs in the ideal layout (CSV or MCAP): the fit run, and the held-out one (by
+    /// default the fit run's last 40 %).
+    Runs {
+        /// Measured run to fit on.
+        fit: PathBuf,
+        /// Held-out measured run.
+        holdout: Option<PathBuf>,
+    },
+    /// A measurement description (TOML): logger files, sensors, speed source, course.
+    Description(PathBuf),
+}
+
+/// What `frw diagnose` is asked for. From keys (Python's, a JSON request) it reads
+/// `fit` and `holdout`, or `measurement`, beside the fields below.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(try_from = "DiagnoseKeys")]
+pub struct DiagnoseRequest {
+    /// The nominal model (scenario TOML); `None`: the measurement description's
+    /// `scenario`.
+    pub model: Option<PathBuf>,
+    /// The measured data.
+    pub measured: Measured,
+    /// How to diagnose ([`Options::default`] unless asked otherwise).
+    pub options: Options,
+    /// Where to write the corrected scenario (`corrected.toml` by default).
+    pub corrected: PathBuf,
+    /// Where to write the held-out run, measured and as the three models predict it, as
+    /// an MCAP log.
+    pub log: Option<PathBuf>,
+    /// The log's message encoding.
+    pub encoding: Encoding,
+}
+
+/// The keys of a [`DiagnoseRequest`].
+#[derive(Debug, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct DiagnoseKeys {
+    model: Option<PathBuf>,
+    fit: Option<PathBuf>,
+    holdout: Option<PathBuf>,
+    measurement: Option<PathBuf>,
+    options: Options,
+    corrected: PathBuf,
+    log: Option<PathBuf>,
+    encoding: Encoding,
+}
+
+impl Default for DiagnoseKeys {
+    fn default() -> Self {
+        let r = DiagnoseRequest::new(Measured::Description(PathBuf::new()));
+        DiagnoseKeys {
+            model: r.model,
+            fit: None,
+            holdout: None,
+            measurement: None,
+            options: r.options,
+            corrected: r.corrected,
+            log: r.log,
+            encoding: r.encoding,
+        }
+    }
+}
+
+impl TryFrom<DiagnoseKeys> for DiagnoseRequest {
+    type Error = String;
+    fn try_from(k: DiagnoseKeys) -> std::result::Result<Self, String> {
+        let measured = match (k.fit, k.holdout, k.measurement) {
+            (Some(fit), holdout, None) => Measured::Runs { fit, holdout },
+            (None, None, Some(m)) => Measured::Description(m),
+            (None, None, None) => {
+                return Err(
+                    "give a fit run (`fit`) or a measurement description (`measurement`)".into(),
+                );
+            }
+            _ => return Err("give fit/holdout runs or a measurement description, not both".into()),
+        };
+        Ok(DiagnoseRequest {
+            model: k.model,
+            measured,
+            options: k.options,
+            corrected: k.corrected,
+            log: k.log,
+            encoding: k.encoding,
+        })
+    }
+}
+
+impl DiagnoseRequest {
+    /// A request for `measured` with every default: the description's model, the
+    /// default options, `corrected.toml`, no log.
+    pub fn new(measured: Measured) -> Self {
+        DiagnoseRequest {
+            model: None,
+            measured,
+            options: Options::default(),
+            corrected: PathBuf::from("corrected.toml"),
+            log: None,
+            encoding: Encoding::default(),
+        }
+    }
+}
+
+/// A diagnosis run by [`diagnose`], with the files it wrote.
+#[derive(Debug, Clone)]
+pub struct Diagnosed {
+    /// The nominal model's file.
+    pub model: PathBuf,
+    /// The diagnosis.
+    pub diagnosis: Diagnosis,
+    /// For a measurement description: how each run was aligned and cut.
+    pub measurement: Option<Vec<RunPrep>>,
+    /// The corrected scenario written.
+    pub corrected: PathBuf,
+    /// The MCAP log written, if asked for.
+    pub log: Option<PathBuf>,
+    /// The Foxglove layout written beside it.
+    pub layout: Option<PathBuf>,
+    /// Wall time of the diagnosis itself (s).
+    pub seconds: f64,
+}
+
+impl Diagnosed {
+    /// The report of `frw diagnose --json`; `report` is the HTML report's index a front
+    /// end wrote beside it.
+    pub fn report(&self, report: Option<PathBuf>) -> DiagnoseReport<'_> {
+        DiagnoseReport {
+            diagnosis: &self.diagnosis,
+            corrected_path: self.corrected.clone(),
+            log: self.log.clone(),
+            layout: self.layout.clone(),
+            report,
+            seconds: self.seconds,
+            measurement: self.measurement.as_deref(),
+        }
+    }
+}
+
+/// Runs `frw diagnose`: reads the model and the measured data, validates the options,
+/// diagnoses, and writes the corrected scenario (with a header naming what corrected it)
+/// and the log, each atomically.
+pub fn diagnose(req: &DiagnoseRequest) -> Result<Diagnosed> {
+    req.options.validate()?;
+    let mf = match &req.measured {
+        Measured::Description(p) => Some(MeasurementFile::load(p)?),
+        Measured::Runs { .. } => None,
+    };
+    let model = match (
+        &req.model,
+        mf.as_ref().and_then(MeasurementFile::scenario_path),
+    ) {
+        (Some(m), _) => m.clone(),
+        (None, Some(m)) => m,
+        (None, None) => {
+            return Err(Error::Input(
+                "no nominal model: give --model, or `scenario` in the measurement description"
+                    .into(),
+            ));
+        }
+    };
+    let sf = ScenarioFile::load(&model)?;
+    let start = Instant::now();
+    let (d, measurement) = match (&mf, &req.measured) {
+        (Some(mf), _) => {
+            let md = mf
+                .diagnose(&sf.scenario, &req.options)
+                .map_err(|e| Error::during("diagnosing", &mf.path, e.into()))?;
+            (md.diagnosis, Some(md.runs))
+        }
+        (None, Measured::Runs { fit, holdout }) => {
+            let speed = sf.scenario.run.speed.constant("run.speed").ok();
+            let fit_run = read_measured(fit, speed)?;
+            let holdout = holdout
+                .as_deref()
+                .map(|p| read_measured(p, speed))
+                .transpose()?;
+            let d = frw_diagnosis::diagnose(&sf.scenario, fit_run, holdout, &req.options)
+                .map_err(|e| Error::during("diagnosing", fit, e.into()))?;
+            (d, None)
+        }
+        (None, Measured::Description(_)) => unreachable!("a description is loaded above"),
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    let header = format!(
+        "# frw diagnose: {} corrected ({}), fitted on {}, held out {}\n",
+        model.display(),
+        if d.verdict.effects.is_empty() {
+            "recalibration".to_string()
+        } else {
+            d.verdict.effects.join(" + ")
+        },
+        d.fit_run,
+        d.holdout_run
+    );
+    let text = header + &to_toml(&d.corrected);
+    frw_io::atomic::write_atomic(&req.corrected, |w| w.write_all(text.as_bytes()))?;
+    let (log, layout) = match &req.log {
+        Some(p) => {
+            frw_io::diagnosis_log::write(p, &d, req.encoding)?;
+            (Some(p.clone()), Some(frw_io::layout::write_beside(p)?))
+        }
+        None => (None, None),
+    };
+    Ok(Diagnosed {
+        model,
+        diagnosis: d,
+        measurement,
+        corrected: req.corrected.clone(),
+        log,
+        layout,
+        seconds,
+    })
+}
+
+/// What `frw diagnose` reports: the diagnosis, and where its outputs went.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiagnoseReport<'a> {
+    /// The diagnosis.
+    #[serde(flatten)]
+    pub diagnosis: &'a Diagnosis,
+    /// The corrected scenario's TOML file.
+    pub corrected_path: PathBuf,
+    /// The MCAP log of the held-out run, if written.
+    pub log: Option<PathBuf>,
+    /// The Foxglove layout beside it.
+    pub layout: Option<PathBuf>,
+    /// The report's index page, if written.
+    pub report: Option<PathBuf>,
+    /// Wall time (s).
+    pub seconds: f64,
+    /// For a measurement description: how each run was aligned and cut.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub measurement: Option<&'a [RunPrep]>,
+}
+
+/// The files of one twin case.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum TwinFiles {
+    /// A logger-style case: its measurement description.
+    Logger {
+        /// The case's name.
+        id: String,
+        /// Its measurement description.
+        measurement: PathBuf,
+    },
+    /// An ideal-layout case: the fit and held-out runs, and the answer.
+    Ideal {
+        /// The case's name.
+        id: String,
+        /// The fit run.
+        fit: PathBuf,
+        /// The held-out run.
+        holdout: PathBuf,
+        /// The hidden truth, kept apart.
+        answer: PathBuf,
+    },
+}
+
+/// What `frw twin` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct TwinReport {
+    /// The nominal model.
+    pub model: PathBuf,
+    /// The output directory.
+    pub out: PathBuf,
+    /// `logger` for logger-style cases (absent for the ideal layout).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layout: Option<&'static str>,
+    /// The cases written.
+    pub cases: Vec<TwinFiles>,
+    /// How they were made.
+    pub options: TwinOptions,
+}
+
+/// What `frw twin` is asked for.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TwinRequest {
+    /// The nominal model (scenario TOML).
+    pub model: PathBuf,
+    /// Output directory (`runs/` and `answers/` are made in it).
+    pub out: PathBuf,
+    /// Hidden effects by name ([`Hidden::parse`]); empty: [`Hidden::defaults`].
+    pub effects: Vec<String>,
+    /// Cases per hidden effect.
+    pub per_effect: usize,
+    /// Seed of the first case.
+    pub seed: u64,
+    /// Logger-style cases (with their measurement descriptions) instead of the ideal
+    /// layout.
+    pub logger: bool,
+    /// How the runs are made.
+    pub options: TwinOptions,
+}
+
+impl Default for TwinRequest {
+    /// Every hidden effect once, from seed 1, in the ideal layout, into `twin/`.
+    fn default() -> Self {
+        TwinRequest {
+            model: PathBuf::new(),
+            out: PathBuf::from("twin"),
+            effects: vec![],
+            per_effect: 1,
+            seed: 1,
+            logger: false,
+            options: TwinOptions::default(),
+        }
+    }
+}
+
+/// Makes and writes the cases of `req`, in parallel; every option is checked before
+/// the first case is made.
+pub fn twin(req: TwinRequest) -> Result<TwinReport> {
+    let sf = ScenarioFile::load(&req.model)?;
+    let nominal = &sf.scenario;
+    let hidden: Vec<Hidden> = if req.effects.is_empty() {
+        Hidden::defaults(nominal)
+    } else {
+        req.effects
+            .iter()
+            .map(|n| Hidden::parse(n))
+            .collect::<frw_diagnosis::Result<_>>()?
+    };
+    req.options.validate()?;
+    let jobs: Vec<(String, Hidden, u64)> = hidden
+        .iter()
+        .flat_map(|h| (0..req.per_effect).map(move |_| *h))
+        .enumerate()
+        .map(|(i, h)| {
+            (
+                format!("case_{i:03}"),
+                h,
+                req.seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
+            )
+        })
+        .collect();
+    let opt = &req.options;
+    fn making(id: &str, h: Hidden) -> impl FnOnce(frw_diagnosis::Error) -> Error + '_ {
+        move |e| frw_diagnosis::Error::input(format!("making {id} ({}): {e}", h.name())).into()
+    }
+    let cases: Vec<TwinFiles> = jobs
+        .par_iter()
+        .map(|(id, h, seed)| -> Result<TwinFiles> {
+            if req.logger {
+                let (answer, case) =
+                    make_logger_case(nominal, *h, *seed, opt, id).map_err(making(id, *h))?;
+                Ok(TwinFiles::Logger {
+                    id: id.clone(),
+                    measurement: write_logger_case(&req.out, id, &answer, &case)?,
+                })
+            } else {
+                let (answer, runs) = make_case(nominal, *h, *seed, opt).map_err(making(id, *h))?;
+                let [fit, holdout, answer] = write_twin_case(&req.out, id, &answer, &runs)?;
+                Ok(TwinFiles::Ideal {
+                    id: id.clone(),
+                    fit,
+                    holdout,
+                    answer,
+                })
+            }
+        })
+        .collect::<Result<_>>()?;
+    Ok(TwinReport {
+        model: req.model,
+        out: req.out,
+        layout: req.logger.then_some("logger"),
+        cases,
+        options: req.options,
+    })
+}

@@ -1,0 +1,51 @@
+"""The ten commands of ``frw`` from Python, run by the same library functions as the
+command line: ``frw.command(name, **request)`` returns the report ``frw <name> --json``
+prints for the same request.
+
+>>> import frw
+>>> r = frw.command("road", road_class="C", length=400.0)
+>>> r["class"], r["within_1_5_db"] in (True, False)
+('C', True)
+
+The request keys are the command's options with ``-`` as ``_`` (``frw <name> --help``),
+and every default is the command line's: ``run`` takes ``scenario``, ``log``,
+``no_log``, ``encoding``, ``csv``; ``compare`` ``a``, ``b``; ``check`` ``scenario``;
+``modes`` ``scenario``, ``wheel_stiffness``; ``road`` ``road_class`` (``class``),
+``length``, ``method``, ``seed``, ``dx``, ``output``; ``fit-wheel`` ``data``;
+``spectra`` ``log``, ``channel``, ``nperseg``, ``output``; ``sweep`` ``sweep``,
+``output``, ``threads``, ``rows`` (every row in the report, as ``--json`` gives);
+``twin`` ``model``, ``out``, ``effects``, ``per_effect``, ``seed``, ``logger``,
+``options`` (a dict: ``duration``, ``rate``, ``class``, ``noise``, ``channels``, …);
+``diagnose`` ``model``, ``fit``, ``holdout`` or ``measurement``, ``options`` (a dict:
+``f_low``, ``f_high``, ``threshold``, ``only``), ``corrected``, ``log``, ``encoding``.
+Progress bars and the HTML reports are the command line's alone.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from . import _frw
+
+__all__ = ["command"]
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, os.PathLike):
+        return os.fspath(v)
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    return v
+
+
+def command(name: str, **request: Any) -> dict[str, Any]:
+    """Runs command ``name`` (``run``, ``check``, ``compare``, ``modes``, ``road``,
+    ``fit-wheel``, ``spectra``, ``sweep``, ``twin``, ``diagnose``) on ``request`` and
+    returns its ``--json`` report as Python objects."""
+    if "road_class" in request:
+        request["class"] = request.pop("road_class")
+    out: dict[str, Any] = _frw.command(name, _plain(request))
+    return out
