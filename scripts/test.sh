@@ -11,6 +11,12 @@ phase_start=$SECONDS
 phases=""
 took() { phases="$phases$1 $((SECONDS - phase_start)) s; "; echo "   ($1 took $((SECONDS - phase_start)) s)"; phase_start=$SECONDS; }
 
+# The Python packages install in the background while cargo builds (pip waits on the
+# network and the disk more than on the CPU).
+[ -x .venv/bin/python ] || python3 -m venv .venv
+( .venv/bin/python -m pip install --quiet --upgrade pip && .venv/bin/python -m pip install --quiet -r requirements-dev.txt ) > .venv/pip.log 2>&1 &
+pip_job=$!
+
 echo "== Rust: cargo test (release)"
 # one build: `cargo test` builds the frw binary the CLI tests and pytest run (a separate
 # `cargo build` first compiled frw-core, frw-io and frw-cli twice, 5 min on 2 cores, as
@@ -19,9 +25,7 @@ cargo test --release --workspace --exclude frw-py 2>&1 | tee "$log"
 took "cargo test"
 
 echo "== Python: .venv with requirements-dev.txt; the frw wheel (abi3, CPython >= 3.10) and sdist"
-[ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -r requirements-dev.txt
+wait "$pip_job" || { cat .venv/pip.log; echo "pip could not install requirements-dev.txt"; exit 1; }
 rm -rf target/wheels
 .venv/bin/maturin build --release -m crates/frw-py/Cargo.toml --out target/wheels 2>&1 | tail -1
 .venv/bin/maturin sdist -m crates/frw-py/Cargo.toml --out target/wheels 2>&1 | tail -1
@@ -58,11 +62,14 @@ echo "== Python: pytest"
 FRW_BIN="$PWD/target/release/frw" .venv/bin/python -m pytest tests/python -q 2>&1 | tee -a "$log"
 took "pytest"
 
-echo "== Fuzz: each reader briefly on its corpus (FRW_FUZZ_SECONDS, default 15; 0 skips)"
-if [ "${FRW_FUZZ_SECONDS:-15}" != 0 ]; then
-  bash scripts/fuzz.sh "${FRW_FUZZ_SECONDS:-15}"
+# Every committed corpus input is replayed through its target's check by `cargo test`
+# (crates/frw-io/tests/fuzz_corpora.rs). Fuzzing proper (a nightly toolchain, libFuzzer)
+# runs when asked: FRW_FUZZ_SECONDS=15 bash scripts/test.sh fuzzes each reader for 15 s.
+if [ "${FRW_FUZZ_SECONDS:-0}" != 0 ]; then
+  echo "== Fuzz: each reader for ${FRW_FUZZ_SECONDS} s on its corpus"
+  bash scripts/fuzz.sh "${FRW_FUZZ_SECONDS}"
+  took "fuzz"
 fi
-took "fuzz"
 echo "phases: $phases"
 
 # One closing line over both runners (cargo's last line is often a crate with no doc tests).

@@ -1,15 +1,9 @@
 //! Any bytes as a CSV table, road profile and run log: Ok or a clear error, never a panic.
+//! The check is `csv_table` of `crates/frw-io/tests/common/fuzz_checks.rs`, where the test
+//! suite replays this target's corpus.
 #![no_main]
 
-use std::path::Path;
+#[path = "../../crates/frw-io/tests/common/fuzz_checks.rs"]
+mod checks;
 
-use libfuzzer_sys::fuzz_target;
-
-fuzz_target!(|data: &[u8]| {
-    if let Ok(t) = frw_io::csv::parse_table(data, Path::new("fuzz.csv")) {
-        assert!(t.columns.iter().all(|c| c.len() == t.rows() && c.iter().all(|v| v.is_finite())));
-        if let (Some(x), Some(z)) = (t.get("x"), t.get("z")) {
-            let _ = frw_core::road::Profile::from_samples(x, z);
-        }
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::csv_table(data));

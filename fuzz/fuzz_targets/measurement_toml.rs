@@ -1,18 +1,11 @@
 //! Any bytes as a measurement description: Ok or a clear error that names the file, line
 //! and key, never a panic. What a parsed description derives (its speed columns, the
 //! course's units, its sensors) must be Ok or an error too.
+//! The check is `measurement_toml` of `crates/frw-io/tests/common/fuzz_checks.rs`, where the test
+//! suite replays this target's corpus.
 #![no_main]
 
-use std::path::Path;
+#[path = "../../crates/frw-io/tests/common/fuzz_checks.rs"]
+mod checks;
 
-use libfuzzer_sys::fuzz_target;
-
-fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
-    if let Ok(m) = frw_io::measurement::MeasurementFile::parse(text, Path::new("fuzz.toml")) {
-        let _ = m.spec.speed_columns();
-        let _ = m.spec.course.scales();
-        let _ = m.spec.validate(0.5);
-        let _ = m.scenario_path();
-    }
-});
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::measurement_toml(data));

@@ -18,8 +18,10 @@ import frw
 
 @pytest.fixture(scope="module")
 def debug_bin(root: Path) -> Path:
-    """The debug build of `frw` (for the debug-versus-release check)."""
-    subprocess.run(["cargo", "build", "-p", "frw-cli"], cwd=root, check=True, capture_output=True)
+    """The debug build of `frw` (for the debug-versus-release check): unoptimised, built
+    without debug info, which changes no instruction the run executes and halves the link."""
+    env = {**os.environ, "CARGO_PROFILE_DEV_DEBUG": "false"}
+    subprocess.run(["cargo", "build", "-p", "frw-cli"], cwd=root, check=True, capture_output=True, env=env)
     return root / "target" / "debug" / "frw"
 
 
