@@ -17,27 +17,43 @@ import frw
 
 
 @pytest.fixture(scope="module")
-def debug_bin(root: Path) -> Path:
-    """The debug build of `frw` (for the debug-versus-release check): unoptimised, built
-    without debug info, which changes no instruction the run executes and halves the link."""
+def bits_debug(root: Path) -> Path:
+    """frw-core's `bits` example, unoptimised (a debug build of the model alone, without
+    debug info, which changes no instruction the run executes)."""
     env = {**os.environ, "CARGO_PROFILE_DEV_DEBUG": "false"}
-    subprocess.run(["cargo", "build", "-p", "frw-cli"], cwd=root, check=True, capture_output=True, env=env)
-    return root / "target" / "debug" / "frw"
+    subprocess.run(["cargo", "build", "-p", "frw-core", "--example", "bits"], cwd=root, check=True,
+                   capture_output=True, env=env)
+    return root / "target" / "debug" / "examples" / "bits"
 
 
-def test_same_seed_same_bits_across_runs_builds_and_front_ends(frw_bin: Path, debug_bin: Path, root: Path, tmp_path: Path) -> None:
+def _bits(exe: Path) -> list[str]:
+    return subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.splitlines()
+
+
+def test_same_seed_same_bits_across_runs_builds_and_front_ends(frw_bin: Path, bits_debug: Path, root: Path, tmp_path: Path) -> None:
     cfg = root / "configs" / "m113_frw.toml"
     outs = []
-    for name, exe in (("release1", frw_bin), ("release2", frw_bin), ("debug", debug_bin)):
+    for name in ("release1", "release2"):
         csv = tmp_path / f"{name}.csv"
-        subprocess.run([str(exe), "run", str(cfg), "--no-log", "--csv", str(csv)], check=True, capture_output=True)
+        subprocess.run([str(frw_bin), "run", str(cfg), "--no-log", "--csv", str(csv)], check=True, capture_output=True)
         outs.append(csv.read_bytes())
     assert outs[0] == outs[1], "two release runs differ"
-    assert outs[0] == outs[2], "debug and release builds differ"
     data = np.loadtxt(tmp_path / "release1.csv", delimiter=",", skiprows=1)
     run = frw.simulate(frw.Scenario.from_file(cfg))
     for j, name in enumerate(frw.CHANNELS):
         np.testing.assert_array_equal(data[:, j], run[name], err_msg=name)
+    # the model unoptimised and optimised (cargo test --release builds the examples), and
+    # the wheel, to the bit
+    release = root / "target" / "release" / "examples" / "bits"
+    if not release.exists():
+        subprocess.run(["cargo", "build", "--release", "-p", "frw-core", "--example", "bits"], cwd=root, check=True)
+    debug_lines, release_lines = _bits(bits_debug), _bits(release)
+    assert len(release_lines) > 1000
+    assert debug_lines == release_lines, "debug and release builds differ"
+    default = frw.simulate(frw.Scenario())
+    wheel = [" ".join(f"{int(v):016x}" for v in row)
+             for row in np.column_stack([default[c] for c in frw.CHANNELS]).view(np.uint64)]
+    assert wheel == release_lines, "the wheel and the release build differ"
 
 
 def test_a_killed_run_leaves_the_previous_log(frw_bin: Path, tmp_path: Path) -> None:
