@@ -4,7 +4,7 @@
 
 1. One run against hand-written C: `frw run --no-log` on 100 s (whole process, best of
    9, interleaved) against benches/c_rk4.c built here with the system compiler at frw's
-   own optimisation and target (`cc -O3 -march=x86-64-v3`; `cc -O2` as a second row),
+   own optimisation and target (`cc -O3 -march=x86-64-v3 -ffp-contract=off`; `cc -O2` as a second row),
    on the same model, road and step; the C program's final state must
    match frw's before the times count.
 2. Start-up: the fixed cost of a run, the intercept of wall time against simulated time
@@ -81,13 +81,18 @@ def c_case(sc: frw.Scenario, path: Path) -> np.ndarray:
 def against_c(tmp: Path, quick: bool) -> list[str]:
     cc = os.environ.get("CC", "cc")
     # like for like first: frw's release build is opt-level 3 for x86-64-v3
-    # (.cargo/config.toml); the plain -O2 build is kept as a second row
-    flags = {"-O3 -march=x86-64-v3": ["-O3", "-march=x86-64-v3"], "-O2": ["-O2"]}
+    # (.cargo/config.toml), and Rust never contracts a*b + c into an FMA, which GCC does
+    # by default once the target has FMA (the final states then differ by 1e-4); the
+    # plain -O2 build is kept as a second row
+    flags = {
+        "-O3 -march=x86-64-v3 -ffp-contract=off": ["-O3", "-march=x86-64-v3", "-ffp-contract=off"],
+        "-O2": ["-O2"],
+    }
     exes = {}
     for name, fl in flags.items():
         exes[name] = tmp / f"c_rk4{fl[0]}"
         subprocess.run([cc, *fl, "-o", str(exes[name]), str(ROOT / "benches" / "c_rk4.c"), "-lm"], check=True)
-    exe = exes["-O3 -march=x86-64-v3"]
+    exe = exes["-O3 -march=x86-64-v3 -ffp-contract=off"]
     version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     law = "[wheel]\nlaw = \"quadratic\"\ncontact = \"unilateral\"\n"
     spec = tmp / "run100.toml"

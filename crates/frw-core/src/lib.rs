@@ -35,6 +35,20 @@ pub mod wheel;
 
 pub use error::{Error, Result};
 
+/// `[f(0), …, f(N − 1)]`, always inlined with `f`: the per-station arrays of the
+/// equations. `std::array::from_fn` builds the same, but its closure-calling loop was
+/// left out of line once frw's commands moved crate (the generic run loop is compiled in
+/// the caller's crate), which made every RK4 stage a call per array: a 100 s run took
+/// 0.08 s instead of 0.06 s.
+#[inline(always)]
+pub(crate) fn each<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) -> [T; N] {
+    let mut a = [T::default(); N];
+    for (i, v) in a.iter_mut().enumerate() {
+        *v = f(i);
+    }
+    a
+}
+
 /// The crate version, recorded in logs.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 

@@ -459,25 +459,24 @@ impl Model {
         let (zb, th, vb, om) = (y[0], y[1], y[DOF], y[DOF + 1]);
         let extra = EFFECTS;
         let track = if extra {
-            self.effects
-                .track_forces(&std::array::from_fn(|i| y[2 + i]))
+            self.effects.track_forces(&crate::each(|i| y[2 + i]))
         } else {
             [0.0; STATIONS]
         };
         // Station by station in passes over arrays, so that the compiler can keep the
         // stations in vector lanes (the same operations as one station at a time).
         let l = p.stations;
-        let zw: [f64; STATIONS] = std::array::from_fn(|i| y[2 + i]);
-        let vw: [f64; STATIONS] = std::array::from_fn(|i| y[DOF + 2 + i]);
-        let mut defl: [f64; STATIONS] = std::array::from_fn(|i| zw[i] - zb - l[i] * th);
-        let mut rate: [f64; STATIONS] = std::array::from_fn(|i| vw[i] - vb - l[i] * om);
+        let zw: [f64; STATIONS] = crate::each(|i| y[2 + i]);
+        let vw: [f64; STATIONS] = crate::each(|i| y[DOF + 2 + i]);
+        let mut defl: [f64; STATIONS] = crate::each(|i| zw[i] - zb - l[i] * th);
+        let mut rate: [f64; STATIONS] = crate::each(|i| vw[i] - vb - l[i] * om);
         if let Some(h) = hull {
             for i in 0..STATIONS {
                 defl[i] -= h[0][i];
                 rate[i] -= h[1][i];
             }
         }
-        let suspension: [f64; STATIONS] = std::array::from_fn(|i| {
+        let suspension: [f64; STATIONS] = crate::each(|i| {
             let c_s = p.suspension_damping.0[i];
             let fs = p.suspension_stiffness.0[i] * defl[i] + c_s * rate[i];
             if extra {
@@ -486,7 +485,7 @@ impl Model {
                 fs
             }
         });
-        let contact: [(f64, bool); STATIONS] = std::array::from_fn(|i| {
+        let contact: [(f64, bool); STATIONS] = crate::each(|i| {
             let delta = self.op.delta0[i] + zr[i] - zw[i];
             self.wheels[i].contact_force_with::<EFFECTS>(delta, vr[i] - vw[i])
         });
