@@ -23,10 +23,10 @@ pub struct TwinArgs {
     #[arg(long, value_delimiter = ',')]
     pub effects: Vec<String>,
     /// Cases per hidden effect.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = TwinRequest::default().per_effect)]
     pub per_effect: usize,
     /// Seed of the first case.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = TwinRequest::default().seed)]
     pub seed: u64,
     /// Duration of each run (s).
     #[arg(long, default_value_t = TwinOptions::default().duration)]
