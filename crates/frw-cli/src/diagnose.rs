@@ -37,7 +37,7 @@ pub struct DiagnoseArgs {
     #[arg(long)]
     pub report: Option<PathBuf>,
     /// Where to write the corrected scenario.
-    #[arg(long, default_value = "corrected.toml")]
+    #[arg(long, default_value = frw_ops::diagnose::CORRECTED)]
     pub corrected: PathBuf,
     /// Try only these candidates (comma-separated names).
     #[arg(long, value_delimiter = ',')]
@@ -58,7 +58,7 @@ pub struct DiagnoseArgs {
     #[arg(long)]
     pub log: Option<PathBuf>,
     /// Encoding of the `--log` messages.
-    #[arg(long, value_enum, default_value_t = crate::LogEncoding::Protobuf, requires = "log")]
+    #[arg(long, value_enum, default_value_t = crate::LogEncoding::library_default(), requires = "log")]
     pub encoding: crate::LogEncoding,
 }
 

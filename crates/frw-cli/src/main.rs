@@ -35,6 +35,16 @@ pub enum MethodArg {
     Harmonic,
 }
 
+impl MethodArg {
+    /// The library's default synthesis method, as an option value.
+    fn library_default() -> Self {
+        match RoadRequest::default().method {
+            frw_core::road::Method::Fwn => MethodArg::Fwn,
+            frw_core::road::Method::Harmonic => MethodArg::Harmonic,
+        }
+    }
+}
+
 /// Encoding of an MCAP log's messages.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub(crate) enum LogEncoding {
@@ -47,6 +57,14 @@ pub(crate) enum LogEncoding {
 }
 
 impl LogEncoding {
+    /// The library's default encoding, as an option value.
+    pub(crate) fn library_default() -> Self {
+        match frw_io::mcap_log::Encoding::default() {
+            frw_io::mcap_log::Encoding::Protobuf => LogEncoding::Protobuf,
+            frw_io::mcap_log::Encoding::Json => LogEncoding::Json,
+        }
+    }
+
     pub(crate) fn encoding(self) -> frw_io::mcap_log::Encoding {
         match self {
             LogEncoding::Protobuf => frw_io::mcap_log::Encoding::Protobuf,
@@ -68,7 +86,7 @@ enum Command {
         #[arg(long, conflicts_with = "output")]
         no_log: bool,
         /// Encoding of the log's messages.
-        #[arg(long, value_enum, default_value_t = LogEncoding::Protobuf, conflicts_with = "no_log")]
+        #[arg(long, value_enum, default_value_t = LogEncoding::library_default(), conflicts_with = "no_log")]
         encoding: LogEncoding,
         /// Also write every channel as CSV.
         #[arg(long)]
@@ -104,7 +122,7 @@ enum Command {
         #[arg(long, default_value_t = RoadRequest::default().length)]
         length: f64,
         /// Synthesis method.
-        #[arg(long, value_enum, default_value = "fwn")]
+        #[arg(long, value_enum, default_value_t = MethodArg::library_default())]
         method: MethodArg,
         /// ChaCha20 seed.
         #[arg(long, default_value_t = RoadRequest::default().seed)]

@@ -18,6 +18,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
+/// Where the corrected scenario goes unless asked otherwise.
+pub const CORRECTED: &str = "corrected.toml";
+
 /// The measured data a diagnosis is given.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Measured {
@@ -116,7 +119,7 @@ impl DiagnoseRequest {
             model: None,
             measured,
             options: Options::default(),
-            corrected: PathBuf::from("corrected.toml"),
+            corrected: PathBuf::from(CORRECTED),
             log: None,
             encoding: Encoding::default(),
         }
