@@ -426,7 +426,7 @@ pub(crate) fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
 }
 
 /// Points per measured road sample in the profile the model reads.
-pub const UPSAMPLE: usize = 4;
+pub const UPSAMPLE: usize = 16;
 
 /// Band-limited interpolation of `z` by `factor` (the last sample kept as the end).
 fn upsample(z: &[f64], factor: usize) -> Vec<f64> {
