@@ -96,3 +96,36 @@ def test_options_are_checked_in_the_library_for_every_front_end() -> None:
         frw.diagnose(MODEL, fit=run, threshold=2.0)
     with pytest.raises(frw.InputError, match="`f_high` = 0.2"):
         frw.diagnose(MODEL, fit=run, f_high=0.2)
+
+
+def test_how_sure_intervals_weights_and_the_limited_speed(stop_case: tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]) -> None:
+    answer, _, d = stop_case
+    assert d.level == 0.9
+    # every fitted value inside its own interval; the hidden stop's values covered
+    for key, iv in d.intervals.items():
+        assert iv["low"] <= iv["value"] <= iv["high"], (key, iv)
+    magnitude = dict(answer["magnitude"])  # type: ignore[call-overload]
+    stiffness = d.intervals["effects.bump_stop.stiffness"]
+    assert stiffness["identified"]
+    assert stiffness["low"] < 1.5 * magnitude["stiffness"] and stiffness["high"] > 0.67 * magnitude["stiffness"]
+    # the weights add up to one and the stop carries them
+    assert sum(d.weights.values()) == pytest.approx(1.0)
+    assert max(d.weights, key=d.weights.__getitem__) == "bump_stop"
+    # the ride-limited speed, with its band around it
+    (band,) = [b for b in d.limits if b["criterion"] == "absorbed_power"]
+    assert band["limit"] == 6.0 and band["draws"] == 16
+
+
+def test_the_next_test_is_ranked_and_its_twin_drives_the_same_truth(stop_case: tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]) -> None:
+    answer, _, d = stop_case
+    nt = d.next_test(classes=["B", "E"], speeds=[5.0, 15.0], duration=20.0)
+    assert len(nt["ranking"]) == 4 and nt["hypotheses"][0] == "bump_stop"
+    seps = [r["separation"] for r in nt["ranking"]]
+    assert seps == sorted(seps, reverse=True) and seps[-1] >= 0.0
+    assert isinstance(nt["scenario"], frw.Scenario) and nt["scenario"]["run.duration"] == 20.0
+    best = nt["ranking"][0]
+    again, fit, _ = frw.twin(MODEL, "bump_stop", seed=21, duration=20.0, test=(best["class"], best["speed"]))
+    assert again["base_factors"] == answer["base_factors"] and again["magnitude"] == answer["magnitude"]
+    assert again["runs"][0][1] == best["speed"]
+    with pytest.raises(frw.InputError, match="plan `speeds`"):
+        d.next_test(speeds=[-1.0])

@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use frw_diagnosis::diagnose::candidates::Effect;
+use frw_diagnosis::diagnose::plan::NextTest;
 use frw_diagnosis::diagnose::{Diagnosis, Options};
 use frw_diagnosis::measurement::{Role, RunPrep};
 use frw_ops::diagnose::{DiagnoseRequest, Measured};
 
-use crate::plot::{Frame, Series, bars, heatmap, svg};
+use crate::plot::{Frame, Series, bars, heatmap, intervals, svg};
 
 /// The arguments of `frw diagnose`.
 #[derive(Debug, clap::Args)]
@@ -60,6 +61,12 @@ pub struct DiagnoseArgs {
     /// Encoding of the `--log` messages.
     #[arg(long, value_enum, default_value_t = crate::LogEncoding::library_default(), requires = "log")]
     pub encoding: crate::LogEncoding,
+    /// A plan file (TOML, its `[plan]` the conditions a next test may vary: classes,
+    /// speeds, obstacles, channels, duration): rank every candidate test by how far it
+    /// sets the leading hypotheses apart, and write the best as a scenario and a
+    /// measurement plan beside the corrected scenario (docs/diagnosis.md "The next test")
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
 }
 
 /// Runs `frw diagnose`: the request from the arguments, the diagnosis by the library,
@@ -94,6 +101,7 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         corrected: a.corrected,
         log: a.log,
         encoding: a.encoding.encoding(),
+        plan: a.plan.as_deref().map(frw_io::plan_file::load).transpose()?,
     };
     let spinner = crate::progress::spinner(spinning);
     let done = frw_ops::diagnose::diagnose(&req)?;
@@ -125,8 +133,47 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
         );
         println!("layout: {} (its Diagnosis tab overlays them)", l.display());
     }
+    if let Some((nt, scenario, plan)) = &done.next_test {
+        print!("{}", next_test_table(nt));
+        println!(
+            "next test: {} (scenario), {} (measurement plan)",
+            scenario.display(),
+            plan.display()
+        );
+    }
     println!("{} simulations in {:.1} s", d.simulations, done.seconds);
     Ok(())
+}
+
+/// The next test's ranking as a table.
+pub fn next_test_table(nt: &NextTest) -> String {
+    let mut s = format!(
+        "\nNext test: telling {} apart{}\n  rank  class  speed m/s  obstacle m  channels added         separation  best channel\n",
+        nt.hypotheses.join(" from "),
+        if nt.needed {
+            ""
+        } else {
+            " (the runs so far already separate them)"
+        }
+    );
+    for (i, r) in nt.ranking.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  {:>4}  {:<5}  {:>9.1}  {:>10}  {:<21}  {:>10.3}  {}",
+            i + 1,
+            format!("{:?}", r.class),
+            r.speed,
+            r.obstacle.map_or("-".to_string(), |h| format!("{h:.3}")),
+            if r.added.is_empty() {
+                "-".to_string()
+            } else {
+                r.added.join(",")
+            },
+            r.separation,
+            r.best_channel
+        );
+    }
+    s
 }
 
 /// How each run of a measurement description was placed and cut.
@@ -312,6 +359,21 @@ pub fn summary(d: &Diagnosis) -> String {
             ""
         }
     );
+    let weights: Vec<String> = v
+        .weights
+        .iter()
+        .filter(|w| w.weight > 0.0)
+        .map(|w| format!("{} {:.2}", w.hypothesis, w.weight))
+        .collect();
+    let _ = writeln!(
+        s,
+        "  weights (held-out bootstrap): {}",
+        if weights.is_empty() {
+            "-".to_string()
+        } else {
+            weights.join(", ")
+        }
+    );
     for u in &v.unfit {
         let _ = writeln!(
             s,
@@ -378,10 +440,12 @@ pub fn summary(d: &Diagnosis) -> String {
     for x in &d.sensors {
         let _ = writeln!(
             s,
-            "    {:<12} delay {:>7.2} ms  gain {:+.3}{}  drift {:+.2e}/s{}",
+            "    {:<12} delay {:>7.2} ms (±{:.2})  gain {:+.3} (±{:.3}){}  drift {:+.2e}/s{}",
             x.channel,
             1e3 * x.delay,
+            0.5e3 * (x.delay_interval[1] - x.delay_interval[0]),
             x.gain,
+            0.5 * (x.gain_interval[1] - x.gain_interval[0]),
             if x.gain_at_bound { " [at a bound]" } else { "" },
             x.drift,
             if x.delay_at_bound {
@@ -411,15 +475,28 @@ pub fn summary(d: &Diagnosis) -> String {
         s,
         "  parameters of the chosen model (recalibration as factors):"
     );
+    let _ = writeln!(
+        s,
+        "    {:<34} {:>12} {:>27} {}",
+        "",
+        "value",
+        format!("{:.0} % interval", 100.0 * d.level),
+        "unit"
+    );
     for p in &d.params {
         let _ = writeln!(
             s,
-            "    {:<34} {:>12.5e} ± {:<10.2e} {}{}",
+            "    {:<34} {:>12.5e} [{:>12.5e}, {:>12.5e}] {}{}",
             p.key,
             p.value,
-            p.sigma,
+            p.interval[0],
+            p.interval[1],
             p.unit,
-            if p.at_bound { "  [at a bound]" } else { "" }
+            match (p.identified, p.at_bound) {
+                (true, _) => "",
+                (false, true) => "  [at a bound: not identified]",
+                (false, false) => "  [not identified: the interval spans half its range]",
+            }
         );
     }
     for x in d.drift.iter().filter(|x| x.drifted) {
@@ -428,6 +505,15 @@ pub fn summary(d: &Diagnosis) -> String {
             "    drift: {} is {:.4e} on the fit run, {:.4e} held out ({:.1} σ)",
             x.key, x.fit, x.holdout, x.z
         );
+    }
+    if !d.limits.is_empty() {
+        let _ = writeln!(
+            s,
+            "  limited speeds of the chosen model (band over draws of its values):"
+        );
+        for b in &d.limits {
+            let _ = writeln!(s, "    {}", b.sentence(&d.options.limits.speeds));
+        }
     }
     if d.runs.len() > 2 {
         let _ = writeln!(
@@ -554,8 +640,50 @@ fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
             &gains,
         ),
     )?;
+    let hyps: Vec<String> = d
+        .verdict
+        .weights
+        .iter()
+        .map(|w| w.hypothesis.clone())
+        .collect();
+    let weights: Vec<f64> = d.verdict.weights.iter().map(|w| w.weight).collect();
+    put(
+        "weights.svg",
+        &bars(
+            "Weight of each hypothesis: share of held-out bootstrap resamples that select it",
+            "weight",
+            &hyps,
+            &weights,
+        ),
+    )?;
+    let keys: Vec<String> = d
+        .params
+        .iter()
+        .map(|p| format!("{} ({})", p.key, p.unit))
+        .collect();
+    let spans: Vec<(f64, f64)> = d
+        .params
+        .iter()
+        .map(|p| {
+            let v = p.value.abs().max(1e-300);
+            ((p.interval[0] - p.value) / v, (p.interval[1] - p.value) / v)
+        })
+        .collect();
+    let identified: Vec<bool> = d.params.iter().map(|p| p.identified).collect();
+    put(
+        "intervals.svg",
+        &intervals(
+            &format!(
+                "{:.0} % intervals of the chosen model's values",
+                100.0 * d.level
+            ),
+            &keys,
+            &spans,
+            &identified,
+        ),
+    )?;
     md.push_str(
-        "## Candidates\n\n![candidates](candidates.svg)\n\n## Fingerprint of the chosen model\n\n",
+        "## Candidates\n\n![candidates](candidates.svg)\n\n## How sure\n\n![weights](weights.svg)\n\n![intervals](intervals.svg)\n\n## Fingerprint of the chosen model\n\n",
     );
     md.push_str("Gap concentration (×) under each state condition, recalibration only → chosen model:\n\n| condition | before | after |\n|---|---|---|\n");
     for (n, a, b) in &d.fingerprint.conditions {

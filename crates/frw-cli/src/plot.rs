@@ -301,6 +301,65 @@ pub fn bars(title: &str, xlabel: &str, labels: &[String], values: &[f64]) -> Str
     s
 }
 
+/// Interval bars: for each label, a line from `low` to `high` with a dot at 0, in per
+/// cent of the value (`(low, high)` each as value·(1 + x)); a row drawn grey and marked
+/// when it is not identified.
+pub fn intervals(
+    title: &str,
+    labels: &[String],
+    spans: &[(f64, f64)],
+    identified: &[bool],
+) -> String {
+    let (left, top, bh, width) = (260.0, 40.0, 22.0, 400.0);
+    let h = top + bh * labels.len() as f64 + 50.0;
+    let w = left + width + 150.0;
+    let reach = spans
+        .iter()
+        .zip(identified)
+        .filter(|(_, i)| **i)
+        .map(|((a, b), _)| a.abs().max(b.abs()))
+        .fold(1e-6f64, f64::max)
+        .min(10.0);
+    let px = |v: f64| left + (v.clamp(-reach, reach) + reach) / (2.0 * reach) * width;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
+        w / 2.0,
+        esc(title)
+    );
+    for (i, ((l, (a, b)), ok)) in labels.iter().zip(spans).zip(identified).enumerate() {
+        let y = top + bh * i as f64 + bh / 2.0;
+        let colour = if *ok { "#1f77b4" } else { "#aaaaaa" };
+        let _ = write!(
+            s,
+            r##"<text x="{}" y="{:.1}" text-anchor="end">{}</text><line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{colour}" stroke-width="4"/><circle cx="{:.1}" cy="{y:.1}" r="3" fill="black"/><text x="{:.1}" y="{:.1}">{:+.2} / {:+.2} %{}</text>"##,
+            left - 6.0,
+            y + 4.0,
+            esc(l),
+            px(*a),
+            px(*b),
+            px(0.0),
+            left + width + 6.0,
+            y + 4.0,
+            100.0 * a,
+            100.0 * b,
+            if *ok { "" } else { " (not identified)" }
+        );
+    }
+    let _ = write!(
+        s,
+        r#"<line x1="{0:.1}" y1="{top}" x2="{0:.1}" y2="{1:.1}" stroke="black"/><text x="{2:.1}" y="{3:.1}" text-anchor="middle">interval about the fitted value (± {4:.1} % shown)</text></svg>"#,
+        px(0.0),
+        top + bh * labels.len() as f64,
+        left + width / 2.0,
+        h - 14.0,
+        100.0 * reach
+    );
+    s.push('\n');
+    s
+}
+
 fn esc(t: &str) -> String {
     t.replace('&', "&amp;")
         .replace('<', "&lt;")

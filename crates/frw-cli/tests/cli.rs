@@ -661,6 +661,11 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
     let model = config("diagnose_nominal.toml");
     let t = twin(d, &["--effects", "damper_asymmetry", "--seed", "5"]);
     let case = &t["cases"][0];
+    std::fs::write(
+        d.join("plan.toml"),
+        "[plan]\nclasses = [\"C\", \"E\"]\nspeeds = [5.0, 10.0, 15.0]\nduration = 25.0\n",
+    )
+    .unwrap();
     let (fit, hold) = (
         case["fit"].as_str().unwrap(),
         case["holdout"].as_str().unwrap(),
@@ -682,6 +687,8 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
             "rep",
             "--corrected",
             "fixed.toml",
+            "--plan",
+            "plan.toml",
         ],
         d,
     );
@@ -697,9 +704,38 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
         "corrected",
         "spectra",
         "fingerprint",
+        "limits",
+        "next_test",
     ] {
         assert!(v.get(key).is_some(), "no `{key}` in the diagnosis");
     }
+    // how sure: weights that add up to one, heaviest first, the winner on top; every
+    // value inside its interval
+    let weights = v["verdict"]["weights"].as_array().unwrap();
+    let total: f64 = weights.iter().map(|w| w["weight"].as_f64().unwrap()).sum();
+    assert!((total - 1.0).abs() < 1e-9, "{weights:?}");
+    assert_eq!(weights[0]["hypothesis"], "damper_asymmetry", "{weights:?}");
+    for p in v["params"].as_array().unwrap() {
+        let (lo, hi, x) = (
+            p["interval"][0].as_f64().unwrap(),
+            p["interval"][1].as_f64().unwrap(),
+            p["value"].as_f64().unwrap(),
+        );
+        assert!(lo <= x && x <= hi, "{p}");
+    }
+    // the ride-limited speed with its band, in the report and the corrected file's head
+    let band = &v["limits"][0];
+    assert_eq!(band["criterion"], "absorbed_power", "{band}");
+    // the next test: the plan's 2 classes × 3 speeds ranked, written as a scenario and
+    // a measurement plan
+    let nt = &v["next_test"];
+    assert_eq!(nt["ranking"].as_array().unwrap().len(), 6, "{nt}");
+    let plan = std::fs::read_to_string(d.join("next_test_plan.toml")).unwrap();
+    assert!(
+        plan.contains("[test]") && plan.contains("speed ="),
+        "{plan}"
+    );
+    assert_eq!(json(&["check", "next_test.toml"], d)["valid"], true);
     assert_eq!(v["verdict"]["kind"], "effect", "{}", v["verdict"]);
     assert_eq!(
         v["verdict"]["effects"][0], "damper_asymmetry",
@@ -725,12 +761,18 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
     assert_eq!(c["valid"], true, "{c}");
     let text = std::fs::read_to_string(d.join("fixed.toml")).unwrap();
     assert!(text.contains("[effects.damper]"), "{text}");
+    assert!(
+        text.contains("# absorbed power 6 W at the seat: "),
+        "{text}"
+    );
     for f in [
         "index.md",
         "gap_map.svg",
         "candidates.svg",
         "windows.svg",
         "psd_body_acc.svg",
+        "weights.svg",
+        "intervals.svg",
     ] {
         assert!(d.join("rep").join(f).exists(), "report lacks {f}");
     }
@@ -765,6 +807,35 @@ fn diagnose_refuses_bad_runs_with_the_place_and_a_fix() {
             "`only`: bumpstop (is not a candidate effect)",
             "did you mean `bump_stop`",
         ],
+    );
+    // a plan with an unknown key, or with no class, is refused with the file and line
+    std::fs::write(d.join("plan.toml"), "[plan]\nspeed = [5.0]\n").unwrap();
+    fails(
+        &[
+            "diagnose",
+            "--model",
+            &model,
+            "--fit",
+            "bad.csv",
+            "--plan",
+            "plan.toml",
+        ],
+        d,
+        &["plan.toml", "2", "speed"],
+    );
+    std::fs::write(d.join("plan.toml"), "[plan]\nclasses = []\n").unwrap();
+    fails(
+        &[
+            "diagnose",
+            "--model",
+            &model,
+            "--fit",
+            "bad.csv",
+            "--plan",
+            "plan.toml",
+        ],
+        d,
+        &["plan `classes`", "at least one road class"],
     );
     assert!(
         !d.join("corrected.toml").exists(),

@@ -633,5 +633,32 @@ pub fn evaluate(acc: &[f64], fs: f64) -> Result<Comfort> {
     m.finish()
 }
 
+/// Where a comfort limit is first reached along the swept speeds.
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Crossing {
+    /// Already reached at the slowest swept speed: the ride-limited speed is below the range.
+    BelowRange,
+    /// Reached at this speed (m/s), by linear interpolation between swept speeds.
+    At(f64),
+    /// Not reached at the fastest swept speed.
+    NotReached,
+}
+
+/// The speed (m/s) at which `a_w(speed)` first reaches `limit` (speeds ascending).
+pub fn crossing(speeds: &[f64], a_w: &[f64], limit: f64) -> Crossing {
+    if a_w.first().is_some_and(|&a| a >= limit) {
+        return Crossing::BelowRange;
+    }
+    speeds
+        .windows(2)
+        .zip(a_w.windows(2))
+        .find_map(|(s, a)| {
+            (a[0] < limit && a[1] >= limit)
+                .then(|| s[0] + (limit - a[0]) / (a[1] - a[0]) * (s[1] - s[0]))
+        })
+        .map_or(Crossing::NotReached, Crossing::At)
+}
+
 #[cfg(test)]
 mod tests;

@@ -10,9 +10,10 @@
 //!   channel's sensor model (delay, gain, offset) applied;
 //! - `/residual`: measured − corrected.
 //!
-//! Metadata: `frw` (version), `diagnosis` (verdict, effects, confidence, costs,
-//! message) and `fitted_params` (each parameter of the chosen model, `key` → value in
-//! its unit, and `key.sigma`).
+//! Metadata: `frw` (version), `diagnosis` (verdict, effects, confidence, the weights,
+//! costs, message, the limited speeds with their bands) and `fitted_params` (each
+//! parameter of the chosen model, `key` → value in its unit, `key.sigma`,
+//! `key.interval` and `key.identified`).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -98,6 +99,23 @@ fn metadata(d: &Diagnosis) -> BTreeMap<String, BTreeMap<String, String>> {
         ("effects".to_string(), v.effects.join(",")),
         ("confidence".to_string(), v.confidence.to_string()),
         ("low_confidence".to_string(), v.low_confidence.to_string()),
+        (
+            "weights".to_string(),
+            v.weights
+                .iter()
+                .map(|w| format!("{}={}", w.hypothesis, w.weight))
+                .collect::<Vec<_>>()
+                .join(" "),
+        ),
+        ("interval_level".to_string(), d.level.to_string()),
+        (
+            "limited_speeds".to_string(),
+            d.limits
+                .iter()
+                .map(|b| b.sentence(&d.options.limits.speeds))
+                .collect::<Vec<_>>()
+                .join("; "),
+        ),
         ("message".to_string(), v.message.clone()),
         ("fit_run".to_string(), d.fit_run.clone()),
         ("holdout_run".to_string(), d.holdout_run.clone()),
@@ -123,6 +141,11 @@ fn metadata(d: &Diagnosis) -> BTreeMap<String, BTreeMap<String, String>> {
     for p in &d.params {
         params.insert(p.key.clone(), p.value.to_string());
         params.insert(format!("{}.sigma", p.key), p.sigma.to_string());
+        params.insert(
+            format!("{}.interval", p.key),
+            format!("{} {}", p.interval[0], p.interval[1]),
+        );
+        params.insert(format!("{}.identified", p.key), p.identified.to_string());
         params.insert(format!("{}.unit", p.key), p.unit.clone());
     }
     BTreeMap::from([

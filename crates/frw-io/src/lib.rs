@@ -34,6 +34,7 @@ pub mod mcap_fields;
 pub mod mcap_log;
 pub mod measured;
 pub mod measurement;
+pub mod plan_file;
 pub mod proto;
 pub mod scenario_file;
 pub mod view;

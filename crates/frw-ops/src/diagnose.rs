@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use frw_diagnosis::diagnose::plan::{Evidence, NextTest, Plan, next_test};
 use frw_diagnosis::diagnose::{Diagnosis, Options};
 use frw_diagnosis::measurement::RunPrep;
 use frw_diagnosis::twin::logger::make_logger_case;
@@ -20,6 +21,11 @@ use crate::error::{Error, Result};
 
 /// Where the corrected scenario goes unless asked otherwise.
 pub const CORRECTED: &str = "corrected.toml";
+/// The best next test as a scenario under the leading hypothesis, beside the corrected
+/// scenario.
+pub const NEXT_TEST: &str = "next_test.toml";
+/// The best next test as a measurement plan, beside the corrected scenario.
+pub const NEXT_TEST_PLAN: &str = "next_test_plan.toml";
 
 /// The measured data a diagnosis is given.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,6 +61,9 @@ pub struct DiagnoseRequest {
     pub log: Option<PathBuf>,
     /// The log's message encoding.
     pub encoding: Encoding,
+    /// Conditions a next test may vary: with a plan, the candidates are ranked and the
+    /// best test written beside the corrected scenario ([`NEXT_TEST`], [`NEXT_TEST_PLAN`]).
+    pub plan: Option<Plan>,
 }
 
 /// The keys of a [`DiagnoseRequest`].
@@ -69,6 +78,7 @@ struct DiagnoseKeys {
     corrected: PathBuf,
     log: Option<PathBuf>,
     encoding: Encoding,
+    plan: Option<Plan>,
 }
 
 impl Default for DiagnoseKeys {
@@ -83,6 +93,7 @@ impl Default for DiagnoseKeys {
             corrected: r.corrected,
             log: r.log,
             encoding: r.encoding,
+            plan: r.plan,
         }
     }
 }
@@ -107,6 +118,7 @@ impl TryFrom<DiagnoseKeys> for DiagnoseRequest {
             corrected: k.corrected,
             log: k.log,
             encoding: k.encoding,
+            plan: k.plan,
         })
     }
 }
@@ -122,6 +134,7 @@ impl DiagnoseRequest {
             corrected: PathBuf::from(CORRECTED),
             log: None,
             encoding: Encoding::default(),
+            plan: None,
         }
     }
 }
@@ -143,6 +156,8 @@ pub struct Diagnosed {
     pub layout: Option<PathBuf>,
     /// Wall time of the diagnosis itself (s).
     pub seconds: f64,
+    /// With a plan: the next test ranked, and the scenario and measurement plan written.
+    pub next_test: Option<(NextTest, PathBuf, PathBuf)>,
 }
 
 impl Diagnosed {
@@ -157,6 +172,11 @@ impl Diagnosed {
             report,
             seconds: self.seconds,
             measurement: self.measurement.as_deref(),
+            next_test: self.next_test.as_ref().map(|(nt, s, p)| NextTestReport {
+                next_test: nt,
+                scenario: s.clone(),
+                plan: p.clone(),
+            }),
         }
     }
 }
@@ -217,7 +237,12 @@ pub fn diagnose(req: &DiagnoseRequest) -> Result<Diagnosed> {
         d.fit_run,
         d.holdout_run
     );
-    let text = header + &to_toml(&d.corrected);
+    let bands: String = d
+        .limits
+        .iter()
+        .map(|b| format!("# {}\n", b.sentence(&req.options.limits.speeds)))
+        .collect();
+    let text = header + &bands + &to_toml(&d.corrected);
     frw_io::atomic::write_atomic(&req.corrected, |w| w.write_all(text.as_bytes()))?;
     let (log, layout) = match &req.log {
         Some(p) => {
@@ -225,6 +250,16 @@ pub fn diagnose(req: &DiagnoseRequest) -> Result<Diagnosed> {
             (Some(p.clone()), Some(frw_io::layout::write_beside(p)?))
         }
         None => (None, None),
+    };
+    let next_test = match &req.plan {
+        Some(plan) => {
+            let nt = next_test(&sf.scenario, &Evidence::of(&d), plan)?;
+            let dir = req.corrected.parent().unwrap_or(std::path::Path::new(""));
+            let (scenario, plan_path) = (dir.join(NEXT_TEST), dir.join(NEXT_TEST_PLAN));
+            write_next_test(&nt, &scenario, &plan_path)?;
+            Some((nt, scenario, plan_path))
+        }
+        None => None,
     };
     Ok(Diagnosed {
         model,
@@ -234,7 +269,57 @@ pub fn diagnose(req: &DiagnoseRequest) -> Result<Diagnosed> {
         log,
         layout,
         seconds,
+        next_test,
     })
+}
+
+/// Writes the best test of `nt`: as a scenario under the leading hypothesis (a ready
+/// twin: `frw run` it, or drive it) and as a measurement plan, each atomically.
+fn write_next_test(
+    nt: &NextTest,
+    scenario: &std::path::Path,
+    plan: &std::path::Path,
+) -> Result<()> {
+    let best = &nt.ranking[0];
+    let head = format!(
+        "# frw diagnose --plan: the test that best tells {} apart (separation {:.3}; next best {:.3})\n",
+        nt.hypotheses.join(" from "),
+        best.separation,
+        nt.ranking.get(1).map_or(0.0, |r| r.separation)
+    );
+    let text = head.clone()
+        + "# the scenario under the leading hypothesis, at the test's road and speed\n"
+        + &to_toml(&nt.scenario);
+    frw_io::atomic::write_atomic(scenario, |w| w.write_all(text.as_bytes()))?;
+    let mut m = toml::map::Map::new();
+    m.insert(
+        "road_class".into(),
+        toml::Value::String(format!("{:?}", best.class)),
+    );
+    m.insert("speed".into(), toml::Value::Float(best.speed));
+    m.insert("duration".into(), toml::Value::Float(nt.duration));
+    if let Some(h) = best.obstacle {
+        m.insert("half_round_height".into(), toml::Value::Float(h));
+        m.insert("half_round_at".into(), toml::Value::Float(20.0));
+    }
+    m.insert(
+        "channels".into(),
+        toml::Value::Array(
+            nt.channels
+                .iter()
+                .cloned()
+                .map(toml::Value::String)
+                .collect(),
+        ),
+    );
+    let mut t = toml::map::Map::new();
+    t.insert("test".into(), toml::Value::Table(m));
+    let body = toml::to_string(&toml::Value::Table(t)).map_err(|e| Error::Input(e.to_string()))?;
+    let text = head
+        + "# road_class: ISO 8608 class of the course; speed: m/s, held constant; duration: s of logging after 3 s settled;\n# channels: to log (dictionary names, docs/model.md); half_round_*: an obstacle of that height (m) laid that far (m) into the run\n"
+        + &body;
+    frw_io::atomic::write_atomic(plan, |w| w.write_all(text.as_bytes()))?;
+    Ok(())
 }
 
 /// What `frw diagnose` reports: the diagnosis, and where its outputs went.
@@ -256,6 +341,21 @@ pub struct DiagnoseReport<'a> {
     /// For a measurement description: how each run was aligned and cut.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub measurement: Option<&'a [RunPrep]>,
+    /// With a plan: the next test, and where it was written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub next_test: Option<NextTestReport<'a>>,
+}
+
+/// The next test of a diagnosis with a plan, and its files.
+#[derive(Debug, Clone, Serialize)]
+pub struct NextTestReport<'a> {
+    /// The ranking.
+    #[serde(flatten)]
+    pub next_test: &'a NextTest,
+    /// The best test as a scenario.
+    pub scenario: PathBuf,
+    /// The best test as a measurement plan.
+    pub plan: PathBuf,
 }
 
 /// The files of one twin case.

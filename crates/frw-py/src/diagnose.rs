@@ -100,14 +100,11 @@ fn twin_case<'py>(
     scenario: &PyScenario,
     hidden: &str,
     seed: u64,
-    duration: Option<f64>,
+    options: &Bound<'py, PyAny>,
 ) -> Result<TwinCase<'py>> {
     let h = frw_diagnosis::twin::Hidden::parse(hidden)?;
-    let defaults = frw_diagnosis::twin::TwinOptions::default();
-    let opt = frw_diagnosis::twin::TwinOptions {
-        duration: duration.unwrap_or(defaults.duration),
-        ..defaults
-    };
+    let opt: frw_diagnosis::twin::TwinOptions = depythonize(options, "twin options")?;
+    opt.validate()?;
     let sc = &scenario.file().scenario;
     let (answer, [a, b]) = py.detach(|| frw_diagnosis::twin::make_case(sc, h, seed, &opt))?;
     Ok((
@@ -117,7 +114,23 @@ fn twin_case<'py>(
     ))
 }
 
+/// The next test of a diagnosis (`frw diagnose --plan`) → its ranking and best test.
+#[pyfunction]
+fn next_test<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    evidence: &Bound<'py, PyAny>,
+    plan: &Bound<'py, PyAny>,
+) -> Result<Bound<'py, PyAny>> {
+    let ev: frw_diagnosis::diagnose::plan::Evidence = depythonize(evidence, "diagnosis evidence")?;
+    let plan: frw_diagnosis::diagnose::plan::Plan = depythonize(plan, "plan")?;
+    let sc = &scenario.file().scenario;
+    let nt = py.detach(|| frw_diagnosis::diagnose::plan::next_test(sc, &ev, &plan))?;
+    to_py(py, &nt)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(next_test, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose_measurement, m)?)?;
     m.add_function(wrap_pyfunction!(twin_case, m)?)?;

@@ -317,3 +317,21 @@ fn the_forward_plan_conjugated_is_rustffts_inverse_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn crossing_interpolates() {
+    assert_eq!(
+        crossing(&[5.0, 10.0, 15.0], &[0.2, 0.4, 0.8], 0.6),
+        Crossing::At(12.5)
+    );
+    assert_eq!(
+        crossing(&[5.0, 10.0], &[0.2, 0.4], 1.0),
+        Crossing::NotReached
+    );
+    assert_eq!(
+        crossing(&[5.0, 10.0], &[1.2, 1.4], 1.0),
+        Crossing::BelowRange
+    );
+    // ordered as a speed: below the range, at a speed, beyond it
+    assert!(Crossing::BelowRange < Crossing::At(3.0) && Crossing::At(3.0) < Crossing::NotReached);
+}

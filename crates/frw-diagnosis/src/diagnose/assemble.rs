@@ -3,10 +3,11 @@
 //! refitted on the held-out run, the run dependence, and the spectra of the three models.
 
 use super::report::*;
-use super::{Context, Fits, NominalGap, gain, rows, verdict};
-use crate::diagnose::compare::{Case, GAIN_RANGE};
-use crate::diagnose::fit::{MAX_ITERATIONS, fit};
+use super::{Confidence, Context, Fits, NominalGap, gain, rows, verdict};
+use crate::diagnose::compare::{Case, GAIN_RANGE, Held, compare, sensor_intervals};
+use crate::diagnose::fit::{self, MAX_ITERATIONS, fit};
 use crate::diagnose::gap::locate;
+use crate::diagnose::limits::{Spread, speed_bands};
 use crate::diagnose::residual;
 use crate::diagnose::texture;
 use crate::diagnose::trend;
@@ -18,8 +19,12 @@ pub(super) fn assemble(
     mut cx: Context,
     mut ng: NominalGap,
     fits: Fits,
-    confidence: f64,
+    confidence: Confidence,
 ) -> Result<Diagnosis> {
+    let Confidence {
+        agree: confidence,
+        weights,
+    } = confidence;
     let opt = cx.opt;
     let chosen = fits.chosen();
     let null = &fits.null;
@@ -120,7 +125,6 @@ pub(super) fn assemble(
             &cx.holds,
             &fits.ranked,
             null,
-            cx.bands.f_high - cx.bands.f_low,
             opt.threshold,
         );
         cx.sims += sims;
@@ -152,6 +156,7 @@ pub(super) fn assemble(
             vec![]
         },
         confidence,
+        weights: weight_rows(weights, &faults),
         margin,
         best: best.map_or("-".into(), |b| b.st.name()),
         best_gain,
@@ -177,7 +182,6 @@ pub(super) fn assemble(
             cx.nominal,
             &cx.holds,
             &chosen.fitted.values[..n_recal],
-            cx.bands.f_high - cx.bands.f_low,
             None,
             MAX_ITERATIONS,
         );
@@ -189,14 +193,16 @@ pub(super) fn assemble(
                 .iter()
                 .enumerate()
                 .map(|(i, p)| {
-                    let s = chosen.fitted.sigma[i].hypot(f2.sigma[i]).max(1e-300);
-                    let z = (chosen.fitted.values[i] - f2.values[i]).abs() / s;
+                    let (a, b) = (chosen.fitted.values[i], f2.values[i]);
+                    let (sa, sb) = (chosen.fitted.sigma[i], f2.sigma[i]);
+                    let z = (a - b).abs() / sa.hypot(sb).max(1e-300);
                     Drift {
                         key: p.key.to_string(),
-                        fit: chosen.fitted.values[i],
-                        holdout: f2.values[i],
+                        fit: a,
+                        holdout: b,
                         z,
                         drifted: z > 3.0,
+                        between: fit::between_runs(a - b, sa, sb),
                     }
                 })
                 .collect()
@@ -279,15 +285,24 @@ pub(super) fn assemble(
         })
         .collect::<Result<Vec<_>>>()?;
     let traces = Traces::of(hold_case, &ng.hold_cmp, &null.holdout, &chosen.holdout);
+    // the sensors' intervals: the chosen model on the first fit run, each sensor fitted
+    let spans = fit_case
+        .simulate(&chosen.scenario)
+        .map(|sim| sensor_intervals(fit_case, &compare(fit_case, &sim, Held::Nothing)))
+        .unwrap_or_default();
+    cx.sims += 1;
     let sensors = fit_case
         .run
         .channels
         .iter()
         .zip(&chosen.fitted.sensors)
-        .map(|((n, _), s)| SensorRow {
+        .enumerate()
+        .map(|(c, ((n, _), s))| SensorRow {
             channel: n.clone(),
             delay: s.delay,
+            delay_interval: spans.get(c).map_or([s.delay; 2], |x| x.0),
             gain: s.gain,
+            gain_interval: spans.get(c).map_or([s.gain; 2], |x| x.1),
             offset: s.offset,
             drift: s.drift,
             gain_at_bound: [GAIN_RANGE.0, GAIN_RANGE.1]
@@ -336,6 +351,40 @@ pub(super) fn assemble(
         });
     }
     let holds_on_every_run = runs.iter().all(|r| r.holds != Some(false));
+    // a value that moves between runs beyond its spread is partly the run's: the
+    // spread between the runs widens its interval
+    let mut params = rows(&chosen.st, &chosen.fitted);
+    for ((row, d), p) in params.iter_mut().zip(&drift).zip(&chosen.st.params) {
+        (row.interval, row.identified) = fit::widened(p, row, d.between);
+    }
+    // stage 7: the limited speeds, drawn from the values' uncertainty
+    let unit: Vec<f64> = chosen
+        .st
+        .params
+        .iter()
+        .zip(&chosen.fitted.values)
+        .map(|(p, &v)| p.to_unit(v))
+        .collect();
+    let between: Vec<f64> = chosen
+        .st
+        .params
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let (v, t) = (
+                chosen.fitted.values[i],
+                drift.get(i).map_or(0.0, |d| d.between),
+            );
+            0.5 * (p.to_unit(v + t) - p.to_unit(v - t)).abs()
+        })
+        .collect();
+    let spread = Spread {
+        structure: chosen.st.clone(),
+        unit,
+        cov: chosen.fitted.cov.clone(),
+        between,
+    };
+    let limits = speed_bands(&chosen.scenario, &spread, cx.nominal, &opt.limits, opt.seed)?;
     Ok(Diagnosis {
         fit_run: fit_case.run.label.clone(),
         holdout_run: hold_case.run.label.clone(),
@@ -362,11 +411,32 @@ pub(super) fn assemble(
         sensors,
         fingerprint,
         shrink,
-        params: rows(&chosen.st, &chosen.fitted),
+        level: fit::LEVEL,
+        params,
         drift,
+        limits,
         corrected: chosen.scenario.clone(),
         spectra,
         simulations: cx.sims,
         traces,
     })
+}
+
+/// The weights' rows, heaviest first: the null named `none`, or `sensor` when sensor
+/// faults were found (recalibration with them corrected).
+fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault]) -> Vec<Weight> {
+    let mut rows: Vec<Weight> = weights
+        .into_iter()
+        .enumerate()
+        .map(|(i, (name, weight))| Weight {
+            hypothesis: match (i, faults.is_empty()) {
+                (0, true) => "none".into(),
+                (0, false) => "sensor".into(),
+                _ => name,
+            },
+            weight,
+        })
+        .collect();
+    rows.sort_by(|a, b| b.weight.total_cmp(&a.weight));
+    rows
 }

@@ -611,3 +611,59 @@ pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
 
 #[cfg(test)]
 mod tests;
+
+/// Each channel's sensor delay (s) and gain with their [`fit::LEVEL`] intervals, from
+/// comparison `cmp` of `case`: the [`fit::sandwich`] of the two-column Jacobian of the
+/// prediction (its time derivative for the delay, the prediction less its offset over
+/// the gain for the gain) at the residual, over the fit's blocks of
+/// [`fit::BLOCK_SECONDS`], with Student's t at their degrees of freedom.
+pub(crate) fn sensor_intervals(case: &Case, cmp: &Comparison) -> Vec<([f64; 2], [f64; 2])> {
+    use crate::diagnose::fit;
+    use nalgebra::DMatrix;
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    let fs = case.run.fs;
+    let len = ((fit::BLOCK_SECONDS * fs).round() as usize).max(1);
+    cmp.sensors
+        .iter()
+        .enumerate()
+        .map(|(c, s)| {
+            let p = &cmp.predicted[c];
+            let m = &case.measured[c];
+            let ks: Vec<usize> = case
+                .window
+                .clone()
+                .filter(|&k| k > 0 && k + 1 < p.len() && case.kept(c, k))
+                .collect();
+            let wide = (
+                [f64::NEG_INFINITY, f64::INFINITY],
+                [f64::NEG_INFINITY, f64::INFINITY],
+            );
+            if ks.len() < 2 * len || s.gain == 0.0 {
+                return wide;
+            }
+            let jac = DMatrix::from_fn(ks.len(), 2, |i, j| {
+                let k = ks[i];
+                if j == 0 {
+                    // a later delay moves the prediction later: d p(t − τ)/dτ = −ṗ
+                    -(p[k + 1] - p[k - 1]) * fs / 2.0
+                } else {
+                    (p[k] - s.offset) / s.gain
+                }
+            });
+            let r: Vec<f64> = ks.iter().map(|&k| m[k] - p[k]).collect();
+            let first = ks[0];
+            let block: Vec<usize> = ks.iter().map(|&k| (k - first) / len).collect();
+            let Some((cov, nb)) = fit::sandwich(&jac, &r, &block) else {
+                return wide;
+            };
+            let t = StudentsT::new(0.0, 1.0, (nb.max(2) - 1) as f64)
+                .map(|d| d.inverse_cdf(0.5 + fit::LEVEL / 2.0))
+                .unwrap_or(f64::INFINITY);
+            let (hd, hg) = (
+                t * cov[(0, 0)].max(0.0).sqrt(),
+                t * cov[(1, 1)].max(0.0).sqrt(),
+            );
+            ([s.delay - hd, s.delay + hd], [s.gain - hg, s.gain + hg])
+        })
+        .collect()
+}

@@ -5,9 +5,11 @@
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
-use crate::diagnose::candidates::Structure;
+use crate::diagnose::candidates::{Param, Structure};
 use crate::diagnose::compare::{Case, Comparison, Held, Sensor, compare};
+use crate::diagnose::report::ParamRow;
 use crate::error::Result;
 use frw_core::channels::Channels;
 use frw_core::scenario::Scenario;
@@ -28,15 +30,33 @@ pub const WARM_ITERATIONS: usize = 3;
 pub const STALL: f64 = 1e-3;
 /// A coordinate this close to 0 or 1 counts as at its bound.
 const AT_BOUND: f64 = 0.005;
+/// Nominal coverage of the reported parameter intervals.
+pub const LEVEL: f64 = 0.90;
+/// Length of the blocks over which the covariance sums the residuals' scores (s): long
+/// beside the correlation time of a residual in a band from 0.5 Hz (≈ 1/(2·0.5) s),
+/// short enough that a 36 s fit window holds nine.
+pub const BLOCK_SECONDS: f64 = 4.0;
+/// Widest interval, as a share of the parameter's range in fit coordinates, of a value
+/// the data are said to fix: wider, the bounds say nearly as much as the data.
+pub const IDENTIFIED_WIDTH: f64 = 0.5;
 
 /// A fitted structure.
 #[derive(Debug, Clone, Serialize)]
 pub struct Fitted {
     /// Parameter values (physical; recalibration as factors).
     pub values: Vec<f64>,
-    /// Their 1-σ uncertainty (same units), from the Gauss–Newton covariance with the
-    /// residuals' correlation accounted for by an effective sample count.
+    /// Their 1-σ uncertainty (same units): the sandwich covariance of [`intervals`],
+    /// mapped to physical units at the fitted value.
     pub sigma: Vec<f64>,
+    /// Their [`LEVEL`] intervals `[low, high]` (same units), within the bounds.
+    pub interval: Vec<[f64; 2]>,
+    /// Whether the data fix each value: not at a bound, and its interval narrower than
+    /// [`IDENTIFIED_WIDTH`] of its range in fit coordinates.
+    pub identified: Vec<bool>,
+    /// The values' covariance in fit coordinates (the sandwich of [`intervals`]), to draw
+    /// them jointly.
+    #[serde(skip)]
+    pub cov: DMatrix<f64>,
     /// Whether each ended at a bound.
     pub at_bound: Vec<bool>,
     /// Cost on the fit runs (the mean of their costs, each a weighted mean NMSE).
@@ -115,8 +135,7 @@ fn score<'a>(cases: &[Case], sims: impl Iterator<Item = &'a Result<Channels>>) -
 /// (re-estimated at every evaluation: they are nuisance parameters, never physics).
 /// `lead` are the leading parameters' starting values: the recalibration factors (the
 /// null fit's), and for a combination grown from a fitted structure that structure's
-/// every value (its parameters come first, in order), `bandwidth` (Hz) the
-/// analysed band, for the effective sample count, `iterations` the most it takes. With
+/// every value (its parameters come first, in order), `iterations` the most it takes. With
 /// `warm` (every parameter's value, physical) the fit starts from there alone, for at
 /// most [`WARM_ITERATIONS`]: an earlier fit of the same structure on nearly the same
 /// runs, whose starts were all tried then.
@@ -125,7 +144,6 @@ pub fn fit(
     sc: &Scenario,
     cases: &[Case],
     lead: &[f64],
-    bandwidth: f64,
     warm: Option<&[f64]>,
     iterations: usize,
 ) -> Option<Fitted> {
@@ -136,7 +154,7 @@ pub fn fit(
             .zip(&st.params)
             .map(|(&v, p)| p.to_unit(v))
             .collect();
-        return descend(st, sc, cases, vec![u], bandwidth, WARM_ITERATIONS);
+        return descend(st, sc, cases, vec![u], WARM_ITERATIONS);
     }
     // starting points: the leading values given and the nominal recalibration (factors
     // of 1: the given one may already lean on the very mechanism the effect models),
@@ -170,7 +188,7 @@ pub fn fit(
             })
             .collect();
     }
-    descend(st, sc, cases, starts, bandwidth, iterations)
+    descend(st, sc, cases, starts, iterations)
 }
 
 /// Levenberg–Marquardt from the best of `starts` (unit coordinates).
@@ -179,7 +197,6 @@ fn descend(
     sc: &Scenario,
     cases: &[Case],
     starts: Vec<Vec<f64>>,
-    bandwidth: f64,
     max_iterations: usize,
 ) -> Option<Fitted> {
     let n = st.params.len();
@@ -270,39 +287,22 @@ fn descend(
             }
         }
     }
-    // covariance in unit coordinates, inflated for correlated residuals
-    let nres = cur.residuals.len() as f64;
-    let fs = cases[0].run.fs;
-    let n_eff = (nres * (2.0 * bandwidth / fs).min(1.0)).max(n as f64 + 1.0);
-    let s2 = cur.cost / (n_eff - n as f64);
-    let mut a = jac.transpose() * &jac;
-    for k in 0..n {
-        a[(k, k)] += 1e-12;
-    }
-    let cov = a
-        .try_inverse()
-        .unwrap_or_else(|| DMatrix::from_element(n, n, f64::INFINITY));
-    let values: Vec<f64> = st
-        .params
+    let (values, sigma, interval, identified, cov) = intervals(st, cases, &u, &jac, &cur.residuals);
+    let at_bound: Vec<bool> = u
         .iter()
-        .zip(&u)
-        .map(|(p, &u)| p.from_unit(u))
-        .collect();
-    let sigma = (0..n)
-        .map(|k| {
-            let p = &st.params[k];
-            let dvdu = (p.from_unit((u[k] + 1e-6).min(1.0)) - p.from_unit((u[k] - 1e-6).max(0.0)))
-                / ((u[k] + 1e-6).min(1.0) - (u[k] - 1e-6).max(0.0));
-            (s2 * cov[(k, k)]).max(0.0).sqrt() * dvdu.abs()
-        })
+        .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
         .collect();
     Some(Fitted {
+        identified: identified
+            .iter()
+            .zip(&at_bound)
+            .map(|(&i, &b)| i && !b)
+            .collect(),
         values,
         sigma,
-        at_bound: u
-            .iter()
-            .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
-            .collect(),
+        interval,
+        cov,
+        at_bound,
         cost: cur.cost,
         costs: cur.costs,
         sensors: cur.sensors,
@@ -310,3 +310,137 @@ fn descend(
         simulations: sims,
     })
 }
+
+/// The sandwich covariance `(JᵀJ)⁻¹ S (JᵀJ)⁻¹` of a least-squares fit with Jacobian
+/// `jac` (residuals × parameters) at `residuals`, `S = Σ_b g_b g_bᵀ` over the blocks
+/// `block[i]` (0-based, every block id below the count), `g_b = Σ_{i∈b} J_i r_i`: the
+/// batch-means estimate of the scores' long-run covariance, right for any correlation of
+/// the residuals shorter than a block. With the number of blocks; `None` for a singular
+/// JᵀJ.
+pub fn sandwich(
+    jac: &DMatrix<f64>,
+    residuals: &[f64],
+    block: &[usize],
+) -> Option<(DMatrix<f64>, usize)> {
+    let n = jac.ncols();
+    let m = block.iter().max().map_or(0, |b| b + 1);
+    let mut g = DMatrix::<f64>::zeros(n, m);
+    for (i, (&b, &r)) in block.iter().zip(residuals).enumerate() {
+        for j in 0..n {
+            g[(j, b)] += jac[(i, j)] * r;
+        }
+    }
+    let s = &g * g.transpose();
+    let mut a = jac.transpose() * jac;
+    for k in 0..n {
+        a[(k, k)] += 1e-12 * a[(k, k)].max(1e-12);
+    }
+    let ai = a.try_inverse()?;
+    Some((&ai * s * &ai, m))
+}
+
+/// Each parameter's value, 1-σ uncertainty, [`LEVEL`] interval and whether the data fix
+/// it, at unit coordinates `u` with Jacobian `jac` (residuals × parameters, unit
+/// coordinates) of `residuals` stacked as [`evaluate_many`] stacks them.
+///
+/// The residuals of a simulation-error fit are coloured (they lie in the analysed band,
+/// and a model error leaves long, smooth traces) and correlated across channels (one
+/// road drives them all), so the textbook `s²·(JᵀJ)⁻¹` understates the spread many
+/// times over. The covariance is the [`sandwich`] `(JᵀJ)⁻¹ S (JᵀJ)⁻¹` with `S = Σ_b g_b g_bᵀ`,
+/// `g_b` the score `Jᵀr` summed over block `b`: every channel of a case over
+/// [`BLOCK_SECONDS`] of its window (the batch-means estimator of the long-run
+/// covariance, which holds for any correlation shorter than a block). The interval is
+/// `u ± t·σ_u` with Student's t at m − 1 degrees of freedom for m blocks, clamped to
+/// [0, 1] and mapped to physical units (so a log-scaled value's interval is
+/// asymmetric). A flat direction gives a σ_u beyond the range and so an unidentified
+/// value.
+fn intervals(
+    st: &Structure,
+    cases: &[Case],
+    u: &[f64],
+    jac: &DMatrix<f64>,
+    residuals: &[f64],
+) -> (Vec<f64>, Vec<f64>, Vec<[f64; 2]>, Vec<bool>, DMatrix<f64>) {
+    let n = st.params.len();
+    let values: Vec<f64> = st
+        .params
+        .iter()
+        .zip(u)
+        .map(|(p, &u)| p.from_unit(u))
+        .collect();
+    let unknown = || {
+        let interval = st.params.iter().map(|p| [p.lo, p.hi]).collect();
+        let cov = DMatrix::from_diagonal_element(n, n, f64::INFINITY);
+        (
+            values.clone(),
+            vec![f64::INFINITY; n],
+            interval,
+            vec![false; n],
+            cov,
+        )
+    };
+    if jac.nrows() != residuals.len() || jac.ncols() != n {
+        return unknown();
+    }
+    // each residual's block: case by case, every channel's samples of one time block
+    let mut block = Vec::with_capacity(residuals.len());
+    let mut first = 0;
+    for case in cases {
+        let w = case.window.len();
+        let len = ((BLOCK_SECONDS * case.run.fs).round() as usize).clamp(1, w);
+        let nb = (w / len).max(1);
+        for _ in 0..case.measured.len() {
+            block.extend((0..w).map(|k| first + (k / len).min(nb - 1)));
+        }
+        first += nb;
+    }
+    let Some((cov, m)) = sandwich(jac, residuals, &block) else {
+        return unknown();
+    };
+    let t = if m > 1 {
+        StudentsT::new(0.0, 1.0, (m - 1) as f64)
+            .map(|d| d.inverse_cdf(0.5 + LEVEL / 2.0))
+            .unwrap_or(f64::INFINITY)
+    } else {
+        f64::INFINITY
+    };
+    let mut sigma = Vec::with_capacity(n);
+    let mut interval = Vec::with_capacity(n);
+    let mut identified = Vec::with_capacity(n);
+    for (k, p) in st.params.iter().enumerate() {
+        let su = cov[(k, k)].max(0.0).sqrt();
+        let (lo, hi) = ((u[k] - t * su).max(0.0), (u[k] + t * su).min(1.0));
+        let (a, b) = ((u[k] - 1e-6).max(0.0), (u[k] + 1e-6).min(1.0));
+        let dvdu = (p.from_unit(b) - p.from_unit(a)) / (b - a);
+        sigma.push(su * dvdu.abs());
+        interval.push([p.from_unit(lo), p.from_unit(hi)]);
+        identified.push(su.is_finite() && 2.0 * t * su < IDENTIFIED_WIDTH);
+    }
+    (values, sigma, interval, identified, cov)
+}
+
+/// The 1-σ spread of a value between runs beyond their own uncertainty, from the
+/// difference `d` of its fits on two sets of runs with 1-σ uncertainties `sa` and `sb`:
+/// the random-effects estimate τ² = max(0, (d² − sa² − sb²)/2), as E[d²] = sa² + sb² +
+/// 2τ² when each run's effective value is the vehicle's plus a run effect of variance
+/// τ² (a texture the logger cannot resolve raises a wheel's effective stiffness more
+/// at a higher speed).
+pub fn between_runs(d: f64, sa: f64, sb: f64) -> f64 {
+    (0.5 * (d * d - sa * sa - sb * sb)).max(0.0).sqrt()
+}
+
+/// `row`'s interval widened by a between-run spread `tau` (1 σ, `p`'s unit): each side
+/// of the fit's own interval combined in quadrature with the [`LEVEL`] normal quantile
+/// of `tau`, within `p`'s bounds; and whether the value stays identified (not at a
+/// bound, the interval narrower than [`IDENTIFIED_WIDTH`] of the range).
+pub fn widened(p: &Param, row: &ParamRow, tau: f64) -> ([f64; 2], bool) {
+    let z = Normal::standard().inverse_cdf(0.5 + LEVEL / 2.0) * tau;
+    let v = row.value;
+    let lo = (v - (v - row.interval[0]).hypot(z)).max(p.lo);
+    let hi = (v + (row.interval[1] - v).hypot(z)).min(p.hi);
+    let width = p.to_unit(hi) - p.to_unit(lo);
+    ([lo, hi], !row.at_bound && width < IDENTIFIED_WIDTH)
+}
+
+#[cfg(test)]
+mod tests;

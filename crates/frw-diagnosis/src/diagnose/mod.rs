@@ -22,11 +22,16 @@
 //!    others that helped on their own (or that apply only on top of it) are re-ranked on
 //!    top of it until the held-out gain stops. The verdict is then decided **per
 //!    channel** ([`verdict`]).
-//! 5. **Confidence.** The share of bootstrap resamples of held-out segments in which the
-//!    same winner stays best and claimed.
+//! 5. **Confidence and weights.** The share of bootstrap resamples of held-out segments
+//!    in which the same winner stays best and claimed, and each hypothesis's share of the
+//!    resamples that select it.
 //! 6. **Report.** The held-out gap before (nominal) and after (chosen model), per channel
-//!    and band, the fitted parameters with uncertainties and bound flags, their drift
-//!    when refitted on the held-out run, and the corrected scenario.
+//!    and band, the fitted parameters with their intervals ([`fit`]'s sandwich
+//!    covariance, widened by their spread between runs) and bound flags, their drift
+//!    when refitted on the held-out run, each hypothesis's weight, and the corrected
+//!    scenario.
+//! 7. **Conclusions with a band.** The corrected model's ride- and shock-limited speeds,
+//!    and their band over draws of its values ([`limits`]).
 //!
 //! (Over 600 lines on purpose: the six stages above share one private context, in the
 //! order they run; split across files, their context types would have to be crate-wide.)
@@ -38,8 +43,10 @@ pub mod compare;
 pub mod course;
 pub mod fit;
 pub mod gap;
+pub mod limits;
 pub mod measured;
 mod options;
+pub mod plan;
 pub mod quality;
 pub mod report;
 pub mod residual;
@@ -577,7 +584,6 @@ fn fit_candidates(
     iterations: usize,
 ) -> Result<Fits> {
     let (nominal, opt) = (cx.nominal, cx.opt);
-    let bandwidth = cx.bands.f_high - cx.bands.f_low;
     let (fit_cases, hold_cases) = (&cx.fits, &cx.holds);
     let judge = |effects: &[Effect], lead: &[f64]| -> Option<Judged> {
         let st = Structure::new(nominal, effects, ng.defl_rms);
@@ -595,15 +601,7 @@ fn fit_candidates(
         } else {
             iterations
         };
-        let fitted = fit(
-            &st,
-            nominal,
-            fit_cases,
-            lead,
-            bandwidth,
-            warm.as_deref(),
-            most,
-        )?;
+        let fitted = fit(&st, nominal, fit_cases, lead, warm.as_deref(), most)?;
         let scenario = st.scenario(nominal, &fitted.values);
         let mut holdout_sim = None;
         let mut holdouts = Vec::with_capacity(hold_cases.len());
@@ -800,9 +798,26 @@ fn boot_cost(case: &Case, seg: &[Vec<(f64, f64)>], pick: &[usize]) -> f64 {
     case.weighted(&per_channel)
 }
 
-/// Stage 5: the share of bootstrap resamples of held-out segments in which the same
-/// first answer (the winner claimed, or nothing claimed) holds.
-fn confidence(cx: &Context, fits: &Fits) -> f64 {
+/// Stage 5's result: the agreement of the resamples with the first answer, and each
+/// hypothesis's weight.
+struct Confidence {
+    /// Share of resamples in which the first answer (the winner claimed, or nothing
+    /// claimed) holds.
+    agree: f64,
+    /// Each hypothesis's share of the resamples it wins ([`Weight`]), in the order of
+    /// the candidate table: the null first, the single effects, then the combination.
+    weights: Vec<(String, f64)>,
+}
+
+/// Stage 5: the bootstrap over held-out segments. In each resample the selection is
+/// made again as stage 4 makes it — the best single candidate by penalised cost,
+/// claimed only at the claim threshold over the null, the combination kept only at
+/// [`MORE_THRESHOLD`] over its first effect — and the hypothesis it selects is counted.
+/// A hypothesis's weight is its share of the resamples: held-out evidence only, and
+/// the resampled unit is a segment (a tenth of a run by default, seconds long), so the
+/// residuals' correlation within a segment is kept whole rather than counted as
+/// independent samples.
+fn confidence(cx: &Context, fits: &Fits) -> Confidence {
     let opt = cx.opt;
     let per_run = opt.segments.max(2);
     // every held-out run's segments, pooled
@@ -822,17 +837,23 @@ fn confidence(cx: &Context, fits: &Fits) -> f64 {
         .iter()
         .map(|j| (pooled(j), j.penalty()))
         .collect();
+    let combined = fits.combined.as_ref().map(|j| (pooled(j), j.penalty()));
     let mut rng = ChaCha20Rng::seed_from_u64(opt.seed);
     let mut agree = 0usize;
+    // wins: the null, each single candidate, the combination
+    let mut wins = vec![0usize; fits.ranked.len() + 2];
     for _ in 0..opt.bootstrap {
         let pick: Vec<usize> = (0..k).map(|_| rng.random_range(0..k)).collect();
         let n0 = boot_cost(&cx.holds[0], &null_seg, &pick);
-        let best = segs
+        let scores: Vec<f64> = segs
             .iter()
             .map(|(s, p)| boot_cost(&cx.holds[0], s, &pick) * p)
+            .collect();
+        let best = scores
+            .iter()
             .enumerate()
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, s)| (i, gain(s, n0)));
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, &s)| (i, gain(s, n0)));
         let same = match (fits.claimed, best) {
             (true, Some((0, g))) => g >= opt.threshold,
             (false, Some((_, g))) => g < opt.threshold,
@@ -840,8 +861,33 @@ fn confidence(cx: &Context, fits: &Fits) -> f64 {
             _ => false,
         };
         agree += usize::from(same);
+        let won = match best {
+            Some((i, g)) if g >= opt.threshold => {
+                let grows = i == 0
+                    && combined.as_ref().is_some_and(|(s, p)| {
+                        gain(boot_cost(&cx.holds[0], s, &pick) * p, scores[0]) >= MORE_THRESHOLD
+                    });
+                if grows { wins.len() - 1 } else { 1 + i }
+            }
+            _ => 0,
+        };
+        wins[won] += 1;
     }
-    agree as f64 / opt.bootstrap.max(1) as f64
+    let n = opt.bootstrap.max(1) as f64;
+    let mut weights = vec![(fits.null.st.name(), wins[0] as f64 / n)];
+    weights.extend(
+        fits.ranked
+            .iter()
+            .zip(&wins[1..])
+            .map(|(j, &w)| (j.st.name(), w as f64 / n)),
+    );
+    if let Some(c) = &fits.combined {
+        weights.push((c.st.name(), wins[wins.len() - 1] as f64 / n));
+    }
+    Confidence {
+        agree: agree as f64 / n,
+        weights,
+    }
 }
 
 fn rows(st: &Structure, f: &Fitted) -> Vec<ParamRow> {
@@ -853,6 +899,8 @@ fn rows(st: &Structure, f: &Fitted) -> Vec<ParamRow> {
             unit: p.unit.to_string(),
             value: f.values[k],
             sigma: f.sigma[k],
+            interval: f.interval[k],
+            identified: f.identified[k],
             at_bound: f.at_bound[k],
         })
         .collect()

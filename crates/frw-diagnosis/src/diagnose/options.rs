@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::diagnose::candidates::Effect;
+use crate::diagnose::limits::Limits;
 use crate::error::{Error, Result};
 
 /// How the diagnosis runs (every field optional when read, over [`Options::default`]).
@@ -37,6 +38,8 @@ pub struct Options {
     pub split: f64,
     /// Try only these candidates (all that apply when empty).
     pub only: Vec<Effect>,
+    /// The limited speeds reported with a band ([`Limits`]).
+    pub limits: Limits,
 }
 
 impl Default for Options {
@@ -54,6 +57,7 @@ impl Default for Options {
             max_effects: 3,
             split: 0.6,
             only: vec![],
+            limits: Limits::default(),
         }
     }
 }
@@ -118,6 +122,6 @@ impl Options {
         if self.max_effects == 0 {
             return bad("max_effects", "0".into(), "at least 1");
         }
-        Ok(())
+        self.limits.validate()
     }
 }

@@ -2,11 +2,12 @@
 //! schema of `frw diagnose --json` read in one place. The last stage, which fills it,
 //! is `assemble`.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::diagnose::Options;
 use crate::diagnose::compare::{Case, Comparison};
 use crate::diagnose::gap::Gap;
+pub use crate::diagnose::limits::SpeedBand;
 use crate::diagnose::quality::Finding;
 use crate::diagnose::residual::ResidualCheck;
 use crate::diagnose::trend::RunDependence;
@@ -14,7 +15,7 @@ pub use crate::diagnose::verdict::{SensorFault, Unfit, VerdictKind};
 use frw_core::scenario::Scenario;
 
 /// One fitted parameter in the report.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParamRow {
     /// Scenario key (recalibration rows are factors on it).
     pub key: String,
@@ -22,14 +23,20 @@ pub struct ParamRow {
     pub unit: String,
     /// Fitted value.
     pub value: f64,
-    /// 1-σ uncertainty.
+    /// 1-σ uncertainty (the fit's sandwich covariance).
     pub sigma: f64,
+    /// Interval `[low, high]` at the report's [`Diagnosis::level`], within the bounds.
+    pub interval: [f64; 2],
+    /// Whether the data fix the value: not at a bound, and its interval narrower than
+    /// half its range ([`super::fit::IDENTIFIED_WIDTH`]). An unidentified value is
+    /// reported with its interval, not claimed.
+    pub identified: bool,
     /// Ended at a bound.
     pub at_bound: bool,
 }
 
 /// One candidate, fitted and judged.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CandidateRow {
     /// `recalibration`, an effect, or effects joined by `+`.
     pub name: String,
@@ -57,8 +64,12 @@ pub struct SensorRow {
     pub channel: String,
     /// Delay (s).
     pub delay: f64,
+    /// Its interval (s) at the report's level, on the first fit run.
+    pub delay_interval: [f64; 2],
     /// Gain (negative: polarity flipped).
     pub gain: f64,
+    /// Its interval at the report's level, on the first fit run.
+    pub gain_interval: [f64; 2],
     /// Offset on the fit run (channel unit).
     pub offset: f64,
     /// Drift beyond the model's on the fit run (channel unit per s), taken out.
@@ -92,6 +103,17 @@ pub struct RunRow {
     pub holds: Option<bool>,
 }
 
+/// One hypothesis's weight: the share of bootstrap resamples of the held-out segments in
+/// which the selection, made again on the resample, picks it. The weights add up to one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Weight {
+    /// `none` (recalibration alone), `sensor` (recalibration with the sensor faults
+    /// found corrected), an effect, or effects joined by `+`.
+    pub hypothesis: String,
+    /// Its weight (0–1).
+    pub weight: f64,
+}
+
 /// The answer to "which effect".
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Verdict {
@@ -107,6 +129,9 @@ pub struct Verdict {
     pub effect_shares: Vec<(String, f64)>,
     /// Bootstrap share in which the first verdict holds (0–1).
     pub confidence: f64,
+    /// Every hypothesis's weight, heaviest first: `none` (or `sensor`), each single
+    /// effect, the combination chosen.
+    pub weights: Vec<Weight>,
     /// First effect's gain minus the runner-up's.
     pub margin: f64,
     /// The best single candidate's name and gain, claimed or not.
@@ -185,6 +210,10 @@ pub struct Drift {
     pub z: f64,
     /// Whether z > 3.
     pub drifted: bool,
+    /// The spread of the value between runs beyond their own uncertainty (1 σ, same
+    /// unit; 0 when the difference is within it): the random effect of
+    /// [`super::fit::between_runs`], which widens the value's interval.
+    pub between: f64,
 }
 
 /// Measured and predicted PSDs of one channel on the held-out run.
@@ -238,10 +267,14 @@ pub struct Diagnosis {
     pub fingerprint: Fingerprint,
     /// 3. The shrink.
     pub shrink: Shrink,
+    /// Coverage level of every interval in the report (0.90).
+    pub level: f64,
     /// Parameters of the chosen model.
     pub params: Vec<ParamRow>,
     /// Their drift between runs.
     pub drift: Vec<Drift>,
+    /// 7. The corrected model's limited speeds, each with its band.
+    pub limits: Vec<SpeedBand>,
     /// The chosen model as a scenario.
     pub corrected: Scenario,
     /// PSD overlays on the held-out run.

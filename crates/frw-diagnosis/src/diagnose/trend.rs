@@ -76,7 +76,6 @@ pub(super) fn run_dependence(
     holds: &[Case],
     ranked: &[Judged],
     null: &Judged,
-    bandwidth: f64,
     threshold: f64,
 ) -> (Option<RunDependence>, usize) {
     let mut sims = 0;
@@ -86,7 +85,6 @@ pub(super) fn run_dependence(
         nominal,
         holds,
         &null.fitted.values[..n_recal],
-        bandwidth,
         Some(&null.fitted.values),
         MAX_ITERATIONS,
     ) else {
@@ -103,7 +101,6 @@ pub(super) fn run_dependence(
             nominal,
             holds,
             &j.fitted.values[..n_recal],
-            bandwidth,
             Some(&j.fitted.values),
             MAX_ITERATIONS,
         ) else {

@@ -194,6 +194,11 @@ pub struct TwinOptions {
     pub param_error: f64,
     /// Channels recorded (from [`RECORDABLE`]).
     pub channels: Vec<String>,
+    /// A test condition `(class, speed m/s)`: the truth is drawn from the options above
+    /// as ever (the same seed, the same truth), but both runs drive this road class at
+    /// this speed (the held-out run 10 % faster), on roads of their own — the twin of a
+    /// test a next-test plan proposes ([`crate::diagnose::plan`]).
+    pub test: Option<(RoadClass, f64)>,
 }
 
 impl TwinOptions {
@@ -239,6 +244,7 @@ impl Default for TwinOptions {
             noise: 0.02,
             param_error: 0.05,
             channels: MEASURED.iter().map(|c| c.to_string()).collect(),
+            test: None,
         }
     }
 }
@@ -299,10 +305,18 @@ pub fn make_case(
         extra,
         mut rng,
     } = draw_truth(nominal, hidden, seed, opt)?;
+    let mut answer = answer;
+    let mut at = opt.clone();
+    if let Some((class, v)) = opt.test {
+        at.class = class;
+        for (k, run) in answer.runs.iter_mut().enumerate() {
+            *run = (run.0 + 7919, v * (1.0 + 0.1 * k as f64));
+        }
+    }
     let mut out = Vec::new();
     for &(road_seed, speed) in &answer.runs {
         let mut sc = answer.truth.clone();
-        configure(&mut sc, (road_seed, speed), opt);
+        configure(&mut sc, (road_seed, speed), &at);
         let sim = Simulation::new(&sc, None)?;
         let clean = simulate_truth(&sim, extra, 0.0)?;
         out.push(measure(clean, &picked, &sensors, opt, speed, &mut rng));

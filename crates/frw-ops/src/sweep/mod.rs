@@ -33,6 +33,7 @@ use frw_io::edit::resolve_key;
 use frw_io::scenario_file::ScenarioFile;
 
 mod stream;
+pub use frw_core::comfort::{Crossing, crossing};
 pub use stream::{SweepCsv, SweepPoint, cell, run_rows};
 
 /// An axis's values: a list, or an evenly spaced range.
@@ -601,52 +602,4 @@ pub struct LimitRow {
     pub speeds: Vec<f64>,
     /// … and the criterion's value at each.
     pub values: Vec<f64>,
-}
-
-/// Where a comfort limit is first reached along the swept speeds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Crossing {
-    /// Already reached at the slowest swept speed: the ride-limited speed is below the range.
-    BelowRange,
-    /// Reached at this speed (m/s), by linear interpolation between swept speeds.
-    At(f64),
-    /// Not reached at the fastest swept speed.
-    NotReached,
-}
-
-/// The speed (m/s) at which `a_w(speed)` first reaches `limit` (speeds ascending).
-pub fn crossing(speeds: &[f64], a_w: &[f64], limit: f64) -> Crossing {
-    if a_w.first().is_some_and(|&a| a >= limit) {
-        return Crossing::BelowRange;
-    }
-    speeds
-        .windows(2)
-        .zip(a_w.windows(2))
-        .find_map(|(s, a)| {
-            (a[0] < limit && a[1] >= limit)
-                .then(|| s[0] + (limit - a[0]) / (a[1] - a[0]) * (s[1] - s[0]))
-        })
-        .map_or(Crossing::NotReached, Crossing::At)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn crossing_interpolates() {
-        assert_eq!(
-            crossing(&[5.0, 10.0, 15.0], &[0.2, 0.4, 0.8], 0.6),
-            Crossing::At(12.5)
-        );
-        assert_eq!(
-            crossing(&[5.0, 10.0], &[0.2, 0.4], 1.0),
-            Crossing::NotReached
-        );
-        assert_eq!(
-            crossing(&[5.0, 10.0], &[1.2, 1.4], 1.0),
-            Crossing::BelowRange
-        );
-    }
 }

@@ -87,8 +87,9 @@ def diagnose_measurement(
     options: dict[str, Any],
 ) -> _Report: ...
 def twin_case(
-    scenario: ScenarioFile, hidden: str, seed: int, duration: float | None
+    scenario: ScenarioFile, hidden: str, seed: int, options: dict[str, Any]
 ) -> tuple[_Report, _Columns, _Columns]: ...
+def next_test(scenario: ScenarioFile, evidence: dict[str, Any], plan: dict[str, Any]) -> _Report: ...
 
 # sweep.rs
 class Grid:

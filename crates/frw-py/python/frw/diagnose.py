@@ -45,11 +45,14 @@ class Diagnosis:
     - ``candidates``, ``verdict``, ``sensors``, ``fingerprint``: which effect, how sure;
     - ``shrink``, ``params``, ``drift``, ``corrected``: how far the held-out gap shrinks,
       the fitted parameters, and the corrected model as a :class:`Scenario`;
+    - ``intervals``, ``weights``: how well each fitted value is known, and how strongly
+      the held-out data prefer each hypothesis;
     - ``spectra``: channel -> {"f", "measured", "nominal", "corrected"} PSD arrays.
     """
 
-    def __init__(self, data: dict[str, Any]) -> None:
+    def __init__(self, data: dict[str, Any], model: Scenario | None = None) -> None:
         self._data = data
+        self._model = model
         self.verdict: dict[str, Any] = data["verdict"]
         self.candidates: list[dict[str, Any]] = data["candidates"]
         self.gap_fit: dict[str, Any] = data["gap_fit"]
@@ -67,6 +70,24 @@ class Diagnosis:
         #: for a measurement description: how each run was aligned and cut
         self.measurement: list[dict[str, Any]] = []
         self.corrected = Scenario.from_dict(data["corrected"], "<corrected>")
+        #: coverage level of every interval (0.90)
+        self.level: float = data["level"]
+        #: key -> {"value", "low", "high", "unit", "identified"}: every fitted value of the
+        #: chosen model with its interval at :attr:`level` (recalibration as factors); an
+        #: unidentified value (at a bound, or its interval half its range) is not claimed
+        self.intervals: dict[str, dict[str, Any]] = {
+            p["key"]: {"value": p["value"], "low": p["interval"][0], "high": p["interval"][1], "unit": p["unit"],
+                       "identified": p["identified"]}
+            for p in data["params"]
+        }
+        #: hypothesis -> weight, heaviest first: ``none`` (or ``sensor``), each single
+        #: effect, the combination chosen; the share of held-out bootstrap resamples in
+        #: which the selection picks it (they add up to one)
+        self.weights: dict[str, float] = {w["hypothesis"]: w["weight"] for w in self.verdict["weights"]}
+        #: the chosen model's ride- and shock-limited speeds, each {"criterion", "limit",
+        #: "unit", "speed", "band", "level", "draws"}; a speed is {"at": m/s},
+        #: "below_range" or "not_reached"
+        self.limits: list[dict[str, Any]] = data["limits"]
         self.spectra: dict[str, dict[str, Array]] = {
             s["channel"]: {k: np.asarray(s[k], dtype=np.float64) for k in ("f", "measured", "nominal", "corrected")}
             for s in data["spectra"]
@@ -80,6 +101,26 @@ class Diagnosis:
         channels = [c["channel"] for c in g["channels"]]
         cells = np.asarray([b["residual"] for b in g["bands"]], dtype=np.float64)
         return channels, centers, cells.reshape(len(channels), len(centers))
+
+    def next_test(self, **plan: Any) -> dict[str, Any]:
+        """The test that best tells the leading hypotheses apart, as ``frw diagnose
+        --plan``: ``plan`` holds the conditions that may be varied (``classes``,
+        ``speeds`` m/s, ``obstacles`` half-round heights m, ``channels`` that could be
+        added, ``duration`` s, ``hypotheses``, ``draws``, ``seed``; the plan file's
+        ``[plan]`` keys, checked by the library). Returns {"hypotheses", "needed",
+        "ranking" (best first: class, speed, obstacle, added, separation, best_channel),
+        "scenario" (the best test under the leading hypothesis, as a :class:`Scenario`),
+        "channels", "duration", "simulations"}."""
+        if self._model is None:
+            raise ValueError("this Diagnosis was not made by frw.diagnose: it does not know its nominal model")
+        evidence = {
+            "candidates": self.candidates,
+            "weights": self.verdict["weights"],
+            "channels": [{"channel": c["channel"], "floor": c["floor"]} for c in self.gap_holdout["channels"]],
+        }
+        out: dict[str, Any] = _frw.next_test(self._model._native, evidence, plan)
+        out["scenario"] = Scenario.from_dict(out["scenario"], "<next test>")
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """Everything, as ``frw diagnose --json`` prints it."""
@@ -150,22 +191,28 @@ def diagnose(
             raise ValueError("give either fit/holdout runs or a measurement description, not both")
         m = measurement if isinstance(measurement, Measurement) else Measurement.load(measurement)
         res = _frw.diagnose_measurement(model._native, m._arg(), options)
-        d = Diagnosis(res["diagnosis"])
+        d = Diagnosis(res["diagnosis"], model)
         d.measurement = res["runs"]
         return d
     if fit is None:
         raise ValueError("give a fit run, or a measurement description (measurement=...)")
     out = _frw.diagnose(model._native, _run_arg(fit), None if holdout is None else _run_arg(holdout), options)
-    return Diagnosis(out)
+    return Diagnosis(out, model)
 
 
 def twin(
-    model: Scenario, hidden: str, seed: int = 1, duration: float | None = None
+    model: Scenario, hidden: str, seed: int = 1, duration: float | None = None, **options: Any
 ) -> tuple[dict[str, Any], dict[str, Array], dict[str, Array]]:
     """One ``frw twin`` case in memory: (answer, fit run, held-out run); the runs map
     channel names to arrays, as measured files would hold them. ``hidden`` is ``none``,
     ``hull_bending``, ``quadratic_wheel_damper``, ``sensor_delay``, ``sensor_polarity``,
     a candidate name, or two joined by ``+``. ``duration`` (s) is the twin's default
-    (``frw twin --help``) when None; options are checked by the library, as for the CLI."""
-    answer, (fn, fc), (hn, hc) = _frw.twin_case(model._native, hidden, seed, duration)
+    (``frw twin --help``) when None. ``options`` are the twin's others: ``rate`` (Hz),
+    ``class``, ``fit_speed`` and ``holdout_speed`` (m/s ranges), ``noise``,
+    ``param_error``, ``channels``, and ``test`` = (class, speed): the same truth driven
+    at a test condition, the twin of a :meth:`Diagnosis.next_test`; they are checked by
+    the library, as for the CLI."""
+    if duration is not None:
+        options["duration"] = duration
+    answer, (fn, fc), (hn, hc) = _frw.twin_case(model._native, hidden, seed, options)
     return answer, dict(zip(fn, fc, strict=True)), dict(zip(hn, hc, strict=True))

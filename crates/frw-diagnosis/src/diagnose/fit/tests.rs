@@ -1,0 +1,70 @@
+//! Tests of `fit`'s intervals.
+
+use nalgebra::DMatrix;
+use rand::SeedableRng;
+use rand_chacha::ChaCha20Rng;
+use rand_distr::{Distribution, StandardNormal};
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+use super::{LEVEL, between_runs, sandwich};
+
+/// A straight-line fit y = a + b·x to data with AR(1) noise (φ = 0.9: correlated over
+/// about ten samples, as a band-limited residual is): the sandwich over blocks of 100
+/// samples gives 90 % intervals that hold the true slope 85–95 % of the time, where the
+/// textbook s²(XᵀX)⁻¹ — the white-residual assumption — covers far less.
+#[test]
+fn the_block_sandwich_covers_at_its_level_under_correlated_residuals() {
+    let (n, reps, phi) = (2000, 400, 0.9);
+    let mut rng = ChaCha20Rng::seed_from_u64(3);
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 / n as f64 * 37.0).sin()).collect();
+    let jac = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { x[i] });
+    let block: Vec<usize> = (0..n).map(|i| i / 100).collect();
+    let blocks = 20;
+    let t = StudentsT::new(0.0, 1.0, (blocks - 1) as f64)
+        .unwrap()
+        .inverse_cdf(0.5 + LEVEL / 2.0);
+    let (mut covered, mut naive) = (0, 0);
+    for _ in 0..reps {
+        let mut e = 0.0;
+        let y: Vec<f64> = (0..n)
+            .map(|i| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                e = phi * e + z;
+                1.0 + 0.5 * x[i] + 0.1 * e
+            })
+            .collect();
+        // least squares, then the residuals and the sandwich
+        let xtx = jac.transpose() * &jac;
+        let beta = xtx.clone().try_inverse().unwrap()
+            * jac.transpose()
+            * nalgebra::DVector::from_vec(y.clone());
+        let r: Vec<f64> = (0..n).map(|i| y[i] - beta[0] - beta[1] * x[i]).collect();
+        let (cov, m) = sandwich(&jac, &r, &block).unwrap();
+        assert_eq!(m, blocks);
+        let s = cov[(1, 1)].sqrt();
+        covered += usize::from((beta[1] - 0.5).abs() <= t * s);
+        let s2 = r.iter().map(|v| v * v).sum::<f64>() / (n - 2) as f64;
+        let s_naive = (s2 * xtx.try_inverse().unwrap()[(1, 1)]).sqrt();
+        naive += usize::from((beta[1] - 0.5).abs() <= 1.645 * s_naive);
+    }
+    let share = covered as f64 / reps as f64;
+    let share_naive = naive as f64 / reps as f64;
+    eprintln!("coverage: block sandwich {share}, white-residual {share_naive}");
+    assert!(
+        (0.85..=0.95).contains(&share),
+        "block sandwich covers {share}"
+    );
+    assert!(
+        share_naive < 0.6,
+        "the white-residual interval covers {share_naive}"
+    );
+}
+
+#[test]
+fn the_spread_between_runs_is_what_their_own_uncertainty_does_not_explain() {
+    // within their uncertainty: no spread
+    assert_eq!(between_runs(0.1, 0.1, 0.1), 0.0);
+    // d² = sa² + sb² + 2τ²
+    let tau = between_runs(5.0, 1.0, 2.0);
+    assert!((25.0 - 1.0 - 4.0 - 2.0 * tau * tau).abs() < 1e-12, "{tau}");
+}

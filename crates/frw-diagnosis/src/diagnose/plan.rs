@@ -1,0 +1,439 @@
+//! The next test: when the runs leave the leading hypotheses close, or a value not
+//! identified, which test the user could run would tell them apart best.
+//!
+//! Each candidate condition the [`Plan`] allows (a road class, a speed, optionally a
+//! half-round obstacle, optionally the channels that could be added) is simulated under
+//! each leading hypothesis — its fitted values, and [`Plan::draws`] draws from their
+//! intervals — on one common road (the same seed for every hypothesis, so that the
+//! differences come from the hypotheses and not from the road). Per channel, the
+//! hypotheses' mean predictions are compared after each channel's gain and offset are
+//! fitted away, as the diagnosis fits them; the difference is set against what blurs it:
+//! the spread of each hypothesis's own draws and the channel's noise floor (its share of
+//! the channel's variance measured on the held-out run, [`Evidence::channels`]). The
+//! **separation** of a candidate is the sum over channels of that ratio: 1 is a
+//! difference as large as the noise and the spread together; the candidates are ranked
+//! by it.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::diagnose::candidates::{Effect, Structure};
+use crate::diagnose::report::{CandidateRow, Diagnosis, Weight};
+use crate::error::{Error, Result};
+use frw_core::channels::Channels;
+use frw_core::road::Obstacle;
+use frw_core::road::RoadClass;
+use frw_core::scenario::Scenario;
+use frw_core::simulate::Simulation;
+use rand::SeedableRng;
+use rand_chacha::ChaCha20Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// The conditions a next test may vary (the `[plan]` of a plan file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Plan {
+    /// Road classes the test may drive (ISO 8608).
+    pub classes: Vec<RoadClass>,
+    /// Speeds it may drive at (m/s).
+    pub speeds: Vec<f64>,
+    /// Heights (m) of a half-round obstacle that may be laid on the road, 20 m into the
+    /// run (each is a candidate beside the plain road).
+    pub obstacles: Vec<f64>,
+    /// Channels that could be added to those logged (every candidate is also tried with
+    /// them all added).
+    pub channels: Vec<String>,
+    /// Duration of the test run (s).
+    pub duration: f64,
+    /// Leading hypotheses compared, by weight.
+    pub hypotheses: usize,
+    /// Draws of each hypothesis's values from their intervals.
+    pub draws: usize,
+    /// Seed of the test road and of the draws.
+    pub seed: u64,
+}
+
+impl Default for Plan {
+    fn default() -> Self {
+        Plan {
+            classes: vec![RoadClass::C, RoadClass::D, RoadClass::E],
+            speeds: vec![5.0, 10.0, 15.0, 20.0],
+            obstacles: vec![],
+            channels: vec![],
+            duration: 60.0,
+            hypotheses: 2,
+            draws: 4,
+            seed: 7,
+        }
+    }
+}
+
+impl Plan {
+    /// Checks the plan; the message names the key.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, want: &str| Err(Error::input(format!("plan `{key}`: {want}")));
+        if self.classes.is_empty() {
+            return bad(
+                "classes",
+                "give at least one road class, e.g. [\"C\", \"D\"]",
+            );
+        }
+        if self.speeds.is_empty() || self.speeds.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return bad("speeds", "give positive speeds in m/s");
+        }
+        if self
+            .obstacles
+            .iter()
+            .any(|h| !(h.is_finite() && *h > 0.0 && *h < 1.0))
+        {
+            return bad("obstacles", "give half-round heights in m, between 0 and 1");
+        }
+        if !(self.duration >= 20.0 && self.duration <= 600.0) {
+            return bad(
+                "duration",
+                "give 20 to 600 s (the diagnosis needs 20 s after its warm-up)",
+            );
+        }
+        if self.hypotheses < 2 {
+            return bad("hypotheses", "compare at least 2");
+        }
+        Ok(())
+    }
+}
+
+/// One channel's noise floor: its share of the channel's variance no model explains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelFloor {
+    /// Channel (dictionary name).
+    pub channel: String,
+    /// Noise floor (fraction of the channel's variance).
+    pub floor: f64,
+}
+
+/// What a next test is planned from: the candidates fitted, their weights, and the
+/// channels logged with their noise floors.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evidence {
+    /// Every candidate fitted, with its values and their intervals.
+    pub candidates: Vec<CandidateRow>,
+    /// Each hypothesis's weight.
+    pub weights: Vec<Weight>,
+    /// The channels logged, with their noise floors on the held-out run.
+    pub channels: Vec<ChannelFloor>,
+}
+
+impl Evidence {
+    /// The evidence of diagnosis `d`.
+    pub fn of(d: &Diagnosis) -> Self {
+        Evidence {
+            candidates: d.candidates.clone(),
+            weights: d.verdict.weights.clone(),
+            channels: d
+                .gap_holdout
+                .channels
+                .iter()
+                .map(|c| ChannelFloor {
+                    channel: c.channel.clone(),
+                    floor: c.floor,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// One candidate test condition, and how far apart it sets the hypotheses.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TestRow {
+    /// Road class.
+    pub class: RoadClass,
+    /// Speed (m/s).
+    pub speed: f64,
+    /// Half-round obstacle height (m), if one is laid.
+    pub obstacle: Option<f64>,
+    /// Channels added to those logged.
+    pub added: Vec<String>,
+    /// Separation of the two leading hypotheses (sum over channels of the squared
+    /// difference of their predictions over its noise and spread).
+    pub separation: f64,
+    /// The channel that separates them most.
+    pub best_channel: String,
+}
+
+/// The next test: the hypotheses compared and every candidate ranked.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NextTest {
+    /// The hypotheses compared, leading first.
+    pub hypotheses: Vec<String>,
+    /// Whether the runs so far leave them close: the top weight below 0.9, or a value of
+    /// the leading hypothesis not identified.
+    pub needed: bool,
+    /// Every candidate, best first.
+    pub ranking: Vec<TestRow>,
+    /// The best test as a scenario under the leading hypothesis (a ready twin).
+    pub scenario: Scenario,
+    /// The channels to log in it.
+    pub channels: Vec<String>,
+    /// Its duration (s).
+    pub duration: f64,
+    /// Simulations run.
+    pub simulations: usize,
+}
+
+/// The hypothesis named `name` in `ev`: its structure's effects and its values.
+fn hypothesis<'a>(ev: &'a Evidence, name: &str) -> Option<(Vec<Effect>, &'a CandidateRow)> {
+    let row_name = if name == "none" || name == "sensor" {
+        "recalibration"
+    } else {
+        name
+    };
+    let row = ev.candidates.iter().find(|c| c.name == row_name)?;
+    let effects: Option<Vec<Effect>> = if row_name == "recalibration" {
+        Some(vec![])
+    } else {
+        row_name.split('+').map(Effect::parse).collect()
+    };
+    Some((effects?, row))
+}
+
+/// `n` value sets of candidate `row`: its fitted values, then draws from normals of its
+/// intervals' width (a 90 % interval is ±1.645 σ), kept within the intervals widened by
+/// half and of the fitted value's sign.
+fn value_sets(row: &CandidateRow, n: usize, rng: &mut ChaCha20Rng) -> Vec<Vec<f64>> {
+    let mut out = vec![row.params.iter().map(|p| p.value).collect::<Vec<f64>>()];
+    for _ in 0..n {
+        out.push(
+            row.params
+                .iter()
+                .map(|p| {
+                    let [lo, hi] = p.interval;
+                    let s = (hi - lo) / (2.0 * 1.645);
+                    let z: f64 = StandardNormal.sample(rng);
+                    let v = (p.value + s * z).clamp(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo));
+                    if p.value > 0.0 {
+                        v.max(0.05 * p.value)
+                    } else {
+                        v
+                    }
+                })
+                .collect(),
+        );
+    }
+    out
+}
+
+/// `sc` set to a candidate test condition.
+fn at_condition(
+    sc: &Scenario,
+    plan: &Plan,
+    class: RoadClass,
+    speed: f64,
+    obstacle: Option<f64>,
+) -> Scenario {
+    let mut sc = sc.clone();
+    sc.road.class = class;
+    sc.road.seed = plan.seed;
+    sc.road.profile = None;
+    sc.road.obstacles = obstacle
+        .map(|h| {
+            vec![Obstacle::HalfRound {
+                at: 20.0,
+                height: h,
+                diameter: None,
+            }]
+        })
+        .unwrap_or_default();
+    sc.run.speed = speed.into();
+    sc.run.duration = plan.duration;
+    sc
+}
+
+/// Channel `name` of `ch` with its mean taken out, or `None` when the model has no such
+/// channel.
+fn centred(ch: &Channels, name: &str) -> Option<Vec<f64>> {
+    let x = ch.get(name)?;
+    let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
+    Some(x.iter().map(|v| v - m).collect())
+}
+
+/// The separation of hypotheses' simulations `sims[h][draw]` on channel `name` with noise
+/// floor `floor`: the squared difference of the first two hypotheses' mean predictions,
+/// the second's gain fitted to the first's, over their draws' spread plus the noise.
+fn separation(sims: &[Vec<Channels>], name: &str, floor: f64, skip: usize) -> Option<f64> {
+    let mut means = vec![];
+    let mut spread = 0.0;
+    for h in sims.iter().take(2) {
+        let ys: Vec<Vec<f64>> = h.iter().map(|c| centred(c, name)).collect::<Option<_>>()?;
+        let n = ys[0].len();
+        let mean: Vec<f64> = (0..n)
+            .map(|k| ys.iter().map(|y| y[k]).sum::<f64>() / ys.len() as f64)
+            .collect();
+        if ys.len() > 1 {
+            spread += (skip..n)
+                .map(|k| {
+                    ys.iter().map(|y| (y[k] - mean[k]).powi(2)).sum::<f64>() / (ys.len() - 1) as f64
+                })
+                .sum::<f64>();
+        }
+        means.push(mean);
+    }
+    let (a, b) = (&means[0], &means[1]);
+    let n = a.len().min(b.len());
+    let (sab, sbb, saa) = (skip..n).fold((0.0, 0.0, 0.0), |(x, y, z), k| {
+        (x + a[k] * b[k], y + b[k] * b[k], z + a[k] * a[k])
+    });
+    let g = if sbb > 0.0 { sab / sbb } else { 1.0 };
+    let diff: f64 = (skip..n).map(|k| (a[k] - g * b[k]).powi(2)).sum();
+    let noise = floor * saa;
+    Some(diff / (noise + spread).max(1e-300))
+}
+
+/// Ranks every candidate test of `plan` for the leading hypotheses of `ev` on nominal
+/// model `nominal`.
+pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextTest> {
+    plan.validate()?;
+    let mut weights = ev.weights.clone();
+    weights.sort_by(|a, b| b.weight.total_cmp(&a.weight));
+    // the leading hypotheses by weight, then by held-out score among those never selected
+    let mut names: Vec<String> = weights
+        .iter()
+        .filter(|w| w.weight > 0.0)
+        .map(|w| w.hypothesis.clone())
+        .collect();
+    let mut by_score: Vec<&CandidateRow> = ev.candidates.iter().collect();
+    by_score.sort_by(|a, b| a.score.total_cmp(&b.score));
+    for c in by_score {
+        let name = if c.name == "recalibration" {
+            weights
+                .iter()
+                .find(|w| w.hypothesis == "none" || w.hypothesis == "sensor")
+                .map_or("none".to_string(), |w| w.hypothesis.clone())
+        } else {
+            c.name.clone()
+        };
+        if !names.contains(&name) {
+            names.push(name);
+        }
+    }
+    names.truncate(plan.hypotheses);
+    let hyps: Vec<(Vec<Effect>, &CandidateRow)> = names
+        .iter()
+        .map(|n| {
+            hypothesis(ev, n).ok_or_else(|| {
+                Error::input(format!(
+                    "the diagnosis has no fitted candidate for hypothesis `{n}`"
+                ))
+            })
+        })
+        .collect::<Result<_>>()?;
+    if hyps.len() < 2 {
+        return Err(Error::input(
+            "a next test needs two hypotheses to tell apart; the diagnosis fitted fewer".into(),
+        ));
+    }
+    let lead = hyps[0].1;
+    let needed =
+        weights.first().is_none_or(|w| w.weight < 0.9) || lead.params.iter().any(|p| !p.identified);
+    let mut rng = ChaCha20Rng::seed_from_u64(plan.seed);
+    let models: Vec<Vec<Scenario>> = hyps
+        .iter()
+        .map(|(effects, row)| {
+            let st = Structure::new(nominal, effects, 1.0);
+            value_sets(row, plan.draws, &mut rng)
+                .into_iter()
+                .map(|v| st.scenario(nominal, &v))
+                .collect()
+        })
+        .collect();
+    let logged: Vec<(String, f64)> = ev
+        .channels
+        .iter()
+        .map(|c| (c.channel.clone(), c.floor))
+        .collect();
+    let typical = {
+        let mut f: Vec<f64> = logged.iter().map(|c| c.1).collect();
+        f.sort_by(f64::total_cmp);
+        f.get(f.len() / 2).copied().unwrap_or(0.01)
+    };
+    let mut conditions = vec![];
+    for &class in &plan.classes {
+        for &speed in &plan.speeds {
+            for obstacle in std::iter::once(None).chain(plan.obstacles.iter().map(|&h| Some(h))) {
+                conditions.push((class, speed, obstacle));
+            }
+        }
+    }
+    let sims = conditions.len() * models.iter().map(Vec::len).sum::<usize>();
+    let warm = 3.0;
+    let rows: Vec<Vec<TestRow>> = conditions
+        .par_iter()
+        .map(|&(class, speed, obstacle)| -> Result<Vec<TestRow>> {
+            let runs: Vec<Vec<Channels>> = models
+                .iter()
+                .map(|ms| {
+                    ms.par_iter()
+                        .map(|m| {
+                            let sc = at_condition(m, plan, class, speed, obstacle);
+                            Ok(Simulation::new(&sc, None)?.run_collect()?)
+                        })
+                        .collect::<Result<Vec<_>>>()
+                })
+                .collect::<Result<_>>()?;
+            let skip = (warm * runs[0][0].get("t").map_or(0.0, |t| 1.0 / (t[1] - t[0]))) as usize;
+            let score = |chs: &[(String, f64)]| -> (f64, String) {
+                let mut best = (0.0, String::new());
+                let mut total = 0.0;
+                for (name, floor) in chs {
+                    if let Some(s) = separation(&runs, name, *floor, skip) {
+                        total += s;
+                        if s > best.0 {
+                            best = (s, name.clone());
+                        }
+                    }
+                }
+                (total, best.1)
+            };
+            let mut out = vec![];
+            let (s, best) = score(&logged);
+            out.push(TestRow {
+                class,
+                speed,
+                obstacle,
+                added: vec![],
+                separation: s,
+                best_channel: best,
+            });
+            if !plan.channels.is_empty() {
+                let mut all = logged.clone();
+                all.extend(plan.channels.iter().map(|c| (c.clone(), typical)));
+                let (s, best) = score(&all);
+                out.push(TestRow {
+                    class,
+                    speed,
+                    obstacle,
+                    added: plan.channels.clone(),
+                    separation: s,
+                    best_channel: best,
+                });
+            }
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    let mut ranking: Vec<TestRow> = rows.into_iter().flatten().collect();
+    ranking.sort_by(|a, b| b.separation.total_cmp(&a.separation));
+    let best = &ranking[0];
+    let lead_scenario = at_condition(&models[0][0], plan, best.class, best.speed, best.obstacle);
+    let mut channels: Vec<String> = logged.iter().map(|c| c.0.clone()).collect();
+    channels.extend(best.added.iter().cloned());
+    Ok(NextTest {
+        hypotheses: names,
+        needed,
+        scenario: lead_scenario,
+        channels,
+        duration: plan.duration,
+        simulations: sims,
+        ranking,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,148 @@
+//! Tests of the next-test planner on evidence built by hand: recalibration alone against
+//! a bump stop with little travel, which a smooth slow road cannot tell apart and a
+//! rough fast one can.
+
+use super::*;
+use crate::diagnose::candidates::recal_params;
+use crate::diagnose::report::ParamRow;
+use frw_core::wheel::Contact;
+
+fn nominal() -> Scenario {
+    let mut s = Scenario::default();
+    s.wheel.contact = Some(Contact::Bilateral);
+    s
+}
+
+fn row(name: &str, extra: &[(&str, f64)]) -> CandidateRow {
+    let mut params: Vec<ParamRow> = recal_params(&nominal())
+        .iter()
+        .map(|p| ParamRow {
+            key: p.key.to_string(),
+            unit: p.unit.to_string(),
+            value: 1.0,
+            sigma: 1e-3,
+            interval: [0.998, 1.002],
+            identified: true,
+            at_bound: false,
+        })
+        .collect();
+    params.extend(extra.iter().map(|&(key, v)| ParamRow {
+        key: key.to_string(),
+        unit: String::new(),
+        value: v,
+        sigma: 0.01 * v,
+        interval: [0.98 * v, 1.02 * v],
+        identified: true,
+        at_bound: false,
+    }));
+    CandidateRow {
+        name: name.into(),
+        extra_params: extra.len(),
+        fit_cost: 0.01,
+        holdout_cost: 0.01,
+        score: 0.01,
+        gain: 0.0,
+        params,
+        simulations: 0,
+    }
+}
+
+fn evidence(top: f64) -> Evidence {
+    Evidence {
+        candidates: vec![
+            row("recalibration", &[]),
+            row(
+                "bump_stop",
+                &[("compression", 0.03), ("rebound", 0.04), ("stiffness", 4e5)],
+            ),
+        ],
+        weights: vec![
+            Weight {
+                hypothesis: "none".into(),
+                weight: top,
+            },
+            Weight {
+                hypothesis: "bump_stop".into(),
+                weight: 1.0 - top,
+            },
+        ],
+        channels: ["body_acc", "defl_1", "wheel_acc_1"]
+            .iter()
+            .map(|c| ChannelFloor {
+                channel: c.to_string(),
+                floor: 0.01,
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn a_rough_fast_road_separates_a_bump_stop_that_a_smooth_slow_one_cannot_show() {
+    let plan = Plan {
+        classes: vec![RoadClass::B, RoadClass::E],
+        speeds: vec![5.0, 20.0],
+        duration: 20.0,
+        ..Plan::default()
+    };
+    let nt = next_test(&nominal(), &evidence(0.6), &plan).unwrap();
+    assert_eq!(nt.hypotheses, ["none", "bump_stop"]);
+    assert!(nt.needed, "a top weight of 0.6 leaves the question open");
+    assert_eq!(nt.ranking.len(), 4);
+    let best = &nt.ranking[0];
+    assert_eq!(
+        (best.class, best.speed),
+        (RoadClass::E, 20.0),
+        "{:?}",
+        nt.ranking
+    );
+    // on the smooth road the stop is never reached: the hypotheses agree to the noise
+    for r in &nt.ranking[2..] {
+        assert_eq!(r.class, RoadClass::B, "{:?}", nt.ranking);
+        assert!(r.separation < 1e-3 * best.separation, "{:?}", nt.ranking);
+    }
+    // the ready twin drives the best condition under the leading hypothesis
+    assert_eq!(nt.scenario.road.class, RoadClass::E);
+    assert_eq!(nt.scenario.run.duration, 20.0);
+    // a decisive first answer with every value fixed needs no test
+    let sure = next_test(&nominal(), &evidence(0.95), &plan).unwrap();
+    assert!(!sure.needed);
+}
+
+#[test]
+fn a_plan_out_of_range_is_refused_with_its_key() {
+    for (plan, key) in [
+        (
+            Plan {
+                classes: vec![],
+                ..Plan::default()
+            },
+            "classes",
+        ),
+        (
+            Plan {
+                speeds: vec![-1.0],
+                ..Plan::default()
+            },
+            "speeds",
+        ),
+        (
+            Plan {
+                duration: 5.0,
+                ..Plan::default()
+            },
+            "duration",
+        ),
+        (
+            Plan {
+                hypotheses: 1,
+                ..Plan::default()
+            },
+            "hypotheses",
+        ),
+    ] {
+        let e = next_test(&nominal(), &evidence(0.6), &plan)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&format!("plan `{key}`")), "{e}");
+    }
+}
