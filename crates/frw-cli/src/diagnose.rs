@@ -477,11 +477,10 @@ pub fn summary(d: &Diagnosis) -> String {
     );
     let _ = writeln!(
         s,
-        "    {:<34} {:>12} {:>27} {}",
+        "    {:<34} {:>12} {:>27} unit",
         "",
         "value",
         format!("{:.0} % interval", 100.0 * d.level),
-        "unit"
     );
     for p in &d.params {
         let _ = writeln!(

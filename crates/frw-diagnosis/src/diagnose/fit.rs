@@ -287,7 +287,13 @@ fn descend(
             }
         }
     }
-    let (values, sigma, interval, identified, cov) = intervals(st, cases, &u, &jac, &cur.residuals);
+    let Spans {
+        values,
+        sigma,
+        interval,
+        identified,
+        cov,
+    } = intervals(st, cases, &u, &jac, &cur.residuals);
     let at_bound: Vec<bool> = u
         .iter()
         .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
@@ -339,6 +345,16 @@ pub fn sandwich(
     Some((&ai * s * &ai, m))
 }
 
+/// What [`intervals`] gives, one entry per parameter (physical units).
+struct Spans {
+    values: Vec<f64>,
+    sigma: Vec<f64>,
+    interval: Vec<[f64; 2]>,
+    identified: Vec<bool>,
+    /// In fit coordinates.
+    cov: DMatrix<f64>,
+}
+
 /// Each parameter's value, 1-σ uncertainty, [`LEVEL`] interval and whether the data fix
 /// it, at unit coordinates `u` with Jacobian `jac` (residuals × parameters, unit
 /// coordinates) of `residuals` stacked as [`evaluate_many`] stacks them.
@@ -360,7 +376,7 @@ fn intervals(
     u: &[f64],
     jac: &DMatrix<f64>,
     residuals: &[f64],
-) -> (Vec<f64>, Vec<f64>, Vec<[f64; 2]>, Vec<bool>, DMatrix<f64>) {
+) -> Spans {
     let n = st.params.len();
     let values: Vec<f64> = st
         .params
@@ -370,14 +386,13 @@ fn intervals(
         .collect();
     let unknown = || {
         let interval = st.params.iter().map(|p| [p.lo, p.hi]).collect();
-        let cov = DMatrix::from_diagonal_element(n, n, f64::INFINITY);
-        (
-            values.clone(),
-            vec![f64::INFINITY; n],
+        Spans {
+            values: values.clone(),
+            sigma: vec![f64::INFINITY; n],
             interval,
-            vec![false; n],
-            cov,
-        )
+            identified: vec![false; n],
+            cov: DMatrix::from_diagonal_element(n, n, f64::INFINITY),
+        }
     };
     if jac.nrows() != residuals.len() || jac.ncols() != n {
         return unknown();
@@ -416,7 +431,13 @@ fn intervals(
         interval.push([p.from_unit(lo), p.from_unit(hi)]);
         identified.push(su.is_finite() && 2.0 * t * su < IDENTIFIED_WIDTH);
     }
-    (values, sigma, interval, identified, cov)
+    Spans {
+        values,
+        sigma,
+        interval,
+        identified,
+        cov,
+    }
 }
 
 /// The 1-σ spread of a value between runs beyond their own uncertainty, from the
