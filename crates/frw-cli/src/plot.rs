@@ -264,12 +264,7 @@ pub fn bars(title: &str, xlabel: &str, labels: &[String], values: &[f64]) -> Str
     let hi = values.iter().fold(0.0f64, |m, v| m.max(*v)).max(1e-9);
     let px = |v: f64| left + (v.clamp(lo, hi) - lo) / (hi - lo) * width;
     let mut s = String::new();
-    let _ = write!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
-        w / 2.0,
-        esc(title)
-    );
+    chart_head(&mut s, w, h, title);
     for (i, (l, v)) in labels.iter().zip(values).enumerate() {
         let y = top + bh * i as f64;
         let (a, b) = (px(0.0).min(px(*v)), px(0.0).max(px(*v)));
@@ -288,14 +283,13 @@ pub fn bars(title: &str, xlabel: &str, labels: &[String], values: &[f64]) -> Str
             100.0 * v
         );
     }
-    let _ = write!(
-        s,
-        r#"<line x1="{0:.1}" y1="{top}" x2="{0:.1}" y2="{1:.1}" stroke="black"/><text x="{2:.1}" y="{3:.1}" text-anchor="middle">{4}</text></svg>"#,
+    chart_foot(
+        &mut s,
         px(0.0),
-        top + bh * labels.len() as f64,
+        (top, top + bh * labels.len() as f64),
         left + width / 2.0,
         h - 14.0,
-        esc(xlabel)
+        xlabel,
     );
     s.push('\n');
     s
@@ -322,12 +316,7 @@ pub fn intervals(
         .min(10.0);
     let px = |v: f64| left + (v.clamp(-reach, reach) + reach) / (2.0 * reach) * width;
     let mut s = String::new();
-    let _ = write!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
-        w / 2.0,
-        esc(title)
-    );
+    chart_head(&mut s, w, h, title);
     for (i, ((l, (a, b)), ok)) in labels.iter().zip(spans).zip(identified).enumerate() {
         let y = top + bh * i as f64 + bh / 2.0;
         let colour = if *ok { "#1f77b4" } else { "#aaaaaa" };
@@ -347,17 +336,41 @@ pub fn intervals(
             if *ok { "" } else { " (not identified)" }
         );
     }
-    let _ = write!(
-        s,
-        r#"<line x1="{0:.1}" y1="{top}" x2="{0:.1}" y2="{1:.1}" stroke="black"/><text x="{2:.1}" y="{3:.1}" text-anchor="middle">interval about the fitted value (± {4:.1} % shown)</text></svg>"#,
+    chart_foot(
+        &mut s,
         px(0.0),
-        top + bh * labels.len() as f64,
+        (top, top + bh * labels.len() as f64),
         left + width / 2.0,
         h - 14.0,
-        100.0 * reach
+        &format!(
+            "interval about the fitted value (± {:.1} % shown)",
+            100.0 * reach
+        ),
     );
     s.push('\n');
     s
+}
+
+/// A row chart's opening: the document `w` × `h` px on white, and its title.
+fn chart_head(s: &mut String, w: f64, h: f64, title: &str) {
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
+        w / 2.0,
+        esc(title)
+    );
+}
+
+/// A row chart's close: the zero line at `x0` from `y.0` to `y.1`, the axis label at
+/// (`lx`, `ly`), and the document's end.
+fn chart_foot(s: &mut String, x0: f64, y: (f64, f64), lx: f64, ly: f64, label: &str) {
+    let _ = write!(
+        s,
+        r#"<line x1="{x0:.1}" y1="{:.1}" x2="{x0:.1}" y2="{:.1}" stroke="black"/><text x="{lx:.1}" y="{ly:.1}" text-anchor="middle">{}</text></svg>"#,
+        y.0,
+        y.1,
+        esc(label)
+    );
 }
 
 fn esc(t: &str) -> String {

@@ -809,9 +809,15 @@ fn diagnose_refuses_bad_runs_with_the_place_and_a_fix() {
         ],
     );
     // a plan with an unknown key, or with no class, is refused with the file and line
-    std::fs::write(d.join("plan.toml"), "[plan]\nspeed = [5.0]\n").unwrap();
-    fails(
-        &[
+    for (plan, said) in [
+        ("[plan]\nspeed = [5.0]\n", &["plan.toml", "2", "speed"][..]),
+        (
+            "[plan]\nclasses = []\n",
+            &["plan `classes`", "at least one road class"],
+        ),
+    ] {
+        std::fs::write(d.join("plan.toml"), plan).unwrap();
+        let args = [
             "diagnose",
             "--model",
             &model,
@@ -819,24 +825,9 @@ fn diagnose_refuses_bad_runs_with_the_place_and_a_fix() {
             "bad.csv",
             "--plan",
             "plan.toml",
-        ],
-        d,
-        &["plan.toml", "2", "speed"],
-    );
-    std::fs::write(d.join("plan.toml"), "[plan]\nclasses = []\n").unwrap();
-    fails(
-        &[
-            "diagnose",
-            "--model",
-            &model,
-            "--fit",
-            "bad.csv",
-            "--plan",
-            "plan.toml",
-        ],
-        d,
-        &["plan `classes`", "at least one road class"],
-    );
+        ];
+        fails(&args, d, said);
+    }
     assert!(
         !d.join("corrected.toml").exists(),
         "a failed diagnosis wrote a corrected scenario"

@@ -108,6 +108,18 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
     std::fs::read(path).map_err(|e| Error::io("read", path, e))
 }
 
+/// `path` read as UTF-8 text of at most `limit` bytes; `what` names it in the error's
+/// hint ("save the plan as UTF-8").
+pub fn read_text_limited(path: &Path, limit: u64, what: &str) -> Result<String> {
+    String::from_utf8(read_limited(path, limit)?).map_err(|_| Error::Scenario {
+        path: path.to_path_buf(),
+        line: 0,
+        column: 0,
+        message: "not UTF-8 text".into(),
+        hint: Some(format!("save the {what} as UTF-8")),
+    })
+}
+
 /// Opens a file for reading with a clear error.
 pub fn open(path: &Path) -> Result<File> {
     File::open(path).map_err(|e| Error::io("open", path, e))

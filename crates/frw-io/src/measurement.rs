@@ -54,14 +54,7 @@ pub struct MeasurementFile {
 impl MeasurementFile {
     /// Reads and parses a description (unknown keys refused, with the nearest valid one).
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = crate::atomic::read_limited(path, MAX_DESCRIPTION_BYTES)?;
-        let text = String::from_utf8(bytes).map_err(|_| Error::Scenario {
-            path: path.to_path_buf(),
-            line: 0,
-            column: 0,
-            message: "not UTF-8 text".into(),
-            hint: Some("save the description as UTF-8".into()),
-        })?;
+        let text = crate::atomic::read_text_limited(path, MAX_DESCRIPTION_BYTES, "description")?;
         Self::parse(&text, path)
     }
 
