@@ -5,8 +5,9 @@
 use super::report::*;
 use super::{Confidence, Context, Fits, NominalGap, gain, rows, verdict};
 use crate::diagnose::compare::{Case, GAIN_RANGE, Held, compare, sensor_intervals};
-use crate::diagnose::fit::{self, MAX_ITERATIONS, fit};
+use crate::diagnose::fit::{MAX_ITERATIONS, fit};
 use crate::diagnose::gap::locate;
+use crate::diagnose::intervals;
 use crate::diagnose::limits::{Spread, speed_bands};
 use crate::diagnose::residual;
 use crate::diagnose::texture;
@@ -202,7 +203,7 @@ pub(super) fn assemble(
                         holdout: b,
                         z,
                         drifted: z > 3.0,
-                        between: fit::between_runs(a - b, sa, sb),
+                        between: intervals::between_runs(a - b, sa, sb),
                     }
                 })
                 .collect()
@@ -355,7 +356,8 @@ pub(super) fn assemble(
     // spread between the runs widens its interval
     let mut params = rows(&chosen.st, &chosen.fitted);
     for ((row, d), p) in params.iter_mut().zip(&drift).zip(&chosen.st.params) {
-        (row.interval, row.identified) = fit::widened(p, row, d.between);
+        (row.interval, row.identified) =
+            intervals::widened(p, row.value, row.interval, row.at_bound, d.between);
     }
     // stage 7: the limited speeds, drawn from the values' uncertainty
     let unit: Vec<f64> = chosen
@@ -411,7 +413,7 @@ pub(super) fn assemble(
         sensors,
         fingerprint,
         shrink,
-        level: fit::LEVEL,
+        level: intervals::LEVEL,
         params,
         drift,
         limits,

@@ -612,17 +612,16 @@ pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
 #[cfg(test)]
 mod tests;
 
-/// Each channel's sensor delay (s) and gain with their [`fit::LEVEL`] intervals, from
-/// comparison `cmp` of `case`: the [`fit::sandwich`] of the two-column Jacobian of the
+/// Each channel's sensor delay (s) and gain with their [`intervals::LEVEL`] intervals, from
+/// comparison `cmp` of `case`: the [`intervals::sandwich`] of the two-column Jacobian of the
 /// prediction (its time derivative for the delay, the prediction less its offset over
 /// the gain for the gain) at the residual, over the fit's blocks of
-/// [`fit::BLOCK_SECONDS`], with Student's t at their degrees of freedom.
+/// [`intervals::BLOCK_SECONDS`], with Student's t at their degrees of freedom.
 pub(crate) fn sensor_intervals(case: &Case, cmp: &Comparison) -> Vec<([f64; 2], [f64; 2])> {
-    use crate::diagnose::fit;
+    use crate::diagnose::intervals;
     use nalgebra::DMatrix;
-    use statrs::distribution::{ContinuousCDF, StudentsT};
     let fs = case.run.fs;
-    let len = ((fit::BLOCK_SECONDS * fs).round() as usize).max(1);
+    let len = ((intervals::BLOCK_SECONDS * fs).round() as usize).max(1);
     cmp.sensors
         .iter()
         .enumerate()
@@ -653,12 +652,10 @@ pub(crate) fn sensor_intervals(case: &Case, cmp: &Comparison) -> Vec<([f64; 2], 
             let r: Vec<f64> = ks.iter().map(|&k| m[k] - p[k]).collect();
             let first = ks[0];
             let block: Vec<usize> = ks.iter().map(|&k| (k - first) / len).collect();
-            let Some((cov, nb)) = fit::sandwich(&jac, &r, &block) else {
+            let Some((cov, nb)) = intervals::sandwich(&jac, &r, &block) else {
                 return wide;
             };
-            let t = StudentsT::new(0.0, 1.0, (nb.max(2) - 1) as f64)
-                .map(|d| d.inverse_cdf(0.5 + fit::LEVEL / 2.0))
-                .unwrap_or(f64::INFINITY);
+            let t = intervals::t_quantile(nb);
             let (hd, hg) = (
                 t * cov[(0, 0)].max(0.0).sqrt(),
                 t * cov[(1, 1)].max(0.0).sqrt(),

@@ -5,11 +5,10 @@
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
-use crate::diagnose::candidates::{Param, Structure};
+use crate::diagnose::candidates::Structure;
 use crate::diagnose::compare::{Case, Comparison, Held, Sensor, compare};
-use crate::diagnose::report::ParamRow;
+use crate::diagnose::intervals::{BLOCK_SECONDS, IDENTIFIED_WIDTH, sandwich, t_quantile};
 use crate::error::Result;
 use frw_core::channels::Channels;
 use frw_core::scenario::Scenario;
@@ -30,15 +29,6 @@ pub const WARM_ITERATIONS: usize = 3;
 pub const STALL: f64 = 1e-3;
 /// A coordinate this close to 0 or 1 counts as at its bound.
 const AT_BOUND: f64 = 0.005;
-/// Nominal coverage of the reported parameter intervals.
-pub const LEVEL: f64 = 0.90;
-/// Length of the blocks over which the covariance sums the residuals' scores (s): long
-/// beside the correlation time of a residual in a band from 0.5 Hz (≈ 1/(2·0.5) s),
-/// short enough that a 36 s fit window holds nine.
-pub const BLOCK_SECONDS: f64 = 4.0;
-/// Widest interval, as a share of the parameter's range in fit coordinates, of a value
-/// the data are said to fix: wider, the bounds say nearly as much as the data.
-pub const IDENTIFIED_WIDTH: f64 = 0.5;
 
 /// A fitted structure.
 #[derive(Debug, Clone, Serialize)]
@@ -48,7 +38,7 @@ pub struct Fitted {
     /// Their 1-σ uncertainty (same units): the sandwich covariance of [`intervals`],
     /// mapped to physical units at the fitted value.
     pub sigma: Vec<f64>,
-    /// Their [`LEVEL`] intervals `[low, high]` (same units), within the bounds.
+    /// Their [`LEVEL`](crate::diagnose::intervals::LEVEL) intervals `[low, high]` (same units), within the bounds.
     pub interval: Vec<[f64; 2]>,
     /// Whether the data fix each value: not at a bound, and its interval narrower than
     /// [`IDENTIFIED_WIDTH`] of its range in fit coordinates.
@@ -317,34 +307,6 @@ fn descend(
     })
 }
 
-/// The sandwich covariance `(JᵀJ)⁻¹ S (JᵀJ)⁻¹` of a least-squares fit with Jacobian
-/// `jac` (residuals × parameters) at `residuals`, `S = Σ_b g_b g_bᵀ` over the blocks
-/// `block[i]` (0-based, every block id below the count), `g_b = Σ_{i∈b} J_i r_i`: the
-/// batch-means estimate of the scores' long-run covariance, right for any correlation of
-/// the residuals shorter than a block. With the number of blocks; `None` for a singular
-/// JᵀJ.
-pub fn sandwich(
-    jac: &DMatrix<f64>,
-    residuals: &[f64],
-    block: &[usize],
-) -> Option<(DMatrix<f64>, usize)> {
-    let n = jac.ncols();
-    let m = block.iter().max().map_or(0, |b| b + 1);
-    let mut g = DMatrix::<f64>::zeros(n, m);
-    for (i, (&b, &r)) in block.iter().zip(residuals).enumerate() {
-        for j in 0..n {
-            g[(j, b)] += jac[(i, j)] * r;
-        }
-    }
-    let s = &g * g.transpose();
-    let mut a = jac.transpose() * jac;
-    for k in 0..n {
-        a[(k, k)] += 1e-12 * a[(k, k)].max(1e-12);
-    }
-    let ai = a.try_inverse()?;
-    Some((&ai * s * &ai, m))
-}
-
 /// What [`intervals`] gives, one entry per parameter (physical units).
 struct Spans {
     values: Vec<f64>,
@@ -355,7 +317,7 @@ struct Spans {
     cov: DMatrix<f64>,
 }
 
-/// Each parameter's value, 1-σ uncertainty, [`LEVEL`] interval and whether the data fix
+/// Each parameter's value, 1-σ uncertainty, [`LEVEL`](crate::diagnose::intervals::LEVEL) interval and whether the data fix
 /// it, at unit coordinates `u` with Jacobian `jac` (residuals × parameters, unit
 /// coordinates) of `residuals` stacked as [`evaluate_many`] stacks them.
 ///
@@ -412,13 +374,7 @@ fn intervals(
     let Some((cov, m)) = sandwich(jac, residuals, &block) else {
         return unknown();
     };
-    let t = if m > 1 {
-        StudentsT::new(0.0, 1.0, (m - 1) as f64)
-            .map(|d| d.inverse_cdf(0.5 + LEVEL / 2.0))
-            .unwrap_or(f64::INFINITY)
-    } else {
-        f64::INFINITY
-    };
+    let t = t_quantile(m);
     let mut sigma = Vec::with_capacity(n);
     let mut interval = Vec::with_capacity(n);
     let mut identified = Vec::with_capacity(n);
@@ -439,29 +395,3 @@ fn intervals(
         cov,
     }
 }
-
-/// The 1-σ spread of a value between runs beyond their own uncertainty, from the
-/// difference `d` of its fits on two sets of runs with 1-σ uncertainties `sa` and `sb`:
-/// the random-effects estimate τ² = max(0, (d² − sa² − sb²)/2), as E[d²] = sa² + sb² +
-/// 2τ² when each run's effective value is the vehicle's plus a run effect of variance
-/// τ² (a texture the logger cannot resolve raises a wheel's effective stiffness more
-/// at a higher speed).
-pub fn between_runs(d: f64, sa: f64, sb: f64) -> f64 {
-    (0.5 * (d * d - sa * sa - sb * sb)).max(0.0).sqrt()
-}
-
-/// `row`'s interval widened by a between-run spread `tau` (1 σ, `p`'s unit): each side
-/// of the fit's own interval combined in quadrature with the [`LEVEL`] normal quantile
-/// of `tau`, within `p`'s bounds; and whether the value stays identified (not at a
-/// bound, the interval narrower than [`IDENTIFIED_WIDTH`] of the range).
-pub fn widened(p: &Param, row: &ParamRow, tau: f64) -> ([f64; 2], bool) {
-    let z = Normal::standard().inverse_cdf(0.5 + LEVEL / 2.0) * tau;
-    let v = row.value;
-    let lo = (v - (v - row.interval[0]).hypot(z)).max(p.lo);
-    let hi = (v + (row.interval[1] - v).hypot(z)).min(p.hi);
-    let width = p.to_unit(hi) - p.to_unit(lo);
-    ([lo, hi], !row.at_bound && width < IDENTIFIED_WIDTH)
-}
-
-#[cfg(test)]
-mod tests;

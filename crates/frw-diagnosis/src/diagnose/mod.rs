@@ -43,6 +43,7 @@ pub mod compare;
 pub mod course;
 pub mod fit;
 pub mod gap;
+pub mod intervals;
 pub mod limits;
 pub mod measured;
 mod options;

@@ -28,7 +28,7 @@ pub struct ParamRow {
     /// Interval `[low, high]` at the report's [`Diagnosis::level`], within the bounds.
     pub interval: [f64; 2],
     /// Whether the data fix the value: not at a bound, and its interval narrower than
-    /// half its range ([`super::fit::IDENTIFIED_WIDTH`]). An unidentified value is
+    /// half its range ([`super::intervals::IDENTIFIED_WIDTH`]). An unidentified value is
     /// reported with its interval, not claimed.
     pub identified: bool,
     /// Ended at a bound.
@@ -212,7 +212,7 @@ pub struct Drift {
     pub drifted: bool,
     /// The spread of the value between runs beyond their own uncertainty (1 σ, same
     /// unit; 0 when the difference is within it): the random effect of
-    /// [`super::fit::between_runs`], which widens the value's interval.
+    /// [`super::intervals::between_runs`], which widens the value's interval.
     pub between: f64,
 }
 

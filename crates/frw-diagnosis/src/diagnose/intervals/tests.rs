@@ -1,4 +1,4 @@
-//! Tests of `fit`'s intervals.
+//! Tests of the intervals' statistics.
 
 use nalgebra::DMatrix;
 use rand::SeedableRng;
