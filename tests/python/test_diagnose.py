@@ -113,7 +113,7 @@ def test_how_sure_intervals_weights_and_the_limited_speed(stop_case: tuple[dict[
     assert max(d.weights, key=d.weights.__getitem__) == "bump_stop"
     # the ride-limited speed, with its band around it
     (band,) = [b for b in d.limits if b["criterion"] == "absorbed_power"]
-    assert band["limit"] == 6.0 and band["draws"] == 16
+    assert band["limit"] == 6.0 and band["draws"] == 8
 
 
 def test_the_next_test_is_ranked_and_its_twin_drives_the_same_truth(stop_case: tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]) -> None:

@@ -46,7 +46,7 @@ impl Default for Limits {
             a_w: vec![],
             shock: Some(2.5),
             speeds: (1..=15).map(|k| 2.0 * k as f64).collect(),
-            draws: 16,
+            draws: 8,
         }
     }
 }
@@ -153,11 +153,11 @@ pub struct SpeedBand {
 }
 
 impl SpeedBand {
-    /// One line: "absorbed power 6 W at the seat: 14.2 m/s (12.9–15.1 m/s, 90 % of 16
+    /// One line: "absorbed power 6 W at the seat: 14.21 m/s (12.93–15.10 m/s, 90 % of 8
     /// draws)"; a crossing outside the swept speeds reads "< 2.0" or "> 30.0".
     pub fn sentence(&self, speeds: &[f64]) -> String {
         let at = |c: Crossing| match c {
-            Crossing::At(v) => format!("{v:.1}"),
+            Crossing::At(v) => format!("{v:.2}"),
             Crossing::BelowRange => format!("< {:.1}", speeds.first().copied().unwrap_or(0.0)),
             Crossing::NotReached => format!("> {:.1}", speeds.last().copied().unwrap_or(0.0)),
         };

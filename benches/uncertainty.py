@@ -1,0 +1,246 @@
+"""How sure `frw diagnose` is, checked against known truths: the coverage of its parameter
+intervals and the reliability of its weights over the hypotheses.
+
+    .venv/bin/python benches/uncertainty.py [--per-effect 3] [--numpy 2] [--seed 11]
+        [--keep DIR] [--write-docs]
+
+Cases with a known truth come from two generators:
+
+- `frw twin` on configs/diagnose_nominal.toml (quadratic wheel) and on the same model with a
+  linear wheel of the same stiffness at the static load: every library effect that applies,
+  none, a sensor delay, and (for the weights only) a hull bending mode outside the library;
+- the independent NumPy model of `benches/independent.py` (paper mode): nulls, sensor
+  delays and flips, progressive stops, a stop with friction.
+
+Each case is diagnosed by `frw diagnose --json` in its own process, which sees the run files
+only. The script then scores:
+
+- **coverage**: over every fitted value whose truth is known — the recalibration factors,
+  and the effect's parameters when the chosen structure is the true one — the share of the
+  identified values whose 90 % interval holds the truth, by generator and wheel law (target
+  85–95 %), and how many values were reported as not identified;
+- **reliability of the weights**: the cases binned by their top weight, and in each bin the
+  share whose top hypothesis is the truth (target: at least 90 % right where the top weight
+  is at least 0.9). Mechanisms outside the library are listed apart: no hypothesis in the
+  weights is right for them, and the verdict says so by naming the channels left unfit.
+
+With `--write-docs` the tables go into docs/benchmarks.md (section `uncertainty`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import independent
+import report as report_md
+from frw import _frw
+
+ROOT = Path(__file__).resolve().parent.parent
+FRW = ROOT / "target" / "release" / "frw"
+QUADRATIC = ROOT / "configs" / "diagnose_nominal.toml"
+NUMPY_MODEL = ROOT / "configs" / "paper_nonlinear.toml"
+RECAL = ["vehicle.hull_mass", "vehicle.pitch_inertia", "vehicle.suspension_stiffness", "vehicle.suspension_damping",
+         "wheel.k1", "wheel.k2", "vehicle.wheel_damping"]
+LIBRARY = ["bump_stop", "rubber_damping", "friction", "damper_asymmetry", "contact_patch", "track_coupling",
+           "contact_loss"]
+NUMPY_KINDS = {"none": "none", "sensor_delay": "sensor", "sensor_flip": "sensor", "progressive_stop": "bump_stop",
+               "stop+friction": "bump_stop+friction"}
+TARGET_COVERAGE = (0.85, 0.95)
+TARGET_RELIABLE = 0.90
+
+
+def diagnose(model: Path, fit: Path, holdout: Path, work: Path) -> tuple[dict[str, Any], float | None]:
+    """One diagnosis in its own process: the report, and its wall time (s). A report kept
+    in `work` by an earlier run of the script (`--keep`) is read back instead."""
+    work.mkdir(parents=True, exist_ok=True)
+    kept = work / "report.json"
+    if kept.exists():
+        old = json.loads(kept.read_text())
+        return old["report"], old.get("seconds")
+    t0 = time.perf_counter()
+    out = subprocess.run([str(FRW), "diagnose", "--model", str(model), "--fit", str(fit), "--holdout", str(holdout),
+                          "--corrected", str(work / "corrected.toml"), "--json"], capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if out.returncode != 0:
+        raise SystemExit(f"frw diagnose failed on {fit}: {out.stderr.strip()}")
+    report: dict[str, Any] = json.loads(out.stdout)
+    kept.write_text(json.dumps({"report": report, "seconds": wall}))
+    return report, wall
+
+
+def linear_model(work: Path) -> Path:
+    """configs/diagnose_nominal.toml with a linear wheel whose stiffness is the quadratic
+    law's tangent at the static wheel load (so the modes stay where they were)."""
+    base = _frw.ScenarioFile.load(str(QUADRATIC))
+    d = base.to_dict()
+    k1, k2 = d["wheel"]["k1"], d["wheel"]["k2"]
+    load = 9.81 * (d["vehicle"]["hull_mass"] + 5 * d["vehicle"]["wheel_mass"]) / 5
+    defl = (-k1 + (k1 * k1 + 4 * k2 * load) ** 0.5) / (2 * k2)
+    path = work / "diagnose_nominal_linear.toml"
+    path.write_text(base.with_values({"wheel.law": "linear", "wheel.k": k1 + 2 * k2 * defl}).to_toml())
+    return path
+
+
+def twin_cases(model: Path, per_effect: int, seed: int, work: Path) -> list[tuple[str, Path, Path, dict[str, Any]]]:
+    """(truth label, fit run, held-out run, answer) of every twin case of `model`."""
+    out = work / "twin"
+    subprocess.run([str(FRW), "twin", "--model", str(model), "--out", str(out), "--per-effect", str(per_effect),
+                    "--seed", str(seed), "--effects", "none,sensor_delay,hull_bending," + ",".join(LIBRARY)],
+                   check=True, capture_output=True)
+    cases = []
+    for answer in sorted((out / "answers").glob("*.json")):
+        a = json.loads(answer.read_text())
+        label = {"none": "none", "sensor_delay": "sensor"}.get(a["effect"], a["effect"])
+        runs = out / "runs"
+        cases.append((label, runs / f"{answer.stem}_fit.csv", runs / f"{answer.stem}_holdout.csv", a))
+    return cases
+
+
+def twin_truths(answer: dict[str, Any]) -> dict[str, float]:
+    """Every fitted value's truth in a twin's answer: base factors, and the effect's values."""
+    t = dict(answer["base_factors"])
+    for key, v in answer["magnitude"]:
+        t[f"effects.{answer['effect']}.{key}"] = v
+    return t
+
+
+def coverage_rows(source: str, case: str, truth_label: str, truths: dict[str, float], d: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per fitted value with a known truth (effect values only when the chosen
+    structure is the true one; recalibration always, when the verdict is right)."""
+    v = d["verdict"]
+    chosen = "+".join(v["effects"]) or ("sensor" if v["kind"] == "sensor" else "none")
+    if chosen != truth_label:
+        return []
+    rows = []
+    for p in d["params"]:
+        if p["key"] in truths:
+            lo, hi = p["interval"]
+            t = truths[p["key"]]
+            rows.append({"source": source, "case": case, "key": p["key"], "value": p["value"], "lo": lo, "hi": hi,
+                         "identified": p["identified"], "truth": t, "covered": lo <= t <= hi})
+    return rows
+
+
+def weight_row(source: str, case: str, truth_label: str, d: dict[str, Any], wall: float | None) -> dict[str, Any]:
+    top = d["verdict"]["weights"][0]
+    return {"source": source, "case": case, "truth": truth_label, "top": top["hypothesis"], "weight": top["weight"],
+            "right": top["hypothesis"] == truth_label, "kind": d["verdict"]["kind"], "seconds": wall}
+
+
+def numpy_cases(per_kind: int, work: Path) -> list[tuple[str, str, Path, Path, list[float]]]:
+    """(case, truth label, fit run, held-out run, true base factors) of every NumPy case;
+    the runs and factors are read back from `work` when an earlier run kept them."""
+    work.mkdir(parents=True, exist_ok=True)
+    jobs = [(kind, k, 100 + 7 * i + k, 60.0, work) for i, kind in enumerate(NUMPY_KINDS) for k in range(per_kind)]
+    kept = work / "truths.json"
+    truths: dict[str, Any] = json.loads(kept.read_text()) if kept.exists() else {}
+    todo = [j for j in jobs if f"{j[0]}_{j[1]}" not in truths]
+    with concurrent.futures.ProcessPoolExecutor(max_workers=2) as ex:
+        for (kind, k, *_), (truth, files, _rate, _set) in zip(todo, ex.map(independent.make_case, todo), strict=True):
+            truths[f"{kind}_{k}"] = {"factors": [float(f) for f in truth.factors], "files": [str(f) for f in files]}
+    kept.write_text(json.dumps(truths))
+    return [(f"{kind}_{k}", NUMPY_KINDS[kind], Path(truths[f"{kind}_{k}"]["files"][0]),
+             Path(truths[f"{kind}_{k}"]["files"][1]), truths[f"{kind}_{k}"]["factors"]) for kind, k, *_ in jobs]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--per-effect", type=int, default=3, help="twin cases per hidden effect, per wheel law")
+    ap.add_argument("--numpy", type=int, default=2, help="NumPy cases per kind")
+    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--keep", type=Path, help="keep the cases and reports in this directory")
+    ap.add_argument("--write-docs", action="store_true")
+    a = ap.parse_args()
+    subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
+    work = a.keep or Path(tempfile.mkdtemp(prefix="frw-uncertainty-"))
+    work.mkdir(parents=True, exist_ok=True)
+    coverage: list[dict[str, Any]] = []
+    weights: list[dict[str, Any]] = []
+    for law, model in (("quadratic", QUADRATIC), ("linear", linear_model(work))):
+        for label, fit, hold, answer in twin_cases(model, a.per_effect, a.seed, work / law):
+            case = f"{law}/{fit.stem.removesuffix('_fit')}"
+            d, wall = diagnose(model, fit, hold, work / "reports" / case)
+            coverage += coverage_rows(f"twin, {law} wheel", case, label, twin_truths(answer), d)
+            weights.append(weight_row("twin", case, label if label != "hull_bending" else "outside", d, wall))
+            print(f"{case:28s} {label:18s} -> {weights[-1]['top']:18s} w {weights[-1]['weight']:.2f}", flush=True)
+    for case, label, fit, hold, factors in numpy_cases(a.numpy, work / "numpy"):
+        d, wall = diagnose(NUMPY_MODEL, fit, hold, work / "reports" / "numpy" / case)
+        truths = dict(zip(RECAL, factors, strict=True))
+        coverage += coverage_rows("NumPy, paper mode", f"numpy/{case}", label if label in ("none", "sensor") else "-", truths, d)
+        weights.append(weight_row("NumPy", f"numpy/{case}", label, d, wall))
+        print(f"numpy/{case:22s} {label:18s} -> {weights[-1]['top']:18s} w {weights[-1]['weight']:.2f}", flush=True)
+    (work / "coverage.json").write_text(json.dumps(coverage, indent=1))
+    (work / "weights.json").write_text(json.dumps(weights, indent=1))
+    body, ok = tables(coverage, weights)
+    print(body)
+    if a.write_docs:
+        head = (f"Written by `benches/uncertainty.py --per-effect {a.per_effect} --numpy {a.numpy} --seed {a.seed}` "
+                f"{report_md.machine()}.\n\n")
+        report_md.write_section("uncertainty", "Uncertainty: interval coverage and the weights' reliability "
+                                "(`benches/uncertainty.py`)", head + body)
+    return 0 if ok else 1
+
+
+def tables(coverage: list[dict[str, Any]], weights: list[dict[str, Any]]) -> tuple[str, bool]:
+    """The coverage and reliability tables as markdown, and whether both targets hold."""
+    out = ["### Coverage of the 90 % intervals", "",
+           "| generator | cases | values | identified | covered | coverage | not identified |",
+           "|---|---:|---:|---:|---:|---:|---:|"]
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in coverage:
+        groups.setdefault(r["source"], []).append(r)
+    groups["all"] = coverage
+    for name, rows in groups.items():
+        ident = [r for r in rows if r["identified"]]
+        cov = sum(r["covered"] for r in ident)
+        share = cov / len(ident) if ident else float("nan")
+        out.append(f"| {name} | {len({r['case'] for r in rows})} | {len(rows)} | {len(ident)} | {cov} | "
+                   f"{100 * share:.0f} % | {len(rows) - len(ident)} |")
+    ident_all = [r for r in coverage if r["identified"]]
+    total = sum(r["covered"] for r in ident_all) / max(len(ident_all), 1)
+    out += ["", "By parameter (identified values, every generator):", "",
+            "| value | identified | covered | median \\|fit − truth\\| / half-width |", "|---|---:|---:|---:|"]
+    for key in sorted({r["key"] for r in ident_all}, key=lambda k: (not k.startswith(("vehicle", "wheel")), k)):
+        rows = [r for r in ident_all if r["key"] == key]
+        ratio = statistics.median(abs(r["value"] - r["truth"]) / max(0.5 * (r["hi"] - r["lo"]), 1e-300) for r in rows)
+        out.append(f"| `{key}` | {len(rows)} | {sum(r['covered'] for r in rows)} | {ratio:.2f} |")
+    out += ["", "### Reliability of the weights", "",
+            "Cases whose mechanism is in the library (or none, or a sensor fault), binned by their top weight:", "",
+            "| top weight | cases | top hypothesis right | share right |", "|---|---:|---:|---:|"]
+    inside = [w for w in weights if w["truth"] != "outside"]
+    reliable = True
+    for lo, hi in ((0.0, 0.5), (0.5, 0.7), (0.7, 0.9), (0.9, 1.01)):
+        rows = [w for w in inside if lo <= w["weight"] < hi]
+        right = sum(w["right"] for w in rows)
+        share = right / len(rows) if rows else float("nan")
+        if lo >= 0.9 and rows and share < TARGET_RELIABLE:
+            reliable = False
+        label = f"{lo:.1f}–{min(hi, 1.0):.1f}"
+        out.append(f"| {label} | {len(rows)} | {right} | {'-' if not rows else f'{100 * share:.0f} %'} |")
+    outside = [w for w in weights if w["truth"] == "outside"]
+    if outside:
+        called = sum(w["kind"] == "unexplained" for w in outside)
+        out += ["", f"Outside the library (hull bending): {len(outside)} cases, {called} called *unexplained*; their top "
+                "weights went to " + ", ".join(sorted({f"{w['top']} ({w['weight']:.2f})" for w in outside})) + "."]
+    secs = [w["seconds"] for w in weights if w["seconds"] is not None]
+    if secs:
+        out += ["", f"Wall time of a diagnosis with intervals, weights and limited speeds (each in its own "
+                f"process, one at a time): median {statistics.median(secs):.1f} s, max {max(secs):.1f} s over "
+                f"{len(secs)} cases."]
+    ok = TARGET_COVERAGE[0] <= total <= TARGET_COVERAGE[1] and reliable
+    out += ["", f"Targets: coverage {100 * total:.0f} % (85–95 %): {'met' if TARGET_COVERAGE[0] <= total <= TARGET_COVERAGE[1] else 'NOT met'}; "
+            f"top weight ≥ 0.9 right ≥ 90 %: {'met' if reliable else 'NOT met'}."]
+    return "\n".join(out) + "\n", ok
+
+
+if __name__ == "__main__":
+    sys.exit(main())
