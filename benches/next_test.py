@@ -14,7 +14,9 @@ each with the hull channels alone or with the ten suspension and wheel channels 
 separation of the two leading hypotheses at the condition the first runs drove (class C,
 5 m/s, hull channels) is below 1: there the two predict the same within the noise and
 their own spread. Then the same truth is driven twice at the recommended condition
-(`frw.twin(..., test=(class, speed))`: same seed, same hidden values, new roads),
+(`frw.twin(..., test=(class, speed))`: same seed, new roads; the hidden values are the
+same but for a bump stop's travel, which the twin draws as a multiple of the fit run's
+RMS deflection over the run's duration, here 30 s instead of 25 s),
 logging the channels it names, and diagnosed again; and likewise at a candidate drawn at
 random from the same ranking (seeded). A case is **resolved** when that diagnosis's top
 hypothesis is the truth (the same effects) with a weight of at least 0.9.

@@ -124,7 +124,9 @@ def test_the_next_test_is_ranked_and_its_twin_drives_the_same_truth(stop_case: t
     assert seps == sorted(seps, reverse=True) and seps[-1] >= 0.0
     assert isinstance(nt["scenario"], frw.Scenario) and nt["scenario"]["run.duration"] == 20.0
     best = nt["ranking"][0]
-    again, fit, _ = frw.twin(MODEL, "bump_stop", seed=21, duration=20.0, test=(best["class"], best["speed"]))
+    # the same options but the test (a bump stop's travel is drawn against the fit run's
+    # deflection over the run's duration, so the duration stays too)
+    again, fit, _ = frw.twin(MODEL, "bump_stop", seed=21, duration=30.0, test=(best["class"], best["speed"]))
     assert again["base_factors"] == answer["base_factors"] and again["magnitude"] == answer["magnitude"]
     assert again["runs"][0][1] == best["speed"]
     with pytest.raises(frw.InputError, match="plan `speeds`"):

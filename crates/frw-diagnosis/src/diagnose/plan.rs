@@ -197,7 +197,7 @@ fn hypothesis<'a>(ev: &'a Evidence, name: &str) -> Option<(Vec<Effect>, &'a Cand
 
 /// `n` value sets of candidate `row`: its fitted values, then draws from normals of its
 /// intervals' width (a 90 % interval is ±1.645 σ), kept within the intervals widened by
-/// half and of the fitted value's sign.
+/// half, of the fitted value's sign, and non-negative where the interval is.
 fn value_sets(row: &CandidateRow, n: usize, rng: &mut ChaCha20Rng) -> Vec<Vec<f64>> {
     let mut out = vec![row.params.iter().map(|p| p.value).collect::<Vec<f64>>()];
     for _ in 0..n {
@@ -209,8 +209,12 @@ fn value_sets(row: &CandidateRow, n: usize, rng: &mut ChaCha20Rng) -> Vec<Vec<f6
                     let s = (hi - lo) / (2.0 * 1.645);
                     let z: f64 = StandardNormal.sample(rng);
                     let v = (p.value + s * z).clamp(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo));
+                    // a value whose interval is non-negative (a time, a force, a
+                    // stiffness, a value at its zero bound) stays so
                     if p.value > 0.0 {
                         v.max(0.05 * p.value)
+                    } else if lo >= 0.0 {
+                        v.max(0.0)
                     } else {
                         v
                     }
