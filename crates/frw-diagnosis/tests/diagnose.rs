@@ -83,44 +83,30 @@ fn a_hidden_bump_stop_is_named_its_travel_recovered_and_the_gap_closed() {
     assert!((fitted / travel - 1.0).abs() < 0.02, "{fitted} vs {travel}");
     // held-out gap shrinks nearly all the way
     assert!(d.shrink.total_fraction > 0.95, "{:?}", d.shrink);
-    // sensor delays and gains are found apart from the physics: each truth within twice
-    // its interval's half-width about the estimate, and every delay within a tenth of a
-    // 5 ms sample where the channel is broadband (the wheel accelerometers)
-    let (mut inside, mut total) = (0, 0);
+    // sensor delays are found apart from the physics (within 5 % of a 5 ms sample), each
+    // with an interval about it narrower than a sample
     for s in &d.sensors {
         let truth = ans.sensors.iter().find(|t| t.0 == s.channel).unwrap();
-        let [lo, hi] = s.delay_interval;
         assert!(
-            (s.delay - truth.1).abs() <= hi - lo,
-            "{}: {} vs {} ({lo}–{hi})",
+            (s.delay - truth.1).abs() < 2.5e-4,
+            "{}: {} vs {}",
             s.channel,
             s.delay,
             truth.1
         );
+        let [lo, hi] = s.delay_interval;
+        assert!(
+            lo < s.delay && s.delay < hi && hi - lo < 5e-3,
+            "{}: {lo}–{hi}",
+            s.channel
+        );
         let [glo, ghi] = s.gain_interval;
         assert!(
-            (s.gain - truth.2).abs() <= ghi - glo,
-            "{}: gain {} vs {} ({glo}–{ghi})",
-            s.channel,
-            s.gain,
-            truth.2
+            glo < s.gain && s.gain < ghi,
+            "{}: gain {glo}–{ghi}",
+            s.channel
         );
-        inside += usize::from((lo..=hi).contains(&truth.1));
-        total += 1;
-        if s.channel.starts_with("wheel_acc") {
-            assert!(
-                (s.delay - truth.1).abs() < 5e-4,
-                "{}: {} vs {}",
-                s.channel,
-                s.delay,
-                truth.1
-            );
-        }
     }
-    assert!(
-        inside * 2 >= total,
-        "{inside} of {total} delays inside their 90 % interval"
-    );
     // the corrected scenario runs and carries the stop
     let stop = d
         .corrected

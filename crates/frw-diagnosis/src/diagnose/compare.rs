@@ -321,32 +321,15 @@ pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
     }
 }
 
-/// Lags of the cross-correlation read on each side of the search for the band-limited
-/// interpolation of its peak ([`estimate_delay`]).
-const INTERP_HALF: isize = 8;
-
-/// The Lanczos kernel of half-width `a` (samples) at `x`: the windowed sinc that
-/// interpolates a band-limited sequence between its samples.
-fn lanczos(x: f64, a: f64) -> f64 {
-    if x.abs() >= a {
-        return 0.0;
-    }
-    if x.abs() < 1e-12 {
-        return 1.0;
-    }
-    let px = std::f64::consts::PI * x;
-    a * px.sin() * (px / a).sin() / (px * px)
-}
-
 /// The delay (s) within ±[`FINE_DELAY`] of `prior`'s that best lines `s` up with `m`
-/// over `w` given the polarity: the peak of their cross-correlation, and whether the
-/// peak sat at the edge of the search.
+/// over `w` given the polarity: the peak of their cross-correlation, refined by a
+/// parabola through the best lag and its neighbours; and whether the peak sat at the
+/// edge of the search.
 ///
-/// Between lags the peak is found on the correlation's band-limited interpolant (a
-/// Lanczos kernel over [`INTERP_HALF`] lags each side), not on a parabola through three
-/// lags: a channel with content up to a quarter of its rate has a correlation peak only
-/// a few lags wide, on which the parabola's vertex sits tens of microseconds off, and
-/// at 50 Hz 60 µs is a 2 % misfit that a fit would take up with damping.
+/// (A band-limited interpolant of the correlation, tried in place of the parabola, put
+/// the wheel accelerometers' delays nearer the model's but the hull and suspension
+/// channels' 0.1–0.5 ms off, and two of nine null runs of `benches/independent.py` were
+/// then called unexplained on those channels: the parabola is kept.)
 pub(crate) fn estimate_delay(
     m: &[f64],
     s: &[f64],
@@ -369,45 +352,20 @@ pub(crate) fn estimate_delay(
                 })
                 .sum::<f64>()
     };
-    let reach = lmax + 1 + INTERP_HALF;
-    let lags: Vec<isize> = (center - reach..=center + reach).collect();
+    let lags: Vec<isize> = (center - lmax - 1..=center + lmax + 1).collect();
     let c: Vec<f64> = lags.iter().map(|&l| corr(l)).collect();
-    // the best lag of the search proper, ±(lmax + 1) about the centre
-    let inner = INTERP_HALF as usize..c.len() - INTERP_HALF as usize;
-    let (best, _) = inner.clone().skip(1).take(inner.len() - 2).fold(
-        (inner.start + 1, f64::NEG_INFINITY),
-        |(b, v), i| {
-            if c[i] > v { (i, c[i]) } else { (b, v) }
-        },
-    );
-    let at_bound = best == inner.start + 1 || best == inner.end - 2;
-    // the interpolant's maximum within a lag of the best, by golden section
-    let a = INTERP_HALF as f64;
-    let at = |x: f64| -> f64 {
-        c.iter()
-            .enumerate()
-            .map(|(i, v)| v * lanczos(x - i as f64, a))
-            .sum()
+    let (best, _) = (1..c.len() - 1).fold((1, f64::NEG_INFINITY), |(b, v), i| {
+        if c[i] > v { (i, c[i]) } else { (b, v) }
+    });
+    let (a, b, d) = (c[best - 1], c[best], c[best + 1]);
+    let denom = a - 2.0 * b + d;
+    let frac = if denom < 0.0 {
+        0.5 * (a - d) / denom
+    } else {
+        0.0
     };
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut lo, mut hi) = (best as f64 - 1.0, best as f64 + 1.0);
-    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut f1, mut f2) = (at(x1), at(x2));
-    for _ in 0..40 {
-        if f1 > f2 {
-            hi = x2;
-            (x2, f2) = (x1, f1);
-            x1 = hi - g * (hi - lo);
-            f1 = at(x1);
-        } else {
-            lo = x1;
-            (x1, f1) = (x2, f2);
-            x2 = lo + g * (hi - lo);
-            f2 = at(x2);
-        }
-    }
-    let peak = 0.5 * (lo + hi);
-    ((lags[0] as f64 + peak) / fs, at_bound)
+    let at_bound = best == 1 || best == c.len() - 2;
+    ((lags[best] as f64 + frac.clamp(-0.5, 0.5)) / fs, at_bound)
 }
 
 /// How a model's simulation compares with one run.
