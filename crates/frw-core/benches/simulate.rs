@@ -58,7 +58,8 @@ fn bench(c: &mut Criterion) {
                 format!("{mname} {lname}, streaming statistics and comfort"),
                 |b| {
                     b.iter(|| {
-                        let mut acc = Accumulator::new(sim.output_rate(), 0.5).unwrap();
+                        let mut acc =
+                            Accumulator::new(sim.output_rate(), 0.5, sim.power_filter).unwrap();
                         sim.run(&mut acc).unwrap();
                         acc.finish().unwrap()
                     })
@@ -73,7 +74,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("one after another", |b| {
         b.iter(|| {
             for sim in &members {
-                let mut acc = Accumulator::new(sim.output_rate(), 0.5).unwrap();
+                let mut acc = Accumulator::new(sim.output_rate(), 0.5, sim.power_filter).unwrap();
                 sim.run(&mut acc).unwrap();
                 black_box(acc.finish().unwrap());
             }

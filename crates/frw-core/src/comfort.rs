@@ -8,7 +8,9 @@
 //! (f5 = 2.37 Hz, Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91). It is applied as a causal FIR: the
 //! analogue filter's impulse response sampled from its exact H(j2πf) (no bilinear
 //! warping, so the 100 Hz band limit is right even at fs = 200 Hz), 20 s long, by
-//! overlap-save FFT blocks, so a run of any length is weighted in bounded memory.
+//! overlap-save FFT blocks, so a run of any length is weighted in bounded memory
+//! ([`AnalogFir`]). Absorbed power is made digital the same way by default
+//! ([`PowerFilter::Exact`]), or by Chrono's bilinear transform ([`PowerFilter::Bilinear`]).
 
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
 use std::sync::{Arc, Mutex};
@@ -36,15 +38,65 @@ pub fn wk(f: f64) -> Complex64 {
 /// constant of 0.56 s, so after 20 s the truncated tail is below e^-35.
 pub const WK_MEMORY: f64 = 20.0;
 
-/// Streaming Wk weighting: a causal FIR of the standard's analogue filter (its impulse
-/// response sampled over [`WK_MEMORY`] seconds, from the exact H(j2πf)), applied by
-/// overlap-save FFT blocks. Memory is O(fs·20 s), whatever the record length.
+/// Length of the absorbed-power impulse response kept (s): its slowest poles, the pair of
+/// s² + 24·s + 750, decay as e^(−12·t), so after 2 s the truncated tail is below e^-24.
+pub const POWER_MEMORY: f64 = 2.0;
+
+/// An analogue filter of this module, applied by [`AnalogFir`] from its exact H(j2πf).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Response {
+    /// The ISO 2631-1 Wk weighting ([`wk`]), dimensionless.
+    Wk,
+    /// The absorbed-power filter ([`absorbed_power_h`]), ft/s² → W^½.
+    AbsorbedPower,
+}
+
+impl Response {
+    /// The response the FIR is cut from at `f` Hz, sampled at `fs` Hz. Wk is band-limited
+    /// by its own 100 Hz low pass. The absorbed-power filter falls only as 1/f, so its
+    /// impulse response jumps at t = 0 and, band-limited to fs/2, rings before it; it is
+    /// tapered by a raised cosine from fs/4 to fs/2 (above every ride frequency at the
+    /// 250 Hz the criterion asks for) so that the ringing dies within the FIR's lead.
+    fn h(self, f: f64, fs: f64) -> Complex64 {
+        match self {
+            Response::Wk => wk(f),
+            Response::AbsorbedPower => {
+                let u = ((f / (0.25 * fs)) - 1.0).clamp(0.0, 1.0);
+                absorbed_power_h(f) * 0.5 * (1.0 + (PI * u).cos())
+            }
+        }
+    }
+
+    /// Samples of the impulse response kept before t = 0 (the FIR's lead; its output is
+    /// delayed by as much and realigned).
+    fn lead(self, fs: f64) -> usize {
+        match self {
+            Response::Wk => 0,
+            Response::AbsorbedPower => ((0.1 * fs).ceil() as usize).max(16),
+        }
+    }
+
+    /// How much of the impulse response is kept (s).
+    fn memory(self) -> f64 {
+        match self {
+            Response::Wk => WK_MEMORY,
+            Response::AbsorbedPower => POWER_MEMORY,
+        }
+    }
+}
+
+/// Streaming analogue filter: a causal FIR of the filter's impulse response sampled over
+/// its [`Response::memory`] (from the exact H(j2πf), so without the bilinear transform's
+/// frequency warping at any sample rate), applied by overlap-save FFT blocks. Memory is
+/// O(fs·memory), whatever the record length.
 #[derive(Clone)]
-pub struct WkFilter {
-    design: Arc<WkDesign>,
+pub struct AnalogFir {
+    design: Arc<FirDesign>,
     history: Vec<f64>,
     block: Vec<f64>,
     buf: Vec<Complex64>,
+    /// Outputs still to drop: the first [`FirDesign::lead`] are of times before the record.
+    skip: usize,
     /// The FFT's work space, made at the first block and kept: rustfft's `process`
     /// allocates (and the kernel zeroes) a fresh one on every call, which cost more than
     /// the transform itself.
@@ -52,56 +104,59 @@ pub struct WkFilter {
 }
 
 /// The filter's design at one sample rate: the FIR's spectrum and the FFT plan, the same
-/// for every filter at that rate.
+/// for every filter of that response at that rate.
 ///
 /// One plan serves both ways: the inverse transform is taken as conj(F(conj(x))), which
 /// rustfft computes bit for bit as its inverse plan does (the twiddles are conjugates),
 /// and the filter keeps only real parts, which conjugation leaves alone. Planning the
 /// inverse as well took the first design at 200 Hz from 0.88 to 1.04 ms.
-struct WkDesign {
+struct FirDesign {
     taps: usize,
+    /// Taps before t = 0 ([`Response::lead`]).
+    lead: usize,
     spectrum: Vec<Complex64>,
     forward: Arc<dyn rustfft::Fft<f64>>,
 }
 
-impl std::fmt::Debug for WkFilter {
+impl std::fmt::Debug for AnalogFir {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("WkFilter")
+        f.debug_struct("AnalogFir")
             .field("taps", &self.design.taps)
             .finish()
     }
 }
 
-/// How many sample rates' Wk designs [`WK_DESIGNS`] keeps.
-const WK_KEPT: usize = 8;
+/// How many (response, sample rate) designs [`FIR_DESIGNS`] keeps.
+const FIR_KEPT: usize = 8;
 
-/// Designs made so far, by sample rate: a sweep or a diagnosis makes thousands of filters
-/// at a few rates, and the design (an FFT plan, the transfer function on taps + 1
-/// frequencies, two transforms) costs more than a short run. At most [`WK_KEPT`] rates
-/// are kept, the oldest dropped first, so that a sweep over the output rate does not grow
-/// the cache without bound.
-static WK_DESIGNS: Mutex<Vec<(u64, Arc<WkDesign>)>> = Mutex::new(Vec::new());
+/// Designs made so far, by response and sample rate: a sweep or a diagnosis makes
+/// thousands of filters at a few rates, and the design (an FFT plan, the transfer function
+/// on taps + 1 frequencies, two transforms) costs more than a short run. At most
+/// [`FIR_KEPT`] are kept, the oldest dropped first, so that a sweep over the output rate
+/// does not grow the cache without bound.
+type DesignKey = (Response, u64);
+static FIR_DESIGNS: Mutex<Vec<(DesignKey, Arc<FirDesign>)>> = Mutex::new(Vec::new());
 
-impl WkDesign {
-    /// The design at `fs` Hz, made once per rate.
-    fn at(fs: f64) -> Arc<WkDesign> {
-        let key = fs.to_bits();
-        let mut cache = WK_DESIGNS
+impl FirDesign {
+    /// The design of `response` at `fs` Hz, made once per response and rate.
+    fn at(response: Response, fs: f64) -> Arc<FirDesign> {
+        let key = (response, fs.to_bits());
+        let mut cache = FIR_DESIGNS
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         if let Some((_, d)) = cache.iter().find(|(k, _)| *k == key) {
             return Arc::clone(d);
         }
-        let d = Arc::new(WkDesign::new(fs));
-        if cache.len() >= WK_KEPT {
+        let d = Arc::new(FirDesign::new(response, fs));
+        if cache.len() >= FIR_KEPT {
             cache.remove(0);
         }
         cache.push((key, Arc::clone(&d)));
         d
     }
 
-    fn new(fs: f64) -> WkDesign {
-        let taps = ((WK_MEMORY * fs).ceil() as usize)
+    fn new(response: Response, fs: f64) -> FirDesign {
+        let taps = ((response.memory() * fs).ceil() as usize)
             .next_power_of_two()
             .max(16);
         let m = 2 * taps;
@@ -109,7 +164,9 @@ impl WkDesign {
         // Impulse response: inverse FFT of H on the m-point grid, truncated to `taps`. H is
         // evaluated up to fs/2; the negative frequencies are its conjugates. The inverse
         // is conj(F(conj(H))), and only real parts are kept.
-        let half: Vec<Complex64> = (0..=m / 2).map(|k| wk(k as f64 * fs / m as f64)).collect();
+        let half: Vec<Complex64> = (0..=m / 2)
+            .map(|k| response.h(k as f64 * fs / m as f64, fs))
+            .collect();
         let mut h: Vec<Complex64> = (0..m)
             .map(|k| {
                 if k <= m / 2 {
@@ -121,12 +178,12 @@ impl WkDesign {
             .collect();
         let mut scratch = vec![Complex64::new(0.0, 0.0); forward.get_inplace_scratch_len()];
         forward.process_with_scratch(&mut h, &mut scratch);
-        let mut spectrum: Vec<Complex64> = h
-            .iter()
-            .enumerate()
-            .map(|(i, c)| {
+        // taps from t = −lead (the end of the circular response) to taps − lead − 1
+        let lead = response.lead(fs);
+        let mut spectrum: Vec<Complex64> = (0..m)
+            .map(|i| {
                 if i < taps {
-                    Complex64::new(c.re / m as f64, 0.0)
+                    Complex64::new(h[(i + m - lead) % m].re / m as f64, 0.0)
                 } else {
                     Complex64::new(0.0, 0.0)
                 }
@@ -136,34 +193,36 @@ impl WkDesign {
         for c in &mut spectrum {
             *c /= m as f64;
         }
-        WkDesign {
+        FirDesign {
             taps,
+            lead,
             spectrum,
             forward,
         }
     }
 }
 
-impl WkFilter {
-    /// A filter for sample rate `fs` (Hz).
-    pub fn new(fs: f64) -> Result<Self> {
+impl AnalogFir {
+    /// `response` for sample rate `fs` (Hz).
+    pub fn new(response: Response, fs: f64) -> Result<Self> {
         if !(fs.is_finite() && fs > 0.0) {
             return Err(Error::InvalidInput(format!(
                 "comfort needs a sample rate fs > 0, got {fs}"
             )));
         }
-        let design = WkDesign::at(fs);
+        let design = FirDesign::at(response, fs);
         let taps = design.taps;
-        Ok(WkFilter {
+        Ok(AnalogFir {
             history: vec![0.0; taps],
             block: Vec::with_capacity(taps),
             buf: vec![Complex64::new(0.0, 0.0); 2 * taps],
+            skip: design.lead,
             scratch: Vec::new(),
             design,
         })
     }
 
-    /// Feeds one sample; weighted samples come out in blocks through `out`, in order.
+    /// Feeds one sample; filtered samples come out in blocks through `out`, in order.
     pub fn push(&mut self, x: f64, out: &mut impl FnMut(f64)) {
         self.block.push(x);
         if self.block.len() == self.design.taps {
@@ -171,9 +230,12 @@ impl WkFilter {
         }
     }
 
-    /// Emits the weighted samples still buffered (the record is taken as zero after its end
-    /// only for the filter's memory, never as extra output).
+    /// Emits the filtered samples still buffered (the record is taken as zero after its
+    /// end only for the filter's memory and lead, never as extra output).
     pub fn finish(&mut self, out: &mut impl FnMut(f64)) {
+        for _ in 0..self.design.lead {
+            self.push(0.0, out);
+        }
         let n = self.block.len();
         if n > 0 {
             self.block.resize(self.design.taps, 0.0);
@@ -203,7 +265,9 @@ impl WkFilter {
         }
         d.forward
             .process_with_scratch(&mut self.buf, &mut self.scratch);
-        for c in &self.buf[taps..taps + emit] {
+        let dropped = self.skip.min(emit);
+        self.skip -= dropped;
+        for c in &self.buf[taps + dropped..taps + emit] {
             out(c.re);
         }
         self.history.copy_from_slice(&self.block);
@@ -214,7 +278,7 @@ impl WkFilter {
 /// Applies Wk to an acceleration record `acc` (m/s²) sampled at `fs` (Hz).
 pub fn weight(acc: &[f64], fs: f64) -> Result<Vec<f64>> {
     check_record(acc, fs)?;
-    let mut f = WkFilter::new(fs)?;
+    let mut f = AnalogFir::new(Response::Wk, fs)?;
     let mut out = Vec::with_capacity(acc.len());
     for &a in acc {
         f.push(a, &mut |y| out.push(y));
@@ -312,19 +376,20 @@ impl Dose {
 /// record's length.
 #[derive(Debug)]
 pub struct Meter {
-    filter: WkFilter,
+    filter: AnalogFir,
     dose: Dose,
     power: AbsorbedPower,
     samples: u64,
 }
 
 impl Meter {
-    /// A meter for sample rate `fs` (Hz).
-    pub fn new(fs: f64) -> Result<Self> {
+    /// A meter for sample rate `fs` (Hz), its absorbed power made digital as `power`
+    /// says.
+    pub fn new(fs: f64, power: PowerFilter) -> Result<Self> {
         Ok(Meter {
-            filter: WkFilter::new(fs)?,
+            filter: AnalogFir::new(Response::Wk, fs)?,
             dose: Dose::new(fs),
-            power: AbsorbedPower::new(fs)?,
+            power: AbsorbedPower::new(fs, power)?,
             samples: 0,
         })
     }
@@ -332,7 +397,7 @@ impl Meter {
     /// Adds one acceleration sample (m/s²).
     pub fn push(&mut self, a: f64) {
         self.samples += 1;
-        self.power.push(a);
+        self.power.push(a, &mut |_| {});
         let dose = &mut self.dose;
         self.filter.push(a, &mut |y| dose.add(y));
     }
@@ -347,6 +412,7 @@ impl Meter {
         }
         let dose = &mut self.dose;
         self.filter.finish(&mut |y| dose.add(y));
+        self.power.finish(&mut |_| {});
         Ok(self.dose.comfort(self.power.power()))
     }
 }
@@ -419,63 +485,148 @@ pub fn absorbed_power_h(f: f64) -> Complex64 {
     14.5 * s * (s + 44.0) / ((s + 63.0) * (s * s + 24.0 * s + 750.0))
 }
 
+/// How the absorbed-power filter [`absorbed_power_h`] is made digital.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PowerFilter {
+    /// The analogue filter's impulse response, sampled from its exact H(j2πf) and applied
+    /// as a causal FIR ([`AnalogFir`]): K(f) = |H(j2πf)|² at every sample rate (within
+    /// 0.05 % from 1 to 20 Hz at 250 Hz). The definition, and the default.
+    #[default]
+    Exact,
+    /// The bilinear (Tustin) transform without prewarping, as Project Chrono's
+    /// `ChAbsorbedPowerVertical` does: its frequency warping reads K 4 % low at 20 Hz
+    /// when sampled at 250 Hz, 0.5 % at 1 kHz. For comparison with Chrono's loggers.
+    Bilinear,
+}
+
+impl PowerFilter {
+    /// The name used in scenario files (`exact`, `bilinear`).
+    pub fn name(self) -> &'static str {
+        match self {
+            PowerFilter::Exact => "exact",
+            PowerFilter::Bilinear => "bilinear",
+        }
+    }
+
+    /// The filter named `name` (`exact` or `bilinear`).
+    pub fn parse(name: &str) -> Result<PowerFilter> {
+        [PowerFilter::Exact, PowerFilter::Bilinear]
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| {
+                Error::InvalidInput(format!(
+                    "unknown absorbed-power filter {name:?}: give \"exact\" (the analogue \
+                     definition) or \"bilinear\" (Project Chrono's discretisation)"
+                ))
+            })
+    }
+}
+
 /// Streaming absorbed power of a vertical acceleration (m/s²): the record in ft/s²
-/// through [`absorbed_power_h`] discretised by the bilinear (Tustin) transform without
-/// prewarping, as Chrono does, and P (W) the mean square of the output.
+/// through [`absorbed_power_h`], made digital as [`PowerFilter`] says, and P (W) the
+/// mean square of the output.
 ///
 /// The filter has a zero at s = 0, so a constant offset (1 g) does not count: the first
 /// sample is taken as the level the input held before the record (the filter starts in
 /// its steady state there) instead of a step from zero. Chrono instead ramps the input
-/// in over 0.2–0.5 s, which reads 0.6–0.8 % lower on a 60 s sine. The bilinear
-/// transform's frequency warping is below 0.2 % in frequency up to 10 Hz at 1 kHz and
-/// below 0.9 % at 200 Hz; Chrono asks for ≥ 250 Hz.
+/// in over 0.2–0.5 s, which reads 0.6–0.8 % lower on a 60 s sine.
 #[derive(Debug, Clone)]
 pub struct AbsorbedPower {
-    b: [f64; 4],
-    a: [f64; 4],
-    z: [f64; 3],
+    stage: PowerStage,
     x0: Option<f64>,
     sum: f64,
     n: u64,
 }
 
+#[derive(Debug, Clone)]
+enum PowerStage {
+    Exact(AnalogFir),
+    Bilinear(Tustin),
+}
+
+/// A cubic over a cubic in z⁻¹, in transposed direct form II.
+#[derive(Debug, Clone)]
+struct Tustin {
+    b: [f64; 4],
+    a: [f64; 4],
+    z: [f64; 3],
+}
+
+impl Tustin {
+    /// [`absorbed_power_h`] by the bilinear transform at `fs` Hz.
+    fn new(fs: f64) -> Tustin {
+        // N(s) and D(s), ascending powers of s
+        let num = [0.0, 14.5 * 44.0, 14.5, 0.0];
+        let den = [63.0 * 750.0, 63.0 * 24.0 + 750.0, 63.0 + 24.0, 1.0];
+        let (b, a) = (bilinear(&num, fs), bilinear(&den, fs));
+        Tustin {
+            b: b.map(|v| v / a[0]),
+            a: a.map(|v| v / a[0]),
+            z: [0.0; 3],
+        }
+    }
+
+    fn filter(&mut self, x: f64) -> f64 {
+        let y = self.b[0] * x + self.z[0];
+        self.z[0] = self.b[1] * x - self.a[1] * y + self.z[1];
+        self.z[1] = self.b[2] * x - self.a[2] * y + self.z[2];
+        self.z[2] = self.b[3] * x - self.a[3] * y;
+        y
+    }
+}
+
 impl AbsorbedPower {
-    /// A filter for sample rate `fs` (Hz).
-    pub fn new(fs: f64) -> Result<Self> {
+    /// A filter for sample rate `fs` (Hz), made digital as `filter` says.
+    pub fn new(fs: f64, filter: PowerFilter) -> Result<Self> {
         if !(fs > 0.0 && fs.is_finite()) {
             return Err(Error::InvalidInput(format!(
                 "absorbed power needs a sample rate > 0 Hz, got {fs}"
             )));
         }
-        // N(s) and D(s), ascending powers of s
-        let num = [0.0, 14.5 * 44.0, 14.5, 0.0];
-        let den = [63.0 * 750.0, 63.0 * 24.0 + 750.0, 63.0 + 24.0, 1.0];
-        let (b, a) = (bilinear(&num, fs), bilinear(&den, fs));
+        let stage = match filter {
+            PowerFilter::Exact => PowerStage::Exact(AnalogFir::new(Response::AbsorbedPower, fs)?),
+            PowerFilter::Bilinear => PowerStage::Bilinear(Tustin::new(fs)),
+        };
         Ok(AbsorbedPower {
-            b: b.map(|v| v / a[0]),
-            a: a.map(|v| v / a[0]),
-            z: [0.0; 3],
+            stage,
             x0: None,
             sum: 0.0,
             n: 0,
         })
     }
 
-    /// Adds one acceleration sample (m/s²); returns the filter's output (W^½).
-    pub fn push(&mut self, acc: f64) -> f64 {
+    /// Adds one acceleration sample (m/s²); the filter's output (W^½) comes out through
+    /// `out`, in order (in blocks for [`PowerFilter::Exact`]).
+    pub fn push(&mut self, acc: f64, out: &mut impl FnMut(f64)) {
         let x0 = *self.x0.get_or_insert(acc);
         let x = (acc - x0) * FT_PER_M;
-        // transposed direct form II
-        let y = self.b[0] * x + self.z[0];
-        self.z[0] = self.b[1] * x - self.a[1] * y + self.z[1];
-        self.z[1] = self.b[2] * x - self.a[2] * y + self.z[2];
-        self.z[2] = self.b[3] * x - self.a[3] * y;
-        self.sum += y * y;
-        self.n += 1;
-        y
+        let (sum, n) = (&mut self.sum, &mut self.n);
+        let mut add = |y: f64| {
+            *sum += y * y;
+            *n += 1;
+            out(y);
+        };
+        match &mut self.stage {
+            PowerStage::Exact(f) => f.push(x, &mut add),
+            PowerStage::Bilinear(f) => add(f.filter(x)),
+        }
     }
 
-    /// Absorbed power of everything pushed (W).
+    /// Emits the output still buffered; afterwards [`AbsorbedPower::power`] counts every
+    /// sample pushed.
+    pub fn finish(&mut self, out: &mut impl FnMut(f64)) {
+        if let PowerStage::Exact(f) = &mut self.stage {
+            let (sum, n) = (&mut self.sum, &mut self.n);
+            f.finish(&mut |y| {
+                *sum += y * y;
+                *n += 1;
+                out(y);
+            });
+        }
+    }
+
+    /// Absorbed power of the output emitted so far (W).
     pub fn power(&self) -> f64 {
         if self.n == 0 {
             0.0
@@ -515,14 +666,15 @@ fn bilinear(p: &[f64; 4], fs: f64) -> [f64; 4] {
     out
 }
 
-/// Absorbed power (W) of a vertical acceleration record (m/s²) at `fs` Hz
-/// ([`AbsorbedPower`]).
-pub fn absorbed_power(acc: &[f64], fs: f64) -> Result<f64> {
+/// Absorbed power (W) of a vertical acceleration record (m/s²) at `fs` Hz, the filter
+/// made digital as `filter` says ([`AbsorbedPower`]).
+pub fn absorbed_power(acc: &[f64], fs: f64, filter: PowerFilter) -> Result<f64> {
     check_record(acc, fs)?;
-    let mut p = AbsorbedPower::new(fs)?;
+    let mut p = AbsorbedPower::new(fs, filter)?;
     for &a in acc {
-        p.push(a);
+        p.push(a, &mut |_| {});
     }
+    p.finish(&mut |_| {});
     Ok(p.power())
 }
 
@@ -622,11 +774,11 @@ pub fn shock_peak(acc: &[f64], fs: f64) -> Result<(f64, usize)> {
         ))
 }
 
-/// Evaluates a vertical acceleration record (m/s²) at `fs` Hz (the same arithmetic as a
-/// [`Meter`] fed sample by sample).
-pub fn evaluate(acc: &[f64], fs: f64) -> Result<Comfort> {
+/// Evaluates a vertical acceleration record (m/s²) at `fs` Hz, the absorbed power made
+/// digital as `power` says (the same arithmetic as a [`Meter`] fed sample by sample).
+pub fn evaluate(acc: &[f64], fs: f64, power: PowerFilter) -> Result<Comfort> {
     check_record(acc, fs)?;
-    let mut m = Meter::new(fs)?;
+    let mut m = Meter::new(fs, power)?;
     for &a in acc {
         m.push(a);
     }

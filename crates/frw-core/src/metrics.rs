@@ -139,14 +139,15 @@ pub struct Summary {
 }
 
 impl Accumulator {
-    /// For samples at `fs` Hz, with the seat `seat_x` m ahead of the centre of mass.
-    pub fn new(fs: f64, seat_x: f64) -> Result<Self> {
+    /// For samples at `fs` Hz, with the seat `seat_x` m ahead of the centre of mass and
+    /// the absorbed power made digital as `power` says.
+    pub fn new(fs: f64, seat_x: f64, power: crate::comfort::PowerFilter) -> Result<Self> {
         Ok(Accumulator {
             max_abs: [0.0; N_CHANNELS],
             sum_sq: [0.0; N_CHANNELS],
             count: 0,
-            cg: Meter::new(fs)?,
-            seat: Meter::new(fs)?,
+            cg: Meter::new(fs, power)?,
+            seat: Meter::new(fs, power)?,
             seat_x,
             shock: ShockFilter::new(fs)?,
             crossings: vec![],
@@ -282,6 +283,7 @@ pub fn variations(a: &[ChannelStats], b: &[ChannelStats]) -> Vec<ComparisonRow> 
 mod tests {
     use super::*;
     use crate::channels::Sample;
+    use crate::comfort::PowerFilter;
 
     #[test]
     fn stats_and_variation() {
@@ -313,7 +315,7 @@ mod tests {
         );
         assert_eq!(paper_label("defl_2").as_deref(), Some("DD of S 2"));
         assert_eq!(paper_label("pitch").as_deref(), Some("PA"));
-        let mut acc = Accumulator::new(200.0, 0.5).unwrap();
+        let mut acc = Accumulator::new(200.0, 0.5, PowerFilter::Exact).unwrap();
         for (i, v) in [3.0, -4.0].into_iter().enumerate() {
             acc.push(&Sample {
                 t: i as f64,
@@ -332,11 +334,11 @@ mod tests {
         // Comfort is that of the same records evaluated whole (seat: 3 + 0.5·2, −4 + 0.5·2).
         assert_eq!(
             summary.cg,
-            crate::comfort::evaluate(&[3.0, -4.0], 200.0).unwrap()
+            crate::comfort::evaluate(&[3.0, -4.0], 200.0, PowerFilter::Exact).unwrap()
         );
         assert_eq!(
             summary.seat,
-            crate::comfort::evaluate(&[4.0, -3.0], 200.0).unwrap()
+            crate::comfort::evaluate(&[4.0, -3.0], 200.0, PowerFilter::Exact).unwrap()
         );
     }
 }

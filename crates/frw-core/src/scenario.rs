@@ -171,11 +171,17 @@ impl Default for RunSection {
 pub struct ComfortSection {
     /// Seat position along the hull (m from the centre of mass, positive ahead), default 0.5.
     pub seat_x: f64,
+    /// How the absorbed-power filter is made digital: `exact` (the analogue K(f) at every
+    /// sample rate, default) or `bilinear` (Project Chrono's discretisation).
+    pub absorbed_power_filter: crate::comfort::PowerFilter,
 }
 
 impl Default for ComfortSection {
     fn default() -> Self {
-        ComfortSection { seat_x: 0.5 }
+        ComfortSection {
+            seat_x: 0.5,
+            absorbed_power_filter: crate::comfort::PowerFilter::Exact,
+        }
     }
 }
 

@@ -104,6 +104,8 @@ pub struct Simulation {
     pub obstacles: Vec<crate::road::Obstacle>,
     /// The scenario's virtual sensors, logged beside the dictionary channels.
     pub sensors: Vec<crate::sensors::Sensor>,
+    /// How the comfort figures' absorbed-power filter is made digital.
+    pub power_filter: crate::comfort::PowerFilter,
 }
 
 impl Simulation {
@@ -172,6 +174,7 @@ impl Simulation {
             max_stable_dt,
             obstacles: sc.road.obstacles.clone(),
             sensors: sc.virtual_sensors()?,
+            power_filter: sc.comfort.absorbed_power_filter,
         })
     }
 
@@ -324,11 +327,8 @@ impl Simulation {
     pub(crate) fn accumulator(&self, seat_x: f64) -> Result<crate::metrics::Accumulator> {
         let l = self.model.params.stations;
         Ok(
-            crate::metrics::Accumulator::new(self.output_rate(), seat_x)?.with_obstacles(
-                &self.obstacles,
-                &self.travel,
-                l[0] - l[STATIONS - 1],
-            ),
+            crate::metrics::Accumulator::new(self.output_rate(), seat_x, self.power_filter)?
+                .with_obstacles(&self.obstacles, &self.travel, l[0] - l[STATIONS - 1]),
         )
     }
 

@@ -616,13 +616,14 @@ pub struct ChannelFigures {
 }
 
 /// The figures of named columns sampled at `fs` Hz, with the seat `seat_x` m ahead of the
-/// centre of mass (a scenario's default `[comfort] seat_x` when `None`). Names outside
-/// the channel dictionary are ignored.
+/// centre of mass (a scenario's default `[comfort] seat_x` when `None`) and the absorbed
+/// power made digital as `power` says. Names outside the channel dictionary are ignored.
 pub fn channel_figures(
     names: &[String],
     columns: Vec<Vec<f64>>,
     fs: f64,
     seat_x: Option<f64>,
+    power: comfort::PowerFilter,
 ) -> frw_core::Result<ChannelFigures> {
     let seat_x = seat_x.unwrap_or(frw_core::scenario::ComfortSection::default().seat_x);
     let mut ch = Channels {
@@ -642,8 +643,8 @@ pub fn channel_figures(
         ch.get("pitch_acc").filter(|c| !c.is_empty()),
     ) {
         (Some(a), Some(p)) => Some(ComfortAt {
-            cg: comfort::evaluate(a, fs)?,
-            seat: comfort::evaluate(&comfort::point_acceleration(a, p, seat_x), fs)?,
+            cg: comfort::evaluate(a, fs, power)?,
+            seat: comfort::evaluate(&comfort::point_acceleration(a, p, seat_x), fs, power)?,
             seat_x: Some(seat_x),
         }),
         _ => None,

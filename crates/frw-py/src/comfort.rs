@@ -15,17 +15,25 @@ fn comfort_evaluate<'py>(
     py: Python<'py>,
     acc: PyReadonlyArray1<'py, f64>,
     fs: f64,
+    filter: &str,
 ) -> Result<Bound<'py, PyAny>> {
     let a = vec(&acc);
-    let c = py.detach(|| comfort::evaluate(&a, fs))?;
+    let power = comfort::PowerFilter::parse(filter)?;
+    let c = py.detach(|| comfort::evaluate(&a, fs, power))?;
     to_py(py, &c)
 }
 
 /// Absorbed power (W) of a vertical acceleration record (m/s²).
 #[pyfunction]
-fn comfort_absorbed_power(py: Python<'_>, acc: PyReadonlyArray1<'_, f64>, fs: f64) -> Result<f64> {
+fn comfort_absorbed_power(
+    py: Python<'_>,
+    acc: PyReadonlyArray1<'_, f64>,
+    fs: f64,
+    filter: &str,
+) -> Result<f64> {
     let a = vec(&acc);
-    Ok(py.detach(|| comfort::absorbed_power(&a, fs))?)
+    let power = comfort::PowerFilter::parse(filter)?;
+    Ok(py.detach(|| comfort::absorbed_power(&a, fs, power))?)
 }
 
 /// The shock criterion (peak g, sample index) of a vertical seat acceleration (m/s²).

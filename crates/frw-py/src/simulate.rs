@@ -89,9 +89,11 @@ fn channel_figures<'py>(
     cols: Vec<PyReadonlyArray1<'py, f64>>,
     fs: f64,
     seat_x: Option<f64>,
+    filter: &str,
 ) -> Result<Bound<'py, PyAny>> {
     let data: Vec<Vec<f64>> = cols.iter().map(vec).collect();
-    let f = py.detach(|| frw_ops::run::channel_figures(&names, data, fs, seat_x))?;
+    let power = frw_core::comfort::PowerFilter::parse(filter)?;
+    let f = py.detach(|| frw_ops::run::channel_figures(&names, data, fs, seat_x, power))?;
     to_py(py, &f)
 }
 

@@ -64,7 +64,7 @@ fn dose_values_of_a_steady_sine() {
     let x: Vec<f64> = (0..80_000)
         .map(|i| (2.0 * PI * f * i as f64 / fs).sin() / gain)
         .collect();
-    let c = evaluate(&x, fs).unwrap();
+    let c = evaluate(&x, fs, PowerFilter::Exact).unwrap();
     assert!((c.a_w - FRAC_1_SQRT_2).abs() < 0.01, "{}", c.a_w);
     let vdv = (3.0 * 200.0 / 8.0f64).powf(0.25);
     assert!((c.vdv / vdv - 1.0).abs() < 0.01, "{} vs {vdv}", c.vdv);
@@ -78,13 +78,13 @@ fn streaming_meter_equals_the_batch_evaluation_and_block_boundaries_do_not_matte
     let x: Vec<f64> = (0..30_011)
         .map(|i| ((i as f64) * 0.37).sin() + 0.3 * ((i as f64) * 0.011).cos())
         .collect();
-    let batch = evaluate(&x, fs).unwrap();
-    let mut m = Meter::new(fs).unwrap();
+    let batch = evaluate(&x, fs, PowerFilter::Exact).unwrap();
+    let mut m = Meter::new(fs, PowerFilter::Exact).unwrap();
     x.iter().for_each(|&a| m.push(a));
     assert_eq!(m.finish().unwrap(), batch);
     // The FIR equals direct convolution with its taps: compare a short record.
     let y = weight(&x[..9000], fs).unwrap();
-    let f = WkFilter::new(fs).unwrap();
+    let f = AnalogFir::new(Response::Wk, fs).unwrap();
     let mut h = f.design.spectrum.clone();
     rustfft::FftPlanner::<f64>::new()
         .plan_fft_inverse(h.len())
@@ -124,21 +124,27 @@ const SPEC: [(f64, f64, f64); 7] = [
 ];
 
 /// P of a sine of RMS `rms` (m/s²) at `f` Hz, `secs` long at `fs`, the first 5 s
-/// dropped (the filter's start-up), plus `offset`.
-fn sine_power(f: f64, fs: f64, rms: f64, offset: f64, secs: f64) -> f64 {
-    let mut p = AbsorbedPower::new(fs).unwrap();
+/// dropped (the filter's start-up), plus `offset`, through `filter`.
+fn sine_power_by(filter: PowerFilter, f: f64, fs: f64, rms: f64, offset: f64, secs: f64) -> f64 {
+    let mut p = AbsorbedPower::new(fs, filter).unwrap();
     let n = (secs * fs) as usize;
     let skip = (5.0 * fs) as usize;
-    let (mut sum, mut k) = (0.0, 0);
+    let mut y = Vec::with_capacity(n);
     for i in 0..n {
         let t = i as f64 / fs;
-        let y = p.push(offset + rms * 2f64.sqrt() * (2.0 * PI * f * t).sin());
-        if i >= skip {
-            sum += y * y;
-            k += 1;
-        }
+        p.push(
+            offset + rms * 2f64.sqrt() * (2.0 * PI * f * t).sin(),
+            &mut |v| y.push(v),
+        );
     }
-    sum / k as f64
+    p.finish(&mut |v| y.push(v));
+    assert_eq!(y.len(), n, "one output per input");
+    y[skip..].iter().map(|v| v * v).sum::<f64>() / (n - skip) as f64
+}
+
+/// [`sine_power_by`] through the default, exact filter.
+fn sine_power(f: f64, fs: f64, rms: f64, offset: f64, secs: f64) -> f64 {
+    sine_power_by(PowerFilter::Exact, f, fs, rms, offset, secs)
 }
 
 #[test]
@@ -149,21 +155,47 @@ fn absorbed_power_matches_the_spec_table() {
         // P for 1 m/s² rms = K·(3.2808 ft/s²)²
         let pk = kf * FT_PER_M * FT_PER_M;
         assert!((pk / p - 1.0).abs() < 5e-3, "P({f}) = {pk}, table {p}");
-        let measured = sine_power(f, 1000.0, 1.0, 0.0, 60.0);
-        assert!(
-            (measured / p - 1.0).abs() < 5e-3,
-            "discrete P({f}) = {measured}, table {p}"
-        );
+        for filter in [PowerFilter::Exact, PowerFilter::Bilinear] {
+            let measured = sine_power_by(filter, f, 1000.0, 1.0, 0.0, 60.0);
+            assert!(
+                (measured / p - 1.0).abs() < 5e-3,
+                "{filter:?} P({f}) = {measured}, table {p}"
+            );
+        }
     }
-    // the spec's worked figure: 2.1116 W at 4 Hz, 1 kHz, 60 s, first 5 s dropped
-    assert!((sine_power(4.0, 1000.0, 1.0, 0.0, 60.0) - 2.1116).abs() < 2e-4);
+    // the spec's worked figure, of Chrono's bilinear filter: 2.1116 W at 4 Hz, 1 kHz,
+    // 60 s, first 5 s dropped
+    let chrono = sine_power_by(PowerFilter::Bilinear, 4.0, 1000.0, 1.0, 0.0, 60.0);
+    assert!((chrono - 2.1116).abs() < 2e-4, "{chrono}");
+}
+
+#[test]
+fn the_exact_filter_keeps_k_within_half_a_percent_from_1_to_20_hz_at_every_rate() {
+    // K(f) of the definition, read off steady sines of 1 m/s² rms: P = K·(ft per m)²
+    for fs in [250.0, 500.0, 1000.0] {
+        for f in [1.0, 2.0, 3.15, 4.46, 6.3, 8.0, 12.5, 16.0, 20.0] {
+            let want = absorbed_power_h(f).norm_sqr() * FT_PER_M * FT_PER_M;
+            let got = sine_power(f, fs, 1.0, 0.0, 40.0);
+            assert!(
+                (got / want - 1.0).abs() < 5e-3,
+                "{fs} Hz, {f} Hz: {got} W vs K(f) {want} W"
+            );
+        }
+    }
+    // the check sees Chrono's warping: −4 % at 20 Hz sampled at 250 Hz
+    let want = absorbed_power_h(20.0).norm_sqr() * FT_PER_M * FT_PER_M;
+    let chrono = sine_power_by(PowerFilter::Bilinear, 20.0, 250.0, 1.0, 0.0, 40.0);
+    assert!(
+        chrono / want - 1.0 < -0.03,
+        "bilinear at 250 Hz: {chrono} W vs {want} W"
+    );
 }
 
 #[test]
 fn the_discrete_filter_is_the_bilinear_transform_of_h() {
     // |H_d(e^{jωT})|² equals |H(jΩ)|² at the warped Ω = 2·fs·tan(ωT/2)
     let fs = 500.0;
-    let p = AbsorbedPower::new(fs).unwrap();
+    let p = Tustin::new(fs);
     for f in [0.5, 3.0, 4.46, 12.0, 40.0] {
         let z = Complex64::from_polar(1.0, -2.0 * PI * f / fs);
         let (mut num, mut den, mut zk) = (
@@ -186,7 +218,10 @@ fn the_discrete_filter_is_the_bilinear_transform_of_h() {
 #[test]
 fn a_constant_offset_absorbs_no_power() {
     let acc = vec![9.81; 20_000];
-    assert_eq!(absorbed_power(&acc, 1000.0).unwrap(), 0.0);
+    assert_eq!(
+        absorbed_power(&acc, 1000.0, PowerFilter::Exact).unwrap(),
+        0.0
+    );
     // and 1 g under a sine changes nothing
     let with = sine_power(4.0, 1000.0, 1.0, 9.81, 30.0);
     let without = sine_power(4.0, 1000.0, 1.0, 0.0, 30.0);
@@ -214,7 +249,7 @@ fn absorbed_power_does_not_depend_on_the_sample_rate_from_250_hz() {
                 .sum()
             })
             .collect();
-        absorbed_power(&acc, fs).unwrap()
+        absorbed_power(&acc, fs, PowerFilter::Exact).unwrap()
     };
     let reference = power(4000.0);
     for fs in [250.0, 500.0, 1000.0, 2000.0] {
@@ -276,14 +311,17 @@ fn the_shock_filter_is_chronos_two_butterworth_low_passes() {
 fn the_wk_design_cache_keeps_a_few_rates() {
     // a sweep over the output rate: more rates than are kept, each asked for twice
     for round in 0..2 {
-        for k in 0..WK_KEPT + 4 {
+        for k in 0..FIR_KEPT + 4 {
             let fs = 100.0 + 7.0 * k as f64;
-            let d = WkDesign::at(fs);
-            assert!(Arc::ptr_eq(&d, &WkDesign::at(fs)), "round {round}, {fs} Hz");
+            let d = FirDesign::at(Response::Wk, fs);
+            assert!(
+                Arc::ptr_eq(&d, &FirDesign::at(Response::Wk, fs)),
+                "round {round}, {fs} Hz"
+            );
         }
     }
-    let kept = WK_DESIGNS.lock().unwrap().len();
-    assert!(kept <= WK_KEPT, "{kept} designs kept");
+    let kept = FIR_DESIGNS.lock().unwrap().len();
+    assert!(kept <= FIR_KEPT, "{kept} designs kept");
 }
 
 #[test]
@@ -299,7 +337,7 @@ fn the_forward_plan_conjugated_is_rustffts_inverse_bit_for_bit() {
         (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
     for fs in [50.0, 200.0, 1000.0, 2000.0] {
-        let m = 2 * WkDesign::at(fs).taps;
+        let m = 2 * FirDesign::at(Response::Wk, fs).taps;
         for m in [m, 3 * 5 * 7 * 11] {
             let mut planner = rustfft::FftPlanner::<f64>::new();
             let (f, i) = (planner.plan_fft_forward(m), planner.plan_fft_inverse(m));

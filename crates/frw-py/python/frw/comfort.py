@@ -23,18 +23,21 @@ def weight(acc: npt.ArrayLike, fs: float) -> Array:
     return _frw.comfort_weight(np.ascontiguousarray(acc, dtype=np.float64), float(fs))
 
 
-def evaluate(acc: npt.ArrayLike, fs: float) -> dict[str, Any]:
-    """a_w, VDV, MTVV, crest factor, ratios and the Annex C reaction of a record (m/s²)."""
-    return _frw.comfort_evaluate(np.ascontiguousarray(acc, dtype=np.float64), float(fs))
+def evaluate(acc: npt.ArrayLike, fs: float, filter: str = "exact") -> dict[str, Any]:
+    """a_w, VDV, MTVV, crest factor, ratios, the Annex C reaction and the absorbed power
+    of a record (m/s²); ``filter`` as in :func:`absorbed_power`."""
+    return _frw.comfort_evaluate(np.ascontiguousarray(acc, dtype=np.float64), float(fs), filter)
 
 
-def absorbed_power(acc: npt.ArrayLike, fs: float) -> float:
+def absorbed_power(acc: npt.ArrayLike, fs: float, filter: str = "exact") -> float:
     """Absorbed power (W) of a vertical acceleration record (m/s²) sampled at fs (Hz): the
-    record in ft/s² through Project Chrono's ``ChAbsorbedPowerVertical`` filter
-    H(s) = 14.5·s·(s + 44)/((s + 63)(s² + 24 s + 750)), bilinear, and the mean square
-    of its output. 6 W at the driver's seat is the usual ride limit. A constant offset
-    (1 g) absorbs nothing."""
-    return _frw.comfort_absorbed_power(np.ascontiguousarray(acc, dtype=np.float64), float(fs))
+    record in ft/s² through the filter of Project Chrono's ``ChAbsorbedPowerVertical``,
+    H(s) = 14.5·s·(s + 44)/((s + 63)(s² + 24 s + 750)), and the mean square of its
+    output. ``filter="exact"`` applies H's own impulse response (K(f) = |H(j2πf)|² at
+    every rate); ``"bilinear"`` is Chrono's Tustin transform, which reads 4 % low at
+    20 Hz when sampled at 250 Hz. 6 W at the driver's seat is the usual ride limit. A
+    constant offset (1 g) absorbs nothing."""
+    return _frw.comfort_absorbed_power(np.ascontiguousarray(acc, dtype=np.float64), float(fs), filter)
 
 
 def shock_peak(acc: npt.ArrayLike, fs: float) -> tuple[float, int]:

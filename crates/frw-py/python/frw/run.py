@@ -81,9 +81,11 @@ class Run:
         """Tables 5–7 and ISO 2631-1 figures, as ``frw run --json`` prints them:
         ``{"channels": {name: {"max", "rms"}}, "comfort": {"cg", "seat", "seat_x"}}``."""
         if self._metrics is None:
-            seat = float(self.scenario["comfort.seat_x"]) if self.scenario is not None else None
+            sc = self.scenario
+            seat = float(sc["comfort.seat_x"]) if sc is not None else None
+            power = str(sc["comfort.absorbed_power_filter"]) if sc is not None else "exact"
             names = [n for n in self._channels if n != "t"]
-            self._metrics = _frw.channel_figures(names, [self._channels[n] for n in names], self.fs, seat)
+            self._metrics = _frw.channel_figures(names, [self._channels[n] for n in names], self.fs, seat, power)
         return copy.deepcopy(self._metrics)
 
     def to_pandas(self) -> pandas.DataFrame:
