@@ -358,13 +358,18 @@ fn prepare<'a>(
     let mut fit_masks = masks_of(&mut fit_runs);
     let mut hold_masks = masks_of(&mut holdouts);
     let n_ch = first.len();
+    // the comparison widens each mask by the period of the band's lowest frequency
+    let smear = 1.0 / (opt.f_low * 10f64.powf(-0.05));
     let dropped: Vec<bool> = (0..n_ch)
         .map(|c| {
             fit_runs
                 .iter()
                 .zip(&fit_masks)
                 .chain(holdouts.iter().zip(&hold_masks))
-                .any(|(r, m)| quality::masked_share(&m[c], r.duration()) > quality::DROP_FRACTION)
+                .any(|(r, m)| {
+                    let span = [r.t0, r.t0 + r.duration()];
+                    quality::masked_share(&m[c], span, smear) > quality::DROP_FRACTION
+                })
         })
         .collect();
     if dropped.iter().all(|&d| d) {

@@ -456,9 +456,26 @@ fn bridge(x: &mut [f64], flag: &[bool]) {
     }
 }
 
-/// Share of a run of `duration` seconds that `ranges` (s) cover.
-pub(crate) fn masked_share(ranges: &[[f64; 2]], duration: f64) -> f64 {
-    ranges.iter().map(|r| r[1] - r[0]).sum::<f64>() / duration.max(1e-12)
+/// Share of the run `span` (s, its first and last sample's times) that `ranges` (s)
+/// cover once each is widened by `smear` (s) either way, as the comparison masks them
+/// ([`crate::diagnose::case::Case::exclude`]): many short clipped stretches can mask
+/// a whole channel.
+pub(crate) fn masked_share(ranges: &[[f64; 2]], span: [f64; 2], smear: f64) -> f64 {
+    let mut widened: Vec<[f64; 2]> = ranges
+        .iter()
+        .map(|r| [(r[0] - smear).max(span[0]), (r[1] + smear).min(span[1])])
+        .filter(|r| r[1] > r[0])
+        .collect();
+    widened.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let (mut covered, mut end) = (0.0, f64::NEG_INFINITY);
+    for r in widened {
+        let start = r[0].max(end);
+        if r[1] > start {
+            covered += r[1] - start;
+        }
+        end = end.max(r[1]);
+    }
+    covered / (span[1] - span[0]).max(1e-12)
 }
 
 #[cfg(test)]
@@ -509,5 +526,19 @@ mod tests {
             spikes(&p).iter().map(|s| s.0).collect::<Vec<_>>(),
             vec![777, 780]
         );
+    }
+
+    #[test]
+    fn the_masked_share_counts_the_widening_once() {
+        let span = [10.0, 69.0];
+        // 0.1 s stretches every 3 s: 3 % of the run raw, all of it once widened by 2 s
+        let short: Vec<[f64; 2]> = (0..20)
+            .map(|k| [10.0 + 3.0 * k as f64, 10.1 + 3.0 * k as f64])
+            .collect();
+        assert!((masked_share(&short, span, 0.0) - 2.0 / 59.0).abs() < 1e-9);
+        assert!((masked_share(&short, span, 2.0) - 1.0).abs() < 1e-9);
+        // overlaps are counted once, and the run's ends clip the widening
+        let two = [[9.0, 12.0], [11.0, 13.0]];
+        assert!((masked_share(&two, span, 1.0) - 4.0 / 59.0).abs() < 1e-9);
     }
 }
