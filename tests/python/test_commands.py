@@ -41,6 +41,13 @@ def _cases(root: Path, tmp: Path) -> list[tuple[str, list[str], dict[str, Any]]]
     log, csv = str(tmp / "run.mcap"), str(tmp / "run.csv")
     twin = ["--model", str(c / "diagnose_nominal.toml"), "--out", str(tmp / "twin"), "--effects", "none", "--duration", "24"]
     fit, hold = str(tmp / "twin" / "runs" / "case_000_fit.csv"), str(tmp / "twin" / "runs" / "case_000_holdout.csv")
+    design = tmp / "design.toml"
+    design.write_text(
+        f'[design]\nscenario = "{m113}"\nbudget = 32\ncompare_budget = 16\nparticles = 8\nduration = 6.0\n'
+        "[variables]\nk2 = [0.0, 6.0e7]\nsuspension_damping = [5.0e3, 4.0e4]\n"
+        '[[mission]]\nclass = "C"\nspeed = 12.0\nweight = 1.0\n'
+        '[[mission]]\nclass = "D"\nspeed = 6.0\nweight = 1.0\n'
+    )
     return [
         ("check", ["check", m113], {"scenario": m113}),
         ("modes", ["modes", m113, "--wheel-stiffness", "6.24e5"], {"scenario": m113, "wheel_stiffness": 6.24e5}),
@@ -60,6 +67,7 @@ def _cases(root: Path, tmp: Path) -> list[tuple[str, list[str], dict[str, Any]]]
                       "--only", "friction", "--corrected", str(tmp / "corrected.toml"), "--log", str(tmp / "d.mcap")],
          {"model": c / "diagnose_nominal.toml", "fit": fit, "holdout": hold, "options": {"only": ["friction"]},
           "corrected": tmp / "corrected.toml", "log": tmp / "d.mcap"}),
+        ("design", ["design", str(design)], {"design": design}),
     ]
 
 
@@ -71,7 +79,7 @@ def test_every_command_reports_to_python_what_the_cli_prints(frw_bin: Path, root
         assert _without_clocks(py) == _without_clocks(cli), name
         names.append(name)
     assert sorted(names) == sorted(
-        ["run", "check", "compare", "modes", "road", "fit-wheel", "spectra", "sweep", "twin", "diagnose"]
+        ["run", "check", "compare", "modes", "road", "fit-wheel", "spectra", "sweep", "twin", "diagnose", "design"]
     )
 
 

@@ -20,9 +20,32 @@ def test_absorbed_power_equals_scipys_bilinear_filter() -> None:
     # the filter starts in its steady state at the first sample (1 g absorbs nothing)
     y, _ = scipy.signal.lfilter(b, a, (acc - acc[0]) * FT, zi=np.zeros(3))
     want = float(np.mean(y**2))
-    got = frw.comfort.absorbed_power(acc, fs)
+    got = frw.comfort.absorbed_power(acc, fs, filter="bilinear")
     assert abs(got / want - 1.0) < 1e-9, (got, want)
     assert frw.comfort.absorbed_power(np.full(5000, 9.81), 1000.0) == 0.0
+
+
+def test_the_exact_filter_is_the_analogue_k_at_250_hz_where_the_bilinear_one_is_not() -> None:
+    # a ride-like random record at 250 Hz (Chrono's lowest rate), its absorbed power from
+    # the analogue |H(j2πf)|² on the record's own spectrum (scipy.signal.freqs)
+    fs = 250.0
+    rng = np.random.default_rng(11)
+    n = int(120 * fs)
+    acc = scipy.signal.lfilter(*scipy.signal.butter(2, 30.0, fs=fs), rng.standard_normal(n))
+    num, den = [14.5, 14.5 * 44.0, 0.0], np.polymul([1.0, 63.0], [1.0, 24.0, 750.0])
+    spec = np.fft.rfft(acc * FT)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    _, h = scipy.signal.freqs(num, den, worN=2 * np.pi * f)
+    weight = np.full(f.size, 2.0)
+    weight[0] = 1.0
+    if n % 2 == 0:
+        weight[-1] = 1.0
+    analogue = float(np.sum(weight * np.abs(h * spec) ** 2) / n**2)
+    exact = frw.comfort.absorbed_power(acc, fs)
+    chrono = frw.comfort.absorbed_power(acc, fs, filter="bilinear")
+    assert abs(exact / analogue - 1.0) < 5e-3, (exact, analogue)
+    # the bilinear filter's warping reads this record low
+    assert chrono / analogue - 1.0 < -0.01, (chrono, analogue)
 
 
 def test_a_4_hz_sine_absorbs_the_spec_figure() -> None:

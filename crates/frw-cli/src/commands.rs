@@ -87,6 +87,7 @@ pub fn dispatch(cmd: Command, json_out: bool) -> Result<()> {
         Command::Check { scenario } => check(&CheckRequest { scenario }, json_out),
         Command::Diagnose(a) => crate::diagnose::run(a, json_out),
         Command::Twin(a) => crate::twin::run(a, json_out),
+        Command::Design(a) => crate::design::run(a, json_out),
         Command::Sweep {
             sweep,
             output,

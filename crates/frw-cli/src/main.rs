@@ -1,6 +1,7 @@
 //! `frw`: ride dynamics of a tracked vehicle with flexible road wheels, from the command line.
 
 mod commands;
+mod design;
 mod diagnose;
 mod plot;
 mod progress;
@@ -177,6 +178,9 @@ enum Command {
     /// Make measured-like runs from a hidden truth (nominal model + one effect), with the
     /// answers kept apart, to check `frw diagnose` blind.
     Twin(twin::TwinArgs),
+    /// Choose the road wheel's stiffness law and the suspension for a mission: the Pareto
+    /// front of ride against wheel load (and shock), by particle swarm.
+    Design(design::DesignArgs),
     /// Validate a scenario without running it.
     Check {
         /// Scenario TOML file.

@@ -77,8 +77,18 @@ fn fmt_tick(v: f64) -> String {
     }
 }
 
-/// Renders `series` in `frame` as an SVG document.
+/// Renders `series` in `frame` as an SVG document of lines.
 pub fn svg(frame: &Frame, series: &[Series]) -> String {
+    render(frame, series, false)
+}
+
+/// Renders `series` in `frame` as an SVG document of points: each series' points as dots
+/// of its colour, growing with the series' index (a cloud, then a front, then marks).
+pub fn scatter(frame: &Frame, series: &[Series]) -> String {
+    render(frame, series, true)
+}
+
+fn render(frame: &Frame, series: &[Series], points: bool) -> String {
     let ok = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
     let pts: Vec<(f64, f64)> = series
         .iter()
@@ -168,10 +178,24 @@ pub fn svg(frame: &Frame, series: &[Series]) -> String {
                 );
             }
         }
-        let _ = write!(
-            s,
-            r#"<path d="{d}" fill="none" stroke="{color}" stroke-width="1.2"/>"#
-        );
+        if points {
+            let r = 1.5 + 1.5 * k as f64;
+            for (x, y) in ser.x.iter().zip(ser.y.iter()).step_by(stride) {
+                if ok(*x, frame.logx) && ok(*y, frame.logy) && *x >= x0 && *x <= x1 {
+                    let _ = write!(
+                        s,
+                        r#"<circle cx="{:.1}" cy="{:.1}" r="{r}" fill="{color}" fill-opacity="0.8"/>"#,
+                        px(*x),
+                        py(*y)
+                    );
+                }
+            }
+        } else {
+            let _ = write!(
+                s,
+                r#"<path d="{d}" fill="none" stroke="{color}" stroke-width="1.2"/>"#
+            );
+        }
         let ly = T + 16.0 + 16.0 * k as f64;
         let _ = write!(
             s,

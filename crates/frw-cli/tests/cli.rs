@@ -1085,3 +1085,99 @@ fn a_logger_twin_is_described_and_bad_descriptions_are_refused_with_the_place() 
         &["unknown field `start_at`"],
     );
 }
+
+/// A design file of the bundled M113, its shock course and constraints, small enough for
+/// a test (`extra` lines appended to `[design]`).
+fn small_design(dir: &Path, extra: &str) -> PathBuf {
+    let path = dir.join("design.toml");
+    let text = format!(
+        "[design]\nscenario = \"{}\"\nobjectives = [\"absorbed_power\", \"wheel_load\"]\n\
+         budget = 48\ncompare_budget = 24\nparticles = 8\nduration = 8.0\n{extra}\
+         [variables]\nk1 = [1.5e5, 1.3e6]\nk2 = [0.0, 6.0e7]\nsuspension_damping = [5.0e3, 4.0e4]\n\
+         [[mission]]\nclass = \"C\"\nspeed = 12.0\nweight = 2.0\n\
+         [[mission]]\nclass = \"D\"\nspeed = 6.0\nweight = 1.0\n\
+         [shock]\nscenario = \"{}\"\nspeed = 5.0\n\
+         [constraints]\nshock = 2.5\nlift_off = 0.2\nstatic_deflection = [0.002, 0.08]\n",
+        config("m113_frw.toml"),
+        config("shock_half_round.toml")
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn design_writes_the_front_its_scenarios_and_plot_and_answers_the_papers_question() {
+    let d = tempfile::tempdir().unwrap();
+    let file = small_design(d.path(), "");
+    let v = json(
+        &["design", file.to_str().unwrap(), "--out", "out"],
+        d.path(),
+    );
+    let front = v["front"].as_array().unwrap();
+    assert!(!front.is_empty());
+    // sorted by the first objective, each feasible, each within the shock limit
+    let ride: Vec<f64> = front
+        .iter()
+        .map(|r| r["objectives"]["absorbed_power"].as_f64().unwrap())
+        .collect();
+    assert!(ride.windows(2).all(|w| w[0] <= w[1]), "{ride:?}");
+    for r in front {
+        assert_eq!(r["feasible"], true);
+        assert!(r["figures"]["shock"].as_f64().unwrap() <= 2.5);
+    }
+    // every front design's scenario is a valid scenario with its values
+    let csv = std::fs::read_to_string(d.path().join("out/front.csv")).unwrap();
+    assert_eq!(csv.lines().count(), front.len() + 1);
+    for k in 0..front.len() {
+        let sc = d.path().join(format!("out/front_{k:03}.toml"));
+        let c = json(&["check", sc.to_str().unwrap()], d.path());
+        assert_eq!(c["valid"], true, "{c}");
+        let text = std::fs::read_to_string(&sc).unwrap();
+        let k2 = front[k]["values"]["k2"].as_f64().unwrap();
+        assert!(text.contains(&format!("k2 = {k2:?}")) || text.contains(&format!("k2 = {k2}")));
+    }
+    let svg = std::fs::read_to_string(d.path().join("out/front.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("bundled design"));
+    // three marks, and the quadratic-vs-linear answer in both modes
+    assert_eq!(v["marks"].as_array().unwrap().len(), 3);
+    let laws = v["laws"].as_array().unwrap();
+    let modes: Vec<&str> = laws.iter().map(|l| l["mode"].as_str().unwrap()).collect();
+    assert_eq!(modes, ["physical", "paper"]);
+    for l in laws {
+        assert_eq!(
+            l["linear"]["values"].get("k2"),
+            None,
+            "k2 is not searched for the linear law"
+        );
+    }
+    // the text report says it too, and the same seed gives the same front
+    let out = frw(&["design", file.to_str().unwrap()], d.path());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("quadratic against the best linear wheel"),
+        "{text}"
+    );
+    let again = json(&["design", file.to_str().unwrap()], d.path());
+    assert_eq!(again["front"], v["front"]);
+}
+
+#[test]
+fn a_bad_design_file_is_refused_with_its_line_and_key() {
+    let d = tempfile::tempdir().unwrap();
+    let file = small_design(d.path(), "budjet = 10\n");
+    fails(
+        &["design", file.to_str().unwrap()],
+        d.path(),
+        &["design.toml:", "budjet"],
+    );
+    let bad = d.path().join("bounds.toml");
+    let text = std::fs::read_to_string(small_design(d.path(), ""))
+        .unwrap()
+        .replace("k1 = [1.5e5, 1.3e6]", "k1 = [1.3e6, 1.5e5]");
+    std::fs::write(&bad, text).unwrap();
+    fails(
+        &["design", bad.to_str().unwrap()],
+        d.path(),
+        &["variables.k1", "0 < low < high"],
+    );
+}

@@ -25,6 +25,7 @@
 pub mod atomic;
 pub mod csv;
 pub mod decimal;
+pub mod design_file;
 pub mod diagnosis_log;
 pub mod edit;
 pub mod error;

@@ -35,6 +35,15 @@ impl From<frw_core::Error> for Error {
     }
 }
 
+impl From<frw_design::Error> for Error {
+    fn from(e: frw_design::Error) -> Self {
+        match e {
+            frw_design::Error::Core(c) => c.into(),
+            other => Error::Input(other.to_string()),
+        }
+    }
+}
+
 impl From<frw_diagnosis::Error> for Error {
     fn from(e: frw_diagnosis::Error) -> Self {
         Error::Io(frw_io::Error::Diagnosis(e))

@@ -17,6 +17,7 @@
 //! | `frw sweep` | [`sweep::SweepRequest`] | [`sweep::sweep`] | [`sweep::SweepReport`] |
 //! | `frw twin` | [`diagnose::TwinRequest`] | [`diagnose::twin`] | [`diagnose::TwinReport`] |
 //! | `frw diagnose` | [`diagnose::DiagnoseRequest`] | [`diagnose::diagnose`] | [`diagnose::DiagnoseReport`] |
+//! | `frw design` | [`design::DesignRequest`] | [`design::design`] | [`design::DesignReport`] |
 //!
 //! Every request derives `Deserialize` with its defaults (`Default`) and refuses unknown
 //! keys, so the command line fills it from its options and Python (`frw.command`) from
@@ -38,6 +39,7 @@
 //! `--json` keys documented in `docs/cli.md`.
 
 pub mod analysis;
+pub mod design;
 pub mod diagnose;
 pub mod error;
 pub mod run;

@@ -61,6 +61,11 @@ fn command<'py>(
             let req: diagnose::TwinRequest = self::request(request, name)?;
             to_json(&py.detach(|| diagnose::twin(req))?)?
         }
+        "design" => {
+            let req: frw_ops::design::DesignRequest = self::request(request, name)?;
+            let never = std::sync::atomic::AtomicBool::new(false);
+            to_json(&py.detach(|| frw_ops::design::design(&req, &|_, _, _| {}, &never))?)?
+        }
         "diagnose" => {
             let req: diagnose::DiagnoseRequest = self::request(request, name)?;
             to_json(&py.detach(|| diagnose::diagnose(&req))?.report(None))?
@@ -68,7 +73,7 @@ fn command<'py>(
         other => {
             return Err(Error::Input(format!(
                 "no command `{other}`: give one of run, check, compare, modes, road, fit-wheel, \
-                 spectra, sweep, twin, diagnose"
+                 spectra, sweep, twin, diagnose, design"
             )));
         }
     };

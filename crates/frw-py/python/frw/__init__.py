@@ -8,7 +8,7 @@
 
 from . import comfort, modal, road, spectra, wheel
 from ._frw import CHANNELS, __version__
-from .command import command
+from .command import command, design
 from .diagnose import Diagnosis, Measurement, diagnose, twin
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
@@ -27,6 +27,7 @@ __all__ = [
     "__version__",
     "comfort",
     "command",
+    "design",
     "diagnose",
     "modal",
     "read_log",

@@ -1,4 +1,4 @@
-"""The ten commands of ``frw`` from Python, run by the same library functions as the
+"""The eleven commands of ``frw`` from Python, run by the same library functions as the
 command line: ``frw.command(name, **request)`` returns the report ``frw <name> --json``
 prints for the same request.
 
@@ -17,7 +17,8 @@ and every default is the command line's: ``run`` takes ``scenario``, ``log``,
 ``twin`` ``model``, ``out``, ``effects``, ``per_effect``, ``seed``, ``logger``,
 ``options`` (a dict: ``duration``, ``rate``, ``class``, ``noise``, ``channels``, …);
 ``diagnose`` ``model``, ``fit``, ``holdout`` or ``measurement``, ``options`` (a dict:
-``f_low``, ``f_high``, ``threshold``, ``only``), ``corrected``, ``log``, ``encoding``.
+``f_low``, ``f_high``, ``threshold``, ``only``), ``corrected``, ``log``, ``encoding``;
+``design`` ``design``, ``out``, ``grid`` (or :func:`design`).
 Progress bars and the HTML reports are the command line's alone.
 """
 
@@ -28,7 +29,7 @@ from typing import Any
 
 from . import _frw
 
-__all__ = ["command"]
+__all__ = ["command", "design"]
 
 
 def _plain(v: Any) -> Any:
@@ -43,9 +44,24 @@ def _plain(v: Any) -> Any:
 
 def command(name: str, **request: Any) -> dict[str, Any]:
     """Runs command ``name`` (``run``, ``check``, ``compare``, ``modes``, ``road``,
-    ``fit-wheel``, ``spectra``, ``sweep``, ``twin``, ``diagnose``) on ``request`` and
+    ``fit-wheel``, ``spectra``, ``sweep``, ``twin``, ``diagnose``, ``design``) on ``request`` and
     returns its ``--json`` report as Python objects."""
     if "road_class" in request:
         request["class"] = request.pop("road_class")
     out: dict[str, Any] = _frw.command(name, _plain(request))
     return out
+
+
+def design(
+    design: str | os.PathLike[str], out: str | os.PathLike[str] | None = None, grid: bool = False
+) -> dict[str, Any]:
+    """The Pareto front of design file ``design`` (``frw design``): the same report as
+    ``frw design FILE --json``, ``front`` sorted by the first objective, ``marks`` (the
+    bundled design and the paper's two wheels), ``best``, ``laws`` (the quadratic law
+    against the best linear wheel, physical and paper mode) and, with ``grid``, the grid
+    search of the same budget. ``out`` writes ``front.csv`` and each front design's
+    scenario there (the SVG plot is the command line's)."""
+    request: dict[str, Any] = {"design": design, "grid": grid}
+    if out is not None:
+        request["out"] = out
+    return command("design", **request)
