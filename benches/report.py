@@ -30,9 +30,9 @@ def machine() -> str:
     return f"on {datetime.date.today().isoformat()}, {cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
-def write_section(key: str, title: str, body: str) -> None:
-    """Replaces section `key` of docs/benchmarks.md with `title` and `body`."""
-    text = DOC.read_text() if DOC.exists() else HEAD
+def write_section(key: str, title: str, body: str, doc: Path = DOC) -> None:
+    """Replaces section `key` of `doc` (docs/benchmarks.md) with `title` and `body`."""
+    text = doc.read_text() if doc.exists() else HEAD
     start, end = f"<!-- {key}: begin -->", f"<!-- {key}: end -->"
     block = f"{start}\n## {title}\n\n{body.rstrip()}\n{end}"
     if start in text and end in text:
@@ -40,7 +40,7 @@ def write_section(key: str, title: str, body: str) -> None:
         text = text[:a] + block + text[b:]
     else:
         text = text.rstrip() + "\n\n" + block + "\n"
-    tmp = DOC.with_suffix(".md.partial")
+    tmp = doc.with_suffix(".md.partial")
     tmp.write_text(text)
-    tmp.replace(DOC)
-    print(f"wrote section `{key}` of {DOC}")
+    tmp.replace(doc)
+    print(f"wrote section `{key}` of {doc}")

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
-use frw_ops::design::{DesignReport, DesignRequest, DesignRow, design};
+use frw_ops::design::{DesignReport, DesignRequest, DesignRow, Method, design};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::plot::{Frame, Series, scatter};
@@ -20,6 +20,10 @@ pub struct DesignArgs {
     /// Write the front (front.csv, front.svg) and each front design's scenario here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// How the front is searched: `swarm` (argmin's particle swarm) or `grid` (a grid
+    /// of the same budget, the baseline).
+    #[arg(long, default_value = "swarm", value_parser = ["swarm", "grid"])]
+    pub search: String,
     /// Also run the grid search of the same budget and compare the fronts.
     #[arg(long)]
     pub grid: bool,
@@ -60,6 +64,11 @@ pub fn run(a: DesignArgs, json: bool) -> Result<()> {
     let req = DesignRequest {
         design: a.design,
         out: a.out.clone(),
+        search: if a.search == "grid" {
+            Method::Grid
+        } else {
+            Method::Swarm
+        },
         grid: a.grid,
     };
     let mut report = design(&req, &progress, &STOP)?;
@@ -237,14 +246,28 @@ fn text(r: &DesignReport) -> String {
         );
         for l in &r.laws {
             let v = |d: &Option<DesignRow>| d.as_ref().map_or(f64::NAN, |d| obj(d, names[0]));
+            let k2_high = r
+                .variables
+                .iter()
+                .find(|v| v.name == "k2")
+                .map_or(f64::INFINITY, |v| v.bounds[1]);
             let verdict = match l.gain_percent {
+                _ if l.quadratic.as_ref().and_then(|d| d.values.get("k2")).is_some_and(|&k2| k2 <= 0.01 * k2_high) => {
+                    "the best quadratic wheel is the linear one (k2 = 0): the quadratic law gains nothing".into()
+                }
                 Some(g) if g > 0.0 => format!("the quadratic law rides {g:.1} % better"),
                 Some(g) => format!("the quadratic law rides {:.1} % worse", -g),
                 None => "no feasible design for one of the laws".into(),
             };
+            let k2 = l
+                .quadratic
+                .as_ref()
+                .and_then(|d| d.values.get("k2"))
+                .copied()
+                .unwrap_or(f64::NAN);
             let _ = writeln!(
                 s,
-                "  {:<9} quadratic {:.5}, linear {:.5} ({} ≤ {:.5}, {} designs): {verdict}",
+                "  {:<9} quadratic {:.5} (its best k2 {k2:.3e} N/m²), linear {:.5} ({} ≤ {:.5}, {} designs): {verdict}",
                 l.mode,
                 v(&l.quadratic),
                 v(&l.linear),

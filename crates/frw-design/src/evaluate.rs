@@ -48,6 +48,7 @@ impl Figures {
             Objective::BodyAcc => self.body_acc,
             Objective::WheelLoad => self.wheel_load,
             Objective::Shock => self.shock.unwrap_or(f64::NAN),
+            Objective::Travel => self.travel,
         }
     }
 

@@ -174,6 +174,9 @@ pub enum Objective {
     WheelLoad,
     /// Peak seat acceleration over the shock course (g).
     Shock,
+    /// Largest suspension deflection |defl_i| (m), any station, any run: the rattle space
+    /// a design needs.
+    Travel,
 }
 
 impl Objective {
@@ -185,6 +188,7 @@ impl Objective {
             Objective::BodyAcc => "body_acc",
             Objective::WheelLoad => "wheel_load",
             Objective::Shock => "shock",
+            Objective::Travel => "travel",
         }
     }
 
@@ -195,6 +199,7 @@ impl Objective {
             Objective::AW | Objective::BodyAcc => "m/s²",
             Objective::WheelLoad => "N",
             Objective::Shock => "g",
+            Objective::Travel => "m",
         }
     }
 }

@@ -25,8 +25,21 @@ pub struct DesignRequest {
     pub design: PathBuf,
     /// Write the front (CSV) and each front design's scenario here.
     pub out: Option<PathBuf>,
+    /// How the front is searched.
+    pub search: Method,
     /// Also run the grid search of the same budget and compare the fronts.
     pub grid: bool,
+}
+
+/// How `frw design` searches the front.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// argmin's particle swarm by decomposition ([`search::swarms`]).
+    #[default]
+    Swarm,
+    /// A grid of the same budget ([`search::grid`]): the baseline.
+    Grid,
 }
 
 /// A variable searched.
@@ -118,6 +131,8 @@ pub struct DesignReport {
     pub scenario: PathBuf,
     /// The mode the front is searched in.
     pub mode: String,
+    /// How the front was searched.
+    pub search: Method,
     /// The variables searched.
     pub variables: Vec<VariableRow>,
     /// The objectives, `[name, unit]`.
@@ -193,17 +208,15 @@ pub fn design(req: &DesignRequest, progress: Progress, stop: &AtomicBool) -> Res
     let weights = search::trade_offs(m, spread);
     let watch = |stage: &'static str, total: usize| move |n: usize| progress(stage, n, total);
     let tell = watch("front", budget);
-    let outcome = search::swarms(
-        problem,
-        &evaluator,
-        &weights,
-        budget,
-        None,
-        &Watch {
-            progress: &tell,
-            stop,
-        },
-    )?;
+    let front_watch = Watch {
+        progress: &tell,
+        stop,
+    };
+    let chunk = 8 * problem.search.particles;
+    let outcome = match req.search {
+        Method::Swarm => search::swarms(problem, &evaluator, &weights, budget, None, &front_watch)?,
+        Method::Grid => search::grid_search(problem, &evaluator, budget, chunk, &front_watch),
+    };
     let mut front: Vec<&Evaluated> = outcome.front.iter().map(|&i| &outcome.archive[i]).collect();
     front.sort_by(|a, b| a.objectives[0].total_cmp(&b.objectives[0]));
     let marks = marks(problem, &evaluator)?;
@@ -224,13 +237,18 @@ pub fn design(req: &DesignRequest, progress: Progress, stop: &AtomicBool) -> Res
             problem,
             &evaluator,
             budget,
-            8 * problem.search.particles,
+            chunk,
             &Watch {
                 progress: &tell,
                 stop,
             },
         );
-        Some(grid_comparison(&outcome, &g))
+        let scale: Vec<f64> = problem
+            .objectives()
+            .iter()
+            .map(|o| marks[0].design.objectives[o.name()].abs().max(1e-12))
+            .collect();
+        Some(grid_comparison(&outcome, &g, &scale))
     } else {
         None
     };
@@ -242,6 +260,7 @@ pub fn design(req: &DesignRequest, progress: Progress, stop: &AtomicBool) -> Res
         design: req.design.clone(),
         scenario: file.base.path.clone(),
         mode: mode_name(problem.base.mode).into(),
+        search: req.search,
         variables: problem
             .variables
             .iter()
@@ -346,34 +365,25 @@ fn compare_laws(
     let base = search::evaluate(&quadratic, &ev_q, &[quadratic.base_vector()?]);
     let cap = base[0].objectives[1];
     let stage = format!("laws, {} mode", mode_name(mode));
-    let tell = |n: usize| progress(&stage, n, 2 * budget);
-    let m = quadratic.objectives().len();
-    let mut first = vec![0.0; m];
+    let mut first = vec![0.0; quadratic.objectives().len()];
     first[0] = 1.0;
-    let q = search::swarms(
-        &quadratic,
-        &ev_q,
-        std::slice::from_ref(&first),
-        budget,
-        Some((1, cap)),
-        &Watch {
-            progress: &tell,
-            stop,
-        },
-    )?;
-    let ev_l = Evaluator::new(&linear)?;
-    let tell = |n: usize| progress(&stage, budget + n, 2 * budget);
-    let l = search::swarms(
-        &linear,
-        &ev_l,
-        std::slice::from_ref(&first),
-        budget,
-        Some((1, cap)),
-        &Watch {
-            progress: &tell,
-            stop,
-        },
-    )?;
+    // one swarm on the first objective, the second capped; `offset` designs done before
+    let best_of = |p: &Problem, ev: &Evaluator, offset: usize| {
+        let tell = |n: usize| progress(&stage, offset + n, 2 * budget);
+        search::swarms(
+            p,
+            ev,
+            std::slice::from_ref(&first),
+            budget,
+            Some((1, cap)),
+            &Watch {
+                progress: &tell,
+                stop,
+            },
+        )
+    };
+    let q = best_of(&quadratic, &ev_q, 0)?;
+    let l = best_of(&linear, &Evaluator::new(&linear)?, budget)?;
     let best = |o: &Outcome| {
         o.archive
             .iter()
@@ -398,7 +408,7 @@ fn compare_laws(
 
 /// The swarm's front against the grid's: hypervolumes to a common reference and the
 /// coverage both ways.
-fn grid_comparison(swarm: &Outcome, grid: &Outcome) -> GridComparison {
+fn grid_comparison(swarm: &Outcome, grid: &Outcome, scale: &[f64]) -> GridComparison {
     let pts = |o: &Outcome| -> Vec<Vec<f64>> {
         o.front
             .iter()
@@ -406,10 +416,9 @@ fn grid_comparison(swarm: &Outcome, grid: &Outcome) -> GridComparison {
             .collect()
     };
     let (a, b) = (pts(swarm), pts(grid));
-    let scale = swarm.archive[0].objectives.clone();
     let norm = |v: &[Vec<f64>]| -> Vec<Vec<f64>> {
         v.iter()
-            .map(|p| p.iter().zip(&scale).map(|(x, s)| x / s).collect())
+            .map(|p| p.iter().zip(scale).map(|(x, s)| x / s).collect())
             .collect()
     };
     let (na, nb) = (norm(&a), norm(&b));

@@ -1,4 +1,4 @@
-//! The ten commands of `frw`, each run by the same library function as the command line:
+//! The eleven commands of `frw`, each run by the same library function as the command line:
 //! `command(name, request)` takes the request's keys (those of the `frw_ops` request
 //! type; the CLI's options under their own names) and returns the report `frw <name>
 //! --json` prints. Progress bars and the HTML reports are the command line's alone.
