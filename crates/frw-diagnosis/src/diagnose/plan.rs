@@ -152,8 +152,9 @@ pub struct TestRow {
     pub obstacle: Option<f64>,
     /// Channels added to those logged.
     pub added: Vec<String>,
-    /// Separation of the two leading hypotheses (sum over channels of the squared
-    /// difference of their predictions over its noise and spread).
+    /// Separation of the leading hypotheses (sum over channels of the squared difference
+    /// of two hypotheses' predictions over its noise and spread, the least over every
+    /// pair).
     pub separation: f64,
     /// The channel that separates them most.
     pub best_channel: String,
@@ -260,35 +261,45 @@ fn centred(ch: &Channels, name: &str) -> Option<Vec<f64>> {
 }
 
 /// The separation of hypotheses' simulations `sims[h][draw]` on channel `name` with noise
-/// floor `floor`: the squared difference of the first two hypotheses' mean predictions,
-/// the second's gain fitted to the first's, over their draws' spread plus the noise.
+/// floor `floor`: for each pair, the squared difference of their mean predictions (the
+/// second's gain fitted to the first's) over their draws' spread plus the noise; the
+/// least of the pairs, since a test settles the question only if it tells every leading
+/// hypothesis from every other.
 fn separation(sims: &[Vec<Channels>], name: &str, floor: f64, skip: usize) -> Option<f64> {
     let mut means = vec![];
-    let mut spread = 0.0;
-    for h in sims.iter().take(2) {
+    let mut spreads = vec![];
+    for h in sims {
         let ys: Vec<Vec<f64>> = h.iter().map(|c| centred(c, name)).collect::<Option<_>>()?;
         let n = ys[0].len();
         let mean: Vec<f64> = (0..n)
             .map(|k| ys.iter().map(|y| y[k]).sum::<f64>() / ys.len() as f64)
             .collect();
-        if ys.len() > 1 {
-            spread += (skip..n)
+        let spread = if ys.len() > 1 {
+            (skip..n)
                 .map(|k| {
                     ys.iter().map(|y| (y[k] - mean[k]).powi(2)).sum::<f64>() / (ys.len() - 1) as f64
                 })
-                .sum::<f64>();
-        }
+                .sum::<f64>()
+        } else {
+            0.0
+        };
         means.push(mean);
+        spreads.push(spread);
     }
-    let (a, b) = (&means[0], &means[1]);
-    let n = a.len().min(b.len());
-    let (sab, sbb, saa) = (skip..n).fold((0.0, 0.0, 0.0), |(x, y, z), k| {
-        (x + a[k] * b[k], y + b[k] * b[k], z + a[k] * a[k])
-    });
-    let g = if sbb > 0.0 { sab / sbb } else { 1.0 };
-    let diff: f64 = (skip..n).map(|k| (a[k] - g * b[k]).powi(2)).sum();
-    let noise = floor * saa;
-    Some(diff / (noise + spread).max(1e-300))
+    let pair = |i: usize, j: usize| {
+        let (a, b) = (&means[i], &means[j]);
+        let n = a.len().min(b.len());
+        let (sab, sbb, saa) = (skip..n).fold((0.0, 0.0, 0.0), |(x, y, z), k| {
+            (x + a[k] * b[k], y + b[k] * b[k], z + a[k] * a[k])
+        });
+        let g = if sbb > 0.0 { sab / sbb } else { 1.0 };
+        let diff: f64 = (skip..n).map(|k| (a[k] - g * b[k]).powi(2)).sum();
+        diff / (floor * saa + spreads[i] + spreads[j]).max(1e-300)
+    };
+    (0..means.len())
+        .flat_map(|i| (i + 1..means.len()).map(move |j| (i, j)))
+        .map(|(i, j)| pair(i, j))
+        .min_by(f64::total_cmp)
 }
 
 /// Ranks every candidate test of `plan` for the leading hypotheses of `ev` on nominal

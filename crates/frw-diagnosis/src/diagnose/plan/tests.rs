@@ -146,3 +146,23 @@ fn a_plan_out_of_range_is_refused_with_its_key() {
         assert!(e.contains(&format!("plan `{key}`")), "{e}");
     }
 }
+
+#[test]
+fn the_separation_is_the_least_over_every_pair_of_hypotheses() {
+    // body_acc of three hypotheses, two draws each: a sine, the same sine, and a sine of
+    // another frequency; the pair that agrees sets the separation
+    let channels = |f: f64, a: f64| {
+        let mut c = Channels {
+            columns: vec![vec![0.0; 400]; frw_core::channels::N_CHANNELS],
+        };
+        let i = frw_core::channels::index("body_acc").unwrap();
+        c.columns[i] = (0..400).map(|k| a * (f * k as f64 * 0.05).sin()).collect();
+        c
+    };
+    let one = vec![channels(1.0, 1.0), channels(1.0, 1.01)];
+    let other = vec![channels(3.0, 1.0), channels(3.0, 1.01)];
+    let two = separation(&[one.clone(), other.clone()], "body_acc", 1e-3, 0).unwrap();
+    assert!(two > 100.0, "{two}");
+    let three = separation(&[one.clone(), other, one], "body_acc", 1e-3, 0).unwrap();
+    assert!(three < 1.0, "{three}");
+}
