@@ -38,3 +38,20 @@ def test_the_front_is_written_and_its_scenarios_load(root: Path, tmp_path: Path)
 def test_a_misspelt_key_is_refused_with_its_line(root: Path, tmp_path: Path) -> None:
     with pytest.raises(frw.FrwError, match=r"design\.toml:7.*budjet"):
         frw.design(_design(root, tmp_path, "budjet = 3\n"))
+
+
+def test_designs_evaluate_alike_on_any_executor_and_as_the_front_reports_them(root: Path, tmp_path: Path) -> None:
+    from concurrent.futures import ProcessPoolExecutor
+
+    path = _design(root, tmp_path)
+    front = frw.design(path)["front"]
+    names = ["k1", "k2", "suspension_damping"]
+    x = [[d["values"][n] for n in names] for d in front] + [[2.01e5, 3.47e7, 2.252e4]]
+    here = frw.design_evaluate(path, x)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        there = frw.design_evaluate(path, x, executor=pool, chunk=1)
+    assert here == there
+    for row, d in zip(here, front):
+        assert row["objectives"] == d["objectives"]
+    with pytest.raises(frw.FrwError, match="takes 3"):
+        frw.design_evaluate(path, [[1.0, 2.0]])

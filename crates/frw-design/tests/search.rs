@@ -209,3 +209,26 @@ fn the_swarms_front_dominates_a_grid_of_the_same_budget_and_reruns_are_identical
     let again = run_swarms(&p);
     assert_eq!(again.archive, swarm.archive);
 }
+
+#[test]
+fn a_stopped_search_keeps_what_it_found_and_says_so() {
+    let p = small(64);
+    let ev = Evaluator::new(&p).unwrap();
+    let stop = AtomicBool::new(false);
+    // stop after the first generation: the archive holds the base and that generation
+    let tell = |n: usize| {
+        if n > 1 {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    };
+    let watch = Watch {
+        progress: &tell,
+        stop: &stop,
+    };
+    let out = search::swarms(&p, &ev, &search::trade_offs(2, 3), 64, None, &watch).unwrap();
+    assert!(out.interrupted);
+    assert_eq!(out.archive.len(), 1 + p.search.particles);
+    assert!(!out.front.is_empty());
+    let grid = search::grid_search(&p, &ev, 64, 16, &watch);
+    assert!(grid.interrupted && grid.archive.is_empty());
+}

@@ -192,6 +192,34 @@ fn with_wheel(problem: &Problem, k1: f64, k2: f64) -> Result<Vec<f64>> {
         .collect::<frw_design::Result<_>>()?)
 }
 
+/// Evaluates `designs` (each the design file's variables in its `[variables]` order, k1,
+/// k2, suspension_stiffness, suspension_damping as given) over its mission on its common
+/// random roads: one row each, as the report's. Any worker evaluating the same designs of
+/// the same file gets the same rows, so generations can be spread over executors.
+pub fn evaluate(design_file: &Path, designs: &[Vec<f64>]) -> Result<Vec<DesignRow>> {
+    let file = frw_io::design_file::load(design_file)?;
+    let problem = &file.problem;
+    let d = problem.variables.len();
+    if let Some((k, x)) = designs.iter().enumerate().find(|(_, x)| x.len() != d) {
+        return Err(Error::Input(format!(
+            "design {k} has {} values; {} takes {d} ({})",
+            x.len(),
+            design_file.display(),
+            problem
+                .variables
+                .iter()
+                .map(|(v, _)| v.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    let evaluator = Evaluator::new(problem)?;
+    Ok(search::evaluate(problem, &evaluator, designs)
+        .iter()
+        .map(|e| row(problem, e))
+        .collect())
+}
+
 /// Progress of a design run: `(stage, designs done, designs in the stage)`.
 pub type Progress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
 

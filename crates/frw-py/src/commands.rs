@@ -85,7 +85,19 @@ fn to_json<T: serde::Serialize>(r: &T) -> Result<serde_json::Value> {
     serde_json::to_value(r).map_err(|e| Error::Input(format!("the report as JSON: {e}")))
 }
 
+/// Evaluates designs of a design file over its mission → their rows (as `frw design`'s).
+#[pyfunction]
+fn design_evaluate<'py>(
+    py: Python<'py>,
+    design: std::path::PathBuf,
+    designs: Vec<Vec<f64>>,
+) -> Result<Bound<'py, PyAny>> {
+    let rows = py.detach(|| frw_ops::design::evaluate(&design, &designs))?;
+    to_py(py, &to_json(&rows)?)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(command, m)?)?;
+    m.add_function(wrap_pyfunction!(design_evaluate, m)?)?;
     Ok(())
 }

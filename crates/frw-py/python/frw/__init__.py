@@ -8,7 +8,7 @@
 
 from . import comfort, modal, road, spectra, wheel
 from ._frw import CHANNELS, __version__
-from .command import command, design
+from .command import command, design, design_evaluate
 from .diagnose import Diagnosis, Measurement, diagnose, twin
 from .errors import FileError, FrwError, InputError
 from .run import Run, read_log, simulate
@@ -28,6 +28,7 @@ __all__ = [
     "comfort",
     "command",
     "design",
+    "design_evaluate",
     "diagnose",
     "modal",
     "read_log",

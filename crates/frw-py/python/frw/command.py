@@ -25,11 +25,16 @@ Progress bars and the HTML reports are the command line's alone.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
+from concurrent.futures import Executor
 from typing import Any
+
+import numpy as np
+import numpy.typing as npt
 
 from . import _frw
 
-__all__ = ["command", "design"]
+__all__ = ["command", "design", "design_evaluate"]
 
 
 def _plain(v: Any) -> Any:
@@ -65,3 +70,36 @@ def design(
     if out is not None:
         request["out"] = out
     return command("design", **request)
+
+
+def _design_chunk(design: str, designs: list[list[float]]) -> list[dict[str, Any]]:
+    """Evaluates a few designs (module level, so executors can pickle it by reference)."""
+    return _frw.design_evaluate(design, designs)
+
+
+def design_evaluate(
+    design: str | os.PathLike[str],
+    designs: npt.ArrayLike | Sequence[Sequence[float]],
+    executor: Executor | None = None,
+    chunk: int = 16,
+) -> list[dict[str, Any]]:
+    """Evaluates ``designs`` (one row per design, the design file's ``[variables]`` in
+    the order k1, k2, suspension_stiffness, suspension_damping, those given) over the
+    file's mission on its common random roads: one dict per design, as the rows of
+    :func:`design` (``values``, ``objectives``, ``figures``, ``feasible``).
+
+    This is the evaluation ``frw design`` runs a generation through, for an optimiser of
+    your own (pymoo's NSGA-II, optuna): ``chunk`` designs at a time go to ``executor``
+    (any ``concurrent.futures.Executor``, e.g. a Dask cluster's
+    ``client.get_executor()``), where they run in lockstep. Rows do not depend on the
+    executor or the chunking: the roads come from the file's seed."""
+    x = np.asarray(designs, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"designs must be a 2-D array (designs x variables), got shape {x.shape}")
+    path = os.fspath(design)
+    rows = [list(map(float, r)) for r in x]
+    parts = [rows[i : i + max(1, chunk)] for i in range(0, len(rows), max(1, chunk))]
+    if executor is None:
+        return [r for p in parts for r in _design_chunk(path, p)]
+    futures = [executor.submit(_design_chunk, path, p) for p in parts]
+    return [r for f in futures for r in f.result()]
