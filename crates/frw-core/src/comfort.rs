@@ -535,6 +535,7 @@ impl PowerFilter {
 pub struct AbsorbedPower {
     stage: PowerStage,
     x0: Option<f64>,
+    /// Σy² and the count of the output emitted.
     sum: f64,
     n: u64,
 }
@@ -601,12 +602,7 @@ impl AbsorbedPower {
     pub fn push(&mut self, acc: f64, out: &mut impl FnMut(f64)) {
         let x0 = *self.x0.get_or_insert(acc);
         let x = (acc - x0) * FT_PER_M;
-        let (sum, n) = (&mut self.sum, &mut self.n);
-        let mut add = |y: f64| {
-            *sum += y * y;
-            *n += 1;
-            out(y);
-        };
+        let mut add = tally(&mut self.sum, &mut self.n, out);
         match &mut self.stage {
             PowerStage::Exact(f) => f.push(x, &mut add),
             PowerStage::Bilinear(f) => add(f.filter(x)),
@@ -617,12 +613,7 @@ impl AbsorbedPower {
     /// sample pushed.
     pub fn finish(&mut self, out: &mut impl FnMut(f64)) {
         if let PowerStage::Exact(f) = &mut self.stage {
-            let (sum, n) = (&mut self.sum, &mut self.n);
-            f.finish(&mut |y| {
-                *sum += y * y;
-                *n += 1;
-                out(y);
-            });
+            f.finish(&mut tally(&mut self.sum, &mut self.n, out));
         }
     }
 
@@ -633,6 +624,19 @@ impl AbsorbedPower {
         } else {
             self.sum / self.n as f64
         }
+    }
+}
+
+/// Adds each output sample y to Σy² `sum` and the count `n`, and hands it on to `out`.
+fn tally<'a>(
+    sum: &'a mut f64,
+    n: &'a mut u64,
+    out: &'a mut impl FnMut(f64),
+) -> impl FnMut(f64) + 'a {
+    move |y| {
+        *sum += y * y;
+        *n += 1;
+        out(y);
     }
 }
 

@@ -114,9 +114,7 @@ impl Case {
     /// mean and energy taken again over what is left.
     pub(crate) fn exclude(&mut self, ranges: &[Vec<[f64; 2]>]) -> Result<()> {
         let (fs, t0) = (self.run.fs, self.run.t0);
-        // the band limit smears a bridged stretch over about a period of its lowest
-        // frequency either way
-        let smear = 1.0 / self.band.0;
+        let smear = mask_smear(self.band.0);
         for (c, rs) in ranges.iter().enumerate() {
             if rs.is_empty() {
                 continue;
@@ -229,4 +227,9 @@ impl Case {
     pub fn weighted(&self, v: &[f64]) -> f64 {
         v.iter().zip(&self.weights).map(|(a, w)| a * w).sum()
     }
+}
+/// How far (s) a masked stretch is widened either way: the band limit, whose lowest edge
+/// is `band_low` (Hz), smears a bridged stretch over about one period of it.
+pub(crate) fn mask_smear(band_low: f64) -> f64 {
+    1.0 / band_low
 }

@@ -39,7 +39,23 @@ pub struct Bands {
     pub f_high: f64,
 }
 
+/// The lower edge (Hz) of the 1/3-octave band centred on `f` (Hz): f·10^(−1/20).
+pub(crate) fn lower_edge(f: f64) -> f64 {
+    f * 10f64.powf(-0.05)
+}
+
+/// The upper edge (Hz) of the 1/3-octave band centred on `f` (Hz): f·10^(1/20).
+pub(crate) fn upper_edge(f: f64) -> f64 {
+    f * 10f64.powf(0.05)
+}
+
 impl Bands {
+    /// The analysed range's edges (Hz): the lowest band's lower edge and the highest
+    /// band's upper one.
+    pub(crate) fn edges(&self) -> (f64, f64) {
+        (lower_edge(self.f_low), upper_edge(self.f_high))
+    }
+
     /// Welch segment length (samples) resolving the lowest band: 5/f_low seconds.
     pub fn nperseg(&self, fs: f64) -> usize {
         (5.0 / self.f_low * fs).round() as usize
@@ -242,10 +258,7 @@ pub fn locate(
         let own: Vec<f64> = r.iter().map(|v| v * v).collect();
         let (mut lsd, mut nlsd, mut coherent) = (0.0, 0, 0.0);
         let df = pm_.f[1] - pm_.f[0];
-        let (flo, fhi) = (
-            bands.f_low * 10f64.powf(-0.05),
-            bands.f_high * 10f64.powf(0.05),
-        );
+        let (flo, fhi) = bands.edges();
         for k in 0..pm_.f.len() {
             if pm_.f[k] >= flo && pm_.f[k] <= fhi {
                 if pm_.p[k] > 0.0 && pp_.p[k] > 0.0 {

@@ -285,9 +285,11 @@ pub(crate) fn run_cost(
     opt: &Options,
     relative: Option<&[f64]>,
 ) -> Result<f64> {
-    let f_high = f_high(opt, run.slowest);
-    let upper = f_high * 10f64.powf(0.05);
-    let band = (opt.f_low * 10f64.powf(-0.05), upper);
+    let band = Bands {
+        f_low: opt.f_low,
+        f_high: f_high(opt, run.slowest),
+    }
+    .edges();
     let run = Arc::new(at_analysis_rate(run, opt));
     let edge = MAX_DELAY + FINE_DELAY;
     let warm = (opt.warmup.max(edge) * run.fs).ceil() as usize;
@@ -358,8 +360,8 @@ fn prepare<'a>(
     let mut fit_masks = masks_of(&mut fit_runs);
     let mut hold_masks = masks_of(&mut holdouts);
     let n_ch = first.len();
-    // the comparison widens each mask by the period of the band's lowest frequency
-    let smear = 1.0 / (opt.f_low * 10f64.powf(-0.05));
+    // the comparison widens each mask as `Case::exclude` does
+    let smear = case::mask_smear(gap::lower_edge(opt.f_low));
     let dropped: Vec<bool> = (0..n_ch)
         .map(|c| {
             fit_runs
@@ -408,7 +410,8 @@ fn prepare<'a>(
         f_low: opt.f_low,
         f_high: f_high(opt, slowest),
     };
-    let upper = bands.f_high * 10f64.powf(0.05);
+    let band = bands.edges();
+    let upper = band.1;
     let rate = RATE_OVER_BAND * bands.f_high;
     let check_run = |r: &MeasuredRun, start: usize, end: usize| -> Result<()> {
         if upper >= r.slowest / 2.0 {
@@ -420,7 +423,7 @@ fn prepare<'a>(
                 ),
                 hint: format!(
                     "lower the highest band (f_high) below {:.1} Hz, or leave it unset to follow the rate",
-                    r.slowest / 2.0 / 10f64.powf(0.05)
+                    gap::lower_edge(r.slowest / 2.0)
                 ),
             });
         }
@@ -443,7 +446,6 @@ fn prepare<'a>(
             check_run(r, 0, r.len)?;
         }
     }
-    let band = (opt.f_low * 10f64.powf(-0.05), upper);
     // delays of up to ±MAX_DELAY wrap around the record's ends: keep them out
     let edge = MAX_DELAY + FINE_DELAY;
     let warm = |r: &MeasuredRun| (opt.warmup.max(edge) * r.fs).ceil() as usize;
