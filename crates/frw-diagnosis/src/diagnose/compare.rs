@@ -365,7 +365,64 @@ pub(crate) fn estimate_delay(
         0.0
     };
     let at_bound = best == 1 || best == c.len() - 2;
-    ((lags[best] as f64 + frac.clamp(-0.5, 0.5)) / fs, at_bound)
+    let start = (lags[best] as f64 + frac.clamp(-0.5, 0.5)) / fs;
+    (refine_delay(m, s, w, fs, start, prior.polarity), at_bound)
+}
+
+/// The peak of `polarity`·c(τ), c(τ) = Σ_{k∈w} m[k]·s(t_k − τ) with s(t) the band-limited
+/// interpolant of `s` (what [`shaped`] delays by), found by Newton's method from
+/// `start` (s) and kept within one sample of it.
+///
+/// c and its derivatives are sums over the cross spectrum, so the delay is exact for a
+/// band-limited signal at any fraction of a sample. The parabola through the integer
+/// lags that gives `start` is not: for a wheel accelerometer's broadband signal at
+/// 200 Hz its vertex sits 40–370 µs from the true delay, depending on the fraction, which
+/// shifts the phase of every wheel channel on the held-out run and was taken up by
+/// biased fitted parameters (k1 +4 % on a noise-free twin diagnosed at its own truth).
+fn refine_delay(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64, start: f64, polarity: f64) -> f64 {
+    let n = s.len();
+    if n < 4 || m.len() != n {
+        return start;
+    }
+    let (forward, _) = plans(n);
+    let mut a: Vec<Complex64> = (0..n)
+        .map(|k| Complex64::new(if w.contains(&k) { m[k] } else { 0.0 }, 0.0))
+        .collect();
+    let mut b: Vec<Complex64> = s.iter().map(|&v| Complex64::new(v, 0.0)).collect();
+    forward.process(&mut a);
+    forward.process(&mut b);
+    // c(τ) = (2/n)·Σ_{0<k<n/2} Re(P_k·e^{−iω_k τ}) + the DC term, P_k = conj(A_k)·B_k
+    let p: Vec<Complex64> = (1..n.div_ceil(2)).map(|k| a[k].conj() * b[k]).collect();
+    let dw = 2.0 * std::f64::consts::PI * fs / n as f64;
+    // (c′, c″) at τ, by a recurrence for e^{−iω_k τ}
+    let slopes = |tau: f64| -> (f64, f64) {
+        let step = Complex64::from_polar(1.0, -dw * tau);
+        let mut r = step;
+        let (mut d1, mut d2) = (0.0, 0.0);
+        for (j, pk) in p.iter().enumerate() {
+            let om = dw * (j + 1) as f64;
+            let z = pk * r;
+            // d/dτ Re(P e^{−iωτ}) = ω·Im(P e^{−iωτ}); d²/dτ² = −ω²·Re(P e^{−iωτ})
+            d1 += om * z.im;
+            d2 -= om * om * z.re;
+            r *= step;
+        }
+        (polarity * d1, polarity * d2)
+    };
+    let (lo, hi) = (start - 1.0 / fs, start + 1.0 / fs);
+    let mut tau = start;
+    for _ in 0..12 {
+        let (d1, d2) = slopes(tau);
+        if !(d2 < 0.0) {
+            return start;
+        }
+        let step = (-d1 / d2).clamp(-0.5 / fs, 0.5 / fs);
+        tau = (tau + step).clamp(lo, hi);
+        if step.abs() < 1e-4 / fs {
+            break;
+        }
+    }
+    tau
 }
 
 /// How a model's simulation compares with one run.

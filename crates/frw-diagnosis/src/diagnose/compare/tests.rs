@@ -63,3 +63,40 @@ fn the_coarse_search_finds_a_long_delay_and_a_flip_but_keeps_a_normal_sensor() {
     let normal = delayed(&x, 0.004, fs);
     assert_eq!(coarse(&normal, &x, &w, fs), Prior::default());
 }
+
+#[test]
+fn a_broadband_delay_is_found_exactly_at_any_fraction_of_a_sample() {
+    // a wheel accelerometer's kind of signal: sines from 2 to 45 Hz at 200 Hz, whose
+    // correlation peak is a few samples wide, where a parabola through three lags is off
+    let fs = 200.0;
+    let x: Vec<f64> = (0..8000)
+        .map(|k| {
+            let t = k as f64 / fs;
+            [2.1, 5.3, 11.7, 17.9, 26.3, 33.1, 44.7]
+                .iter()
+                .enumerate()
+                .map(|(j, f)| (2.0 * std::f64::consts::PI * f * t + 1.3 * j as f64).sin())
+                .sum()
+        })
+        .collect();
+    let w = 200..7800;
+    let mut worst_parabola: f64 = 0.0;
+    for frac in [0.1, 0.25, 0.4, 0.6, 0.85] {
+        let tau = frac / fs;
+        let y = delayed(&x, tau, fs);
+        let (est, at_bound) = estimate_delay(&y, &x, &w, fs, Prior::default());
+        assert!(!at_bound);
+        assert!((est - tau).abs() < 2e-6, "{frac}: {est} vs {tau}");
+        // the parabola alone, for the record that the refinement is needed
+        let c = |lag: isize| -> f64 {
+            w.clone()
+                .map(|k| y[k] * x[(k as isize - lag) as usize])
+                .sum()
+        };
+        let l = frac.round() as isize;
+        let (a, b, d) = (c(l - 1), c(l), c(l + 1));
+        let vertex = (l as f64 + 0.5 * (a - d) / (a - 2.0 * b + d)) / fs;
+        worst_parabola = worst_parabola.max((vertex - tau).abs());
+    }
+    assert!(worst_parabola > 2e-5, "{worst_parabola}");
+}
