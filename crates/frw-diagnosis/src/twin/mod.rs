@@ -495,10 +495,10 @@ enum Extra {
 
 /// The truth's clean channels at every RK4 step: `(t, road_1, [RECORDABLE])`.
 ///
-/// Accelerations are central differences of the velocity states over two steps: the
-/// mean acceleration over 2·dt, as a sensor with an analog prefilter sees it, rather than
-/// point samples of a force that jumps with the piecewise-linear road's slope (which
-/// would alias into every band). With [`Extra::Bending`], a hull bending mode q of modal
+/// Accelerations are five-point central differences of the velocity states: a smooth
+/// derivative, as a sensor with an analog prefilter sees it, rather than point samples
+/// of a force that jumps with the piecewise-linear road's slope (which would alias into
+/// every band), and flat to 2·10⁻⁵ in the analysed band. With [`Extra::Bending`], a hull bending mode q of modal
 /// mass m_b/4 (the shape above, unit at the ends) is driven by the suspension forces; it
 /// deforms the hull above each station (so the suspension deflections) and moves the
 /// hull accelerometer at the centre of mass by φ(0)·q. With [`Extra::WheelDamper`], each
@@ -587,11 +587,19 @@ fn simulate_truth(sim: &Simulation, extra: Extra, seat_x: f64) -> Result<Clean> 
             )));
         }
     }
+    // the five-point stencil (its gain falls by (ω·dt)⁴/30, 2·10⁻⁵ at 50 Hz with a 0.5 ms
+    // step; the two-point difference's (ω·dt)²/6 was 0.4 %, which a fit read as less
+    // wheel damping), two-point at the ends
     let diff = |v: &[f64]| -> Vec<f64> {
-        (0..v.len())
+        let n = v.len();
+        (0..n)
             .map(|k| {
-                let (a, b) = (k.saturating_sub(1), (k + 1).min(v.len() - 1));
-                (v[b] - v[a]) / ((b - a) as f64 * sim.dt)
+                if k >= 2 && k + 2 < n {
+                    (v[k - 2] - 8.0 * v[k - 1] + 8.0 * v[k + 1] - v[k + 2]) / (12.0 * sim.dt)
+                } else {
+                    let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                    (v[b] - v[a]) / ((b - a) as f64 * sim.dt)
+                }
             })
             .collect()
     };
