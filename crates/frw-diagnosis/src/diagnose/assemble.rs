@@ -352,9 +352,13 @@ pub(super) fn assemble(
         });
     }
     let holds_on_every_run = runs.iter().all(|r| r.holds != Some(false));
+    // the vehicle's values: the fit's with the road's unmeasured texture accounted for
+    let (fitted, n) = texture::corrected(&chosen.st, cx.nominal, &cx.fits, &chosen.fitted);
+    cx.sims += n;
+    let corrected = chosen.st.scenario(cx.nominal, &fitted.values);
     // a value that moves between runs beyond its spread is partly the run's: the
     // spread between the runs widens its interval
-    let mut params = rows(&chosen.st, &chosen.fitted);
+    let mut params = rows(&chosen.st, &fitted);
     for ((row, d), p) in params.iter_mut().zip(&drift).zip(&chosen.st.params) {
         (row.interval, row.identified) =
             intervals::widened(p, row.value, row.interval, row.at_bound, d.between);
@@ -364,7 +368,7 @@ pub(super) fn assemble(
         .st
         .params
         .iter()
-        .zip(&chosen.fitted.values)
+        .zip(&fitted.values)
         .map(|(p, &v)| p.to_unit(v))
         .collect();
     let between: Vec<f64> = chosen
@@ -373,20 +377,17 @@ pub(super) fn assemble(
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let (v, t) = (
-                chosen.fitted.values[i],
-                drift.get(i).map_or(0.0, |d| d.between),
-            );
+            let (v, t) = (fitted.values[i], drift.get(i).map_or(0.0, |d| d.between));
             0.5 * (p.to_unit(v + t) - p.to_unit(v - t)).abs()
         })
         .collect();
     let spread = Spread {
         structure: chosen.st.clone(),
         unit,
-        cov: chosen.fitted.cov.clone(),
+        cov: fitted.cov.clone(),
         between,
     };
-    let limits = speed_bands(&chosen.scenario, &spread, cx.nominal, &opt.limits, opt.seed)?;
+    let limits = speed_bands(&corrected, &spread, cx.nominal, &opt.limits, opt.seed)?;
     Ok(Diagnosis {
         fit_run: fit_case.run.label.clone(),
         holdout_run: hold_case.run.label.clone(),
@@ -417,7 +418,7 @@ pub(super) fn assemble(
         params,
         drift,
         limits,
-        corrected: chosen.scenario.clone(),
+        corrected,
         spectra,
         simulations: cx.sims,
         traces,

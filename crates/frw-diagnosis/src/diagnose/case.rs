@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::diagnose::compare::{Prior, coarse, detrend, shaped, weights};
+use crate::diagnose::compare::{Prior, coarse, decimate, detrend, shaped, weights};
 use crate::diagnose::measured::MeasuredRun;
 use crate::error::{Error, Result};
 use frw_core::channels::Channels;
@@ -191,12 +191,47 @@ impl Case {
         Ok(self.simulation_on(sc, road)?.run_collect()?)
     }
 
+    /// [`Case::simulate_on`] with the model's outputs taken at `q` times the run's rate,
+    /// low-passed at its Nyquist frequency and decimated to it, as a logger's anti-alias
+    /// filter does: for a road with texture finer than the run's rate resolves, whose
+    /// point samples would fold into the band.
+    pub(crate) fn simulate_filtered(
+        &self,
+        sc: &Scenario,
+        road: Arc<Profile>,
+        q: usize,
+    ) -> Result<Channels> {
+        let q = q.max(1);
+        let fine = self.simulation_at(sc, road, q)?.run_collect()?;
+        let fs = self.run.fs;
+        let columns = fine
+            .columns
+            .iter()
+            .zip(frw_core::channels::NAMES)
+            .map(|(x, name)| {
+                if name == "t" || q == 1 {
+                    x.iter().step_by(q).copied().collect()
+                } else {
+                    decimate(x, q, q as f64 * fs, 0.5 * fs)
+                }
+            })
+            .collect();
+        Ok(Channels { columns })
+    }
+
     fn simulation_on(&self, sc: &Scenario, road: Arc<Profile>) -> Result<Simulation> {
+        self.simulation_at(sc, road, 1)
+    }
+
+    /// The simulation of `sc` on `road`, placed as this run is, sampled at `q` times the
+    /// run's rate.
+    fn simulation_at(&self, sc: &Scenario, road: Arc<Profile>, q: usize) -> Result<Simulation> {
         let run = &self.run;
         let mut sc = sc.clone();
-        let sub = (1.0 / (run.fs * self.dt_max)).ceil().max(1.0);
-        sc.run.output_rate = run.fs;
-        sc.run.dt = 1.0 / (run.fs * sub);
+        let rate = q as f64 * run.fs;
+        let sub = (1.0 / (rate * self.dt_max)).ceil().max(1.0);
+        sc.run.output_rate = rate;
+        sc.run.dt = 1.0 / (rate * sub);
         sc.run.duration = run.duration();
         // the run's own travel, shared (a speed profile is not rebuilt per simulation)
         let mut sim = Simulation::on_road_with(&sc, road, run.travel.clone())?;

@@ -181,6 +181,126 @@ pub fn fit(
     descend(st, sc, cases, starts, iterations)
 }
 
+/// The Jacobian (residuals × parameters) at unit coordinates `u` of the stacked
+/// residuals `at_u` ([`evaluate_many`]'s there), by forward differences of [`FD_STEP`]
+/// (backward at the upper bound); n simulations per case.
+fn jacobian(
+    st: &Structure,
+    sc: &Scenario,
+    cases: &[Case],
+    u: &[f64],
+    at_u: &[f64],
+) -> DMatrix<f64> {
+    let n = u.len();
+    let steps: Vec<f64> = u
+        .iter()
+        .map(|&uj| {
+            if uj + FD_STEP > 1.0 {
+                -FD_STEP
+            } else {
+                FD_STEP
+            }
+        })
+        .collect();
+    let probes: Vec<Vec<f64>> = (0..n)
+        .map(|j| {
+            let mut uj = u.to_vec();
+            uj[j] += steps[j];
+            uj
+        })
+        .collect();
+    let cols: Vec<Vec<f64>> = evaluate_many(st, sc, cases, &probes)
+        .into_iter()
+        .zip(&steps)
+        .map(|(e, &h)| match e {
+            Some(e) => e
+                .residuals
+                .iter()
+                .zip(at_u)
+                .map(|(a, b)| (a - b) / h)
+                .collect(),
+            None => vec![0.0; at_u.len()],
+        })
+        .collect();
+    DMatrix::from_fn(at_u.len(), n, |i, j| cols[j][i])
+}
+
+/// `f` (a fit of `st` from `sc` on `cases`) moved by what residual differences `deltas`
+/// (each stacked as [`evaluate_many`] stacks residuals: the prediction of a model that
+/// has a response the fitted one lacks, less the fitted one's) explain: the
+/// Gauss–Newton shift `(JᵀJ)⁻¹Jᵀ·Δ` averaged over the differences, its spread over
+/// them (as the standard error of that mean) added to the values' covariance, the
+/// intervals taken again. With the simulations it took (one Jacobian); `None` when a
+/// simulation fails or JᵀJ is singular.
+pub(crate) fn shifted(
+    st: &Structure,
+    sc: &Scenario,
+    cases: &[Case],
+    f: &Fitted,
+    deltas: &[Vec<f64>],
+) -> Option<(Fitted, usize)> {
+    let n = st.params.len();
+    let u: Vec<f64> = st
+        .params
+        .iter()
+        .zip(&f.values)
+        .map(|(p, &v)| p.to_unit(v))
+        .collect();
+    let cur = evaluate_many(st, sc, cases, std::slice::from_ref(&u))
+        .pop()
+        .flatten()?;
+    if deltas.is_empty() || deltas.iter().any(|d| d.len() != cur.residuals.len()) {
+        return None;
+    }
+    let jac = jacobian(st, sc, cases, &u, &cur.residuals);
+    let mut a = jac.transpose() * &jac;
+    for k in 0..n {
+        a[(k, k)] += 1e-12 * a[(k, k)].max(1e-12);
+    }
+    let ai = a.try_inverse()?;
+    let shifts: Vec<DVector<f64>> = deltas
+        .iter()
+        .map(|d| &ai * (jac.transpose() * DVector::from_column_slice(d)))
+        .collect();
+    let r = shifts.len() as f64;
+    let mean = shifts.iter().fold(DVector::zeros(n), |acc, s| acc + s) / r;
+    let mut cov = f.cov.clone();
+    if shifts.len() > 1 {
+        for s in &shifts {
+            let e = s - &mean;
+            cov += &e * e.transpose() / ((r - 1.0) * r);
+        }
+    }
+    let moved: Vec<f64> = (0..n).map(|k| (u[k] + mean[k]).clamp(0.0, 1.0)).collect();
+    let Spans {
+        values,
+        sigma,
+        interval,
+        identified,
+        cov,
+    } = spans(st, &moved, cov, blocks(cases).1);
+    let at_bound: Vec<bool> = moved
+        .iter()
+        .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
+        .collect();
+    Some((
+        Fitted {
+            identified: identified
+                .iter()
+                .zip(&at_bound)
+                .map(|(&i, &b)| i && !b)
+                .collect(),
+            values,
+            sigma,
+            interval,
+            cov,
+            at_bound,
+            ..f.clone()
+        },
+        n + 1,
+    ))
+}
+
 /// Levenberg–Marquardt from the best of `starts` (unit coordinates).
 fn descend(
     st: &Structure,
@@ -202,37 +322,8 @@ fn descend(
     let mut jac = DMatrix::<f64>::zeros(0, 0);
     for _ in 0..max_iterations {
         iterations += 1;
-        let steps: Vec<f64> = (0..n)
-            .map(|j| {
-                if u[j] + FD_STEP > 1.0 {
-                    -FD_STEP
-                } else {
-                    FD_STEP
-                }
-            })
-            .collect();
-        let probes: Vec<Vec<f64>> = (0..n)
-            .map(|j| {
-                let mut uj = u.clone();
-                uj[j] += steps[j];
-                uj
-            })
-            .collect();
-        let cols: Vec<Vec<f64>> = evaluate_many(st, sc, cases, &probes)
-            .into_iter()
-            .zip(&steps)
-            .map(|(e, &h)| match e {
-                Some(e) => e
-                    .residuals
-                    .iter()
-                    .zip(&cur.residuals)
-                    .map(|(a, b)| (a - b) / h)
-                    .collect(),
-                None => vec![0.0; cur.residuals.len()],
-            })
-            .collect();
+        jac = jacobian(st, sc, cases, &u, &cur.residuals);
         sims += n;
-        jac = DMatrix::from_fn(cur.residuals.len(), n, |i, j| cols[j][i]);
         let a = jac.transpose() * &jac;
         let g = jac.transpose() * DVector::from_column_slice(&cur.residuals);
         let lambdas = [lambda / 10.0, lambda, lambda * 10.0];
@@ -359,8 +450,17 @@ fn intervals(
     if jac.nrows() != residuals.len() || jac.ncols() != n {
         return unknown();
     }
-    // each residual's block: case by case, every channel's samples of one time block
-    let mut block = Vec::with_capacity(residuals.len());
+    let (block, _) = blocks(cases);
+    let Some((cov, m)) = sandwich(jac, residuals, &block) else {
+        return unknown();
+    };
+    spans(st, u, cov, m)
+}
+
+/// Each stacked residual's block ([`evaluate_many`]'s stacking): case by case, every
+/// channel's samples of one [`BLOCK_SECONDS`] time block; and the number of blocks.
+fn blocks(cases: &[Case]) -> (Vec<usize>, usize) {
+    let mut block = Vec::new();
     let mut first = 0;
     for case in cases {
         let w = case.window.len();
@@ -371,9 +471,19 @@ fn intervals(
         }
         first += nb;
     }
-    let Some((cov, m)) = sandwich(jac, residuals, &block) else {
-        return unknown();
-    };
+    (block, first)
+}
+
+/// The [`Spans`] of values at unit coordinates `u` with covariance `cov` (fit
+/// coordinates) estimated from `m` blocks.
+fn spans(st: &Structure, u: &[f64], cov: DMatrix<f64>, m: usize) -> Spans {
+    let n = st.params.len();
+    let values: Vec<f64> = st
+        .params
+        .iter()
+        .zip(u)
+        .map(|(p, &u)| p.from_unit(u))
+        .collect();
     let t = t_quantile(m);
     let mut sigma = Vec::with_capacity(n);
     let mut interval = Vec::with_capacity(n);

@@ -21,7 +21,9 @@ use num_complex::Complex64;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 
-use crate::diagnose::compare::Case;
+use crate::diagnose::candidates::Structure;
+use crate::diagnose::compare::{Case, Held, compare};
+use crate::diagnose::fit::{Fitted, shifted};
 use crate::error::Result;
 use frw_core::channels::Channels;
 use frw_core::road::Profile;
@@ -108,4 +110,77 @@ pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
         }
     }
     out
+}
+
+/// Finest road wavenumber the texture is taken to reach (cycles/m): the nominal
+/// scenario's own road resolution, 1/(2·`road.dx`), the finest its synthetic roads carry
+/// (20 cycles/m at the default 25 mm).
+fn finest(nominal: &Scenario) -> f64 {
+    0.5 / nominal.road.dx.max(1e-6)
+}
+
+/// Fit `f` of `st` (from `nominal`) on `cases` with the share of its values that the
+/// road's unmeasured texture explains taken out, and the simulations it took.
+///
+/// A fit on the measured road finds the values that reproduce the runs without the
+/// texture beyond the road's resolution n_c; through a nonlinear wheel law the texture
+/// moves the static deflection and the mean stiffness (a quadratic wheel's k1 came out
+/// 4–7 % high on twins driven over a 25 mm road and logged at 200 Hz, and 0.1 % once
+/// their roads held nothing beyond n_c). The vehicle's values, which the corrected
+/// scenario drives its own synthetic roads with, are those fitted on the measured road
+/// with that texture added. To first order they are the fitted values moved by
+/// `(JᵀJ)⁻¹Jᵀ·Δ`, Δ the prediction's change when texture continuing the measured road's
+/// spectrum at the ISO slope is added from n_c up to [`finest`] (the model's outputs
+/// taken at a rate that resolves it and anti-aliased, as the logger's were), averaged
+/// over [`REALISATIONS`] textures; their spread widens the intervals. A linear model
+/// moves by nothing: texture beyond the band reaches the band only through a
+/// nonlinearity. `f` itself when a simulation fails.
+pub(crate) fn corrected(
+    st: &Structure,
+    nominal: &Scenario,
+    cases: &[Case],
+    f: &Fitted,
+) -> (Fitted, usize) {
+    let sc = st.scenario(nominal, &f.values);
+    let n_max = finest(nominal);
+    let w = 1.0 / (cases.len() as f64).sqrt();
+    let mut deltas = vec![Vec::new(); REALISATIONS];
+    let mut sims = 0;
+    for case in cases {
+        let (lo, hi) = case.run.speed_range();
+        let v = 0.5 * (lo + hi);
+        let n_c = 0.4 * case.run.fs / v.max(0.1);
+        if n_c >= n_max {
+            return (f.clone(), sims);
+        }
+        // the outputs' rate that resolves the texture at the run's fastest
+        let q = ((n_max * hi / (0.4 * case.run.fs)).ceil() as usize).clamp(1, 8);
+        let residuals = |sim: &Channels| {
+            compare(case, sim, Held::Nothing)
+                .scaled_residuals(case)
+                .into_iter()
+                .map(|r| r * w)
+                .collect::<Vec<f64>>()
+        };
+        let Ok(plain) = case.simulate_filtered(&sc, case.road.clone(), q) else {
+            return (f.clone(), sims);
+        };
+        sims += 1;
+        let base = residuals(&plain);
+        for (k, d) in deltas.iter_mut().enumerate() {
+            let Ok(road) = textured(&case.road, n_c, n_max, 2000 + k as u64) else {
+                return (f.clone(), sims);
+            };
+            let Ok(sim) = case.simulate_filtered(&sc, Arc::new(road), q) else {
+                return (f.clone(), sims);
+            };
+            sims += 1;
+            // the textured model's prediction less the plain one's: r_plain − r_textured
+            d.extend(base.iter().zip(residuals(&sim)).map(|(a, b)| a - b));
+        }
+    }
+    match shifted(st, nominal, cases, f, &deltas) {
+        Some((g, n)) => (g, sims + n),
+        None => (f.clone(), sims),
+    }
 }
