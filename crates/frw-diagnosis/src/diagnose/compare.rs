@@ -322,14 +322,10 @@ pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
 }
 
 /// The delay (s) within ±[`FINE_DELAY`] of `prior`'s that best lines `s` up with `m`
-/// over `w` given the polarity: the peak of their cross-correlation, refined by a
-/// parabola through the best lag and its neighbours; and whether the peak sat at the
-/// edge of the search.
-///
-/// (A band-limited interpolant of the correlation, tried in place of the parabola, put
-/// the wheel accelerometers' delays nearer the model's but the hull and suspension
-/// channels' 0.1–0.5 ms off, and two of nine null runs of `benches/independent.py` were
-/// then called unexplained on those channels: the parabola is kept.)
+/// over `w` given the polarity: the best integer lag of their cross-correlation, a
+/// parabola through it and its neighbours, then the peak of the band-limited
+/// correlation from there ([`refine_delay`]); and whether the best lag sat at the edge of
+/// the search.
 pub(crate) fn estimate_delay(
     m: &[f64],
     s: &[f64],
