@@ -272,7 +272,7 @@ impl MeasuredRun {
     /// station's first sample the road is the rear station's record when there is one
     /// (at constant speed), else the first front value held: a run's first W/v seconds
     /// then see an invented road, which the diagnosis's warm-up leaves out. At constant
-    /// speed the samples are interpolated band-limited (FFT zero padding, [`UPSAMPLE`]
+    /// speed the samples are interpolated band-limited (FFT zero padding, [`upsampling`]
     /// points per sample, the line between the end values taken out first so the ends do
     /// not ring), so the wheels see the measured road's content up to its Nyquist
     /// wavenumber unattenuated; at varying speed the same band-limited interpolation is
@@ -293,6 +293,7 @@ impl MeasuredRun {
             RoadInput::Sampled { front, rear } => (front, rear),
         };
         let x0 = -stations[STATIONS - 1];
+        let up = upsampling(self.fs);
         if let Travel::Constant(v) = self.travel {
             let dx = v / self.fs;
             let before = (w / dx).ceil() as usize;
@@ -315,16 +316,16 @@ impl MeasuredRun {
             return Ok((
                 Arc::new(Profile::new(
                     w - before as f64 * dx,
-                    dx / UPSAMPLE as f64,
-                    upsample(&z, UPSAMPLE),
+                    dx / up as f64,
+                    upsample(&z, up),
                 )?),
                 x0,
             ));
         }
         // band-limited in time first, then placed by the distance travelled
-        let z_up = upsample(front, UPSAMPLE);
+        let z_up = upsample(front, up);
         let xs: Vec<f64> = (0..z_up.len())
-            .map(|j| w + self.travel.distance(j as f64 / (self.fs * UPSAMPLE as f64)))
+            .map(|j| w + self.travel.distance(j as f64 / (self.fs * up as f64)))
             .collect();
         let step = xs
             .windows(2)
@@ -425,8 +426,20 @@ pub(crate) fn speed_travel(label: &str, fs: f64, v: &[f64]) -> Result<Travel> {
         .map_err(|e| bad(e.to_string()))
 }
 
-/// Points per measured road sample in the profile the model reads.
-pub const UPSAMPLE: usize = 16;
+/// Points per measured road sample in the profile the model reads at sample rate `fs`
+/// (Hz): enough that a point lasts at most 1/12.8 kHz (64 at 200 Hz, 32 at 500 Hz, 16 at
+/// 1 kHz), within 16–64.
+///
+/// The road's rate the wheels feel is the slope of the profile's cell, centred half a
+/// cell from a knot, and the model reads the front station's road at knots (every sample
+/// time falls on one). With 16 points at 200 Hz the rate came 156 µs early, and a fit on
+/// a noise-free linear twin at its own truth took that up as 20 % less wheel damping and
+/// the hull's masses and springs 0.5 % high; with 64, 1.7 % and 0.01 %.
+pub fn upsampling(fs: f64) -> usize {
+    ((12_800.0 / fs).ceil() as usize)
+        .next_power_of_two()
+        .clamp(16, 64)
+}
 
 /// Band-limited interpolation of `z` by `factor` (the last sample kept as the end).
 fn upsample(z: &[f64], factor: usize) -> Vec<f64> {
