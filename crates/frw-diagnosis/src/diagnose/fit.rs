@@ -272,31 +272,15 @@ pub(crate) fn shifted(
         }
     }
     let moved: Vec<f64> = (0..n).map(|k| (u[k] + mean[k]).clamp(0.0, 1.0)).collect();
-    let Spans {
-        values,
-        sigma,
-        interval,
-        identified,
-        cov,
-    } = spans(st, &moved, cov, blocks(cases).1);
-    let at_bound: Vec<bool> = moved
-        .iter()
-        .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
-        .collect();
+    let rest = Rest {
+        cost: f.cost,
+        costs: f.costs.clone(),
+        sensors: f.sensors.clone(),
+        iterations: f.iterations,
+        simulations: f.simulations,
+    };
     Some((
-        Fitted {
-            identified: identified
-                .iter()
-                .zip(&at_bound)
-                .map(|(&i, &b)| i && !b)
-                .collect(),
-            values,
-            sigma,
-            interval,
-            cov,
-            at_bound,
-            ..f.clone()
-        },
+        spans(st, &moved, cov, blocks(cases).1).fitted(&moved, rest),
         n + 1,
     ))
 }
@@ -368,34 +352,14 @@ fn descend(
             }
         }
     }
-    let Spans {
-        values,
-        sigma,
-        interval,
-        identified,
-        cov,
-    } = intervals(st, cases, &u, &jac, &cur.residuals);
-    let at_bound: Vec<bool> = u
-        .iter()
-        .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
-        .collect();
-    Some(Fitted {
-        identified: identified
-            .iter()
-            .zip(&at_bound)
-            .map(|(&i, &b)| i && !b)
-            .collect(),
-        values,
-        sigma,
-        interval,
-        cov,
-        at_bound,
+    let rest = Rest {
         cost: cur.cost,
         costs: cur.costs,
         sensors: cur.sensors,
         iterations,
         simulations: sims,
-    })
+    };
+    Some(intervals(st, cases, &u, &jac, &cur.residuals).fitted(&u, rest))
 }
 
 /// What [`intervals`] gives, one entry per parameter (physical units).
@@ -406,6 +370,44 @@ struct Spans {
     identified: Vec<bool>,
     /// In fit coordinates.
     cov: DMatrix<f64>,
+}
+
+/// What a [`Fitted`] holds besides its [`Spans`].
+struct Rest {
+    cost: f64,
+    costs: Vec<f64>,
+    sensors: Vec<Sensor>,
+    iterations: usize,
+    simulations: usize,
+}
+
+impl Spans {
+    /// The fit at unit coordinates `u` with these spans: a value at a bound is not
+    /// identified.
+    fn fitted(self, u: &[f64], rest: Rest) -> Fitted {
+        let at_bound: Vec<bool> = u
+            .iter()
+            .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
+            .collect();
+        Fitted {
+            identified: self
+                .identified
+                .iter()
+                .zip(&at_bound)
+                .map(|(&i, &b)| i && !b)
+                .collect(),
+            values: self.values,
+            sigma: self.sigma,
+            interval: self.interval,
+            cov: self.cov,
+            at_bound,
+            cost: rest.cost,
+            costs: rest.costs,
+            sensors: rest.sensors,
+            iterations: rest.iterations,
+            simulations: rest.simulations,
+        }
+    }
 }
 
 /// Each parameter's value, 1-σ uncertainty, [`LEVEL`](crate::diagnose::intervals::LEVEL) interval and whether the data fix
