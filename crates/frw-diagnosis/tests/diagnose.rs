@@ -383,3 +383,30 @@ fn a_slow_logger_lowers_the_band_and_an_explicit_band_is_refused() {
     );
     assert!(!e.contains("--"), "core errors name no CLI flag: {e}");
 }
+
+#[test]
+fn a_noise_free_twin_diagnosed_at_its_own_truth_gives_back_the_truth() {
+    // the check that found the biases behind the intervals' coverage (docs/diagnosis.md
+    // "Intervals"): with no noise and the truth as the nominal model every fitted factor
+    // is 1; a parabola's sensor delays, the road's unmeasured texture through the
+    // quadratic wheel and a half-cell road rate each moved k1 or the hull's masses and
+    // springs by 0.5–4.4 %
+    let opt = TwinOptions {
+        duration: 30.0,
+        noise: 0.0,
+        ..TwinOptions::default()
+    };
+    let (answer, [a, b]) = make_case(&nominal(), Hidden::None, 1, &opt).unwrap();
+    let fit = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
+    let hold = MeasuredRun::new("holdout.csv", &b.names, &b.columns, None).unwrap();
+    let d = diagnose(&answer.truth, fit, Some(hold), &Options::default()).unwrap();
+    assert_eq!(d.verdict.kind, VerdictKind::None, "{:?}", d.verdict);
+    for p in &d.params {
+        let tol = match p.key.as_str() {
+            "wheel.k1" | "wheel.k2" => 0.015,
+            "vehicle.wheel_damping" => 0.08,
+            _ => 0.003,
+        };
+        assert!((p.value - 1.0).abs() < tol, "{}: {}", p.key, p.value);
+    }
+}
