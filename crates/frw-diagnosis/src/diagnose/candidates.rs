@@ -344,6 +344,15 @@ pub struct Structure {
 }
 
 impl Structure {
+    /// The physical values of the parameters at unit (fit) coordinates `u`.
+    pub fn values_at(&self, u: &[f64]) -> Vec<f64> {
+        self.params
+            .iter()
+            .zip(u)
+            .map(|(p, &u)| p.from_unit(u))
+            .collect()
+    }
+
     /// Recalibration of `sc` plus `effects`.
     pub fn new(sc: &Scenario, effects: &[Effect], defl_rms: f64) -> Self {
         let mut params = recal_params(sc);

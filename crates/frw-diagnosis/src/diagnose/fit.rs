@@ -81,15 +81,7 @@ fn evaluate_many(
 ) -> Vec<Option<Eval>> {
     let scenarios: Vec<Scenario> = us
         .iter()
-        .map(|u| {
-            let v: Vec<f64> = st
-                .params
-                .iter()
-                .zip(u)
-                .map(|(p, &u)| p.from_unit(u))
-                .collect();
-            st.scenario(sc, &v)
-        })
+        .map(|u| st.scenario(sc, &st.values_at(u)))
         .collect();
     let sims: Vec<Vec<Result<Channels>>> =
         cases.iter().map(|c| c.simulate_many(&scenarios)).collect();
@@ -433,12 +425,7 @@ fn intervals(
     residuals: &[f64],
 ) -> Spans {
     let n = st.params.len();
-    let values: Vec<f64> = st
-        .params
-        .iter()
-        .zip(u)
-        .map(|(p, &u)| p.from_unit(u))
-        .collect();
+    let values = st.values_at(u);
     let unknown = || {
         let interval = st.params.iter().map(|p| [p.lo, p.hi]).collect();
         Spans {
@@ -480,12 +467,7 @@ fn blocks(cases: &[Case]) -> (Vec<usize>, usize) {
 /// coordinates) estimated from `m` blocks.
 fn spans(st: &Structure, u: &[f64], cov: DMatrix<f64>, m: usize) -> Spans {
     let n = st.params.len();
-    let values: Vec<f64> = st
-        .params
-        .iter()
-        .zip(u)
-        .map(|(p, &u)| p.from_unit(u))
-        .collect();
+    let values = st.values_at(u);
     let t = t_quantile(m);
     let mut sigma = Vec::with_capacity(n);
     let mut interval = Vec::with_capacity(n);
