@@ -86,9 +86,7 @@ pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, seed: u64) -> Resul
 pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
     let m = case.measured.len();
     let zeros = vec![0.0; m];
-    let (lo, hi) = case.run.speed_range();
-    let v = 0.5 * (lo + hi);
-    let n_c = 0.4 * case.run.fs / v.max(0.1);
+    let (n_c, hi) = resolved(case);
     // up to the run's Nyquist frequency at its fastest: the model's outputs are sampled at
     // the run's rate, and texture beyond would alias into the band, as no logger's
     // anti-alias filter lets it
@@ -110,6 +108,13 @@ pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
         }
     }
     out
+}
+
+/// The wavenumber up to which `case`'s road is measured (cycles/m: 0.4 of its rate at
+/// its mean speed), and its fastest speed (m/s).
+fn resolved(case: &Case) -> (f64, f64) {
+    let (lo, hi) = case.run.speed_range();
+    (0.4 * case.run.fs / (0.5 * (lo + hi)).max(0.1), hi)
 }
 
 /// Finest road wavenumber the texture is taken to reach (cycles/m): the nominal
@@ -147,9 +152,7 @@ pub(crate) fn corrected(
     let mut deltas = vec![Vec::new(); REALISATIONS];
     let mut sims = 0;
     for case in cases {
-        let (lo, hi) = case.run.speed_range();
-        let v = 0.5 * (lo + hi);
-        let n_c = 0.4 * case.run.fs / v.max(0.1);
+        let (n_c, hi) = resolved(case);
         if n_c >= n_max {
             return (f.clone(), sims);
         }
