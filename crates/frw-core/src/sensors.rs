@@ -563,6 +563,15 @@ impl Sensor {
         self.scale * (raw - self.offset)
     }
 
+    /// The dictionary channels [`Sensor::si_over`] reads.
+    pub fn columns(&self) -> &[&'static str] {
+        match &self.reads {
+            Reads::Vertical { .. } => &["body_acc", "pitch_acc"],
+            Reads::Longitudinal => &["t", "pitch"],
+            Reads::Channel(c) => std::slice::from_ref(c),
+        }
+    }
+
     /// The SI reading over a collected run `ch` driven with `travel` (time from `ch`'s
     /// `t`).
     pub fn si_over(&self, ch: &Channels, travel: &Travel) -> Vec<f64> {

@@ -7,7 +7,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::diagnose::compare::{Prior, coarse, decimate, detrend, shaped, weights};
+use crate::diagnose::compare::{
+    Prior, coarse, decimate, detrend, shaped, weights, windowed_spectrum,
+};
 use crate::diagnose::measured::MeasuredRun;
 use crate::error::{Error, Result};
 use frw_core::channels::Channels;
@@ -47,6 +49,9 @@ pub struct Case {
     pub band: (f64, f64),
     /// The measured channels, drift taken out and limited to `band`.
     pub measured: Vec<Vec<f64>>,
+    /// Each measured channel's spectrum over `window` (zero outside it), for the fine
+    /// delay search ([`super::compare::windowed_spectrum`]).
+    pub(crate) spectra: Vec<Vec<num_complex::Complex64>>,
     /// Each channel's samples that count, where data-quality checks masked some
     /// ([`super::quality`]); `None`: every sample of the window.
     pub keep: Vec<Option<Vec<bool>>>,
@@ -86,6 +91,10 @@ impl Case {
             measured.push(c);
         }
         let names: Vec<&str> = run.sensors.iter().map(|s| s.family()).collect();
+        let spectra = measured
+            .iter()
+            .map(|m| windowed_spectrum(m, &window))
+            .collect();
         Ok(Case {
             weights: weights(&names),
             priors: vec![Prior::default(); names.len()],
@@ -100,6 +109,7 @@ impl Case {
             dt_max,
             band,
             keep: vec![None; names.len()],
+            spectra,
             measured,
         })
     }
@@ -192,9 +202,9 @@ impl Case {
     }
 
     /// [`Case::simulate_on`] with the model's outputs taken at `q` times the run's rate,
-    /// low-passed at its Nyquist frequency and decimated to it, as a logger's anti-alias
-    /// filter does: for a road with texture finer than the run's rate resolves, whose
-    /// point samples would fold into the band.
+    /// those the sensors read low-passed at its Nyquist frequency and decimated to it, as
+    /// a logger's anti-alias filter does: for a road with texture finer than the run's
+    /// rate resolves, whose point samples would fold into the band.
     pub(crate) fn simulate_filtered(
         &self,
         sc: &Scenario,
@@ -204,12 +214,14 @@ impl Case {
         let q = q.max(1);
         let fine = self.simulation_at(sc, road, q)?.run_collect()?;
         let fs = self.run.fs;
+        // only the columns the sensors read are filtered (the rest, point samples)
+        let read = |name: &str| self.run.sensors.iter().any(|s| s.columns().contains(&name));
         let columns = fine
             .columns
             .iter()
             .zip(frw_core::channels::NAMES)
             .map(|(x, name)| {
-                if name == "t" || q == 1 {
+                if name == "t" || q == 1 || !read(name) {
                     x.iter().step_by(q).copied().collect()
                 } else {
                     decimate(x, q, q as f64 * fs, 0.5 * fs)

@@ -178,43 +178,70 @@ pub(crate) fn shaped(x: &[f64], tau: f64, fs: f64, band: Option<(f64, f64)>) -> 
     if tau == 0.0 && band.is_none() {
         return x.to_vec();
     }
-    let n = x.len();
-    let (forward, inverse) = plans(n);
-    let mut buf: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
-    forward.process(&mut buf);
+    from_spectrum(spectrum(x), x.len(), tau, fs, band)
+}
+
+/// The spectrum of real `x`: its discrete Fourier transform at bins 0..=n/2.
+pub(crate) fn spectrum(x: &[f64]) -> Vec<Complex64> {
+    let (forward, _) = real_plans(x.len());
+    let mut input = x.to_vec();
+    let mut spec = forward.make_output_vec();
+    forward
+        .process(&mut input, &mut spec)
+        .expect("buffers made by the plan");
+    spec
+}
+
+/// The `n` samples at rate `fs` whose [`spectrum`] is `spec`, delayed by `tau` seconds
+/// and limited to `band` as [`shaped`] does.
+fn from_spectrum(
+    mut spec: Vec<Complex64>,
+    n: usize,
+    tau: f64,
+    fs: f64,
+    band: Option<(f64, f64)>,
+) -> Vec<f64> {
+    let (_, inverse) = real_plans(n);
     // e^{−i·2π·f_k·τ} for k = 0..=n/2 by recurrence (one sincos, not one per bin)
     let step = Complex64::from_polar(1.0, -2.0 * std::f64::consts::PI * fs / n as f64 * tau);
-    let mut rot = Vec::with_capacity(n / 2 + 1);
-    let mut r = Complex64::new(1.0, 0.0);
-    for _ in 0..=n / 2 {
-        rot.push(r);
-        r *= step;
-    }
-    for (k, b) in buf.iter_mut().enumerate() {
-        // signed frequency index; negative frequencies get the conjugate factor, and the
-        // Nyquist bin of an even length a real one
-        let (kk, neg) = if k <= n / 2 {
-            (k, false)
-        } else {
-            (n - k, true)
-        };
-        let f = kk as f64 * fs / n as f64;
+    let mut rot = Complex64::new(1.0, 0.0);
+    for (k, b) in spec.iter_mut().enumerate() {
+        let f = k as f64 * fs / n as f64;
         if let Some((lo, hi)) = band
             && !(f >= lo && f <= hi)
         {
             *b = Complex64::new(0.0, 0.0);
-            continue;
-        }
-        *b *= if n.is_multiple_of(2) && k == n / 2 {
-            Complex64::new(rot[kk].re, 0.0)
-        } else if neg {
-            rot[kk].conj()
+        } else if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
+            // the zero and Nyquist bins of a real signal stay real
+            *b = Complex64::new(b.re * rot.re, 0.0);
         } else {
-            rot[kk]
-        };
+            *b *= rot;
+        }
+        rot *= step;
     }
-    inverse.process(&mut buf);
-    buf.iter().map(|c| c.re / n as f64).collect()
+    let mut out = inverse.make_output_vec();
+    inverse
+        .process(&mut spec, &mut out)
+        .expect("buffers made by the plan");
+    out.iter().map(|v| v / n as f64).collect()
+}
+
+type RealPlans = (
+    Arc<dyn realfft::RealToComplex<f64>>,
+    Arc<dyn realfft::ComplexToReal<f64>>,
+);
+
+/// Real-to-complex and complex-to-real FFT plans of length `n`, cached per thread, as
+/// [`plans`] are.
+fn real_plans(n: usize) -> RealPlans {
+    thread_local! {
+        static PLANNER: std::cell::RefCell<realfft::RealFftPlanner<f64>> =
+            std::cell::RefCell::new(realfft::RealFftPlanner::new());
+    }
+    PLANNER.with(|p| {
+        let mut p = p.borrow_mut();
+        (p.plan_fft_forward(n), p.plan_fft_inverse(n))
+    })
 }
 
 type Plan = Arc<dyn rustfft::Fft<f64>>;
@@ -326,12 +353,34 @@ pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
 /// parabola through it and its neighbours, then the peak of the band-limited
 /// correlation from there ([`refine_delay`]); and whether the best lag sat at the edge of
 /// the search.
+#[cfg(test)]
 pub(crate) fn estimate_delay(
     m: &[f64],
     s: &[f64],
     w: &Range<usize>,
     fs: f64,
     prior: Prior,
+) -> (f64, bool) {
+    estimate_delay_from(m, s, w, fs, prior, &windowed_spectrum(m, w), &spectrum(s))
+}
+
+/// The [`spectrum`] of `m` over window `w` (zero outside it).
+pub(crate) fn windowed_spectrum(m: &[f64], w: &Range<usize>) -> Vec<Complex64> {
+    let masked: Vec<f64> = (0..m.len())
+        .map(|k| if w.contains(&k) { m[k] } else { 0.0 })
+        .collect();
+    spectrum(&masked)
+}
+
+/// [`estimate_delay`] with `m`'s [`windowed_spectrum`] and `s`'s [`spectrum`] given.
+fn estimate_delay_from(
+    m: &[f64],
+    s: &[f64],
+    w: &Range<usize>,
+    fs: f64,
+    prior: Prior,
+    m_spec: &[Complex64],
+    s_spec: &[Complex64],
 ) -> (f64, bool) {
     let center = (prior.delay * fs).round() as isize;
     let lmax = (FINE_DELAY * fs).ceil() as isize;
@@ -362,12 +411,19 @@ pub(crate) fn estimate_delay(
     };
     let at_bound = best == 1 || best == c.len() - 2;
     let start = (lags[best] as f64 + frac.clamp(-0.5, 0.5)) / fs;
-    (refine_delay(m, s, w, fs, start, prior.polarity), at_bound)
+    let n = s.len();
+    let refined = if m.len() == n {
+        refine_delay(m_spec, s_spec, n, fs, start, prior.polarity)
+    } else {
+        start
+    };
+    (refined, at_bound)
 }
 
 /// The peak of `polarity`·c(τ), c(τ) = Σ_{k∈w} m[k]·s(t_k − τ) with s(t) the band-limited
 /// interpolant of `s` (what [`shaped`] delays by), found by Newton's method from
-/// `start` (s) and kept within one sample of it.
+/// `start` (s) and kept within one sample of it; `a` is m's [`windowed_spectrum`] and
+/// `b` s's [`spectrum`], both of length-`n` records.
 ///
 /// c and its derivatives are sums over the cross spectrum, so the delay is exact for a
 /// band-limited signal at any fraction of a sample. The parabola through the integer
@@ -375,18 +431,17 @@ pub(crate) fn estimate_delay(
 /// 200 Hz its vertex sits 40–370 µs from the true delay, depending on the fraction, which
 /// shifts the phase of every wheel channel on the held-out run and was taken up by
 /// biased fitted parameters (k1 +4 % on a noise-free twin diagnosed at its own truth).
-fn refine_delay(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64, start: f64, polarity: f64) -> f64 {
-    let n = s.len();
-    if n < 4 || m.len() != n {
+fn refine_delay(
+    a: &[Complex64],
+    b: &[Complex64],
+    n: usize,
+    fs: f64,
+    start: f64,
+    polarity: f64,
+) -> f64 {
+    if n < 4 {
         return start;
     }
-    let (forward, _) = plans(n);
-    let mut a: Vec<Complex64> = (0..n)
-        .map(|k| Complex64::new(if w.contains(&k) { m[k] } else { 0.0 }, 0.0))
-        .collect();
-    let mut b: Vec<Complex64> = s.iter().map(|&v| Complex64::new(v, 0.0)).collect();
-    forward.process(&mut a);
-    forward.process(&mut b);
     // c(τ) = (2/n)·Σ_{0<k<n/2} Re(P_k·e^{−iω_k τ}) + the DC term, P_k = conj(A_k)·B_k
     let p: Vec<Complex64> = (1..n.div_ceil(2)).map(|k| a[k].conj() * b[k]).collect();
     let dw = 2.0 * std::f64::consts::PI * fs / n as f64;
@@ -535,12 +590,16 @@ pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
         let (s, slope) = detrend(&raw, run.fs);
         let prior = case.priors[c];
         // m is band-limited, so its correlation with s is that with s's in-band part
+        // one transform of s serves the delay's search and the shaping
+        let s_spec = spectrum(&s);
         let (delay, delay_at_bound) = match held {
             Held::Sensors(sn) => (sn[c].delay, sn[c].delay_at_bound),
             Held::Delays(d) => (d[c], false),
-            Held::Nothing => estimate_delay(m, &s, w, run.fs, prior),
+            Held::Nothing => {
+                estimate_delay_from(m, &s, w, run.fs, prior, &case.spectra[c], &s_spec)
+            }
         };
-        let sd = shaped(&s, delay, run.fs, Some(case.band));
+        let sd = from_spectrum(s_spec, s.len(), delay, run.fs, Some(case.band));
         let (ssum, nk) = w
             .clone()
             .filter(|&k| case.kept(c, k))
