@@ -288,6 +288,10 @@ pub struct Profile {
     slope: Vec<f64>,
 }
 
+/// Samples of a contact patch's length the averaged road is taken at, at least
+/// ([`Profile::averaged`]).
+pub const PATCH_POINTS: f64 = 64.0;
+
 /// The most samples [`Profile::through`] resamples a course to (500 km at 1 cm): a
 /// distance column in the wrong unit would otherwise ask for terabytes.
 pub const MAX_RESAMPLED: usize = 50_000_000;
@@ -451,9 +455,16 @@ impl Profile {
         cum[k] + self.dx * f * (a + 0.5 * f * (b - a))
     }
 
-    /// The profile averaged over a window of `length` (m) centred on each sample (the
-    /// contact patch, [`crate::effects::Patch`]); exact for the linear interpolant, so
-    /// it varies smoothly with `length`. A zero length returns the profile unchanged.
+    /// The profile averaged over a window of `length` (m) centred under each point (the
+    /// contact patch, [`crate::effects::Patch`]), exact for the linear interpolant, so it
+    /// varies smoothly with `length`. A zero length returns the profile unchanged.
+    ///
+    /// The average is sampled at the profile's own spacing divided by a whole number,
+    /// fine enough ([`PATCH_POINTS`] to a patch) that reading it linearly between its
+    /// samples, as every profile is read, loses less than 10⁻³ at the patch's first null
+    /// 1/`length`. Sampled at a coarse road's own 0.1 m, a 0.34 m patch's road was read
+    /// 27 % low there (sinc²(n·dx) of linear interpolation) and its slope 20 % (RMS) off,
+    /// a filter the same road measured finely did not have.
     pub fn averaged(&self, length: f64) -> Profile {
         if !(length > 0.0) {
             return self.clone();
@@ -466,13 +477,15 @@ impl Profile {
             cum.push(acc);
         }
         let h = 0.5 * length;
-        let z = (0..self.z.len())
+        let split = (PATCH_POINTS * self.dx / length).ceil().clamp(1.0, 64.0) as usize;
+        let dx = self.dx / split as f64;
+        let z = (0..(self.z.len() - 1) * split + 1)
             .map(|k| {
-                let x = self.x0 + k as f64 * self.dx;
+                let x = self.x0 + k as f64 * dx;
                 (self.integral(&cum, x + h) - self.integral(&cum, x - h)) / length
             })
             .collect();
-        Profile::from_grid(self.x0, self.dx, z)
+        Profile::from_grid(self.x0, dx, z)
     }
 
     /// Multiplies the profile by a raised-cosine ramp: zero for x < `start`, rising to one at

@@ -18,6 +18,44 @@ fn patch_average_attenuates_a_sinusoid_by_its_sinc() {
 }
 
 #[test]
+fn a_coarse_road_is_averaged_as_finely_as_a_fine_one() {
+    // a 0.1 m road under a 0.34 m patch: the average and its slope, read between the
+    // averaged road's samples, must be the average's, wherever they are read
+    let (dx, len) = (0.1, 0.34);
+    let p = RoadSpec::class(RoadClass::E, Method::Fwn, 3, dx)
+        .synthesize(200.0)
+        .unwrap();
+    let a = p.averaged(len);
+    let (mut e2, mut s2, mut r2, mut q2) = (0.0, 0.0, 0.0, 0.0);
+    for k in 0..4000 {
+        let x = 20.0 + k as f64 * 0.0397;
+        // the exact average of the linear interpolant (midpoint rule at 0.1 mm), and its
+        // slope (z(x + L/2) − z(x − L/2))/L
+        let m = 3400;
+        let exact = (0..m)
+            .map(|j| p.eval(x - 0.5 * len + (j as f64 + 0.5) * len / m as f64).0)
+            .sum::<f64>()
+            / m as f64;
+        let rate = (p.eval(x + 0.5 * len).0 - p.eval(x - 0.5 * len).0) / len;
+        let (z, s) = a.eval(x);
+        e2 += (z - exact).powi(2);
+        s2 += exact * exact;
+        r2 += (s - rate).powi(2);
+        q2 += rate * rate;
+    }
+    let (rel, rel_rate) = ((e2 / s2).sqrt(), (r2 / q2).sqrt());
+    assert!(
+        rel < 1e-4,
+        "the averaged road is {rel:.2e} (RMS) from the average"
+    );
+    // (sampled at the road's own knots: 3.5·10⁻³ and 0.20)
+    assert!(
+        rel_rate < 2e-2,
+        "its slope is {rel_rate:.2e} (RMS) from the average's"
+    );
+}
+
+#[test]
 fn class_values_follow_table_4() {
     let v: Vec<f64> = RoadClass::ALL.iter().map(|c| c.gd_n0() * 1e6).collect();
     assert_eq!(
