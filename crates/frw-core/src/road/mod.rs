@@ -292,6 +292,12 @@ pub struct Profile {
 /// ([`Profile::averaged`]).
 pub const PATCH_POINTS: f64 = 64.0;
 
+/// The finest spacing (m) the averaged road is taken at: a patch shorter than 64 mm has
+/// its first null beyond 15 cycles/m, and what linear reading between 1 mm samples loses
+/// there (sinc², 0.1 % at 15 cycles/m, 3 % at 100) lies far above any ride band. A
+/// measured road, sampled finer than a patch already, is averaged on its own samples.
+pub const PATCH_SPACING: f64 = 1e-3;
+
 /// The most samples [`Profile::through`] resamples a course to (500 km at 1 cm): a
 /// distance column in the wrong unit would otherwise ask for terabytes.
 pub const MAX_RESAMPLED: usize = 50_000_000;
@@ -460,11 +466,12 @@ impl Profile {
     /// varies smoothly with `length`. A zero length returns the profile unchanged.
     ///
     /// The average is sampled at the profile's own spacing divided by a whole number,
-    /// fine enough ([`PATCH_POINTS`] to a patch) that reading it linearly between its
-    /// samples, as every profile is read, loses less than 10⁻³ at the patch's first null
-    /// 1/`length`. Sampled at a coarse road's own 0.1 m, a 0.34 m patch's road was read
-    /// 27 % low there (sinc²(n·dx) of linear interpolation) and its slope 20 % (RMS) off,
-    /// a filter the same road measured finely did not have.
+    /// fine enough ([`PATCH_POINTS`] to a patch, but not finer than [`PATCH_SPACING`])
+    /// that reading it linearly between its samples, as every profile is read, loses less
+    /// than 10⁻³ at the patch's first null 1/`length`. Sampled at a coarse road's own
+    /// 0.1 m, a 0.34 m patch's road was read 27 % low there (sinc²(n·dx) of linear
+    /// interpolation) and its slope 20 % (RMS) off, a filter the same road measured
+    /// finely did not have.
     pub fn averaged(&self, length: f64) -> Profile {
         if !(length > 0.0) {
             return self.clone();
@@ -477,7 +484,9 @@ impl Profile {
             cum.push(acc);
         }
         let h = 0.5 * length;
-        let split = (PATCH_POINTS * self.dx / length).ceil().clamp(1.0, 64.0) as usize;
+        // never finer than PATCH_SPACING: a finely measured road is already fine enough
+        let most = (self.dx / PATCH_SPACING).floor().clamp(1.0, 64.0);
+        let split = (PATCH_POINTS * self.dx / length).ceil().clamp(1.0, most) as usize;
         let dx = self.dx / split as f64;
         let z = (0..(self.z.len() - 1) * split + 1)
             .map(|k| {
