@@ -220,16 +220,21 @@ fn jacobian(
 /// `f` (a fit of `st` from `sc` on `cases`) moved by what residual differences `deltas`
 /// (each stacked as [`evaluate_many`] stacks residuals: the prediction of a model that
 /// has a response the fitted one lacks, less the fitted one's) explain: the
-/// Gauss–Newton shift `(JᵀJ)⁻¹Jᵀ·Δ` averaged over the differences, its spread over
-/// them (as the standard error of that mean) added to the values' covariance, the
-/// intervals taken again. With the simulations it took (one Jacobian); `None` when a
-/// simulation fails or JᵀJ is singular.
+/// Gauss–Newton shift `(JᵀJ)⁻¹Jᵀ·Δ` averaged over the differences, the intervals taken
+/// again. The differences are draws of a random response of which the runs hold one
+/// unknown draw, so the covariance gains the spread of one draw about the mean shift
+/// and that mean's own standard error, `s²·(1 + 1/r)` over r draws; and `systematic`,
+/// a pair of differences at the ends of an assumption's range, adds the shift between
+/// them scaled by `systematic_sigma` (the assumption's σ over that range) as one more
+/// σ. With the simulations it took (one Jacobian); `None` when a simulation fails or
+/// JᵀJ is singular.
 pub(crate) fn shifted(
     st: &Structure,
     sc: &Scenario,
     cases: &[Case],
     f: &Fitted,
     deltas: &[Vec<f64>],
+    systematic: Option<(&[Vec<f64>; 2], f64)>,
 ) -> Option<(Fitted, usize)> {
     let n = st.params.len();
     let u: Vec<f64> = st
@@ -241,7 +246,11 @@ pub(crate) fn shifted(
     let cur = evaluate_many(st, sc, cases, std::slice::from_ref(&u))
         .pop()
         .flatten()?;
-    if deltas.is_empty() || deltas.iter().any(|d| d.len() != cur.residuals.len()) {
+    let sized = |d: &Vec<f64>| d.len() == cur.residuals.len();
+    if deltas.is_empty()
+        || !deltas.iter().all(sized)
+        || systematic.is_some_and(|(pair, _)| !pair.iter().all(sized))
+    {
         return None;
     }
     let jac = jacobian(st, sc, cases, &u, &cur.residuals);
@@ -250,18 +259,20 @@ pub(crate) fn shifted(
         a[(k, k)] += 1e-12 * a[(k, k)].max(1e-12);
     }
     let ai = a.try_inverse()?;
-    let shifts: Vec<DVector<f64>> = deltas
-        .iter()
-        .map(|d| &ai * (jac.transpose() * DVector::from_column_slice(d)))
-        .collect();
+    let shift = |d: &Vec<f64>| &ai * (jac.transpose() * DVector::from_column_slice(d));
+    let shifts: Vec<DVector<f64>> = deltas.iter().map(shift).collect();
     let r = shifts.len() as f64;
     let mean = shifts.iter().fold(DVector::zeros(n), |acc, s| acc + s) / r;
     let mut cov = f.cov.clone();
     if shifts.len() > 1 {
         for s in &shifts {
             let e = s - &mean;
-            cov += &e * e.transpose() / ((r - 1.0) * r);
+            cov += &e * e.transpose() * (1.0 + 1.0 / r) / (r - 1.0);
         }
+    }
+    if let Some(([a, b], sigma)) = systematic {
+        let e = (shift(a) - shift(b)) * sigma;
+        cov += &e * e.transpose();
     }
     let moved: Vec<f64> = (0..n).map(|k| (u[k] + mean[k]).clamp(0.0, 1.0)).collect();
     let rest = Rest {

@@ -33,10 +33,18 @@ use frw_core::spectra::welch;
 /// Texture roads the floor is averaged over.
 pub const REALISATIONS: usize = 2;
 
+/// ISO 8608's waviness w of the texture (G(n) ∝ n^−w): the standard road's.
+pub const WAVINESS: f64 = 2.0;
+
+/// The waviness measured roads span (1.7–3.3, by road design), taken as a 90 % range:
+/// the texture's slope beyond the measured road is not measured, and a road with less
+/// short-wave texture (a larger w) moves the values less.
+pub const WAVINESS_RANGE: (f64, f64) = (1.7, 3.3);
+
 /// `road` with random-phase texture (seeded by `seed`) added between wavenumbers `n_c`
 /// and `n_max` (cycles/m), its level continuing the road's own spectrum just below n_c
-/// at slope n⁻².
-pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, seed: u64) -> Result<Profile> {
+/// (referred to n_c at slope n⁻²) at slope n^−`w`.
+pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, w: f64, seed: u64) -> Result<Profile> {
     let (dx, z) = (road.dx(), road.z());
     let n = z.len();
     let nyq = 0.5 / dx;
@@ -64,7 +72,7 @@ pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, seed: u64) -> Resul
             continue;
         }
         // one-sided G(n): amplitude of a bin sqrt(2 G dn), split over ±k
-        let amp = (2.0 * g_c * (n_c / f).powi(2) * dn).sqrt() * n as f64 / 2.0;
+        let amp = (2.0 * g_c * (n_c / f).powf(w) * dn).sqrt() * n as f64 / 2.0;
         let phase = 2.0 * std::f64::consts::PI * rng.random::<f64>();
         let c = Complex64::from_polar(amp, phase);
         spec[k] = c;
@@ -94,7 +102,7 @@ pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
     let w = case.window.clone();
     let mut out = vec![0.0; m];
     for seed in 0..REALISATIONS as u64 {
-        let Ok(road) = textured(&case.road, n_c, n_max, 1000 + seed) else {
+        let Ok(road) = textured(&case.road, n_c, n_max, WAVINESS, 1000 + seed) else {
             return zeros;
         };
         let Ok(sim) = case.simulate_on(sc, Arc::new(road)) else {
@@ -135,9 +143,12 @@ fn finest(nominal: &Scenario) -> f64 {
 /// scenario drives its own synthetic roads with, are those fitted on the measured road
 /// with that texture added. To first order they are the fitted values moved by
 /// `(JᵀJ)⁻¹Jᵀ·Δ`, Δ the prediction's change when texture continuing the measured road's
-/// spectrum at the ISO slope is added from n_c up to [`finest`] (the model's outputs
-/// taken at a rate that resolves it and anti-aliased, as the logger's were), averaged
-/// over [`REALISATIONS`] textures; their spread widens the intervals. A linear model
+/// spectrum at the standard slope ([`WAVINESS`]) is added from n_c up to [`finest`] (the
+/// model's outputs taken at a rate that resolves it and anti-aliased, as the logger's
+/// were), averaged over [`REALISATIONS`] textures. The runs drove over one unknown
+/// texture, so the spread of one texture's shift widens the intervals, and so does the
+/// shift between the ends of [`WAVINESS_RANGE`] (the texture's slope is assumed, not
+/// measured), as one more σ over 2·1.645 of it. A linear model
 /// moves by nothing: texture beyond the band reaches the band only through a
 /// nonlinearity. `f` itself when a simulation fails.
 pub(crate) fn corrected(
@@ -149,7 +160,13 @@ pub(crate) fn corrected(
     let sc = st.scenario(nominal, &f.values);
     let n_max = finest(nominal);
     let w = 1.0 / (cases.len() as f64).sqrt();
-    let mut deltas = vec![Vec::new(); REALISATIONS];
+    // the realisations at the standard waviness, then the first one's phases at each
+    // end of the waviness range
+    let textures: Vec<(f64, u64)> = (0..REALISATIONS as u64)
+        .map(|k| (WAVINESS, 2000 + k))
+        .chain([(WAVINESS_RANGE.0, 2000), (WAVINESS_RANGE.1, 2000)])
+        .collect();
+    let mut deltas = vec![Vec::new(); textures.len()];
     let mut sims = 0;
     for case in cases {
         let (n_c, hi) = resolved(case);
@@ -170,8 +187,8 @@ pub(crate) fn corrected(
         };
         sims += 1;
         let base = residuals(&plain);
-        for (k, d) in deltas.iter_mut().enumerate() {
-            let Ok(road) = textured(&case.road, n_c, n_max, 2000 + k as u64) else {
+        for (d, &(wav, seed)) in deltas.iter_mut().zip(&textures) {
+            let Ok(road) = textured(&case.road, n_c, n_max, wav, seed) else {
                 return (f.clone(), sims);
             };
             let Ok(sim) = case.simulate_filtered(&sc, Arc::new(road), q) else {
@@ -182,7 +199,13 @@ pub(crate) fn corrected(
             d.extend(base.iter().zip(residuals(&sim)).map(|(a, b)| a - b));
         }
     }
-    match shifted(st, nominal, cases, f, &deltas) {
+    let range: [Vec<f64>; 2] = [
+        deltas.pop().unwrap_or_default(),
+        deltas.pop().unwrap_or_default(),
+    ];
+    // the range is a 90 % one: the shift's σ is its span over 2·1.645
+    let systematic = Some((&range, 1.0 / (2.0 * 1.645)));
+    match shifted(st, nominal, cases, f, &deltas, systematic) {
         Some((g, n)) => (g, sims + n),
         None => (f.clone(), sims),
     }
