@@ -384,6 +384,39 @@ fn a_slow_logger_lowers_the_band_and_an_explicit_band_is_refused() {
     assert!(!e.contains("--"), "core errors name no CLI flag: {e}");
 }
 
+/// Diagnoses a noise-free twin hiding `hidden` with its own truth as the nominal model,
+/// and asks every fitted factor to be 1 within 0.3 % (k1 and k2 1.5 %, c_w 8 %).
+fn at_its_own_truth(hidden: &str) {
+    let opt = TwinOptions {
+        duration: 30.0,
+        noise: 0.0,
+        ..TwinOptions::default()
+    };
+    let (answer, [a, b]) = make_case(&nominal(), Hidden::parse(hidden).unwrap(), 1, &opt).unwrap();
+    let fit = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
+    let hold = MeasuredRun::new("holdout.csv", &b.names, &b.columns, None).unwrap();
+    let d = diagnose(&answer.truth, fit, Some(hold), &Options::default()).unwrap();
+    assert_eq!(
+        d.verdict.kind,
+        VerdictKind::None,
+        "{hidden}: {:?}",
+        d.verdict
+    );
+    for p in &d.params {
+        let tol = match p.key.as_str() {
+            "wheel.k1" | "wheel.k2" => 0.015,
+            "vehicle.wheel_damping" => 0.08,
+            _ => 0.003,
+        };
+        assert!(
+            (p.value - 1.0).abs() < tol,
+            "{hidden}, {}: {}",
+            p.key,
+            p.value
+        );
+    }
+}
+
 #[test]
 fn a_noise_free_twin_diagnosed_at_its_own_truth_gives_back_the_truth() {
     // the check that found the biases behind the intervals' coverage (docs/diagnosis.md
@@ -391,22 +424,12 @@ fn a_noise_free_twin_diagnosed_at_its_own_truth_gives_back_the_truth() {
     // is 1; a parabola's sensor delays, the road's unmeasured texture through the
     // quadratic wheel and a half-cell road rate each moved k1 or the hull's masses and
     // springs by 0.5–4.4 %
-    let opt = TwinOptions {
-        duration: 30.0,
-        noise: 0.0,
-        ..TwinOptions::default()
-    };
-    let (answer, [a, b]) = make_case(&nominal(), Hidden::None, 1, &opt).unwrap();
-    let fit = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
-    let hold = MeasuredRun::new("holdout.csv", &b.names, &b.columns, None).unwrap();
-    let d = diagnose(&answer.truth, fit, Some(hold), &Options::default()).unwrap();
-    assert_eq!(d.verdict.kind, VerdictKind::None, "{:?}", d.verdict);
-    for p in &d.params {
-        let tol = match p.key.as_str() {
-            "wheel.k1" | "wheel.k2" => 0.015,
-            "vehicle.wheel_damping" => 0.08,
-            _ => 0.003,
-        };
-        assert!((p.value - 1.0).abs() < tol, "{}: {}", p.key, p.value);
-    }
+    at_its_own_truth("none");
+}
+
+#[test]
+fn a_contact_patch_twin_diagnosed_at_its_own_truth_gives_back_the_truth() {
+    // the patch's road sampled at the synthetic road's own 25 mm knots (and read linearly
+    // between them) was low-passed once more: every factor came out 1.9 % low
+    at_its_own_truth("contact_patch");
 }
