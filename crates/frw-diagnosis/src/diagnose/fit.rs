@@ -224,17 +224,16 @@ fn jacobian(
 /// again. The differences are draws of a random response of which the runs hold one
 /// unknown draw, so the covariance gains the spread of one draw about the mean shift
 /// and that mean's own standard error, `s²·(1 + 1/r)` over r draws; and `systematic`,
-/// a pair of differences at the ends of an assumption's range, adds the shift between
-/// them scaled by `systematic_sigma` (the assumption's σ over that range) as one more
-/// σ. With the simulations it took (one Jacobian); `None` when a simulation fails or
-/// JᵀJ is singular.
+/// a pair of differences at the ends of an assumption's range with the share of the
+/// shift between them that is one σ, adds that σ. With the simulations it took (one
+/// Jacobian); `None` when a simulation fails or JᵀJ is singular.
 pub(crate) fn shifted(
     st: &Structure,
     sc: &Scenario,
     cases: &[Case],
     f: &Fitted,
     deltas: &[Vec<f64>],
-    systematic: Option<(&[Vec<f64>; 2], f64)>,
+    systematic: (&[Vec<f64>; 2], f64),
 ) -> Option<(Fitted, usize)> {
     let n = st.params.len();
     let u: Vec<f64> = st
@@ -247,10 +246,7 @@ pub(crate) fn shifted(
         .pop()
         .flatten()?;
     let sized = |d: &Vec<f64>| d.len() == cur.residuals.len();
-    if deltas.is_empty()
-        || !deltas.iter().all(sized)
-        || systematic.is_some_and(|(pair, _)| !pair.iter().all(sized))
-    {
+    if deltas.is_empty() || !deltas.iter().chain(systematic.0).all(sized) {
         return None;
     }
     let jac = jacobian(st, sc, cases, &u, &cur.residuals);
@@ -270,10 +266,9 @@ pub(crate) fn shifted(
             cov += &e * e.transpose() * (1.0 + 1.0 / r) / (r - 1.0);
         }
     }
-    if let Some(([a, b], sigma)) = systematic {
-        let e = (shift(a) - shift(b)) * sigma;
-        cov += &e * e.transpose();
-    }
+    let ([a, b], sigma) = systematic;
+    let e = (shift(a) - shift(b)) * sigma;
+    cov += &e * e.transpose();
     let moved: Vec<f64> = (0..n).map(|k| (u[k] + mean[k]).clamp(0.0, 1.0)).collect();
     let rest = Rest {
         cost: f.cost,

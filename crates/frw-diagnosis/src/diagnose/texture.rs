@@ -41,6 +41,9 @@ pub const WAVINESS: f64 = 2.0;
 /// short-wave texture (a larger w) moves the values less.
 pub const WAVINESS_RANGE: (f64, f64) = (1.7, 3.3);
 
+/// Standard deviations from the middle to either end of a 90 % range (normal quantile).
+const RANGE_Z: f64 = 1.645;
+
 /// `road` with random-phase texture (seeded by `seed`) added between wavenumbers `n_c`
 /// and `n_max` (cycles/m), its level continuing the road's own spectrum just below n_c
 /// (referred to n_c at slope n⁻²) at slope n^−`w`.
@@ -204,7 +207,7 @@ pub(crate) fn corrected(
         deltas.pop().unwrap_or_default(),
     ];
     // the range is a 90 % one: the shift's σ is its span over 2·1.645
-    let systematic = Some((&range, 1.0 / (2.0 * 1.645)));
+    let systematic = (&range, 1.0 / (2.0 * RANGE_Z));
     match shifted(st, nominal, cases, f, &deltas, systematic) {
         Some((g, n)) => (g, sims + n),
         None => (f.clone(), sims),
