@@ -163,13 +163,14 @@ pub(crate) fn corrected(
     let sc = st.scenario(nominal, &f.values);
     let n_max = finest(nominal);
     let w = 1.0 / (cases.len() as f64).sqrt();
-    // the realisations at the standard waviness, then the first one's phases at each
-    // end of the waviness range
-    let textures: Vec<(f64, u64)> = (0..REALISATIONS as u64)
+    // the realisations at the standard waviness, and the first one's phases at each end
+    // of the waviness range
+    let standard: Vec<(f64, u64)> = (0..REALISATIONS as u64)
         .map(|k| (WAVINESS, 2000 + k))
-        .chain([(WAVINESS_RANGE.0, 2000), (WAVINESS_RANGE.1, 2000)])
         .collect();
-    let mut deltas = vec![Vec::new(); textures.len()];
+    let ends = [(WAVINESS_RANGE.0, 2000), (WAVINESS_RANGE.1, 2000)];
+    let mut deltas = vec![Vec::new(); REALISATIONS];
+    let mut range: [Vec<f64>; 2] = Default::default();
     let mut sims = 0;
     for case in cases {
         let (n_c, hi) = resolved(case);
@@ -190,7 +191,8 @@ pub(crate) fn corrected(
         };
         sims += 1;
         let base = residuals(&plain);
-        for (d, &(wav, seed)) in deltas.iter_mut().zip(&textures) {
+        let textures = standard.iter().chain(&ends);
+        for (d, &(wav, seed)) in deltas.iter_mut().chain(range.iter_mut()).zip(textures) {
             let Ok(road) = textured(&case.road, n_c, n_max, wav, seed) else {
                 return (f.clone(), sims);
             };
@@ -202,10 +204,6 @@ pub(crate) fn corrected(
             d.extend(base.iter().zip(residuals(&sim)).map(|(a, b)| a - b));
         }
     }
-    let range: [Vec<f64>; 2] = [
-        deltas.pop().unwrap_or_default(),
-        deltas.pop().unwrap_or_default(),
-    ];
     // the range is a 90 % one: the shift's σ is its span over 2·1.645
     let systematic = (&range, 1.0 / (2.0 * RANGE_Z));
     match shifted(st, nominal, cases, f, &deltas, systematic) {
