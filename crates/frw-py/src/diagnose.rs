@@ -114,15 +114,16 @@ fn twin_case<'py>(
     ))
 }
 
-/// The next test of a diagnosis (`frw diagnose --plan`) → its ranking and best test.
+/// The next test of a diagnosis (`frw diagnose --plan`), from its report as `--json`
+/// writes it → its ranking and best test.
 #[pyfunction]
 fn next_test<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    evidence: &Bound<'py, PyAny>,
+    report: &Bound<'py, PyAny>,
     plan: &Bound<'py, PyAny>,
 ) -> Result<Bound<'py, PyAny>> {
-    let ev: frw_diagnosis::diagnose::plan::Evidence = depythonize(evidence, "diagnosis evidence")?;
+    let ev: frw_diagnosis::diagnose::plan::Evidence = depythonize(report, "diagnosis report")?;
     let plan: frw_diagnosis::diagnose::plan::Plan = depythonize(plan, "plan")?;
     let sc = &scenario.file().scenario;
     let nt = py.detach(|| frw_diagnosis::diagnose::plan::next_test(sc, &ev, &plan))?;

@@ -111,8 +111,11 @@ pub struct ChannelFloor {
 }
 
 /// What a next test is planned from: the candidates fitted, their weights, and the
-/// channels logged with their noise floors.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// channels logged with their noise floors. It is read from a diagnosis report as
+/// `--json` writes it (Python's `Diagnosis.next_test` passes its report), or taken from
+/// a [`Diagnosis`] by [`Evidence::of`].
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(from = "Reported")]
 pub struct Evidence {
     /// Every candidate fitted, with its values and their intervals.
     pub candidates: Vec<CandidateRow>,
@@ -137,6 +140,35 @@ impl Evidence {
                     floor: c.floor,
                 })
                 .collect(),
+        }
+    }
+}
+
+/// The parts of a diagnosis report that make its [`Evidence`] (every other key is
+/// ignored).
+#[derive(Deserialize)]
+struct Reported {
+    candidates: Vec<CandidateRow>,
+    verdict: ReportedVerdict,
+    gap_holdout: ReportedGap,
+}
+
+#[derive(Deserialize)]
+struct ReportedVerdict {
+    weights: Vec<Weight>,
+}
+
+#[derive(Deserialize)]
+struct ReportedGap {
+    channels: Vec<ChannelFloor>,
+}
+
+impl From<Reported> for Evidence {
+    fn from(r: Reported) -> Self {
+        Evidence {
+            candidates: r.candidates,
+            weights: r.verdict.weights,
+            channels: r.gap_holdout.channels,
         }
     }
 }

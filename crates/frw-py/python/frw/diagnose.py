@@ -113,12 +113,7 @@ class Diagnosis:
         "channels", "duration", "simulations"}."""
         if self._model is None:
             raise ValueError("this Diagnosis was not made by frw.diagnose: it does not know its nominal model")
-        evidence = {
-            "candidates": self.candidates,
-            "weights": self.verdict["weights"],
-            "channels": [{"channel": c["channel"], "floor": c["floor"]} for c in self.gap_holdout["channels"]],
-        }
-        out: dict[str, Any] = _frw.next_test(self._model._native, evidence, plan)
+        out: dict[str, Any] = _frw.next_test(self._model._native, self._data, plan)
         out["scenario"] = Scenario.from_dict(out["scenario"], "<next test>")
         return out
 
