@@ -428,6 +428,38 @@ fn a_noise_free_twin_diagnosed_at_its_own_truth_gives_back_the_truth() {
 }
 
 #[test]
+fn a_switching_damper_is_sampled_as_the_logger_samples_the_run() {
+    // A damper whose rebound differs from its compression switches at every zero of the
+    // suspension velocity: the kink spreads the wheels' accelerations past the logger's
+    // Nyquist frequency, where point samples of the model fold it into the band. On a
+    // road its measured profile resolves (0.1 m knots), a noise-free twin at its own truth
+    // left 2.0 % NRMSE on the wheel accelerometers with the model's outputs point-sampled
+    // (0.5 % for a twin with no effect), and 0.7 % with them anti-aliased.
+    let mut sc = nominal();
+    sc.road.dx = 0.1;
+    let opt = TwinOptions {
+        duration: 30.0,
+        noise: 0.0,
+        ..TwinOptions::default()
+    };
+    let (answer, [a, b]) =
+        make_case(&sc, Hidden::parse("damper_asymmetry").unwrap(), 1, &opt).unwrap();
+    let fit = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
+    let hold = MeasuredRun::new("holdout.csv", &b.names, &b.columns, None).unwrap();
+    let d = diagnose(&answer.truth, fit, Some(hold), &Options::default()).unwrap();
+    let wheels: Vec<_> = d
+        .gap_fit
+        .channels
+        .iter()
+        .filter(|c| c.channel.starts_with("wheel_acc"))
+        .collect();
+    assert_eq!(wheels.len(), 5);
+    for c in wheels {
+        assert!(c.nrmse < 0.012, "{}: {}", c.channel, c.nrmse);
+    }
+}
+
+#[test]
 fn a_contact_patch_twin_diagnosed_at_its_own_truth_gives_back_the_truth() {
     // the patch's road sampled at the synthetic road's own 25 mm knots (and read linearly
     // between them) was low-passed once more: every factor came out 1.9 % low

@@ -87,10 +87,12 @@ fn a_logger_twin_with_a_hidden_effect_diagnoses_as_its_ideal_layout() {
     assert_eq!(ideal.verdict.kind, log.verdict.kind, "{:?}", log.verdict);
     assert_eq!(ideal.verdict.effects, log.verdict.effects);
     let (a, b) = (ideal.shrink.chosen_cost, log.shrink.chosen_cost);
-    assert!(
-        (b / a - 1.0).abs() < 0.10,
-        "held-out cost {b} (logger) vs {a} (ideal)"
-    );
+    // no worse than the ideal layout. It may be better: its road is the surveyed course,
+    // read to 0.45 of the rate at the slowest speed, where the ideal layout's road_1 is
+    // known to 0.4 of it; with the model's outputs anti-aliased the texture between
+    // reaches the fit (held-out cost 0.0018 against 0.0025; both were 0.0027–0.0029
+    // with point samples)
+    assert!(b < 1.10 * a, "held-out cost {b} (logger) vs {a} (ideal)");
     // the fit run's dropout is found and the stretch after it left out, said so
     assert_eq!(prep[0].dropouts.len(), 1, "{:?}", prep[0]);
     assert_eq!(prep[0].segments.len(), 1, "{:?}", prep[0]);

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::diagnose::compare::{
-    Prior, coarse, decimate, detrend, shaped, weights, windowed_spectrum,
+    Prior, coarse, decimate, detrend, halved, shaped, weights, windowed_spectrum,
 };
 use crate::diagnose::measured::MeasuredRun;
 use crate::error::{Error, Result};
@@ -158,81 +158,92 @@ impl Case {
         Ok(())
     }
 
-    /// Simulates scenario `sc` on this run's road and speed, sampled as the run is.
+    /// Simulates scenario `sc` on this run's road and speed, sampled as the run is: at
+    /// [`OVERSAMPLE`] times the rate, anti-aliased and decimated, as the logger took the
+    /// run.
     pub fn simulate(&self, sc: &Scenario) -> Result<Channels> {
-        Ok(self.simulation(sc)?.run_collect()?)
+        self.simulate_on(sc, self.road.clone())
     }
 
     /// Simulates every scenario of `scs` as [`Case::simulate`] does, on all threads;
-    /// when they can share an ensemble (the same road and speed, no mechanism inside
-    /// the equations: a fit's Jacobian columns, its line search, its starts), they run
-    /// [`LANES`] at a time in lockstep, with the same numbers.
+    /// when they can share an ensemble (the same road, speed and rate, no mechanism
+    /// inside the equations: a fit's Jacobian columns, its line search, its starts), they
+    /// run [`LANES`] at a time in lockstep, with the same numbers.
     pub fn simulate_many(&self, scs: &[Scenario]) -> Vec<Result<Channels>> {
-        let sims: Vec<Result<Simulation>> = scs.par_iter().map(|sc| self.simulation(sc)).collect();
-        if sims.len() < 2 || sims.iter().any(Result::is_err) {
-            return sims
-                .into_par_iter()
+        let sims: Vec<Result<Simulation>> = scs
+            .par_iter()
+            .map(|sc| self.simulation_at(sc, self.road.clone(), OVERSAMPLE))
+            .collect();
+        let runs: Vec<Result<Channels>> = if sims.len() < 2 || sims.iter().any(Result::is_err) {
+            sims.into_par_iter()
                 .map(|s| s.and_then(|s| Ok(s.run_collect()?)))
-                .collect();
-        }
-        let sims: Vec<Simulation> = sims.into_iter().flatten().collect();
-        if !sims[1..].iter().all(|s| ensemble::compatible(&sims[0], s)) {
-            return sims.par_iter().map(|s| Ok(s.run_collect()?)).collect();
-        }
-        sims.par_chunks(LANES)
-            .flat_map_iter(|group| {
-                ensemble::run_collect(group)
-                    .unwrap_or_else(|_| group.iter().map(Simulation::run_collect).collect())
-                    .into_iter()
-                    .map(|r| r.map_err(Error::from))
-            })
+                .collect()
+        } else {
+            let sims: Vec<Simulation> = sims.into_iter().flatten().collect();
+            if sims[1..].iter().all(|s| ensemble::compatible(&sims[0], s)) {
+                sims.par_chunks(LANES)
+                    .flat_map_iter(|group| {
+                        ensemble::run_collect(group)
+                            .unwrap_or_else(|_| group.iter().map(Simulation::run_collect).collect())
+                            .into_iter()
+                            .map(|r| r.map_err(Error::from))
+                    })
+                    .collect()
+            } else {
+                sims.par_iter().map(|s| Ok(s.run_collect()?)).collect()
+            }
+        };
+        runs.into_par_iter()
+            .map(|r| r.map(|c| self.filtered(c, OVERSAMPLE)))
             .collect()
-    }
-
-    /// The prepared simulation of `sc` on this run's road and speed, sampled as the run
-    /// is.
-    fn simulation(&self, sc: &Scenario) -> Result<Simulation> {
-        self.simulation_on(sc, self.road.clone())
     }
 
     /// Simulates `sc` on `road` instead of this run's own (placed as it is), sampled as
     /// the run is.
     pub(crate) fn simulate_on(&self, sc: &Scenario, road: Arc<Profile>) -> Result<Channels> {
-        Ok(self.simulation_on(sc, road)?.run_collect()?)
+        self.simulate_filtered(sc, road, OVERSAMPLE)
     }
 
-    /// [`Case::simulate_on`] with the model's outputs taken at `q` times the run's rate,
-    /// those the sensors read low-passed at its Nyquist frequency and decimated to it, as
-    /// a logger's anti-alias filter does: for a road with texture finer than the run's
-    /// rate resolves, whose point samples would fold into the band.
+    /// [`Case::simulate_on`] with the model's outputs taken at `q` times the run's rate
+    /// (or [`OVERSAMPLE`] times, if more), those the sensors read low-passed at its Nyquist
+    /// frequency and decimated to it, as a logger's anti-alias filter does: for a road
+    /// with texture finer than the run's rate resolves, whose point samples would fold
+    /// into the band.
     pub(crate) fn simulate_filtered(
         &self,
         sc: &Scenario,
         road: Arc<Profile>,
         q: usize,
     ) -> Result<Channels> {
-        let q = q.max(1);
-        let fine = self.simulation_at(sc, road, q)?.run_collect()?;
+        let q = q.max(OVERSAMPLE);
+        Ok(self.filtered(self.simulation_at(sc, road, q)?.run_collect()?, q))
+    }
+
+    /// `fine`, a simulation sampled at `q` times the run's rate, at the run's rate: the
+    /// columns the sensors read low-passed and decimated (by [`halved`]'s filter for
+    /// q = 2, else at the run's Nyquist frequency by [`decimate`]), the rest point
+    /// samples.
+    fn filtered(&self, fine: Channels, q: usize) -> Channels {
+        if q == 1 {
+            return fine;
+        }
         let fs = self.run.fs;
-        // only the columns the sensors read are filtered (the rest, point samples)
         let read = |name: &str| self.run.sensors.iter().any(|s| s.columns().contains(&name));
         let columns = fine
             .columns
             .iter()
             .zip(frw_core::channels::NAMES)
             .map(|(x, name)| {
-                if name == "t" || q == 1 || !read(name) {
+                if name == "t" || !read(name) {
                     x.iter().step_by(q).copied().collect()
+                } else if q == 2 {
+                    halved(x)
                 } else {
                     decimate(x, q, q as f64 * fs, 0.5 * fs)
                 }
             })
             .collect();
-        Ok(Channels { columns })
-    }
-
-    fn simulation_on(&self, sc: &Scenario, road: Arc<Profile>) -> Result<Simulation> {
-        self.simulation_at(sc, road, 1)
+        Channels { columns }
     }
 
     /// The simulation of `sc` on `road`, placed as this run is, sampled at `q` times the
@@ -275,6 +286,17 @@ impl Case {
         v.iter().zip(&self.weights).map(|(a, w)| a * w).sum()
     }
 }
+/// The multiple of the run's rate every model output is sampled at before its anti-alias
+/// filter and decimation, as a logger takes a run. A kink in a force law (a stop, a damper
+/// that switches between compression and rebound, dry friction, a wheel that lifts off)
+/// spreads the response past any Nyquist frequency, its harmonics falling off as f⁻²:
+/// point samples at the run's rate fold those between 0.5 and 1 of it into the band. A
+/// noise-free damper-asymmetry twin, on a road the measured profile resolves, diagnosed
+/// at its own truth: the wheel accelerometers left 2.0 % NRMSE sampled at the run's rate
+/// (0.5 % for a twin with no effect), 0.7 % at twice it and 0.3 % at four times. Every
+/// hypothesis is sampled alike, so none gains from the filter alone.
+pub const OVERSAMPLE: usize = 2;
+
 /// How far (s) a masked stretch is widened either way: the band limit, whose lowest edge
 /// is `band_low` (Hz), smears a bridged stretch over about one period of it.
 pub(crate) fn mask_smear(band_low: f64) -> f64 {

@@ -231,27 +231,12 @@ type RealPlans = (
     Arc<dyn realfft::ComplexToReal<f64>>,
 );
 
-/// Real-to-complex and complex-to-real FFT plans of length `n`, cached per thread, as
-/// [`plans`] are.
+/// Real-to-complex and complex-to-real FFT plans of length `n`, cached per thread: the
+/// fits shape signals of one length thousands of times.
 fn real_plans(n: usize) -> RealPlans {
     thread_local! {
         static PLANNER: std::cell::RefCell<realfft::RealFftPlanner<f64>> =
             std::cell::RefCell::new(realfft::RealFftPlanner::new());
-    }
-    PLANNER.with(|p| {
-        let mut p = p.borrow_mut();
-        (p.plan_fft_forward(n), p.plan_fft_inverse(n))
-    })
-}
-
-type Plan = Arc<dyn rustfft::Fft<f64>>;
-
-/// Forward and inverse FFT plans of length `n`, cached per thread: the fits shape
-/// signals of one length thousands of times.
-fn plans(n: usize) -> (Plan, Plan) {
-    thread_local! {
-        static PLANNER: std::cell::RefCell<rustfft::FftPlanner<f64>> =
-            std::cell::RefCell::new(rustfft::FftPlanner::new());
     }
     PLANNER.with(|p| {
         let mut p = p.borrow_mut();
@@ -276,6 +261,76 @@ pub fn decimate(x: &[f64], q: usize, fs: f64, cutoff: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Reach of [`halved`]'s half-band filter (samples either side of the centre).
+const HALF_BAND: usize = 25;
+
+/// [`halved`]'s filter: its centre tap, and its odd taps at ±1, ±3, …, ±[`HALF_BAND`]
+/// (a half-band filter's other taps are zero; it is symmetric).
+fn half_band_taps() -> &'static (f64, [f64; HALF_BAND.div_ceil(2)]) {
+    static TAPS: std::sync::OnceLock<(f64, [f64; HALF_BAND.div_ceil(2)])> =
+        std::sync::OnceLock::new();
+    TAPS.get_or_init(|| {
+        // Kaiser-windowed sinc cut at a quarter of the rate: 80 dB (β = 7.86) over a
+        // transition from 0.2 to 0.3 of the rate takes (80 − 8)/(2.285·2π·0.1) = 50 taps
+        const BETA: f64 = 7.857;
+        // the zeroth-order modified Bessel function, by its series
+        let i0 = |x: f64| {
+            let (mut sum, mut term) = (1.0, 1.0);
+            for k in 1..40 {
+                term *= (0.5 * x / k as f64).powi(2);
+                sum += term;
+            }
+            sum
+        };
+        let tap = |k: usize| {
+            let r = k as f64 / HALF_BAND as f64;
+            let window = i0(BETA * (1.0 - r * r).sqrt()) / i0(BETA);
+            let sinc =
+                (0.5 * std::f64::consts::PI * k as f64).sin() / (std::f64::consts::PI * k as f64);
+            sinc * window
+        };
+        (0.5, std::array::from_fn(|j| tap(2 * j + 1)))
+    })
+}
+
+/// `x` low-passed and decimated by 2, as [`decimate`] with q = 2 but by a zero-phase
+/// half-band FIR filter: flat to 10⁻⁴ up to 0.4 of the output rate (the highest band
+/// edge a run is analysed to) and 80 dB down from 0.6 of it (what would fold below 0.4).
+/// Between them the output holds aliased content, outside any analysed band. The ends
+/// are mirrored, as `decimate`'s are.
+pub(crate) fn halved(x: &[f64]) -> Vec<f64> {
+    let (centre, odd) = half_band_taps();
+    let n = x.len();
+    // mirrored about the ends (without repeating them)
+    let at = |i: isize| {
+        let last = n as isize - 1;
+        let i = if i < 0 {
+            -i
+        } else if i > last {
+            2 * last - i
+        } else {
+            i
+        };
+        x[i.clamp(0, last) as usize]
+    };
+    let padded: Vec<f64> = (-(HALF_BAND as isize)..(n + HALF_BAND) as isize)
+        .map(at)
+        .collect();
+    (0..n)
+        .step_by(2)
+        .map(|i| {
+            // padded[i + HALF_BAND] is x[i]
+            let w = &padded[i..=i + 2 * HALF_BAND];
+            let mut sum = centre * w[HALF_BAND];
+            for (j, t) in odd.iter().enumerate() {
+                let k = 2 * j + 1;
+                sum += t * (w[HALF_BAND - k] + w[HALF_BAND + k]);
+            }
+            sum
+        })
+        .collect()
+}
+
 /// Polarity and coarse delay of measured `m` against simulated `s` (both band-limited),
 /// over window `w` at rate `fs`: the normalised cross-correlation ρ(τ) over
 /// |τ| ≤ [`MAX_DELAY`] by FFT. The near answer is the best positive ρ within
@@ -287,20 +342,25 @@ pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
     let n = m.len();
     let lmax = ((MAX_DELAY * fs).ceil() as usize).min(n / 2);
     let len = (n + lmax + 1).next_power_of_two();
-    let (forward, inverse) = plans(len);
-    let mut a = vec![Complex64::new(0.0, 0.0); len];
+    let mut a = vec![0.0; len];
     for k in w.clone() {
-        a[k] = Complex64::new(m[k], 0.0);
+        a[k] = m[k];
     }
-    let mut b: Vec<Complex64> = (0..len)
-        .map(|k| Complex64::new(if k < n { s[k] } else { 0.0 }, 0.0))
-        .collect();
-    forward.process(&mut a);
-    forward.process(&mut b);
-    for (x, y) in a.iter_mut().zip(&b) {
+    let mut b = vec![0.0; len];
+    b[..n].copy_from_slice(&s[..n]);
+    let mut spec = spectrum(&a);
+    for (x, y) in spec.iter_mut().zip(spectrum(&b)) {
         *x *= y.conj();
     }
-    inverse.process(&mut a);
+    // the zero and Nyquist bins of a real signal's spectrum are real
+    for k in [0, len / 2] {
+        spec[k].im = 0.0;
+    }
+    let (_, inverse) = real_plans(len);
+    let mut a = inverse.make_output_vec();
+    inverse
+        .process(&mut spec, &mut a)
+        .expect("buffers made by the plan");
     // a[lag] = Σ_k m[k]·s[k − lag] (negative lags wrap to the end)
     let em: f64 = w.clone().map(|k| m[k] * m[k]).sum();
     let es: f64 = w.clone().map(|k| s[k] * s[k]).sum();
@@ -311,7 +371,7 @@ pub fn coarse(m: &[f64], s: &[f64], w: &Range<usize>, fs: f64) -> Prior {
         } else {
             len - (-lag) as usize
         };
-        a[i].re / norm
+        a[i] / norm
     };
     let fine = ((FINE_DELAY * fs).round() as isize).max(1);
     let lm = lmax as isize;

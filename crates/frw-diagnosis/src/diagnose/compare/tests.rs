@@ -100,3 +100,43 @@ fn a_broadband_delay_is_found_exactly_at_any_fraction_of_a_sample() {
     }
     assert!(worst_parabola > 2e-5, "{worst_parabola}");
 }
+
+#[test]
+fn the_half_band_filter_passes_the_band_and_stops_what_would_fold_into_it() {
+    // a sine at each frequency (in units of the input rate), halved: its sine and cosine
+    // parts at the output (least squares, away from the ends); zero phase passes no
+    // cosine
+    let n = 4000;
+    let gain = |f: f64| {
+        let x: Vec<f64> = (0..n)
+            .map(|k| (2.0 * std::f64::consts::PI * f * k as f64).sin())
+            .collect();
+        let y = halved(&x);
+        assert_eq!(y.len(), n / 2);
+        let (mut ss, mut cc, mut sc, mut ys, mut yc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (j, v) in y.iter().enumerate().take(n / 2 - 100).skip(100) {
+            let ph = 2.0 * std::f64::consts::PI * f * (2 * j) as f64;
+            let (s, c) = ph.sin_cos();
+            ss += s * s;
+            cc += c * c;
+            sc += s * c;
+            ys += v * s;
+            yc += v * c;
+        }
+        let det = ss * cc - sc * sc;
+        let a = (ys * cc - yc * sc) / det;
+        let b = (yc * ss - ys * sc) / det;
+        (a, b)
+    };
+    for f in [0.0125, 0.05, 0.1, 0.15, 0.2] {
+        let (a, b) = gain(f);
+        assert!(
+            (a - 1.0).abs() < 2e-4 && b.abs() < 2e-4,
+            "passband {f}: {a} {b}"
+        );
+    }
+    for f in [0.3, 0.35, 0.4, 0.45, 0.49] {
+        let (a, b) = gain(f);
+        assert!(a.hypot(b) < 2e-4, "stopband {f}: {a} {b}");
+    }
+}
