@@ -224,9 +224,6 @@ impl Case {
     /// q = 2, else at the run's Nyquist frequency by [`decimate`]), the rest point
     /// samples.
     fn filtered(&self, fine: Channels, q: usize) -> Channels {
-        if q == 1 {
-            return fine;
-        }
         let fs = self.run.fs;
         let read = |name: &str| self.run.sensors.iter().any(|s| s.columns().contains(&name));
         let columns = fine

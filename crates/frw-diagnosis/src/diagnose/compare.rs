@@ -270,8 +270,9 @@ fn half_band_taps() -> &'static (f64, [f64; HALF_BAND.div_ceil(2)]) {
     static TAPS: std::sync::OnceLock<(f64, [f64; HALF_BAND.div_ceil(2)])> =
         std::sync::OnceLock::new();
     TAPS.get_or_init(|| {
-        // Kaiser-windowed sinc cut at a quarter of the rate: 80 dB (β = 7.86) over a
-        // transition from 0.2 to 0.3 of the rate takes (80 − 8)/(2.285·2π·0.1) = 50 taps
+        // Kaiser-windowed sinc cut at a quarter of the rate, designed for 80 dB (β = 7.86)
+        // over a transition from 0.2 to 0.3 of the rate: (80 − 8)/(2.285·2π·0.1) = 50
+        // taps, which give a ripple of 1.2·10⁻⁴ (78 dB)
         const BETA: f64 = 7.857;
         // the zeroth-order modified Bessel function, by its series
         let i0 = |x: f64| {
@@ -294,8 +295,9 @@ fn half_band_taps() -> &'static (f64, [f64; HALF_BAND.div_ceil(2)]) {
 }
 
 /// `x` low-passed and decimated by 2, as [`decimate`] with q = 2 but by a zero-phase
-/// half-band FIR filter: flat to 10⁻⁴ up to 0.4 of the output rate (the highest band
-/// edge a run is analysed to) and 80 dB down from 0.6 of it (what would fold below 0.4).
+/// half-band FIR filter: flat to 1.2·10⁻⁴ up to 0.4 of the output rate (the highest
+/// band edge a run is analysed to) and 78 dB down from 0.6 of it (what would fold below
+/// 0.4).
 /// Between them the output holds aliased content, outside any analysed band. The ends
 /// are mirrored, as `decimate`'s are.
 pub(crate) fn halved(x: &[f64]) -> Vec<f64> {

@@ -105,7 +105,7 @@ fn a_broadband_delay_is_found_exactly_at_any_fraction_of_a_sample() {
 fn the_half_band_filter_passes_the_band_and_stops_what_would_fold_into_it() {
     // a sine at each frequency (in units of the input rate), halved: its sine and cosine
     // parts at the output (least squares, away from the ends); zero phase passes no
-    // cosine
+    // cosine. The design's ripple is 1.16e-4 in both bands.
     let n = 4000;
     let gain = |f: f64| {
         let x: Vec<f64> = (0..n)
@@ -131,12 +131,12 @@ fn the_half_band_filter_passes_the_band_and_stops_what_would_fold_into_it() {
     for f in [0.0125, 0.05, 0.1, 0.15, 0.2] {
         let (a, b) = gain(f);
         assert!(
-            (a - 1.0).abs() < 2e-4 && b.abs() < 2e-4,
+            (a - 1.0).abs() < 1.5e-4 && b.abs() < 1.5e-4,
             "passband {f}: {a} {b}"
         );
     }
     for f in [0.3, 0.35, 0.4, 0.45, 0.49] {
         let (a, b) = gain(f);
-        assert!(a.hypot(b) < 2e-4, "stopband {f}: {a} {b}");
+        assert!(a.hypot(b) < 1.5e-4, "stopband {f}: {a} {b}");
     }
 }
