@@ -193,7 +193,7 @@ impl Effects {
             f += (d.rebound_ratio - 1.0) * c_s * v;
         }
         if let Some(fr) = &self.friction {
-            f += fr.force * (v / fr.velocity_scale).tanh();
+            f += fr.force * tanh(v / fr.velocity_scale);
         }
         f
     }
@@ -216,6 +216,17 @@ impl Effects {
     }
 }
 
+/// tanh(x) from one `exp` of −2|x|: (1 − e)/(1 + e), with the sign of x. Within 2.3e-16
+/// of `f64::tanh` everywhere (in absolute terms; the law is a force, so that is the
+/// error that matters) at under half its cost: `f64::tanh` goes through `expm1` for a
+/// relative accuracy near 0 that a force never needs, and on a fit with friction it was
+/// a third of the run time.
+#[inline]
+fn tanh(x: f64) -> f64 {
+    let e = (-2.0 * x.abs()).exp();
+    ((1.0 - e) / (1.0 + e)).copysign(x)
+}
+
 /// Requires 0 ≤ `value` ≤ `max`.
 fn at_most(key: &str, value: f64, max: f64, reason: &str, hint: &str) -> Result<()> {
     require_non_negative(key, value)?;
@@ -228,6 +239,19 @@ fn at_most(key: &str, value: f64, max: f64, reason: &str, hint: &str) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_friction_law_s_tanh_is_the_library_s_to_rounding() {
+        let mut worst: f64 = 0.0;
+        for k in -40_000..=40_000 {
+            let x = k as f64 * 5e-4;
+            worst = worst.max((tanh(x) - x.tanh()).abs());
+        }
+        assert!(worst < 2.3e-16, "{worst:e}");
+        assert_eq!(tanh(1e3), 1.0);
+        assert_eq!(tanh(-1e3), -1.0);
+        assert_eq!(tanh(0.0), 0.0);
+    }
 
     #[test]
     fn stops_engage_only_beyond_their_travel() {
