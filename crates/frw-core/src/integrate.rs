@@ -23,11 +23,25 @@ impl<const N: usize, F: FnMut(f64, &[f64; N], &mut [f64; N])> Rhs<N> for F {
 #[inline(always)]
 pub fn rk4_step<const N: usize>(f: &mut impl Rhs<N>, t: f64, y: &mut [f64; N], dt: f64) {
     let mut k1 = [0.0; N];
+    f.eval(t, y, &mut k1);
+    rk4_step_from(f, t, y, dt, &k1);
+}
+
+/// [`rk4_step`] given its first stage `k1` = f(t, y), already evaluated (for an output
+/// sample, which needs the rates at the step's start): the same step, to the bit, with
+/// one evaluation fewer.
+#[inline(always)]
+pub fn rk4_step_from<const N: usize>(
+    f: &mut impl Rhs<N>,
+    t: f64,
+    y: &mut [f64; N],
+    dt: f64,
+    k1: &[f64; N],
+) {
     let mut k2 = [0.0; N];
     let mut k3 = [0.0; N];
     let mut k4 = [0.0; N];
     let mut tmp = [0.0; N];
-    f.eval(t, y, &mut k1);
     for i in 0..N {
         tmp[i] = y[i] + 0.5 * dt * k1[i];
     }

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use crate::channels::{Channels, Sample, Sink, Tee};
 use crate::error::{Error, Result};
-use crate::integrate::{Rhs, max_stable_step, rk4_step};
+use crate::integrate::{Rhs, max_stable_step, rk4_step, rk4_step_from};
 use crate::modal::LinearModel;
 use crate::road::Profile;
 use crate::scenario::Scenario;
@@ -222,6 +222,18 @@ impl Simulation {
     /// The sample of state `y` at step `step` (time t) on `roads` ([`Self::roads_at`]),
     /// which members of an ensemble share.
     pub(crate) fn sample_on(&self, step: u64, t: f64, y: &State, roads: &SampleRoads) -> Sample {
+        self.sample_and_rates(step, t, y, roads).0
+    }
+
+    /// [`Self::sample_on`] with the state's rates f(t, y), which the sample's
+    /// accelerations come from: the first stage of the RK4 step from it.
+    fn sample_and_rates(
+        &self,
+        step: u64,
+        t: f64,
+        y: &State,
+        roads: &SampleRoads,
+    ) -> (Sample, State) {
         let (zr, vr) = &roads.felt;
         let mut dy = [0.0; STATE_LEN];
         let f = self.model.derivatives(y, zr, vr, &mut dy);
@@ -245,7 +257,7 @@ impl Simulation {
         }
         let (x, v, a) = roads.travel;
         s.travel = [self.x0 + x, v, a];
-        s
+        (s, dy)
     }
 
     /// Runs from static equilibrium, streaming every `decimation`-th sample to `sink`.
@@ -273,21 +285,29 @@ impl Simulation {
         let mut samples = 0;
         for step in 0..=self.steps {
             let t = step as f64 * self.dt;
+            // a sample's rates are the step's first stage (the same road, the same
+            // equations), so the step takes them instead of evaluating them again
+            let mut k1 = None;
             if step.is_multiple_of(self.decimation) {
                 samples += 1;
                 let roads = self.roads_at(t, &mut rhs.road);
-                if sink.record(&self.sample_on(step, t, &y, &roads)).is_break() {
+                let (sample, dy) = self.sample_and_rates(step, t, &y, &roads);
+                if sink.record(&sample).is_break() {
                     return Ok(RunInfo {
                         steps: step,
                         samples,
                         stopped: true,
                     });
                 }
+                k1 = Some(dy);
             }
             if step == self.steps {
                 break;
             }
-            rk4_step(&mut rhs, t, &mut y, self.dt);
+            match &k1 {
+                Some(k1) => rk4_step_from(&mut rhs, t, &mut y, self.dt, k1),
+                None => rk4_step(&mut rhs, t, &mut y, self.dt),
+            }
             // one branch-free pass per step; the search for the culprit only on divergence
             if y.iter().fold(false, |bad, v| bad | !v.is_finite())
                 && let Some(j) = y.iter().position(|v| !v.is_finite())
