@@ -16,6 +16,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use frw_ops::analysis::RoadRequest;
 
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Ride-dynamics simulator for tracked vehicles with flexible road wheels (7-DOF half vehicle).
 #[derive(Debug, Parser)]
 #[command(name = "frw", version, about, long_about = None)]
