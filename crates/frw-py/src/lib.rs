@@ -28,6 +28,11 @@ use serde::Serialize;
 
 use crate::error::Result;
 
+/// Rust's allocations in the extension (run buffers, reports; the arrays handed to numpy
+/// are freed through it too), as in the `frw` binary: freed pages are kept for reuse.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// A numpy array's values.
 fn vec(a: &PyReadonlyArray1<'_, f64>) -> Vec<f64> {
     a.as_array().iter().copied().collect()
