@@ -357,11 +357,18 @@ pub(super) fn assemble(
     cx.sims += n;
     let corrected = chosen.st.scenario(cx.nominal, &fitted.values);
     // a value that moves between runs beyond its spread is partly the run's: the
-    // spread between the runs widens its interval
+    // spread between the runs widens its interval; one whose refit on the held-out run
+    // stops at a bound is not identified
     let mut params = rows(&chosen.st, &fitted);
     for ((row, d), p) in params.iter_mut().zip(&drift).zip(&chosen.st.params) {
-        (row.interval, row.identified) =
-            intervals::widened(p, row.value, row.interval, row.at_bound, d.between);
+        (row.interval, row.identified) = intervals::widened(
+            p,
+            row.value,
+            row.interval,
+            row.at_bound,
+            d.between,
+            Some(d.holdout),
+        );
     }
     // stage 7: the limited speeds, drawn from the values' uncertainty
     let unit: Vec<f64> = chosen

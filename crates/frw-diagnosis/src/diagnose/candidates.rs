@@ -238,6 +238,14 @@ impl Effect {
     }
 }
 
+/// A fit coordinate this close to 0 or 1 counts as at its bound.
+const AT_BOUND: f64 = 0.005;
+
+/// Whether fit coordinate `u` (in [0, 1]) is at a bound ([`AT_BOUND`]).
+pub(crate) fn at_bound(u: f64) -> bool {
+    !(AT_BOUND..=1.0 - AT_BOUND).contains(&u)
+}
+
 /// One fitted parameter.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Param {
@@ -256,6 +264,12 @@ pub struct Param {
 }
 
 impl Param {
+    /// Whether value `v` sits at one of the bounds ([`at_bound`]): there the bound, not
+    /// the data, holds it.
+    pub(crate) fn at_bound(&self, v: f64) -> bool {
+        at_bound(self.to_unit(v))
+    }
+
     /// Value → fit coordinate in [0, 1].
     pub(crate) fn to_unit(&self, v: f64) -> f64 {
         let u = if self.log {

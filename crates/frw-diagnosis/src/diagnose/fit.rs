@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::diagnose::candidates::Structure;
+use crate::diagnose::candidates::{Structure, at_bound};
 use crate::diagnose::compare::{Case, Comparison, Held, Sensor, compare};
 use crate::diagnose::intervals::{BLOCK_SECONDS, IDENTIFIED_WIDTH, sandwich, t_quantile};
 use crate::error::Result;
@@ -27,8 +27,6 @@ pub const WARM_ITERATIONS: usize = 3;
 /// the recalibration's flat valley gains 0.05–0.1 % an iteration, far below what tells
 /// candidates apart (a 3 % gain at the least), and costs a fit's every later iteration.
 pub const STALL: f64 = 1e-3;
-/// A coordinate this close to 0 or 1 counts as at its bound.
-const AT_BOUND: f64 = 0.005;
 
 /// A fitted structure.
 #[derive(Debug, Clone, Serialize)]
@@ -383,10 +381,7 @@ impl Spans {
     /// The fit at unit coordinates `u` with these spans: a value at a bound is not
     /// identified.
     fn fitted(self, u: &[f64], rest: Rest) -> Fitted {
-        let at_bound: Vec<bool> = u
-            .iter()
-            .map(|&u| !(AT_BOUND..=1.0 - AT_BOUND).contains(&u))
-            .collect();
+        let at_bound: Vec<bool> = u.iter().map(|&u| at_bound(u)).collect();
         Fitted {
             identified: self
                 .identified

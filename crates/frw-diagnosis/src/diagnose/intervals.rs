@@ -70,20 +70,27 @@ pub fn between_runs(d: f64, sa: f64, sb: f64) -> f64 {
 
 /// Interval `interval` of value `v` widened by a between-run spread `tau` (1 σ, `p`'s
 /// unit): each side of the fit's own interval combined in quadrature with the [`LEVEL`]
-/// normal quantile of `tau`, within `p`'s bounds; and whether the value stays identified
-/// (not `at_bound`, the interval narrower than [`IDENTIFIED_WIDTH`] of the range).
+/// normal quantile of `tau`, within `p`'s bounds; and whether the value stays identified:
+/// not `at_bound`, the interval narrower than [`IDENTIFIED_WIDTH`] of the range, and its
+/// refit on the other runs (`refit`, when there is one) not at a bound either. A refit
+/// held by a bound says that those runs would move the value past the range the fit
+/// allows: the fit's own interval, however narrow, then says what the bound does, not
+/// what the data do (contact-loss twins fitted a quadratic wheel's k1 to 0.81 ± 0.3 %
+/// with its refit at the bound 0.80, where the truth was 0.96).
 pub fn widened(
     p: &Param,
     v: f64,
     interval: [f64; 2],
     at_bound: bool,
     tau: f64,
+    refit: Option<f64>,
 ) -> ([f64; 2], bool) {
     let z = Normal::standard().inverse_cdf(0.5 + LEVEL / 2.0) * tau;
     let lo = (v - (v - interval[0]).hypot(z)).max(p.lo);
     let hi = (v + (interval[1] - v).hypot(z)).min(p.hi);
     let width = p.to_unit(hi) - p.to_unit(lo);
-    ([lo, hi], !at_bound && width < IDENTIFIED_WIDTH)
+    let held = at_bound || refit.is_some_and(|r| p.at_bound(r));
+    ([lo, hi], !held && width < IDENTIFIED_WIDTH)
 }
 
 #[cfg(test)]

@@ -6,7 +6,8 @@ use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use super::{LEVEL, between_runs, sandwich};
+use super::{LEVEL, between_runs, sandwich, widened};
+use crate::diagnose::candidates::Param;
 
 /// A straight-line fit y = a + b·x to data with AR(1) noise (φ = 0.9: correlated over
 /// about ten samples, as a band-limited residual is): the sandwich over blocks of 100
@@ -67,4 +68,33 @@ fn the_spread_between_runs_is_what_their_own_uncertainty_does_not_explain() {
     // d² = sa² + sb² + 2τ²
     let tau = between_runs(5.0, 1.0, 2.0);
     assert!((25.0 - 1.0 - 4.0 - 2.0 * tau * tau).abs() < 1e-12, "{tau}");
+}
+
+/// A between-run spread widens both sides in quadrature within the bounds; a value stays
+/// identified only while neither it nor its refit on the other runs sits at a bound.
+#[test]
+fn a_value_whose_refit_stops_at_a_bound_is_not_identified() {
+    let p = Param {
+        key: "wheel.k1",
+        unit: "factor",
+        lo: 0.8,
+        hi: 1.25,
+        starts: vec![1.0],
+        log: true,
+    };
+    let z = statrs::distribution::Normal::standard().inverse_cdf(0.5 + LEVEL / 2.0);
+    let ([lo, hi], id) = widened(&p, 1.0, [0.99, 1.01], false, 0.02, Some(1.02));
+    assert!((hi - 1.0 - 0.01f64.hypot(z * 0.02)).abs() < 1e-12, "{hi}");
+    assert!((1.0 - lo - 0.01f64.hypot(z * 0.02)).abs() < 1e-12, "{lo}");
+    assert!(id);
+    // the same fit, its refit held by the lower bound (or within 0.5 % of the range of it)
+    assert!(!widened(&p, 1.0, [0.99, 1.01], false, 0.0, Some(0.8)).1);
+    assert!(!widened(&p, 1.0, [0.99, 1.01], false, 0.0, Some(0.801)).1);
+    assert!(widened(&p, 1.0, [0.99, 1.01], false, 0.0, Some(0.81)).1);
+    assert!(widened(&p, 1.0, [0.99, 1.01], false, 0.0, None).1);
+    // held by the fit's own bound, or too wide
+    assert!(!widened(&p, 0.8, [0.8, 0.81], true, 0.0, None).1);
+    assert!(!widened(&p, 1.0, [0.85, 1.2], false, 0.0, None).1);
+    // never past the bounds
+    assert_eq!(widened(&p, 1.2, [1.19, 1.21], false, 0.1, None).0[1], 1.25);
 }
