@@ -7,9 +7,13 @@
 //! intervals — on one common road (the same seed for every hypothesis, so that the
 //! differences come from the hypotheses and not from the road). Per channel, the
 //! hypotheses' mean predictions are compared after each channel's gain and offset are
-//! fitted away, as the diagnosis fits them; the difference is set against what blurs it:
-//! the spread of each hypothesis's own draws and the channel's noise floor (its share of
-//! the channel's variance measured on the held-out run, [`Evidence::channels`]). The
+//! fitted away, as the diagnosis fits them. They are predicted on the road as the test
+//! would measure it (known to 0.4 of the rate, as a logged road is), and the difference
+//! is set against what blurs it: the spread of each hypothesis's own draws, the channel's
+//! noise floor (its share of the channel's variance measured on the held-out run,
+//! [`Evidence::channels`]), and what the road's texture beyond that resolution does to
+//! the channel, which no prediction on the measured road carries (the difference between
+//! the run on the whole road and on the measured one). The
 //! **separation** of a candidate is the sum over channels of that ratio: 1 is a
 //! difference as large as the noise and the spread together; the candidates are ranked
 //! by it.
@@ -17,12 +21,14 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use crate::diagnose::candidates::{Effect, Structure};
+use crate::diagnose::compare::shaped;
 use crate::diagnose::report::{CandidateRow, Diagnosis, Weight};
 use crate::error::{Error, Result};
 use frw_core::channels::Channels;
-use frw_core::road::Obstacle;
-use frw_core::road::RoadClass;
+use frw_core::road::{Obstacle, Profile, RoadClass};
 use frw_core::scenario::Scenario;
 use frw_core::simulate::Simulation;
 use rand::SeedableRng;
@@ -292,14 +298,44 @@ fn centred(ch: &Channels, name: &str) -> Option<Vec<f64>> {
     Some(x.iter().map(|v| v - m).collect())
 }
 
-/// The separation of hypotheses' simulations `sims[h][draw]` on channel `name` with noise
-/// floor `floor`: for each pair, the squared difference of their mean predictions (the
-/// second's gain fitted to the first's) over their draws' spread plus the noise; the
-/// least of the pairs, since a test settles the question only if it tells every leading
-/// hypothesis from every other.
-fn separation(sims: &[Vec<Channels>], name: &str, floor: f64, skip: usize) -> Option<f64> {
+/// What the road's texture beyond the measured resolution does to channel `name`: the
+/// energy (from sample `skip` on) of the difference between a run on the whole road
+/// (`whole`) and the same run on the road as measured (`measured`), means taken out.
+fn blur(measured: &Channels, whole: &Channels, name: &str, skip: usize) -> Option<f64> {
+    let (a, b) = (centred(measured, name)?, centred(whole, name)?);
+    let n = a.len().min(b.len());
+    Some((skip..n).map(|k| (a[k] - b[k]).powi(2)).sum())
+}
+
+/// `road` as a test run at `speed` (m/s) logged at `fs` (Hz) would measure it: known up
+/// to the wavenumber 0.4·fs/v (cycles/m), as a logged road is; the finer texture cut.
+fn as_measured(road: &Profile, fs: f64, speed: f64) -> Result<Profile> {
+    let n_c = 0.4 * fs / speed.max(0.1);
+    let z = shaped(road.z(), 0.0, 1.0 / road.dx(), Some((0.0, n_c)));
+    Ok(Profile::new(road.x_start(), road.dx(), z)?)
+}
+
+/// The separation of hypotheses' simulations `sims[h][draw]` (on the measured road) on
+/// channel `name` with noise floor `floor`: for each pair, the squared difference of
+/// their mean predictions (the second's gain fitted to the first's) over their draws'
+/// spread, the noise, and the texture's blur (the mean of the two hypotheses'
+/// [`blur`]s, `whole[h]` each one's leading draw on the whole road); the least of the
+/// pairs, since a test settles the question only if it tells every leading hypothesis
+/// from every other.
+fn separation(
+    sims: &[Vec<Channels>],
+    whole: &[Channels],
+    name: &str,
+    floor: f64,
+    skip: usize,
+) -> Option<f64> {
     let mut means = vec![];
     let mut spreads = vec![];
+    let blurs: Vec<f64> = sims
+        .iter()
+        .zip(whole)
+        .map(|(h, w)| blur(&h[0], w, name, skip))
+        .collect::<Option<_>>()?;
     for h in sims {
         let ys: Vec<Vec<f64>> = h.iter().map(|c| centred(c, name)).collect::<Option<_>>()?;
         let n = ys[0].len();
@@ -326,7 +362,8 @@ fn separation(sims: &[Vec<Channels>], name: &str, floor: f64, skip: usize) -> Op
         });
         let g = if sbb > 0.0 { sab / sbb } else { 1.0 };
         let diff: f64 = (skip..n).map(|k| (a[k] - g * b[k]).powi(2)).sum();
-        diff / (floor * saa + spreads[i] + spreads[j]).max(1e-300)
+        let texture = 0.5 * (blurs[i] + blurs[j]);
+        diff / (floor * saa + spreads[i] + spreads[j] + texture).max(1e-300)
     };
     (0..means.len())
         .flat_map(|i| (i + 1..means.len()).map(move |j| (i, j)))
@@ -409,18 +446,31 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
             }
         }
     }
-    let sims = conditions.len() * models.iter().map(Vec::len).sum::<usize>();
+    let sims = conditions.len() * (models.len() + models.iter().map(Vec::len).sum::<usize>());
     let warm = 3.0;
     let rows: Vec<Vec<TestRow>> = conditions
         .par_iter()
         .map(|&(class, speed, obstacle)| -> Result<Vec<TestRow>> {
+            // every hypothesis drives the same road: its leading draw over the whole of
+            // it, and every draw over it as the test would measure it
+            let whole: Vec<Simulation> = models
+                .iter()
+                .map(|ms| {
+                    Simulation::new(&at_condition(&ms[0], plan, class, speed, obstacle), None)
+                })
+                .collect::<frw_core::Result<_>>()?;
+            let measured = Arc::new(as_measured(&whole[0].road, whole[0].output_rate(), speed)?);
+            let whole: Vec<Channels> = whole
+                .par_iter()
+                .map(Simulation::run_collect)
+                .collect::<frw_core::Result<_>>()?;
             let runs: Vec<Vec<Channels>> = models
                 .iter()
                 .map(|ms| {
                     ms.par_iter()
                         .map(|m| {
                             let sc = at_condition(m, plan, class, speed, obstacle);
-                            Ok(Simulation::new(&sc, None)?.run_collect()?)
+                            Ok(Simulation::on_road(&sc, measured.clone())?.run_collect()?)
                         })
                         .collect::<Result<Vec<_>>>()
                 })
@@ -430,7 +480,7 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
                 let mut best = (0.0, String::new());
                 let mut total = 0.0;
                 for (name, floor) in chs {
-                    if let Some(s) = separation(&runs, name, *floor, skip) {
+                    if let Some(s) = separation(&runs, &whole, name, *floor, skip) {
                         total += s;
                         if s > best.0 {
                             best = (s, name.clone());

@@ -161,8 +161,37 @@ fn the_separation_is_the_least_over_every_pair_of_hypotheses() {
     };
     let one = vec![channels(1.0, 1.0), channels(1.0, 1.01)];
     let other = vec![channels(3.0, 1.0), channels(3.0, 1.01)];
-    let two = separation(&[one.clone(), other.clone()], "body_acc", 1e-3, 0).unwrap();
+    // no texture beyond the measured road: the whole road's runs are the measured ones
+    let plain = |hs: &[&Vec<Channels>]| hs.iter().map(|h| h[0].clone()).collect::<Vec<_>>();
+    let pair = [one.clone(), other.clone()];
+    let two = separation(&pair, &plain(&[&one, &other]), "body_acc", 1e-3, 0).unwrap();
     assert!(two > 100.0, "{two}");
-    let three = separation(&[one.clone(), other, one], "body_acc", 1e-3, 0).unwrap();
+    let three = separation(
+        &[one.clone(), other.clone(), one.clone()],
+        &plain(&[&one, &other, &one]),
+        "body_acc",
+        1e-3,
+        0,
+    )
+    .unwrap();
     assert!(three < 1.0, "{three}");
+    // texture the measured road misses moves the whole road's runs by more than the two
+    // hypotheses differ: it blurs them
+    let textured = |h: &Vec<Channels>| {
+        let mut c = h[0].clone();
+        let i = frw_core::channels::index("body_acc").unwrap();
+        for (k, v) in c.columns[i].iter_mut().enumerate() {
+            *v += 3.0 * (7.0 * k as f64 * 0.05).sin();
+        }
+        c
+    };
+    let blurred = separation(
+        &pair,
+        &[textured(&one), textured(&other)],
+        "body_acc",
+        1e-3,
+        0,
+    )
+    .unwrap();
+    assert!(blurred < 0.2, "{blurred}");
 }
