@@ -15,13 +15,13 @@
 //! the channel, which no prediction on the measured road carries (the difference between
 //! the run on the whole road and on the measured one). The
 //! **separation** of a candidate is the sum over channels of that ratio: 1 is a
-//! difference as large as the noise and the spread together; the candidates are ranked
-//! by it.
+//! difference as large as the noise, the spread and the blur together; the candidates
+//! are ranked by it.
+
+use std::sync::Arc;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-
-use std::sync::Arc;
 
 use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::shaped;
@@ -191,8 +191,8 @@ pub struct TestRow {
     /// Channels added to those logged.
     pub added: Vec<String>,
     /// Separation of the leading hypotheses (sum over channels of the squared difference
-    /// of two hypotheses' predictions over its noise and spread, the least over every
-    /// pair).
+    /// of two hypotheses' predictions over its noise, spread and texture blur, the least
+    /// over every pair).
     pub separation: f64,
     /// The channel that separates them most.
     pub best_channel: String,
