@@ -7,8 +7,10 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::diagnose::candidates::{Structure, at_bound};
-use crate::diagnose::compare::{Case, Comparison, Held, Sensor, compare};
-use crate::diagnose::intervals::{BLOCK_SECONDS, IDENTIFIED_WIDTH, sandwich, t_quantile};
+use crate::diagnose::compare::{Case, Comparison, Group, Held, Sensor, compare};
+use crate::diagnose::intervals::{
+    BLOCK_SECONDS, IDENTIFIED_WIDTH, between_groups, normal_inverse, sandwich, t_quantile,
+};
 use crate::error::Result;
 use frw_core::channels::Channels;
 use frw_core::scenario::Scenario;
@@ -248,11 +250,7 @@ pub(crate) fn shifted(
         return None;
     }
     let jac = jacobian(st, sc, cases, &u, &cur.residuals);
-    let mut a = jac.transpose() * &jac;
-    for k in 0..n {
-        a[(k, k)] += 1e-12 * a[(k, k)].max(1e-12);
-    }
-    let ai = a.try_inverse()?;
+    let ai = normal_inverse(&jac)?;
     let shift = |d: &Vec<f64>| &ai * (jac.transpose() * DVector::from_column_slice(d));
     let shifts: Vec<DVector<f64>> = deltas.iter().map(shift).collect();
     let r = shifts.len() as f64;
@@ -418,6 +416,16 @@ impl Spans {
 /// [0, 1] and mapped to physical units (so a log-scaled value's interval is
 /// asymmetric). A flat direction gives a σ_u beyond the range and so an unidentified
 /// value.
+///
+/// The sandwich knows the noise only: a model error the whole window shares (a texture
+/// the measured road does not resolve, a mechanism the structure lacks) sums to nothing
+/// over the blocks at the optimum and biases the values unseen. The physical groups of
+/// channels see such an error differently, so the spread of the values each group would
+/// give alone beyond its noise ([`between_groups`]) is added to each value's variance
+/// whole: the groups' errors come from one road and one model, so the joint fit's share
+/// of them does not shrink with their number. On the uncertainty benchmark's twins a
+/// damper asymmetry or a contact patch fitted as the true structure had recalibration
+/// factors 1–3 % off with ±0.3 % intervals; the groups' spread widened those 2–7×.
 fn intervals(
     st: &Structure,
     cases: &[Case],
@@ -441,10 +449,30 @@ fn intervals(
         return unknown();
     }
     let (block, _) = blocks(cases);
-    let Some((cov, m)) = sandwich(jac, residuals, &block) else {
+    let Some((mut cov, m)) = sandwich(jac, residuals, &block) else {
         return unknown();
     };
+    for (k, t) in between_groups(jac, residuals, &block, &groups(cases))
+        .iter()
+        .enumerate()
+    {
+        cov[(k, k)] += t * t;
+    }
     spans(st, u, cov, m)
+}
+
+/// Each stacked residual's physical group of channels ([`Group`]'s index, in
+/// [`evaluate_many`]'s stacking), for [`between_groups`].
+fn groups(cases: &[Case]) -> Vec<usize> {
+    let mut group = Vec::new();
+    for case in cases {
+        for s in &case.run.sensors {
+            let g = Group::of(s.family());
+            let i = Group::ALL.iter().position(|&h| h == g).unwrap_or(0);
+            group.extend(std::iter::repeat_n(i, case.window.len()));
+        }
+    }
+    group
 }
 
 /// Each stacked residual's block ([`evaluate_many`]'s stacking): case by case, every

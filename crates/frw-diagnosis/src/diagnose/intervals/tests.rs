@@ -6,7 +6,7 @@ use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use super::{LEVEL, between_runs, sandwich, widened};
+use super::{LEVEL, between_groups, between_runs, sandwich, widened};
 use crate::diagnose::candidates::Param;
 
 /// A straight-line fit y = a + b·x to data with AR(1) noise (φ = 0.9: correlated over
@@ -97,4 +97,81 @@ fn a_value_whose_refit_stops_at_a_bound_is_not_identified() {
     assert!(!widened(&p, 1.0, [0.85, 1.2], false, 0.0, None).1);
     // never past the bounds
     assert_eq!(widened(&p, 1.2, [1.19, 1.21], false, 0.1, None).0[1], 1.25);
+}
+
+/// Three groups of channels see one straight line y = a + b·x with AR(1) noise. Where
+/// they agree (the model right), the intervals widened by the groups' spread cover at
+/// their level (the spread of three groups' noisy estimates widens them 1.4× on average,
+/// and the sandwich alone covers 84 % here: fifteen blocks estimate its own spread
+/// loosely); where each group sees its own slope error (a
+/// model error that the sandwich, blind to a bias the whole window shares, cannot see),
+/// the block sandwich alone covers the true slope far less often, and widened by the
+/// groups' spread it covers at least at its level again.
+#[test]
+fn the_spread_between_channel_groups_restores_coverage_under_a_model_error() {
+    let (per, reps, phi) = (1500, 300, 0.9);
+    let n = 3 * per;
+    let mut rng = ChaCha20Rng::seed_from_u64(5);
+    let x: Vec<f64> = (0..n)
+        .map(|i| ((i % per) as f64 / per as f64 * 29.0 + (i / per) as f64).sin())
+        .collect();
+    let jac = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { x[i] });
+    // a block is one stretch of time across every group, as the fit's blocks are
+    let block: Vec<usize> = (0..n).map(|i| (i % per) / 100).collect();
+    let group: Vec<usize> = (0..n).map(|i| i / per).collect();
+    let t = StudentsT::new(0.0, 1.0, (per / 100 - 1) as f64)
+        .unwrap()
+        .inverse_cdf(0.5 + LEVEL / 2.0);
+    let xtx_inv = (jac.transpose() * &jac).try_inverse().unwrap();
+    let mut run = |bias: f64| {
+        let (mut plain, mut wide, mut widening, mut flagged) = (0, 0, 0.0, 0);
+        for _ in 0..reps {
+            let slopes: Vec<f64> = (0..3)
+                .map(|_| {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    0.5 + bias * z
+                })
+                .collect();
+            let mut e = 0.0;
+            let y: Vec<f64> = (0..n)
+                .map(|i| {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    e = phi * e + z;
+                    1.0 + slopes[i / per] * x[i] + 0.1 * e
+                })
+                .collect();
+            let beta = &xtx_inv * jac.transpose() * nalgebra::DVector::from_vec(y.clone());
+            let r: Vec<f64> = (0..n).map(|i| y[i] - beta[0] - beta[1] * x[i]).collect();
+            let (cov, _) = sandwich(&jac, &r, &block).unwrap();
+            let tau = between_groups(&jac, &r, &block, &group);
+            let s = cov[(1, 1)].sqrt();
+            let sw = (cov[(1, 1)] + tau[1] * tau[1]).sqrt();
+            plain += usize::from((beta[1] - 0.5).abs() <= t * s);
+            wide += usize::from((beta[1] - 0.5).abs() <= t * sw);
+            widening += sw / s / reps as f64;
+            flagged += usize::from(tau[1] > 0.0);
+        }
+        let share = |k: usize| k as f64 / reps as f64;
+        (share(plain), share(wide), widening, share(flagged))
+    };
+    let (plain, wide, widening, flagged) = run(0.0);
+    eprintln!(
+        "right model: covers {plain} alone, {wide} widened, mean widening {widening:.3}, widened {flagged} of the time"
+    );
+    assert!(
+        (0.85..=0.95).contains(&wide),
+        "right model, widened: {wide}"
+    );
+    let (plain, wide, widening, flagged) = run(0.1);
+    eprintln!(
+        "model error: covers {plain} alone, {wide} widened, mean widening {widening:.3}, widened {flagged} of the time"
+    );
+    assert!(
+        plain < 0.6,
+        "the sandwich alone covers {plain} under a model error"
+    );
+    assert!(
+        wide >= 0.85,
+        "widened by the groups' spread it covers {wide}"
+    );
 }
