@@ -423,9 +423,10 @@ impl Spans {
 /// channels see such an error differently, so the spread of the values each group would
 /// give alone beyond its noise ([`between_groups`]) is added to each value's variance
 /// whole: the groups' errors come from one road and one model, so the joint fit's share
-/// of them does not shrink with their number. On the uncertainty benchmark's twins a
-/// damper asymmetry or a contact patch fitted as the true structure had recalibration
-/// factors 1–3 % off with ±0.3 % intervals; the groups' spread widened those 2–7×.
+/// of them does not shrink with their number. On the uncertainty benchmark's
+/// damper-asymmetry twins, fitted as the true structure, the hull's factors were 0.2–0.6 %
+/// off with ±0.1–0.4 % intervals (the wheel damping 9–26 % off with ±6–9 %); the groups'
+/// spread widened those 1.5–8×.
 fn intervals(
     st: &Structure,
     cases: &[Case],
