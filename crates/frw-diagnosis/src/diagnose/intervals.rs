@@ -41,6 +41,16 @@ pub fn sandwich(
     residuals: &[f64],
     block: &[usize],
 ) -> Option<(DMatrix<f64>, usize)> {
+    Some(sandwich_with(&normal_inverse(jac)?, jac, residuals, block))
+}
+
+/// [`sandwich`] with `(JᵀJ)⁻¹` given (`ai`, [`normal_inverse`] of `jac`).
+fn sandwich_with(
+    ai: &DMatrix<f64>,
+    jac: &DMatrix<f64>,
+    residuals: &[f64],
+    block: &[usize],
+) -> (DMatrix<f64>, usize) {
     let n = jac.ncols();
     let m = block.iter().max().map_or(0, |b| b + 1);
     let mut g = DMatrix::<f64>::zeros(n, m);
@@ -50,8 +60,7 @@ pub fn sandwich(
         }
     }
     let s = &g * g.transpose();
-    let ai = normal_inverse(jac)?;
-    Some((&ai * s * &ai, m))
+    (ai * s * ai, m)
 }
 
 /// `(JᵀJ)⁻¹` of Jacobian `jac`, its diagonal raised by 1e-12 of itself so that a
@@ -96,8 +105,9 @@ pub fn between_groups(
             let j = jac.select_rows(&rows);
             let r: Vec<f64> = rows.iter().map(|&i| residuals[i]).collect();
             let b: Vec<usize> = rows.iter().map(|&i| block[i]).collect();
-            let (cov, _) = sandwich(&j, &r, &b)?;
-            let step = normal_inverse(&j)? * (j.transpose() * DVector::from_vec(r));
+            let ai = normal_inverse(&j)?;
+            let (cov, _) = sandwich_with(&ai, &j, &r, &b);
+            let step = &ai * (j.transpose() * DVector::from_vec(r));
             Some((step, cov.diagonal()))
         })
         .collect();
