@@ -132,7 +132,8 @@ impl Sensor {
     }
 }
 
-/// A channel's polarity and coarse delay, found once from the nominal model.
+/// A channel's polarity and coarse delay, found once from the nominal model (see
+/// `fit_stages` for when every sensor is also tried as normal).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Prior {
     /// Coarse delay (s): the centre of the fine search; zero for a normal sensor.

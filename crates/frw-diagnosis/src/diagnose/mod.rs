@@ -63,7 +63,7 @@ use rayon::prelude::*;
 
 use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::{
-    Case, Comparison, FINE_DELAY, Held, MAX_DELAY, compare, compare_shifted,
+    Case, Comparison, FINE_DELAY, Held, MAX_DELAY, Prior, compare, compare_shifted,
 };
 use crate::diagnose::fit::{Fitted, MAX_ITERATIONS, fit};
 use crate::diagnose::gap::{Bands, Gap, locate};
@@ -119,6 +119,7 @@ impl Judged {
 }
 
 /// Stage 1's result: what every later stage reads.
+#[derive(Clone)]
 struct Context<'a> {
     nominal: &'a Scenario,
     opt: &'a Options,
@@ -212,11 +213,49 @@ pub fn diagnose_again(
     earlier: &[CandidateRow],
     iterations: usize,
 ) -> Result<Diagnosis> {
-    let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
-    let ng = judge_gap(&mut cx)?;
-    let fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
+    let (cx, ng, fits) = fit_stages(nominal, fit_runs, holdouts, opt, earlier, iterations)?;
     let confidence = confidence(&cx, &fits);
     assemble::assemble(cx, ng, fits, confidence)
+}
+
+/// Stages 1–3 ([`prepare`], [`judge_gap`], [`fit_candidates`]). A sensor's polarity
+/// and coarse delay are found by the nominal model's correlation with the run. A
+/// mechanism the nominal lacks can distort its prediction so far (a stop engaged most
+/// of the time) that the run correlates best with it at a lag and with its sign turned
+/// — the lag, often, at which a rear station meets the road a front one met — and a
+/// normal sensor would be taken for a delayed or flipped one, every candidate then
+/// fitted against channels shifted the wrong way. So when the nominal makes any sensor
+/// delayed or flipped, the candidates are fitted a second time with every sensor
+/// normal, and the two are judged as two hypotheses about the sensors are: the one
+/// whose chosen structure scores better on the held-out runs stands, and the
+/// simulations of both are counted.
+fn fit_stages<'a>(
+    nominal: &'a Scenario,
+    fit_runs: Vec<MeasuredRun>,
+    holdouts: Vec<MeasuredRun>,
+    opt: &'a Options,
+    earlier: &[CandidateRow],
+    iterations: usize,
+) -> Result<(Context<'a>, NominalGap, Fits)> {
+    let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
+    let fresh = cx.clone();
+    let ng = judge_gap(&mut cx, None)?;
+    let fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
+    if cx.fits[0].priors.iter().all(|p| *p == Prior::default()) {
+        return Ok((cx, ng, fits));
+    }
+    let mut normal = fresh;
+    let priors = vec![Prior::default(); cx.fits[0].priors.len()];
+    let ng_normal = judge_gap(&mut normal, Some(&priors))?;
+    let fits_normal = fit_candidates(&mut normal, &ng_normal, earlier, iterations)?;
+    let sims = cx.sims + normal.sims;
+    let (mut cx, ng, fits) = if fits_normal.chosen().score < fits.chosen().score {
+        (normal, ng_normal, fits_normal)
+    } else {
+        (cx, ng, fits)
+    };
+    cx.sims = sims;
+    Ok((cx, ng, fits))
 }
 
 /// The model a first pass over runs placed roughly on their course fits, to place them
@@ -241,9 +280,7 @@ pub fn fit_for_placing(
     opt: &Options,
     iterations: usize,
 ) -> Result<Placing> {
-    let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
-    let ng = judge_gap(&mut cx)?;
-    let fits = fit_candidates(&mut cx, &ng, &[], iterations)?;
+    let (_, _, fits) = fit_stages(nominal, fit_runs, holdouts, opt, &[], iterations)?;
     let chosen = fits.chosen();
     Ok(Placing {
         model: chosen.scenario.clone(),
@@ -515,7 +552,7 @@ fn prepare<'a>(
 
 /// Stage 2: the nominal model on both runs, the sensors' polarity and coarse delay, and
 /// where the gap lies.
-fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
+fn judge_gap(cx: &mut Context, priors: Option<&[Prior]>) -> Result<NominalGap> {
     let fit_sims = cx
         .fits
         .iter()
@@ -531,7 +568,10 @@ fn judge_gap(cx: &mut Context) -> Result<NominalGap> {
         compare::check_units(case, sim)?;
     }
     // polarity and delay belong to the sensor: found on the first fit run, used on all
-    cx.fits[0].set_priors(&fit_sims[0]);
+    match priors {
+        Some(p) => cx.fits[0].priors = p.to_vec(),
+        None => cx.fits[0].set_priors(&fit_sims[0]),
+    }
     let priors = cx.fits[0].priors.clone();
     for c in cx.fits.iter_mut().chain(cx.holds.iter_mut()) {
         c.priors = priors.clone();
