@@ -21,6 +21,12 @@ logging the channels it names, and diagnosed again; and likewise at a candidate 
 random from the same ranking (seeded). A case is **resolved** when that diagnosis's top
 hypothesis is the truth (the same effects) with a weight of at least 0.9.
 
+The planner rehearses its two best-ranked conditions before it recommends one (the
+plan's default `rehearse = 2`): under each leading hypothesis, with its fitted values, a
+twin of the test on roads of its own, diagnosed; the first condition whose twins are all
+recovered goes to the top. Those twins know only the first runs' fit, never the truth.
+The time reported is the whole planning: ranking and rehearsals.
+
 Targets: resolved at least 80 % of the time with the recommended test, clearly more often
 than with a random candidate; a ranking of at least 12 candidates within 60 s.
 """
@@ -99,8 +105,10 @@ def main() -> int:
             def cond(r: dict[str, Any]) -> str:
                 return f"{r['class']} {r['speed']:.0f} m/s" + (" +10 ch" if r["added"] else "")
 
+            reh = best["rehearsal"]
+            rehearsed = "-" if reh is None else ("settles" if reh["settled"] else "does not settle")
             rows.append({"seed": seed, "hidden": hidden, "first": f"{h} {w:.2f}", "compared": " vs ".join(nt["hypotheses"]),
-                         "best": cond(best), "best_said": said_best, "best_ok": ok_best,
+                         "best": cond(best), "rehearsed": rehearsed, "best_said": said_best, "best_ok": ok_best,
                          "random": cond(other), "random_said": said_rand,
                          "random_ok": ok_rand, "candidates": len(nt["ranking"]), "plan_s": plan_s})
             r = rows[-1]
@@ -117,10 +125,10 @@ def main() -> int:
 
 
 def table(rows: list[dict[str, Any]], skipped: int) -> tuple[str, bool]:
-    out = ["| seed | hidden | first runs: top weight | compared | recommended test | its twin says | random test | its twin says |",
-           "|---:|---|---|---|---|---|---|---|"]
+    out = ["| seed | hidden | first runs: top weight | compared | recommended test | its rehearsal | its twin says | random test | its twin says |",
+           "|---:|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        out.append(f"| {r['seed']} | {r['hidden']} | {r['first']} | {r['compared']} | {r['best']} | {r['best_said']}"
+        out.append(f"| {r['seed']} | {r['hidden']} | {r['first']} | {r['compared']} | {r['best']} | {r['rehearsed']} | {r['best_said']}"
                    f"{' ✓' if r['best_ok'] else ''} | {r['random']} | {r['random_said']}{' ✓' if r['random_ok'] else ''} |")
     n = len(rows)
     best = sum(r["best_ok"] for r in rows) / max(n, 1)
@@ -129,7 +137,7 @@ def table(rows: list[dict[str, Any]], skipped: int) -> tuple[str, bool]:
     cands = min((r["candidates"] for r in rows), default=0)
     ok = n > 0 and best >= TARGET_RESOLVED and best > rand and max(secs, default=0.0) <= TARGET_SECONDS
     out += ["", f"{n} ambiguous cases ({skipped} other first runs already told the two leading hypotheses apart and were not counted): the recommended "
-            f"test resolved {100 * best:.0f} %, a random candidate {100 * rand:.0f} %. Ranking {cands} candidates took "
+            f"test resolved {100 * best:.0f} %, a random candidate {100 * rand:.0f} %. Planning (ranking {cands} candidates, rehearsing up to 2) took "
             f"median {statistics.median(secs) if secs else 0:.1f} s, max {max(secs, default=0):.1f} s (target ≤ "
             f"{TARGET_SECONDS:.0f} s). Targets: {'met' if ok else 'NOT met'}."]
     return "\n".join(out) + "\n", ok

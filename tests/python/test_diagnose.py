@@ -118,11 +118,18 @@ def test_how_sure_intervals_weights_and_the_limited_speed(stop_case: tuple[dict[
 
 def test_the_next_test_is_ranked_and_its_twin_drives_the_same_truth(stop_case: tuple[dict[str, object], dict[str, np.ndarray], frw.Diagnosis]) -> None:
     answer, _, d = stop_case
-    nt = d.next_test(classes=["B", "E"], speeds=[5.0, 15.0], duration=20.0)
+    nt = d.next_test(classes=["B", "E"], speeds=[5.0, 15.0], duration=24.0, rehearse=1)
     assert len(nt["ranking"]) == 4 and nt["hypotheses"][0] == "bump_stop"
+    # one rehearsal: the best-separated test, twinned under each hypothesis and diagnosed
+    (rehearsed,) = [r for r in nt["ranking"] if r["rehearsal"] is not None]
+    settled, said = rehearsed["rehearsal"]["settled"], rehearsed["rehearsal"]["said"]
+    assert [s["hypothesis"] for s in said] == nt["hypotheses"]
+    assert not settled or all(s["weight"] >= 0.9 for s in said)
+    # with one rehearsal it is the best separated, first whether it settled or not
+    assert rehearsed is nt["ranking"][0]
     seps = [r["separation"] for r in nt["ranking"]]
     assert seps == sorted(seps, reverse=True) and seps[-1] >= 0.0
-    assert isinstance(nt["scenario"], frw.Scenario) and nt["scenario"]["run.duration"] == 20.0
+    assert isinstance(nt["scenario"], frw.Scenario) and nt["scenario"]["run.duration"] == 24.0
     best = nt["ranking"][0]
     # the same options but the test (a bump stop's travel is drawn against the fit run's
     # deflection over the run's duration, so the duration stays too)

@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use frw_diagnosis::diagnose::candidates::Effect;
-use frw_diagnosis::diagnose::plan::NextTest;
 use frw_diagnosis::diagnose::{Diagnosis, Options};
 use frw_diagnosis::measurement::{Role, RunPrep};
+use frw_diagnosis::plan::NextTest;
 use frw_ops::diagnose::{DiagnoseRequest, Measured};
 
 use crate::plot::{Frame, Series, bars, heatmap, intervals, svg};
@@ -112,7 +112,7 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
     let index = a
         .report
         .as_deref()
-        .map(|dir| write_report(dir, d))
+        .map(|dir| write_report(dir, d, done.next_test.as_ref().map(|n| &n.0)))
         .transpose()?;
     if json_out {
         println!("{}", serde_json::to_value(done.report(index))?);
@@ -148,7 +148,7 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
 /// The next test's ranking as a table.
 pub fn next_test_table(nt: &NextTest) -> String {
     let mut s = format!(
-        "\nNext test: telling {} apart{}\n  rank  class  speed m/s  obstacle m  channels added         separation  best channel\n",
+        "\nNext test: telling {} apart{}\n  rank  class  speed m/s  obstacle m  channels added         separation  best channel   rehearsal (each hypothesis's twin diagnosed as)\n",
         nt.hypotheses.join(" from "),
         if nt.needed {
             ""
@@ -159,7 +159,7 @@ pub fn next_test_table(nt: &NextTest) -> String {
     for (i, r) in nt.ranking.iter().enumerate() {
         let _ = writeln!(
             s,
-            "  {:>4}  {:<5}  {:>9.1}  {:>10}  {:<21}  {:>10.3}  {}",
+            "  {:>4}  {:<5}  {:>9.1}  {:>10}  {:<21}  {:>10.3}  {:<13}  {}",
             i + 1,
             format!("{:?}", r.class),
             r.speed,
@@ -170,7 +170,23 @@ pub fn next_test_table(nt: &NextTest) -> String {
                 r.added.join(",")
             },
             r.separation,
-            r.best_channel
+            r.best_channel,
+            r.rehearsal.as_ref().map_or("-".to_string(), |h| {
+                let said: Vec<String> = h
+                    .said
+                    .iter()
+                    .map(|s| format!("{} → {} {:.2}", s.hypothesis, s.diagnosed, s.weight))
+                    .collect();
+                format!(
+                    "{}: {}",
+                    if h.settled {
+                        "settles"
+                    } else {
+                        "does not settle"
+                    },
+                    said.join("; ")
+                )
+            })
         );
     }
     s
@@ -545,7 +561,10 @@ pub fn summary(d: &Diagnosis) -> String {
     s
 }
 
-fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
+/// The report's index page and its figures in `dir`: the gap map, the PSDs, the
+/// residual in time, the candidates, the weights and intervals, the fingerprint, and
+/// the next test's ranking when one was planned.
+fn write_report(dir: &Path, d: &Diagnosis, next: Option<&NextTest>) -> Result<PathBuf> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("creating report directory {}", dir.display()))?;
     let put = |name: &str, text: &str| -> Result<()> {
@@ -714,6 +733,44 @@ fn write_report(dir: &Path, d: &Diagnosis) -> Result<PathBuf> {
         &heatmap("Residual, chosen model (held-out)", &rows, &cols, &after),
     )?;
     md.push_str("\n![before](fingerprint_before.svg)\n\n![after](fingerprint_after.svg)\n");
+    if let Some(nt) = next {
+        let labels: Vec<String> = nt
+            .ranking
+            .iter()
+            .map(|r| {
+                format!(
+                    "{:?} {:.0} m/s{}{}{}",
+                    r.class,
+                    r.speed,
+                    r.obstacle
+                        .map_or(String::new(), |h| format!(" {h:.2} m obstacle")),
+                    if r.added.is_empty() { "" } else { " +channels" },
+                    match &r.rehearsal {
+                        Some(h) if h.settled => " (settles)",
+                        Some(_) => " (does not settle)",
+                        None => "",
+                    }
+                )
+            })
+            .collect();
+        let seps: Vec<f64> = nt
+            .ranking
+            .iter()
+            .map(|r| (1.0 + r.separation).log10())
+            .collect();
+        put(
+            "next_test.svg",
+            &bars(
+                "Next test: how far each candidate sets the leading hypotheses apart (first: recommended)",
+                "log10(1 + separation)",
+                &labels,
+                &seps,
+            ),
+        )?;
+        md.push_str("\n## The next test\n\n![next test](next_test.svg)\n\n```text");
+        md.push_str(&next_test_table(nt));
+        md.push_str("```\n");
+    }
     let index = dir.join("index.md");
     put("index.md", &md)?;
     Ok(index)

@@ -663,7 +663,7 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
     let case = &t["cases"][0];
     std::fs::write(
         d.join("plan.toml"),
-        "[plan]\nclasses = [\"C\", \"E\"]\nspeeds = [5.0, 10.0, 15.0]\nduration = 25.0\n",
+        "[plan]\nclasses = [\"C\", \"E\"]\nspeeds = [5.0, 10.0, 15.0]\nduration = 25.0\nrehearse = 1\n",
     )
     .unwrap();
     let (fit, hold) = (
@@ -730,6 +730,18 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
     // a measurement plan
     let nt = &v["next_test"];
     assert_eq!(nt["ranking"].as_array().unwrap().len(), 6, "{nt}");
+    // one rehearsal, of the best-separated test: each hypothesis's twin diagnosed
+    let said = nt["ranking"][0]["rehearsal"]["said"].as_array().unwrap();
+    assert_eq!(said.len(), 2, "{nt}");
+    assert_eq!(said[0]["hypothesis"], nt["hypotheses"][0], "{nt}");
+    assert!(nt["ranking"][1]["rehearsal"].is_null(), "{nt}");
+    // and in the report: the ranking as bars and as its table
+    let index = std::fs::read_to_string(d.join("rep").join("index.md")).unwrap();
+    assert!(
+        index.contains("![next test](next_test.svg)") && index.contains("rehearsal"),
+        "{index}"
+    );
+    assert!(d.join("rep").join("next_test.svg").exists());
     let plan = std::fs::read_to_string(d.join("next_test_plan.toml")).unwrap();
     assert!(
         plan.contains("[test]") && plan.contains("speed ="),

@@ -3,7 +3,7 @@
 //! The sim-to-real gap of frw's ride model: given a measured run and the model of the same
 //! run, where the gap lies (channel, 1/3-octave band, time window), which unmodelled effect
 //! causes it, and how far it shrinks once that effect is added — judged on a held-out run
-//! the fit never saw. It holds three parts, on top of the model in `frw-core`:
+//! the fit never saw. It holds four parts, on top of the model in `frw-core`:
 //!
 //! - [`diagnose`]: the diagnosis itself — the gap map, the recalibration, the candidates
 //!   (the physical effects of [`frw_core::effects`] and the sensor explanations), the
@@ -12,6 +12,9 @@
 //!   the measured runs the diagnosis compares (alignment, resampling, the speed source);
 //! - [`twin`]: `frw twin`, measured-like runs from a hidden truth, to check the diagnosis
 //!   blind.
+//! - [`plan`]: the next test — which test would tell the leading hypotheses of a
+//!   diagnosis apart, each candidate ranked by simulation and the best rehearsed as a
+//!   twin and diagnosed before it is recommended.
 //!
 //! Pure computation, like `frw-core`: files are read and written by `frw-io`.
 //!
@@ -35,6 +38,7 @@
 pub mod diagnose;
 pub mod error;
 pub mod measurement;
+pub mod plan;
 pub mod twin;
 
 pub use diagnose::candidates::Effect;

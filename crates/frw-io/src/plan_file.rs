@@ -1,10 +1,10 @@
 //! A next-test plan file (TOML): a `[plan]` table saying which test conditions may be
-//! varied ([`frw_diagnosis::diagnose::plan::Plan`], every key optional over its
+//! varied ([`frw_diagnosis::plan::Plan`], every key optional over its
 //! defaults, unknown keys refused with their line).
 
 use std::path::Path;
 
-use frw_diagnosis::diagnose::plan::Plan;
+use frw_diagnosis::plan::Plan;
 use serde::Deserialize;
 
 use crate::error::Result;

@@ -5,9 +5,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use frw_diagnosis::diagnose::plan::{Evidence, NextTest, Plan, next_test};
 use frw_diagnosis::diagnose::{Diagnosis, Options};
 use frw_diagnosis::measurement::RunPrep;
+use frw_diagnosis::plan::{Evidence, NextTest, Plan, next_test};
 use frw_diagnosis::twin::logger::make_logger_case;
 use frw_diagnosis::twin::{Hidden, TwinOptions, make_case};
 use frw_io::mcap_log::Encoding;
@@ -281,8 +281,13 @@ fn write_next_test(
     plan: &std::path::Path,
 ) -> Result<()> {
     let best = &nt.ranking[0];
+    let rehearsed = match &best.rehearsal {
+        Some(r) if r.settled => "; its rehearsal settled it",
+        Some(_) => "; no test rehearsed settled it",
+        None => "",
+    };
     let head = format!(
-        "# frw diagnose --plan: the test that best tells {} apart (separation {:.3}; next best {:.3})\n",
+        "# frw diagnose --plan: the test that best tells {} apart (separation {:.3}; next best {:.3}{rehearsed})\n",
         nt.hypotheses.join(" from "),
         best.separation,
         nt.ranking.get(1).map_or(0.0, |r| r.separation)

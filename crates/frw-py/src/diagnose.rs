@@ -123,10 +123,10 @@ fn next_test<'py>(
     report: &Bound<'py, PyAny>,
     plan: &Bound<'py, PyAny>,
 ) -> Result<Bound<'py, PyAny>> {
-    let ev: frw_diagnosis::diagnose::plan::Evidence = depythonize(report, "diagnosis report")?;
-    let plan: frw_diagnosis::diagnose::plan::Plan = depythonize(plan, "plan")?;
+    let ev: frw_diagnosis::plan::Evidence = depythonize(report, "diagnosis report")?;
+    let plan: frw_diagnosis::plan::Plan = depythonize(plan, "plan")?;
     let sc = &scenario.file().scenario;
-    let nt = py.detach(|| frw_diagnosis::diagnose::plan::next_test(sc, &ev, &plan))?;
+    let nt = py.detach(|| frw_diagnosis::plan::next_test(sc, &ev, &plan))?;
     to_py(py, &nt)
 }
 

@@ -47,7 +47,6 @@ pub mod intervals;
 pub mod limits;
 pub mod measured;
 mod options;
-pub mod plan;
 pub mod quality;
 pub mod report;
 pub mod residual;

@@ -197,7 +197,7 @@ pub struct TwinOptions {
     /// A test condition `(class, speed m/s)`: the truth is drawn from the options above
     /// as ever (the same seed, the same truth), but both runs drive this road class at
     /// this speed (the held-out run 10 % faster), on roads of their own — the twin of a
-    /// test a next-test plan proposes ([`crate::diagnose::plan`]).
+    /// test a next-test plan proposes ([`crate::plan`]).
     pub test: Option<(RoadClass, f64)>,
 }
 

@@ -106,9 +106,12 @@ class Diagnosis:
         """The test that best tells the leading hypotheses apart, as ``frw diagnose
         --plan``: ``plan`` holds the conditions that may be varied (``classes``,
         ``speeds`` m/s, ``obstacles`` half-round heights m, ``channels`` that could be
-        added, ``duration`` s, ``hypotheses``, ``draws``, ``seed``; the plan file's
-        ``[plan]`` keys, checked by the library). Returns {"hypotheses", "needed",
-        "ranking" (best first: class, speed, obstacle, added, separation, best_channel),
+        added, ``duration`` s, ``hypotheses``, ``draws``, ``seed``, ``rehearse``,
+        ``rate`` Hz; the plan file's ``[plan]`` keys, checked by the library). Returns
+        {"hypotheses", "needed", "ranking" (best first: class, speed, obstacle, added,
+        separation, best_channel, rehearsal — None, or {"settled", "said": [{"hypothesis",
+        "diagnosed", "weight"}]}: the test's twin under each hypothesis, diagnosed; the
+        first rehearsed test that settles is moved to the top),
         "scenario" (the best test under the leading hypothesis, as a :class:`Scenario`),
         "channels", "duration", "simulations"}."""
         if self._model is None:

@@ -17,6 +17,19 @@
 //! **separation** of a candidate is the sum over channels of that ratio: 1 is a
 //! difference as large as the noise, the spread and the blur together; the candidates
 //! are ranked by it.
+//!
+//! Predictions that differ are not yet a test that settles: the test's own diagnosis must
+//! also recover the hypothesis that is true from its runs, and where a hypothesis is far
+//! from the nominal model (a stop engaged most of the time, on a rough road) its fit can
+//! end in another basin, or take a mechanism for another. So the best-ranked conditions
+//! are **rehearsed** ([`Plan::rehearse`] of them, a condition whose rehearsal failed
+//! not tried again with fewer channels): under each leading hypothesis, with its fitted
+//! values, the test is made as a twin ([`crate::twin::make_case`]: two runs on roads of
+//! their own, sensors as a logger's, noise at the runs' measured floor) and diagnosed as
+//! the measured test would be. A condition **settles** when every hypothesis's twin is
+//! diagnosed as that hypothesis with a weight of at least [`SETTLED`]; the first that
+//! does is recommended (moved to the top of the ranking). When none of those rehearsed
+//! does, the ranking stands, and each rehearsal's answers say why.
 
 use std::sync::Arc;
 
@@ -25,8 +38,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::shaped;
+use crate::diagnose::measured::MeasuredRun;
 use crate::diagnose::report::{CandidateRow, Diagnosis, Weight};
+use crate::diagnose::{Options, diagnose};
 use crate::error::{Error, Result};
+use crate::twin::{Hidden, RECORDABLE, TwinOptions, make_case};
 use frw_core::channels::Channels;
 use frw_core::road::{Obstacle, Profile, RoadClass};
 use frw_core::scenario::Scenario;
@@ -57,7 +73,17 @@ pub struct Plan {
     pub draws: usize,
     /// Seed of the test road and of the draws.
     pub seed: u64,
+    /// Best-ranked conditions rehearsed as twins and diagnosed before one is recommended
+    /// (0: none, the ranking alone).
+    pub rehearse: usize,
+    /// Sample rate of the test's logger (Hz), for its rehearsal.
+    pub rate: f64,
 }
+
+/// The top weight a rehearsal's diagnosis must give the hypothesis it was simulated
+/// under: the weight whose calls are right nine times in ten and more
+/// (`docs/benchmarks.md`, the weights' reliability).
+pub const SETTLED: f64 = 0.9;
 
 impl Default for Plan {
     fn default() -> Self {
@@ -70,6 +96,8 @@ impl Default for Plan {
             hypotheses: 2,
             draws: 4,
             seed: 7,
+            rehearse: 2,
+            rate: 200.0,
         }
     }
 }
@@ -94,14 +122,23 @@ impl Plan {
         {
             return bad("obstacles", "give half-round heights in m, between 0 and 1");
         }
-        if !(self.duration >= 20.0 && self.duration <= 600.0) {
+        if !(self.duration >= 24.0 && self.duration <= 600.0) {
             return bad(
                 "duration",
-                "give 20 to 600 s (the diagnosis needs 20 s after its warm-up)",
+                "give 24 to 600 s (the test's diagnosis scores 20 s between its 3 s warm-up and its tail)",
             );
         }
         if self.hypotheses < 2 {
             return bad("hypotheses", "compare at least 2");
+        }
+        if !(self.rate >= 50.0 && self.rate <= 5000.0) {
+            return bad("rate", "give the test logger's rate, 50 to 5000 Hz");
+        }
+        if self.rehearse > 6 {
+            return bad(
+                "rehearse",
+                "give 0 to 6 (each rehearsal is two diagnoses or more)",
+            );
         }
         Ok(())
     }
@@ -196,6 +233,47 @@ pub struct TestRow {
     pub separation: f64,
     /// The channel that separates them most.
     pub best_channel: String,
+    /// Its rehearsal, when it was rehearsed.
+    pub rehearsal: Option<Rehearsal>,
+}
+
+/// A candidate test rehearsed: its twin under each leading hypothesis, diagnosed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rehearsal {
+    /// Whether every hypothesis's twin was diagnosed as that hypothesis, with a weight
+    /// of at least [`SETTLED`].
+    pub settled: bool,
+    /// What each hypothesis's twin was diagnosed as, leading hypothesis first.
+    pub said: Vec<Rehearsed>,
+}
+
+/// One hypothesis's twin of a test, diagnosed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rehearsed {
+    /// The hypothesis the twin was simulated under.
+    pub hypothesis: String,
+    /// The top hypothesis of its diagnosis (or why there was none).
+    pub diagnosed: String,
+    /// That hypothesis's weight.
+    pub weight: f64,
+}
+
+impl Rehearsed {
+    /// Whether the twin's diagnosis recovered its hypothesis: the same effects (a sensor
+    /// explanation counts as none, since the twin's sensors are sound), with a weight of
+    /// at least [`SETTLED`].
+    fn recovered(&self) -> bool {
+        let effects = |h: &str| -> Vec<String> {
+            let mut e: Vec<String> = h
+                .split('+')
+                .filter(|e| !matches!(*e, "none" | "sensor"))
+                .map(str::to_string)
+                .collect();
+            e.sort();
+            e
+        };
+        self.weight >= SETTLED && effects(&self.hypothesis) == effects(&self.diagnosed)
+    }
 }
 
 /// The next test: the hypotheses compared and every candidate ranked.
@@ -498,6 +576,7 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
                 added: vec![],
                 separation: s,
                 best_channel: best,
+                rehearsal: None,
             });
             if !plan.channels.is_empty() {
                 let mut all = logged.clone();
@@ -510,6 +589,7 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
                     added: plan.channels.clone(),
                     separation: s,
                     best_channel: best,
+                    rehearsal: None,
                 });
             }
             Ok(out)
@@ -517,6 +597,32 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
         .collect::<Result<_>>()?;
     let mut ranking: Vec<TestRow> = rows.into_iter().flatten().collect();
     ranking.sort_by(|a, b| b.separation.total_cmp(&a.separation));
+    // the twins' noise: the runs' typical floor (a fraction of variance) as a relative RMS
+    let noise = typical.max(0.0).sqrt().min(0.5);
+    let mut failed: Vec<(RoadClass, f64, Option<f64>)> = vec![];
+    let mut rehearsed = 0;
+    for i in 0..ranking.len() {
+        let r = &ranking[i];
+        let condition = (r.class, r.speed, r.obstacle);
+        if rehearsed == plan.rehearse {
+            break;
+        }
+        if failed.contains(&condition) {
+            continue;
+        }
+        rehearsed += 1;
+        let mut channels: Vec<String> = logged.iter().map(|c| c.0.clone()).collect();
+        channels.extend(r.added.iter().cloned());
+        let rehearsal = rehearse(nominal, &models, &names, r, plan, &channels, noise);
+        let settled = rehearsal.settled;
+        ranking[i].rehearsal = Some(rehearsal);
+        if settled {
+            let row = ranking.remove(i);
+            ranking.insert(0, row);
+            break;
+        }
+        failed.push(condition);
+    }
     let best = &ranking[0];
     let lead_scenario = at_condition(&models[0][0], plan, best.class, best.speed, best.obstacle);
     let mut channels: Vec<String> = logged.iter().map(|c| c.0.clone()).collect();
@@ -530,6 +636,76 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
         simulations: sims,
         ranking,
     })
+}
+
+/// Test `row` rehearsed: under each hypothesis `names[h]` (its value sets `models[h]`,
+/// the fitted ones first), a twin of the test logging `channels` (those a twin can
+/// record) with relative sensor noise `noise`, diagnosed against `nominal` with the
+/// default options.
+fn rehearse(
+    nominal: &Scenario,
+    models: &[Vec<Scenario>],
+    names: &[String],
+    row: &TestRow,
+    plan: &Plan,
+    channels: &[String],
+    noise: f64,
+) -> Rehearsal {
+    let channels: Vec<String> = channels
+        .iter()
+        .filter(|c| RECORDABLE.contains(&c.as_str()))
+        .cloned()
+        .collect();
+    let said: Vec<Rehearsed> = models
+        .par_iter()
+        .zip(names)
+        .map(|(ms, name)| {
+            let truth = at_condition(&ms[0], plan, row.class, row.speed, row.obstacle);
+            let opt = TwinOptions {
+                duration: plan.duration,
+                rate: plan.rate,
+                class: row.class,
+                fit_speed: (row.speed, row.speed),
+                holdout_speed: (1.1 * row.speed, 1.1 * row.speed),
+                noise,
+                param_error: 0.0,
+                channels: channels.clone(),
+                test: None,
+            };
+            let (diagnosed, weight) = diagnose_twin(nominal, &truth, plan.seed, &opt)
+                .unwrap_or_else(|e| (format!("(no diagnosis: {e})"), 0.0));
+            Rehearsed {
+                hypothesis: name.clone(),
+                diagnosed,
+                weight,
+            }
+        })
+        .collect();
+    Rehearsal {
+        settled: said.iter().all(Rehearsed::recovered),
+        said,
+    }
+}
+
+/// The top hypothesis, and its weight, of the diagnosis of a twin whose truth is `truth`
+/// (nothing hidden beyond it), made with `opt` from `seed`.
+fn diagnose_twin(
+    nominal: &Scenario,
+    truth: &Scenario,
+    seed: u64,
+    opt: &TwinOptions,
+) -> Result<(String, f64)> {
+    let (_, [a, b]) = make_case(truth, Hidden::None, seed, opt)?;
+    let fit = MeasuredRun::new("rehearsal's fit run", &a.names, &a.columns, None)?;
+    let hold = MeasuredRun::new("rehearsal's held-out run", &b.names, &b.columns, None)?;
+    let d = diagnose(nominal, fit, Some(hold), &Options::default())?;
+    let top = d
+        .verdict
+        .weights
+        .iter()
+        .max_by(|a, b| a.weight.total_cmp(&b.weight))
+        .ok_or_else(|| Error::input("the rehearsal's diagnosis weighed no hypothesis".into()))?;
+    Ok((top.hypothesis.clone(), top.weight))
 }
 
 #[cfg(test)]

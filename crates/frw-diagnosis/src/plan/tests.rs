@@ -81,10 +81,12 @@ fn a_rough_fast_road_separates_a_bump_stop_that_a_smooth_slow_one_cannot_show() 
     let plan = Plan {
         classes: vec![RoadClass::B, RoadClass::E],
         speeds: vec![5.0, 20.0],
-        duration: 20.0,
+        duration: 24.0,
+        rehearse: 0,
         ..Plan::default()
     };
     let nt = next_test(&nominal(), &evidence(0.6), &plan).unwrap();
+    assert!(nt.ranking.iter().all(|r| r.rehearsal.is_none()));
     assert_eq!(nt.hypotheses, ["none", "bump_stop"]);
     assert!(nt.needed, "a top weight of 0.6 leaves the question open");
     assert_eq!(nt.ranking.len(), 4);
@@ -102,10 +104,54 @@ fn a_rough_fast_road_separates_a_bump_stop_that_a_smooth_slow_one_cannot_show() 
     }
     // the ready twin drives the best condition under the leading hypothesis
     assert_eq!(nt.scenario.road.class, RoadClass::E);
-    assert_eq!(nt.scenario.run.duration, 20.0);
+    assert_eq!(nt.scenario.run.duration, 24.0);
     // a decisive first answer with every value fixed needs no test
     let sure = next_test(&nominal(), &evidence(0.95), &plan).unwrap();
     assert!(!sure.needed);
+}
+
+#[test]
+fn a_rehearsal_settles_where_the_stop_is_reached_and_not_where_it_never_is() {
+    // one condition each: the twin of a stop on a smooth slow road is a twin of none
+    let at = |class, speed| Plan {
+        classes: vec![class],
+        speeds: vec![speed],
+        duration: 24.0,
+        rehearse: 1,
+        ..Plan::default()
+    };
+    let smooth = next_test(&nominal(), &evidence(0.6), &at(RoadClass::B, 5.0)).unwrap();
+    let r = smooth.ranking[0].rehearsal.as_ref().expect("rehearsed");
+    assert!(!r.settled, "{r:?}");
+    let names: Vec<&str> = r.said.iter().map(|s| s.hypothesis.as_str()).collect();
+    assert_eq!(names, ["none", "bump_stop"]);
+    assert_eq!(r.said[0].diagnosed, "none", "{r:?}");
+    assert_eq!(r.said[1].diagnosed, "none", "{r:?}");
+    let rough = next_test(&nominal(), &evidence(0.6), &at(RoadClass::E, 20.0)).unwrap();
+    let r = rough.ranking[0].rehearsal.as_ref().expect("rehearsed");
+    assert!(r.settled, "{r:?}");
+    assert_eq!(r.said[1].diagnosed, "bump_stop", "{r:?}");
+}
+
+#[test]
+fn a_rehearsal_recovers_its_hypothesis_by_its_effects_and_weight() {
+    let said = |h: &str, d: &str, w: f64| Rehearsed {
+        hypothesis: h.into(),
+        diagnosed: d.into(),
+        weight: w,
+    };
+    assert!(
+        said(
+            "damper_asymmetry+contact_loss",
+            "contact_loss+damper_asymmetry",
+            0.95
+        )
+        .recovered()
+    );
+    assert!(said("none", "sensor", 1.0).recovered());
+    assert!(!said("bump_stop", "bump_stop", 0.89).recovered());
+    assert!(!said("bump_stop", "bump_stop+contact_patch", 1.0).recovered());
+    assert!(!said("none", "contact_loss", 1.0).recovered());
 }
 
 #[test]
@@ -138,6 +184,20 @@ fn a_plan_out_of_range_is_refused_with_its_key() {
                 ..Plan::default()
             },
             "hypotheses",
+        ),
+        (
+            Plan {
+                rate: 10.0,
+                ..Plan::default()
+            },
+            "rate",
+        ),
+        (
+            Plan {
+                rehearse: 7,
+                ..Plan::default()
+            },
+            "rehearse",
         ),
     ] {
         let e = next_test(&nominal(), &evidence(0.6), &plan)
