@@ -237,24 +237,22 @@ fn fit_stages<'a>(
     iterations: usize,
 ) -> Result<(Context<'a>, NominalGap, Fits)> {
     let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
-    let fresh = cx.clone();
     let ng = judge_gap(&mut cx, None)?;
     let fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
     if cx.fits[0].priors.iter().all(|p| *p == Prior::default()) {
         return Ok((cx, ng, fits));
     }
-    let mut normal = fresh;
+    // the later stages change a context's priors and its count of simulations only
+    let mut normal = cx.clone();
     let priors = vec![Prior::default(); cx.fits[0].priors.len()];
     let ng_normal = judge_gap(&mut normal, Some(&priors))?;
     let fits_normal = fit_candidates(&mut normal, &ng_normal, earlier, iterations)?;
-    let sims = cx.sims + normal.sims;
-    let (mut cx, ng, fits) = if fits_normal.chosen().score < fits.chosen().score {
-        (normal, ng_normal, fits_normal)
+    if fits_normal.chosen().score < fits.chosen().score {
+        Ok((normal, ng_normal, fits_normal))
     } else {
-        (cx, ng, fits)
-    };
-    cx.sims = sims;
-    Ok((cx, ng, fits))
+        cx.sims = normal.sims;
+        Ok((cx, ng, fits))
+    }
 }
 
 /// The model a first pass over runs placed roughly on their course fits, to place them
