@@ -256,6 +256,8 @@ pub struct Rehearsed {
     pub diagnosed: String,
     /// That hypothesis's weight.
     pub weight: f64,
+    /// Simulations the twin's diagnosis took.
+    pub simulations: usize,
 }
 
 impl Rehearsed {
@@ -292,7 +294,7 @@ pub struct NextTest {
     pub channels: Vec<String>,
     /// Its duration (s).
     pub duration: f64,
-    /// Simulations run.
+    /// Simulations run: the ranking's and its rehearsals' diagnoses'.
     pub simulations: usize,
 }
 
@@ -633,7 +635,13 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
         scenario: lead_scenario,
         channels,
         duration: plan.duration,
-        simulations: sims,
+        simulations: sims
+            + ranking
+                .iter()
+                .filter_map(|r| r.rehearsal.as_ref())
+                .flat_map(|h| &h.said)
+                .map(|s| s.simulations)
+                .sum::<usize>(),
         ranking,
     })
 }
@@ -672,12 +680,13 @@ fn rehearse(
                 channels: channels.clone(),
                 test: None,
             };
-            let (diagnosed, weight) = diagnose_twin(nominal, &truth, plan.seed, &opt)
-                .unwrap_or_else(|e| (format!("(no diagnosis: {e})"), 0.0));
+            let (diagnosed, weight, simulations) = diagnose_twin(nominal, &truth, plan.seed, &opt)
+                .unwrap_or_else(|e| (format!("(no diagnosis: {e})"), 0.0, 0));
             Rehearsed {
                 hypothesis: name.clone(),
                 diagnosed,
                 weight,
+                simulations,
             }
         })
         .collect();
@@ -687,14 +696,14 @@ fn rehearse(
     }
 }
 
-/// The top hypothesis, and its weight, of the diagnosis of a twin whose truth is `truth`
-/// (nothing hidden beyond it), made with `opt` from `seed`.
+/// The top hypothesis, its weight and the simulations it took, of the diagnosis of a
+/// twin whose truth is `truth` (nothing hidden beyond it), made with `opt` from `seed`.
 fn diagnose_twin(
     nominal: &Scenario,
     truth: &Scenario,
     seed: u64,
     opt: &TwinOptions,
-) -> Result<(String, f64)> {
+) -> Result<(String, f64, usize)> {
     let (_, [a, b]) = make_case(truth, Hidden::None, seed, opt)?;
     let fit = MeasuredRun::new("rehearsal's fit run", &a.names, &a.columns, None)?;
     let hold = MeasuredRun::new("rehearsal's held-out run", &b.names, &b.columns, None)?;
@@ -705,7 +714,7 @@ fn diagnose_twin(
         .iter()
         .max_by(|a, b| a.weight.total_cmp(&b.weight))
         .ok_or_else(|| Error::input("the rehearsal's diagnosis weighed no hypothesis".into()))?;
-    Ok((top.hypothesis.clone(), top.weight))
+    Ok((top.hypothesis.clone(), top.weight, d.simulations))
 }
 
 #[cfg(test)]

@@ -131,6 +131,14 @@ fn a_rehearsal_settles_where_the_stop_is_reached_and_not_where_it_never_is() {
     let r = rough.ranking[0].rehearsal.as_ref().expect("rehearsed");
     assert!(r.settled, "{r:?}");
     assert_eq!(r.said[1].diagnosed, "bump_stop", "{r:?}");
+    // the count of simulations carries the rehearsal's diagnoses beside the ranking's
+    let rehearsed: usize = r.said.iter().map(|s| s.simulations).sum();
+    assert!(r.said.iter().all(|s| s.simulations > 0), "{r:?}");
+    assert!(
+        rough.simulations > rehearsed,
+        "{} {rehearsed}",
+        rough.simulations
+    );
 }
 
 #[test]
@@ -139,6 +147,7 @@ fn a_rehearsal_recovers_its_hypothesis_by_its_effects_and_weight() {
         hypothesis: h.into(),
         diagnosed: d.into(),
         weight: w,
+        simulations: 0,
     };
     assert!(
         said(

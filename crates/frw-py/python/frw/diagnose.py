@@ -110,7 +110,7 @@ class Diagnosis:
         ``rate`` Hz; the plan file's ``[plan]`` keys, checked by the library). Returns
         {"hypotheses", "needed", "ranking" (best first: class, speed, obstacle, added,
         separation, best_channel, rehearsal — None, or {"settled", "said": [{"hypothesis",
-        "diagnosed", "weight"}]}: the test's twin under each hypothesis, diagnosed; the
+        "diagnosed", "weight", "simulations"}]}: the test's twin under each hypothesis, diagnosed; the
         first rehearsed test that settles is moved to the top),
         "scenario" (the best test under the leading hypothesis, as a :class:`Scenario`),
         "channels", "duration", "simulations"}."""
