@@ -601,6 +601,14 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
     ranking.sort_by(|a, b| b.separation.total_cmp(&a.separation));
     // the twins' noise: the runs' typical floor (a fraction of variance) as a relative RMS
     let noise = typical.max(0.0).sqrt().min(0.5);
+    // the channels a test logs: those logged so far, and those it adds
+    let logs = |r: &TestRow| -> Vec<String> {
+        logged
+            .iter()
+            .map(|c| c.0.clone())
+            .chain(r.added.iter().cloned())
+            .collect()
+    };
     let mut failed: Vec<(RoadClass, f64, Option<f64>)> = vec![];
     let mut rehearsed = 0;
     for i in 0..ranking.len() {
@@ -613,9 +621,7 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
             continue;
         }
         rehearsed += 1;
-        let mut channels: Vec<String> = logged.iter().map(|c| c.0.clone()).collect();
-        channels.extend(r.added.iter().cloned());
-        let rehearsal = rehearse(nominal, &models, &names, r, plan, &channels, noise);
+        let rehearsal = rehearse(nominal, &models, &names, r, plan, &logs(r), noise);
         let settled = rehearsal.settled;
         ranking[i].rehearsal = Some(rehearsal);
         if settled {
@@ -627,13 +633,11 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
     }
     let best = &ranking[0];
     let lead_scenario = at_condition(&models[0][0], plan, best.class, best.speed, best.obstacle);
-    let mut channels: Vec<String> = logged.iter().map(|c| c.0.clone()).collect();
-    channels.extend(best.added.iter().cloned());
     Ok(NextTest {
+        channels: logs(best),
         hypotheses: names,
         needed,
         scenario: lead_scenario,
-        channels,
         duration: plan.duration,
         simulations: sims
             + ranking
