@@ -262,12 +262,24 @@ fn a_hull_mode_on_one_channel_among_seventeen_is_unexplained_not_none() {
     assert_eq!(d.verdict.kind, VerdictKind::Unexplained, "{:?}", d.verdict);
     let first = &d.verdict.unfit[0];
     assert_eq!(first.channel, "body_acc", "{:?}", d.verdict.unfit);
-    // the bending mode's band (8-14 Hz drawn) carries the residual
+    // the bending mode (8-14 Hz drawn) is where the measurement most exceeds the model on
+    // that channel. (Not always where the residual's energy peaks: an accelerometer's
+    // residual leans to the higher bands, and with body_acc's sensor taken as it is, not
+    // as the 0.17 s flipped one the nominal alone suggested, this case's energy peaks two
+    // bands above the mode, at 20 Hz, with +16.5 dB at 12.5 Hz against +6.6 dB there.)
     let f = ans.magnitude[0].1;
+    let resonance = d
+        .gap_holdout
+        .bands
+        .iter()
+        .filter(|b| b.channel == "body_acc" && b.diff_db.is_finite())
+        .max_by(|a, b| a.diff_db.total_cmp(&b.diff_db))
+        .expect("body_acc has bands");
     assert!(
-        first.band / f > 0.7 && first.band / f < 1.45,
-        "band {} Hz, mode {f} Hz",
-        first.band
+        resonance.center / f > 0.7 && resonance.center / f < 1.45,
+        "band {} Hz ({:+.1} dB), mode {f} Hz",
+        resonance.center,
+        resonance.diff_db
     );
 }
 
