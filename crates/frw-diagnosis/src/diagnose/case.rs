@@ -268,14 +268,21 @@ impl Case {
         (shaped(&flat, 0.0, self.run.fs, Some(self.band)), b)
     }
 
-    /// Sets each channel's polarity and coarse delay from simulation `sim` ([`coarse`]).
-    pub(crate) fn set_priors(&mut self, sim: &Channels) {
-        self.priors = (0..self.measured.len())
+    /// Each channel's polarity and coarse delay as simulation `sim` makes them
+    /// ([`coarse`]).
+    pub(crate) fn priors_for(&self, sim: &Channels) -> Vec<Prior> {
+        (0..self.measured.len())
             .map(|c| {
                 let (s, _) = self.simulated(sim, c);
                 coarse(&self.measured[c], &s, &self.window, self.run.fs)
             })
-            .collect();
+            .collect()
+    }
+
+    /// Sets each channel's polarity and coarse delay from simulation `sim`
+    /// ([`Self::priors_for`]).
+    pub(crate) fn set_priors(&mut self, sim: &Channels) {
+        self.priors = self.priors_for(sim);
     }
 
     /// The weighted sum of per-channel values `v` (the cost's form).

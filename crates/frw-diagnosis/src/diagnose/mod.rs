@@ -227,7 +227,10 @@ pub fn diagnose_again(
 /// delayed or flipped, the candidates are fitted a second time with every sensor
 /// normal, and the two are judged as two hypotheses about the sensors are: the one
 /// whose chosen structure scores better on the held-out runs stands, and the
-/// simulations of both are counted.
+/// simulations of both are counted. A real sensor fault survives a better model: when
+/// the first round's chosen model, correlated with the first fit run, makes every
+/// sensor as the nominal did ([`confirms`]), that round stands at the cost of one
+/// simulation.
 fn fit_stages<'a>(
     nominal: &'a Scenario,
     fit_runs: Vec<MeasuredRun>,
@@ -242,6 +245,11 @@ fn fit_stages<'a>(
     if cx.fits[0].priors.iter().all(|p| *p == Prior::default()) {
         return Ok((cx, ng, fits));
     }
+    let again = cx.fits[0].simulate(&fits.chosen().scenario)?;
+    cx.sims += 1;
+    if confirms(&cx.fits[0].priors, &cx.fits[0].priors_for(&again)) {
+        return Ok((cx, ng, fits));
+    }
     // the later stages change a context's priors and its count of simulations only
     let mut normal = cx.clone();
     let priors = vec![Prior::default(); cx.fits[0].priors.len()];
@@ -253,6 +261,17 @@ fn fit_stages<'a>(
         cx.sims = normal.sims;
         Ok((cx, ng, fits))
     }
+}
+
+/// Whether the sensors' polarities and coarse delays `later` (found with a fitted
+/// model) are those of `first` (found with the nominal): the same polarity, the delay
+/// within the fine search's reach ([`FINE_DELAY`]).
+fn confirms(first: &[Prior], later: &[Prior]) -> bool {
+    first.len() == later.len()
+        && first
+            .iter()
+            .zip(later)
+            .all(|(a, b)| a.polarity == b.polarity && (a.delay - b.delay).abs() <= FINE_DELAY)
 }
 
 /// The model a first pass over runs placed roughly on their course fits, to place them
