@@ -120,11 +120,21 @@ def test_the_next_test_is_ranked_and_its_twin_drives_the_same_truth(stop_case: t
     answer, _, d = stop_case
     nt = d.next_test(classes=["B", "E"], speeds=[5.0, 15.0], duration=24.0, rehearse=1)
     assert len(nt["ranking"]) == 4 and nt["hypotheses"][0] == "bump_stop"
-    # one rehearsal: the best-separated test, twinned under each hypothesis and diagnosed
+    # one rehearsal: the best-separated test, twinned under each hypothesis in turn (the
+    # one with the most effects first) and diagnosed, until one twin is not recovered
     (rehearsed,) = [r for r in nt["ranking"] if r["rehearsal"] is not None]
     settled, said = rehearsed["rehearsal"]["settled"], rehearsed["rehearsal"]["said"]
-    assert [s["hypothesis"] for s in said] == nt["hypotheses"]
-    assert not settled or all(s["weight"] >= 0.9 for s in said)
+
+    def effects(h: str) -> list[str]:
+        return sorted(e for e in h.split("+") if e not in ("none", "sensor"))
+
+    order = sorted(nt["hypotheses"], key=lambda h: -len(effects(h)))
+    assert [s["hypothesis"] for s in said] == order[: len(said)]
+    recovered = [s["weight"] >= 0.9 and effects(s["diagnosed"]) == effects(s["hypothesis"]) for s in said]
+    if settled:
+        assert len(said) == len(order) and all(recovered)
+    else:
+        assert all(recovered[:-1]) and not recovered[-1]
     # with one rehearsal it is the best separated, first whether it settled or not
     assert rehearsed is nt["ranking"][0]
     seps = [r["separation"] for r in nt["ranking"]]

@@ -730,10 +730,21 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
     // a measurement plan
     let nt = &v["next_test"];
     assert_eq!(nt["ranking"].as_array().unwrap().len(), 6, "{nt}");
-    // one rehearsal, of the best-separated test: each hypothesis's twin diagnosed
-    let said = nt["ranking"][0]["rehearsal"]["said"].as_array().unwrap();
-    assert_eq!(said.len(), 2, "{nt}");
-    assert_eq!(said[0]["hypothesis"], nt["hypotheses"][0], "{nt}");
+    // one rehearsal, of the best-separated test: each hypothesis's twin diagnosed in
+    // turn, both when it settles, the first not recovered last when it does not
+    let rehearsal = &nt["ranking"][0]["rehearsal"];
+    let said = rehearsal["said"].as_array().unwrap();
+    let hypotheses = nt["hypotheses"].as_array().unwrap();
+    assert_eq!(hypotheses.len(), 2, "{nt}");
+    if rehearsal["settled"].as_bool().unwrap() {
+        assert_eq!(said.len(), 2, "{nt}");
+    } else {
+        assert!(!said.is_empty() && said.len() <= 2, "{nt}");
+    }
+    assert!(
+        said.iter().all(|s| hypotheses.contains(&s["hypothesis"])),
+        "{nt}"
+    );
     assert!(nt["ranking"][1]["rehearsal"].is_null(), "{nt}");
     // and in the report: the ranking as bars and as its table
     let index = std::fs::read_to_string(d.join("rep").join("index.md")).unwrap();

@@ -27,8 +27,10 @@
 //! values, the test is made as a twin ([`crate::twin::make_case`]: two runs on roads of
 //! their own, sensors as a logger's, noise at the runs' measured floor) and diagnosed as
 //! the measured test would be. A condition **settles** when every hypothesis's twin is
-//! diagnosed as that hypothesis with a weight of at least [`SETTLED`]; the first that
-//! does is recommended (moved to the top of the ranking). When none of those rehearsed
+//! diagnosed as that hypothesis with a weight of at least [`SETTLED`] (they are
+//! rehearsed one after another, the one with the most effects first, and the first
+//! twin not recovered ends the condition's rehearsal); the first that does is
+//! recommended (moved to the top of the ranking). When none of those rehearsed
 //! does, the ranking stands, and each rehearsal's answers say why.
 
 use std::sync::Arc;
@@ -243,7 +245,9 @@ pub struct Rehearsal {
     /// Whether every hypothesis's twin was diagnosed as that hypothesis, with a weight
     /// of at least [`SETTLED`].
     pub settled: bool,
-    /// What each hypothesis's twin was diagnosed as, leading hypothesis first.
+    /// What each hypothesis's twin was diagnosed as, in the order rehearsed: the
+    /// hypothesis with the most effects first (ties in the order of the hypotheses),
+    /// ending at the first twin not recovered, after which the test cannot settle.
     pub said: Vec<Rehearsed>,
 }
 
@@ -265,17 +269,18 @@ impl Rehearsed {
     /// explanation counts as none, since the twin's sensors are sound), with a weight of
     /// at least [`SETTLED`].
     fn recovered(&self) -> bool {
-        let effects = |h: &str| -> Vec<String> {
-            let mut e: Vec<String> = h
-                .split('+')
-                .filter(|e| !matches!(*e, "none" | "sensor"))
-                .map(str::to_string)
-                .collect();
-            e.sort();
-            e
-        };
         self.weight >= SETTLED && effects(&self.hypothesis) == effects(&self.diagnosed)
     }
+}
+
+/// The effects hypothesis `h` names, sorted (*none* and a sensor explanation name none).
+fn effects(h: &str) -> Vec<&str> {
+    let mut e: Vec<&str> = h
+        .split('+')
+        .filter(|e| !matches!(*e, "none" | "sensor"))
+        .collect();
+    e.sort_unstable();
+    e
 }
 
 /// The next test: the hypotheses compared and every candidate ranked.
@@ -653,7 +658,8 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
 /// Test `row` rehearsed: under each hypothesis `names[h]` (its value sets `models[h]`,
 /// the fitted ones first), a twin of the test logging `channels` (those a twin can
 /// record) with relative sensor noise `noise`, diagnosed against `nominal` with the
-/// default options.
+/// default options, one hypothesis after another until one is not recovered
+/// ([`Rehearsal::said`]). Each diagnosis spreads its own candidates over the cores.
 fn rehearse(
     nominal: &Scenario,
     models: &[Vec<Scenario>],
@@ -668,34 +674,39 @@ fn rehearse(
         .filter(|c| RECORDABLE.contains(&c.as_str()))
         .cloned()
         .collect();
-    let said: Vec<Rehearsed> = models
-        .par_iter()
-        .zip(names)
-        .map(|(ms, name)| {
-            let truth = at_condition(&ms[0], plan, row.class, row.speed, row.obstacle);
-            let opt = TwinOptions {
-                duration: plan.duration,
-                rate: plan.rate,
-                class: row.class,
-                fit_speed: (row.speed, row.speed),
-                holdout_speed: (1.1 * row.speed, 1.1 * row.speed),
-                noise,
-                param_error: 0.0,
-                channels: channels.clone(),
-                test: None,
-            };
-            let (diagnosed, weight, simulations) = diagnose_twin(nominal, &truth, plan.seed, &opt)
-                .unwrap_or_else(|e| (format!("(no diagnosis: {e})"), 0.0, 0));
-            Rehearsed {
-                hypothesis: name.clone(),
-                diagnosed,
-                weight,
-                simulations,
-            }
-        })
-        .collect();
+    // the hypothesis with the most effects has the most to recover: rehearsed first, and
+    // the first twin not recovered ends the rehearsal (the condition cannot settle)
+    let mut order: Vec<usize> = (0..names.len()).collect();
+    order.sort_by_key(|&h| std::cmp::Reverse(effects(&names[h]).len()));
+    let mut said: Vec<Rehearsed> = Vec::with_capacity(order.len());
+    for h in order {
+        let (ms, name) = (&models[h], &names[h]);
+        let truth = at_condition(&ms[0], plan, row.class, row.speed, row.obstacle);
+        let opt = TwinOptions {
+            duration: plan.duration,
+            rate: plan.rate,
+            class: row.class,
+            fit_speed: (row.speed, row.speed),
+            holdout_speed: (1.1 * row.speed, 1.1 * row.speed),
+            noise,
+            param_error: 0.0,
+            channels: channels.clone(),
+            test: None,
+        };
+        let (diagnosed, weight, simulations) = diagnose_twin(nominal, &truth, plan.seed, &opt)
+            .unwrap_or_else(|e| (format!("(no diagnosis: {e})"), 0.0, 0));
+        said.push(Rehearsed {
+            hypothesis: name.clone(),
+            diagnosed,
+            weight,
+            simulations,
+        });
+        if !said[said.len() - 1].recovered() {
+            break;
+        }
+    }
     Rehearsal {
-        settled: said.iter().all(Rehearsed::recovered),
+        settled: said.len() == names.len() && said.iter().all(Rehearsed::recovered),
         said,
     }
 }

@@ -123,14 +123,24 @@ fn a_rehearsal_settles_where_the_stop_is_reached_and_not_where_it_never_is() {
     let smooth = next_test(&nominal(), &evidence(0.6), &at(RoadClass::B, 5.0)).unwrap();
     let r = smooth.ranking[0].rehearsal.as_ref().expect("rehearsed");
     assert!(!r.settled, "{r:?}");
-    let names: Vec<&str> = r.said.iter().map(|s| s.hypothesis.as_str()).collect();
-    assert_eq!(names, ["none", "bump_stop"]);
+    // the stop, the hypothesis with an effect, is rehearsed first; its twin comes back
+    // none, and the rehearsal ends there: the condition cannot settle
+    assert_eq!(r.said.len(), 1, "{r:?}");
+    assert_eq!(r.said[0].hypothesis, "bump_stop", "{r:?}");
     assert_eq!(r.said[0].diagnosed, "none", "{r:?}");
-    assert_eq!(r.said[1].diagnosed, "none", "{r:?}");
     let rough = next_test(&nominal(), &evidence(0.6), &at(RoadClass::E, 20.0)).unwrap();
     let r = rough.ranking[0].rehearsal.as_ref().expect("rehearsed");
     assert!(r.settled, "{r:?}");
-    assert_eq!(r.said[1].diagnosed, "bump_stop", "{r:?}");
+    let said: Vec<(&str, &str)> = r
+        .said
+        .iter()
+        .map(|s| (s.hypothesis.as_str(), s.diagnosed.as_str()))
+        .collect();
+    assert_eq!(
+        said,
+        [("bump_stop", "bump_stop"), ("none", "none")],
+        "{r:?}"
+    );
     // the count of simulations carries the rehearsal's diagnoses beside the ranking's
     let rehearsed: usize = r.said.iter().map(|s| s.simulations).sum();
     assert!(r.said.iter().all(|s| s.simulations > 0), "{r:?}");

@@ -110,7 +110,8 @@ class Diagnosis:
         ``rate`` Hz; the plan file's ``[plan]`` keys, checked by the library). Returns
         {"hypotheses", "needed", "ranking" (best first: class, speed, obstacle, added,
         separation, best_channel, rehearsal — None, or {"settled", "said": [{"hypothesis",
-        "diagnosed", "weight", "simulations"}]}: the test's twin under each hypothesis, diagnosed; the
+        "diagnosed", "weight", "simulations"}]}: the test's twin under each hypothesis in turn,
+        the one with the most effects first, diagnosed until one is not recovered; the
         first rehearsed test that settles is moved to the top),
         "scenario" (the best test under the leading hypothesis, as a :class:`Scenario`),
         "channels", "duration", "simulations"}."""
