@@ -990,3 +990,25 @@ fn diverged(what: &str) -> Error {
         "the {what} fit could not simulate the nominal model on the measured road; check the scenario and the run's speed"
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fitted_model_confirms_the_priors_only_with_the_same_polarity_and_near_delay() {
+        let p = |delay, polarity| Prior { delay, polarity };
+        let first = [p(0.0, 1.0), p(0.2, -1.0)];
+        assert!(confirms(&first, &first));
+        // within the fine search either way
+        assert!(confirms(&first, &[p(0.005, 1.0), p(0.195, -1.0)]));
+        // a sign the better model no longer turns, or a lag beyond the fine search
+        assert!(!confirms(&first, &[p(0.0, 1.0), p(0.2, 1.0)]));
+        assert!(!confirms(&first, &[p(0.0, 1.0), p(0.0, -1.0)]));
+        assert!(!confirms(
+            &first,
+            &[p(0.0, 1.0), p(0.2 + 2.0 * FINE_DELAY, -1.0)]
+        ));
+        assert!(!confirms(&first, &first[..1]));
+    }
+}
