@@ -40,6 +40,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::shaped;
+use crate::diagnose::limits::Limits;
 use crate::diagnose::measured::MeasuredRun;
 use crate::diagnose::report::{CandidateRow, Diagnosis, Weight};
 use crate::diagnose::{Options, diagnose};
@@ -657,8 +658,8 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
 
 /// Test `row` rehearsed: under each hypothesis `names[h]` (its value sets `models[h]`,
 /// the fitted ones first), a twin of the test logging `channels` (those a twin can
-/// record) with relative sensor noise `noise`, diagnosed against `nominal` with the
-/// default options, one hypothesis after another until one is not recovered
+/// record) with relative sensor noise `noise`, diagnosed against `nominal`
+/// ([`diagnose_twin`]), one hypothesis after another until one is not recovered
 /// ([`Rehearsal::said`]). Each diagnosis spreads its own candidates over the cores.
 fn rehearse(
     nominal: &Scenario,
@@ -712,7 +713,8 @@ fn rehearse(
 }
 
 /// The top hypothesis, its weight and the simulations it took, of the diagnosis of a
-/// twin whose truth is `truth` (nothing hidden beyond it), made with `opt` from `seed`.
+/// twin whose truth is `truth` (nothing hidden beyond it), made with `opt` from `seed`:
+/// the default options, no limited speed asked.
 fn diagnose_twin(
     nominal: &Scenario,
     truth: &Scenario,
@@ -722,7 +724,18 @@ fn diagnose_twin(
     let (_, [a, b]) = make_case(truth, Hidden::None, seed, opt)?;
     let fit = MeasuredRun::new("rehearsal's fit run", &a.names, &a.columns, None)?;
     let hold = MeasuredRun::new("rehearsal's held-out run", &b.names, &b.columns, None)?;
-    let d = diagnose(nominal, fit, Some(hold), &Options::default())?;
+    // the rehearsal asks which hypothesis the test's twin is taken for, not how fast
+    // the vehicle may drive: no limited speeds, whose band alone is 135 simulations
+    let opt = Options {
+        limits: Limits {
+            absorbed_power: None,
+            a_w: vec![],
+            shock: None,
+            ..Limits::default()
+        },
+        ..Options::default()
+    };
+    let d = diagnose(nominal, fit, Some(hold), &opt)?;
     let top = d
         .verdict
         .weights
