@@ -225,7 +225,7 @@ pub fn diagnose_again(
 /// normal sensor would be taken for a delayed or flipped one, every candidate then
 /// fitted against channels shifted the wrong way. So when the nominal makes any sensor
 /// delayed or flipped, the candidates are fitted a second time with every sensor
-/// normal, and the two are judged as two hypotheses about the sensors are: the one
+/// normal, and the two are judged as two hypotheses about the sensors: the one
 /// whose chosen structure scores better on the held-out runs stands, and the
 /// simulations of both are counted. A real sensor fault survives a better model: when
 /// the first round's chosen model, correlated with the first fit run, makes every
