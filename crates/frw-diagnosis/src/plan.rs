@@ -28,8 +28,9 @@
 //! their own, sensors as a logger's, noise at the runs' measured floor) and diagnosed as
 //! the measured test would be. A condition **settles** when every hypothesis's twin is
 //! diagnosed as that hypothesis with a weight of at least [`SETTLED`] (they are
-//! rehearsed one after another, the one with the most effects first, and the first
-//! twin not recovered ends the condition's rehearsal); the first that does is
+//! rehearsed one after another, the one with the most effects first and one whose twin
+//! failed at an earlier condition before it, and the first twin not recovered ends the
+//! condition's rehearsal); the first that does is
 //! recommended (moved to the top of the ranking). When none of those rehearsed
 //! does, the ranking stands, and each rehearsal's answers say why.
 
@@ -247,8 +248,9 @@ pub struct Rehearsal {
     /// of at least [`SETTLED`].
     pub settled: bool,
     /// What each hypothesis's twin was diagnosed as, in the order rehearsed: the
-    /// hypothesis with the most effects first (ties in the order of the hypotheses),
-    /// ending at the first twin not recovered, after which the test cannot settle.
+    /// hypothesis with the most effects first (ties in the order of the hypotheses), a
+    /// hypothesis whose twin failed at an earlier condition before them, ending at the
+    /// first twin not recovered, after which the test cannot settle.
     pub said: Vec<Rehearsed>,
 }
 
@@ -617,6 +619,10 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
     };
     let mut failed: Vec<(RoadClass, f64, Option<f64>)> = vec![];
     let mut rehearsed = 0;
+    // the hypothesis with the most effects has the most to recover: rehearsed first;
+    // one whose twin was not recovered at a condition is likeliest to fail at the next
+    let mut order: Vec<usize> = (0..names.len()).collect();
+    order.sort_by_key(|&h| std::cmp::Reverse(effects(&names[h]).len()));
     for i in 0..ranking.len() {
         let r = &ranking[i];
         let condition = (r.class, r.speed, r.obstacle);
@@ -627,8 +633,15 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
             continue;
         }
         rehearsed += 1;
-        let rehearsal = rehearse(nominal, &models, &names, r, plan, &logs(r), noise);
+        let rehearsal = rehearse(nominal, &models, &names, &order, r, plan, &logs(r), noise);
         let settled = rehearsal.settled;
+        if let Some(last) = rehearsal.said.last().filter(|_| !settled) {
+            let h = names.iter().position(|n| *n == last.hypothesis);
+            if let Some(at) = h.and_then(|h| order.iter().position(|&o| o == h)) {
+                let h = order.remove(at);
+                order.insert(0, h);
+            }
+        }
         ranking[i].rehearsal = Some(rehearsal);
         if settled {
             let row = ranking.remove(i);
@@ -659,12 +672,15 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
 /// Test `row` rehearsed: under each hypothesis `names[h]` (its value sets `models[h]`,
 /// the fitted ones first), a twin of the test logging `channels` (those a twin can
 /// record) with relative sensor noise `noise`, diagnosed against `nominal`
-/// ([`diagnose_twin`]), one hypothesis after another until one is not recovered
-/// ([`Rehearsal::said`]). Each diagnosis spreads its own candidates over the cores.
+/// ([`diagnose_twin`]), one hypothesis after another in `order` until one is not
+/// recovered ([`Rehearsal::said`]). Each diagnosis spreads its own candidates over the
+/// cores.
+#[allow(clippy::too_many_arguments)]
 fn rehearse(
     nominal: &Scenario,
     models: &[Vec<Scenario>],
     names: &[String],
+    order: &[usize],
     row: &TestRow,
     plan: &Plan,
     channels: &[String],
@@ -675,12 +691,9 @@ fn rehearse(
         .filter(|c| RECORDABLE.contains(&c.as_str()))
         .cloned()
         .collect();
-    // the hypothesis with the most effects has the most to recover: rehearsed first, and
     // the first twin not recovered ends the rehearsal (the condition cannot settle)
-    let mut order: Vec<usize> = (0..names.len()).collect();
-    order.sort_by_key(|&h| std::cmp::Reverse(effects(&names[h]).len()));
     let mut said: Vec<Rehearsed> = Vec::with_capacity(order.len());
-    for h in order {
+    for &h in order {
         let (ms, name) = (&models[h], &names[h]);
         let truth = at_condition(&ms[0], plan, row.class, row.speed, row.obstacle);
         let opt = TwinOptions {
