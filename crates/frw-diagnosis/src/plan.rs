@@ -30,9 +30,9 @@
 //! diagnosed as that hypothesis with a weight of at least [`SETTLED`] (they are
 //! rehearsed one after another, the one with the most effects first and one whose twin
 //! failed at an earlier condition before it, and the first twin not recovered ends the
-//! condition's rehearsal); the first that does is
-//! recommended (moved to the top of the ranking). When none of those rehearsed
-//! does, the ranking stands, and each rehearsal's answers say why.
+//! condition's rehearsal); the first that does is recommended (moved to the top of the
+//! ranking). When none of those rehearsed does, the ranking stands, and each
+//! rehearsal's answers say why.
 
 use std::sync::Arc;
 
@@ -635,12 +635,9 @@ pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextT
         rehearsed += 1;
         let rehearsal = rehearse(nominal, &models, &names, &order, r, plan, &logs(r), noise);
         let settled = rehearsal.settled;
-        if let Some(last) = rehearsal.said.last().filter(|_| !settled) {
-            let h = names.iter().position(|n| *n == last.hypothesis);
-            if let Some(at) = h.and_then(|h| order.iter().position(|&o| o == h)) {
-                let h = order.remove(at);
-                order.insert(0, h);
-            }
+        if !settled {
+            // the twin not recovered is the last rehearsed: it leads from now on
+            order[..rehearsal.said.len()].rotate_right(1);
         }
         ranking[i].rehearsal = Some(rehearsal);
         if settled {
