@@ -90,6 +90,7 @@ CHANNEL_SETS = {
     "hull": HULL,
 }
 RATES = [200, 500, 1000, 100]
+MEASURED_RATES = [100, 200, 500, 1000, 2000, 200, 100]
 KINDS = ["progressive_stop", "none", "v2_wheel_damper", "hull_bending", "sensor_delay", "sensor_flip", "stop+delay"]
 NEW_KINDS = ["hysteresis", "periodic", "clipping", "stuck", "spikes", "stop+friction", "stop+friction+asymmetry", "speed_friction"]
 TARGETS = {"inside": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0,
@@ -108,6 +109,55 @@ def beam_shape(x: Vec, length: float = 4.9) -> Vec:
     return out
 
 
+ISO_CLASSES = {"A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6, "E": 4096e-6}
+
+
+def iso_road(rng: np.random.Generator, road_class: str, waviness: float, length: float, dx: float) -> tuple[Vec, Vec]:
+    """An ISO 8608 road of `road_class` (Gd(0.1 cycles/m) of the class's middle) at
+    waviness `waviness`, `length` m at spacing `dx`, from 0.011 cycles/m up to its
+    Nyquist wavenumber: complex Gaussian Fourier bins (Rayleigh amplitudes, uniform
+    phases), not frw's harmonic road."""
+    n = 1 << int(np.ceil(np.log2(length / dx)))
+    f = np.fft.rfftfreq(n, dx)
+    g = np.zeros_like(f)
+    band = f >= 0.011
+    g[band] = ISO_CLASSES[road_class] * (f[band] / 0.1) ** -waviness
+    df = 1.0 / (n * dx)
+    # one-sided G: E|Z_k|^2 = G df n^2 / 2 gives var z = sum G df
+    bins = np.sqrt(g * df * n * n / 4.0) * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size))
+    bins[-1] = bins[-1].real
+    z = np.fft.irfft(bins, n)
+    return np.arange(n) * dx, np.asarray(z - z[0], dtype=np.float64)
+
+
+def logger_filter(inputs: Inputs, fine: float, rate: float) -> Any:
+    """The logger's filter of `inputs` at the truth's rate `fine` (Hz) before samples are
+    taken at `rate`: a function of one channel's fine samples."""
+    if inputs.filter == "point":
+        return lambda v: v
+    if inputs.filter == "linear_phase":
+        taps = scipy.signal.firwin(8 * round(fine / rate) + 1, 0.4 * rate, fs=fine)
+        return lambda v: scipy.signal.lfilter(taps, 1.0, v)
+    make = scipy.signal.butter if inputs.filter == "butterworth" else scipy.signal.bessel
+    kw = {} if inputs.filter == "butterworth" else {"norm": "mag"}
+    sos = make(inputs.order, inputs.corner * rate, fs=fine, output="sos", **kw)
+    return lambda v: scipy.signal.sosfilt(sos, v)
+
+
+def draw_inputs(rng: np.random.Generator, index: int) -> Inputs:
+    """The measurement conditions of case `index`, cycling filters and classes."""
+    filters = ["point", "linear_phase", "butterworth", "bessel"]
+    return Inputs(
+        road_class="CDE"[index % 3],
+        waviness=1.8 + 0.7 * rng.random(),
+        road_noise=1e-4 + 4e-4 * rng.random(),
+        filter=filters[(index // 2) % 4],
+        order=int(rng.integers(2, 9)),
+        corner=0.2 + 0.2 * rng.random(),
+        colour="white" if index % 2 else "coloured",
+    )
+
+
 @dataclass
 class Truth:
     kind: str
@@ -122,16 +172,59 @@ class Truth:
     quality: tuple[str, str, float] | None = None  # (channel, "clipping" | "stuck" | "spikes", size)
     friction: float | None = None  # Coulomb force N (at 10 m/s for speed_friction)
     asymmetry: float = 0.0  # extra rebound damping, a fraction of c_s
+    inputs: Inputs | None = None  # the inputs measured as a ride test measures them
 
 
-def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, duration: float, rate: int, channels: list[str]) -> dict[str, Vec]:
+@dataclass
+class Inputs:
+    """How a ride test measures its inputs and channels, in conventions frw does not share
+    (`--inputs measured`): the road is this script's own ISO 8608 synthesis (complex
+    Gaussian bins, waviness `waviness`) at `dx` spacing; the road channel is a point
+    sample of it under the front station at the logger's rate with white noise of
+    `road_noise` m rms; each channel goes through `filter` (`point`: point samples;
+    `linear_phase`: a causal FIR, a pure delay of its half length; `butterworth` or
+    `bessel`: an analog filter of `order` at `corner` x the logger's rate, discretised at
+    the truth's step) before it is sampled; the sensor noise is white or coloured."""
+
+    road_class: str
+    waviness: float
+    road_noise: float
+    filter: str
+    order: int
+    corner: float
+    colour: str
+    dx: float = 0.005
+
+
+def parameters(truth: Truth) -> dict[str, Any]:
+    """The truth's parameters (SI), its factors applied to the nominal ones."""
     names = ("mb", "inertia", "ks", "cs", "k1", "k2", "cw")
     nominal = (5109.0, 12856.0, 104000.0, 22520.0, 2.01e5, 3.47e7, 300.0)
     p: dict[str, Any] = {k: v * f for k, v, f in zip(names, nominal, truth.factors, strict=True)}
     p["mw"] = 113.5
+    return p
+
+
+def step_of(truth: Truth, rate: int) -> float:
+    """The truth's RK4 step (s): 1 ms, or with measured inputs at most a quarter of the
+    logger's sample interval and 0.5 ms (the filters act on what lies between samples)."""
+    return DT if truth.inputs is None else min(DT / 2, 0.25 / rate)
+
+
+def road_of(truth: Truth, speed: float, seed: int, total: float) -> tuple[Vec, Vec]:
+    """The truth's road (x, z), long enough for `total` s at `speed`."""
+    if truth.inputs is None:
+        return frw.road.synthesize("D", speed * total + 20.0, "fwn", seed, 0.025)
+    i = truth.inputs
+    return iso_road(np.random.default_rng(seed), i.road_class, i.waviness, speed * total + 20.0, i.dx)
+
+
+def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, duration: float, rate: int, channels: list[str]) -> dict[str, Vec]:
+    p = parameters(truth)
     l = STATIONS
     total = duration + LEAD
-    x, z = frw.road.synthesize("D", speed * total + 20.0, "fwn", seed, 0.025)
+    dt = step_of(truth, rate)
+    x, z = road_of(truth, speed, seed, total)
     road = linear_road(x, z, speed, l)
 
     def progressive(defl: Vec) -> Vec:
@@ -177,14 +270,14 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
 
         wheel_time = shoes
     rhs = paper_rhs(p, l, road, progressive if truth.stop else None, v2 if truth.c2 else None, bend, wheel_time, internal)
-    n = round(total / DT)
+    n = round(total / dt)
     y = np.zeros(16 if bend else 14 + (internal[0] if internal else 0))
     # start from the static state on a flat road: the first LEAD seconds are dropped
     rec = np.empty((n + 1, y.size))
     loads = np.empty((n + 1, 5))
     zr1 = np.empty(n + 1)
     for s in range(n + 1):
-        t = s * DT
+        t = s * dt
         rec[s] = y
         zr, vr = road(t)
         zr1[s] = zr[0]
@@ -193,12 +286,23 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
         loads[s] = fc + (v2(vr - y[9:14]) if truth.c2 else 0.0)
         if s == n:
             break
-        y = rk4_step(rhs, t, y, DT)
-    acc = np.gradient(rec[:, 7:14], DT, axis=0)
+        y = rk4_step(rhs, t, y, dt)
+    return logged(rng, truth, rec, loads, zr1, dt, speed, rate, channels, bend)
+
+
+def logged(rng: np.random.Generator, truth: Truth, rec: Vec, loads: Vec, zr1: Vec, dt: float, speed: float, rate: int,
+           channels: list[str], bend: Bending | None = None) -> dict[str, Vec]:
+    """The logger's files of one truth run: its states `rec` (every step of `dt`), wheel
+    loads and road under the front station turned into `channels` at `rate`, with the
+    truth's faults, filter and noise."""
+    l = STATIONS
+    inputs = truth.inputs
+    n = rec.shape[0] - 1
+    acc = np.gradient(rec[:, 7:14], dt, axis=0)
     body_acc = acc[:, 0]
     phi_q = np.zeros((n + 1, 5))
     if bend is not None:
-        body_acc = body_acc + beam_shape(np.array([SENSOR_X]))[0] * np.gradient(rec[:, 15], DT)
+        body_acc = body_acc + beam_shape(np.array([SENSOR_X]))[0] * np.gradient(rec[:, 15], dt)
         phi_q = rec[:, 14:15] * bend.phi
     clean = {
         "body_acc": body_acc,
@@ -210,14 +314,14 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
     if truth.fault is not None:
         ch, how, delay = truth.fault
         if how == "delay":
-            k = round(delay / DT)
+            k = round(delay / dt)
             clean[ch] = np.concatenate([np.full(k, clean[ch][0]), clean[ch][:-k]])
         else:
             clean[ch] = -clean[ch]
-    q = round(1.0 / (DT * rate))
-    start = round(LEAD / DT)
+    q = round(1.0 / (dt * rate))
+    start = round(LEAD / dt)
     keep = slice(start // q, None)
-    t_out: Vec = np.asarray((np.arange(0, n + 1, q) * DT)[keep] - LEAD, dtype=np.float64)
+    t_out: Vec = np.asarray((np.arange(0, n + 1, q) * dt)[keep] - LEAD, dtype=np.float64)
     out: dict[str, Vec] = {"t": t_out, "speed": np.full(t_out.size, speed)}
 
     def down(v: Vec) -> Vec:
@@ -225,11 +329,21 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
         d: Vec = scipy.signal.decimate(v, q, ftype="fir", zero_phase=True) if q > 1 else v
         return np.asarray(d[keep], dtype=np.float64)
 
-    out["road_1"] = down(zr1)
+    if inputs is None:
+        out["road_1"] = down(zr1)
+    else:
+        # the road channel: point samples of the road under the front station, with noise
+        out["road_1"] = zr1[::q][keep] + inputs.road_noise * rng.standard_normal(t_out.size)
+        logger = logger_filter(inputs, 1.0 / dt, rate)
+
+        def down(v: Vec) -> Vec:
+            return np.asarray(logger(v)[::q][keep], dtype=np.float64)
+
     b_, a_ = scipy.signal.butter(1, min(20.0, 0.4 * rate), fs=float(rate))
     for name in channels:
         v = down(clean[name])
-        noise = scipy.signal.lfilter(b_, a_, rng.standard_normal(v.size))
+        white = rng.standard_normal(v.size)
+        noise = white if inputs is not None and inputs.colour == "white" else scipy.signal.lfilter(b_, a_, white)
         out[name] = v + truth.noise * np.std(v) * noise / np.std(noise)
     if truth.quality is not None:
         ch, how, size = truth.quality
@@ -249,6 +363,62 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
             x[at] += sd * (8.0 + 7.0 * rng.random(at.size)) * rng.choice([-1.0, 1.0], at.size)
             out[ch] = x
     return out
+
+
+def plain_batch(truths: list[Truth], roads: list[tuple[Vec, Vec]], speeds: list[float], total: float, dt: float) -> list[tuple[Vec, Vec, Vec]]:
+    """Truth runs with nothing hidden in the vehicle (paper mode, the parameters of each
+    truth), integrated side by side by one vectorised RK4 of the same equations as
+    `paper_rhs`: each run's states at every step of `dt`, its wheel loads and its road
+    under the front station."""
+    b = len(truths)
+    ps = [parameters(t) for t in truths]
+    col = {k: np.array([p[k] for p in ps])[:, None] for k in ps[0]}
+    l = STATIONS
+    width = max(z.size for _, z in roads)
+    zz = np.zeros((b, width))
+    for j, (_, z) in enumerate(roads):
+        zz[j, : z.size] = z
+        zz[j, z.size :] = z[-1]
+    dx = np.array([x[1] - x[0] for x, _ in roads])[:, None]
+    v = np.array(speeds)[:, None]
+    cm0 = -l[-1]
+    rows = np.arange(b)[:, None]
+
+    def road(t: float) -> tuple[Vec, Vec]:
+        u = (cm0 + v * t + l) / dx
+        k = np.clip(u.astype(int), 0, width - 2)
+        f = u - k
+        a, c = zz[rows, k], zz[rows, k + 1]
+        return a + f * (c - a), v * (c - a) / dx
+
+    def rhs(t: float, y: Vec) -> Vec:
+        zr, vr = road(t)
+        defl = y[:, 2:7] - y[:, :1] - l * y[:, 1:2]
+        fs = col["ks"] * defl + col["cs"] * (y[:, 9:14] - y[:, 7:8] - l * y[:, 8:9])
+        d = zr - y[:, 2:7]
+        fc = col["k1"] * d + col["k2"] * d * np.abs(d) + col["cw"] * (vr - y[:, 9:14])
+        out = np.empty_like(y)
+        out[:, :7] = y[:, 7:14]
+        out[:, 7] = fs.sum(axis=1) / col["mb"][:, 0]
+        out[:, 8] = (l * fs).sum(axis=1) / col["inertia"][:, 0]
+        out[:, 9:14] = (fc - fs) / col["mw"]
+        return out
+
+    n = round(total / dt)
+    y = np.zeros((b, 14))
+    rec = np.empty((n + 1, b, 14))
+    loads = np.empty((n + 1, b, 5))
+    zr1 = np.empty((n + 1, b))
+    for s in range(n + 1):
+        t = s * dt
+        rec[s] = y
+        zr, vr = road(t)
+        zr1[s] = zr[:, 0]
+        d = zr - y[:, 2:7]
+        loads[s] = col["k1"] * d + col["k2"] * d * np.abs(d) + col["cw"] * (vr - y[:, 9:14])
+        if s < n:
+            y = rk4_step(rhs, t, y, dt)
+    return [(rec[:, j], loads[:, j], zr1[:, j]) for j in range(b)]
 
 
 def write(path: Path, cols: dict[str, Vec]) -> None:
@@ -347,27 +517,41 @@ def main() -> int:
     ap.add_argument("--twin-nulls", type=int, default=0, help="null `frw twin` cases across noise levels and rates 100 Hz - 2 kHz, added to the nulls")
     ap.add_argument("--write-docs", action="store_true", help="write the false-alarm table into docs/benchmarks.md")
     ap.add_argument("--keep", type=Path, help="keep the runs and diagnoses in this directory")
+    ap.add_argument("--inputs", choices=["exact", "measured"], default="exact",
+                    help="measured: the road, the road channel and the logger's filter as a ride test measures them (Inputs)")
+    ap.add_argument("--frw", type=Path, help="the frw binary to diagnose with (a baseline's); default: build target/release/frw")
     a = ap.parse_args()
-    subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
+    exe = a.frw or FRW
+    if a.frw is None:
+        subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
     rows: list[tuple[str, bool, float, int, float | None]] = []
     jobs = [(kind, k) for kind in a.kinds for k in range(a.cases)] + [("none", a.cases + k) for k in range(a.nulls)]
     nulls: list[dict[str, Any]] = []
+    conditions: list[tuple[Truth, int, str]] = []
     with tempfile.TemporaryDirectory() as scratch:
         tmp = a.keep or Path(scratch)
         tmp.mkdir(parents=True, exist_ok=True)
         # the truths are made on both cores (each one is a single-threaded NumPy RK4)
         with concurrent.futures.ProcessPoolExecutor(2) as pool:
-            made = list(pool.map(make_case, [(kind, k, index, a.duration, tmp) for index, (kind, k) in enumerate(jobs)]))
+            all_jobs: list[Job] = [(kind, k, index, a.duration, tmp, a.inputs == "measured") for index, (kind, k) in enumerate(jobs)]
+            # measured-input nulls are integrated side by side, half on each core
+            batched = [j for j in all_jobs if j[5] and j[0] == "none"]
+            single = [j for j in all_jobs if j not in batched]
+            halves = [batched[0::2], batched[1::2]]
+            made = list(pool.map(make_case, single)) + [c for h in pool.map(make_batch, [h for h in halves if h]) for c in h]
         for truth, files, rate, set_name in made:
             kind, k = truth.kind, files[0].name.rsplit("_", 2)[1]
             start = time.perf_counter()
             out = subprocess.run(
-                [str(FRW), "diagnose", "--model", str(MODEL), "--fit", str(files[0]), "--holdout", str(files[1]),
+                [str(exe), "diagnose", "--model", str(MODEL), "--fit", str(files[0]), "--holdout", str(files[1]),
                  "--corrected", str(Path(tmp) / "c.toml"), "--json"],
                 capture_output=True, text=True,
             )
             seconds = time.perf_counter() - start
             label = f"{kind:<17} {k} {rate:>4} Hz {set_name:<9} noise {100 * truth.noise:3.1f} %"
+            if truth.inputs is not None:
+                i = truth.inputs
+                label += f" {i.road_class} w {i.waviness:.2f} road {1e3 * i.road_noise:.2f} mm {i.filter}{i.order if i.filter in ('butterworth', 'bessel') else ''} {i.colour}"
             if out.returncode != 0:
                 print(f"{label} REFUSED {out.stderr.strip().splitlines()[-1]}", flush=True)
                 rows.append((score(truth, {"verdict": {"kind": "error", "effects": [], "unfit": [], "sensor_faults": []}})[0], False, seconds, rate, None))
@@ -377,6 +561,7 @@ def main() -> int:
             cls, hit, said = score(truth, d)
             if kind == "none":
                 nulls.append(d)
+                conditions.append((truth, rate, d["verdict"]["kind"]))
             shrink = None
             if cls == "inside":
                 sh = d["shrink"]
@@ -392,12 +577,12 @@ def main() -> int:
         for j in range(a.twin_nulls):
             rate, noise = TWIN_RATES[j % len(TWIN_RATES)], 0.01 + 0.05 * ((j * 7) % 11) / 10.0
             out_dir = Path(tmp) / f"twin_null_{j}"
-            subprocess.run([str(FRW), "twin", "--model", str(TWIN_MODEL), "--out", str(out_dir), "--effects", "none",
+            subprocess.run([str(exe), "twin", "--model", str(TWIN_MODEL), "--out", str(out_dir), "--effects", "none",
                             "--rate", str(rate), "--noise", f"{noise:.3f}", "--seed", str(700 + j)],
                            check=True, capture_output=True)
             runs = out_dir / "runs"
             start = time.perf_counter()
-            out = subprocess.run([str(FRW), "diagnose", "--model", str(TWIN_MODEL), "--fit", str(runs / "case_000_fit.csv"),
+            out = subprocess.run([str(exe), "diagnose", "--model", str(TWIN_MODEL), "--fit", str(runs / "case_000_fit.csv"),
                                   "--holdout", str(runs / "case_000_holdout.csv"), "--corrected", str(out_dir / "c.toml"), "--json"],
                                  capture_output=True, text=True)
             seconds = time.perf_counter() - start
@@ -413,6 +598,8 @@ def main() -> int:
             print(f"{label} {d['verdict']['kind']}  {seconds:5.1f} s  {'ok' if hit else 'MISS'}", flush=True)
     if nulls:
         table = false_alarms(nulls)
+        if any(t.inputs is not None for t, _, _ in conditions):
+            table += "\n\n" + by_condition(conditions)
         print()
         print(table)
         if a.write_docs:
@@ -420,15 +607,56 @@ def main() -> int:
     return report(rows)
 
 
-def make_case(job: tuple[str, int, int, float, Path]) -> tuple[Truth, list[Path], int, str]:
-    """One case's truth, drawn from its index's seed, written as fit and held-out CSVs."""
-    kind, k, index, duration, tmp = job
+Job = tuple[str, int, int, float, Path, bool]
+
+
+def make_batch(jobs: list[Job]) -> list[tuple[Truth, list[Path], int, str]]:
+    """The null cases of `jobs` (kind `none`, measured inputs) as `make_case` makes them,
+    their runs integrated side by side ([`plain_batch`]) a step size at a time."""
+    drawn = []
+    for kind, k, index, duration, tmp, _ in jobs:
+        assert kind == "none"
+        rng, truth, rate, set_name = case_truth(kind, index, True)
+        runs = [(tag, 8.0 + 3.0 * rng.random() if tag == "fit" else 12.0 + 3.0 * rng.random(), int(rng.integers(1, 10**6)))
+                for tag in ("fit", "holdout")]
+        drawn.append((rng, truth, rate, set_name, k, duration, tmp, runs))
+    out: dict[int, list[Path]] = {}
+    for dt in sorted({step_of(d[1], d[2]) for d in drawn}):
+        group = [(j, d) for j, d in enumerate(drawn) if step_of(d[1], d[2]) == dt]
+        total = max(d[5] for _, d in group) + LEAD
+        flat = [(j, d, tag, speed, seed) for j, d in group for tag, speed, seed in d[7]]
+        sims = plain_batch([d[1] for _, d, *_ in flat], [road_of(d[1], sp, sd, total) for _, d, _, sp, sd in flat],
+                           [sp for *_, sp, _ in flat], total, dt)
+        for (j, d, tag, speed, _), (rec, loads, zr1) in zip(flat, sims, strict=True):
+            rng, truth, rate, set_name, k, duration, tmp, _ = d
+            n = round((duration + LEAD) / dt) + 1
+            cols = logged(rng, truth, rec[:n], loads[:n], zr1[:n], dt, speed, rate, CHANNEL_SETS[set_name])
+            path = Path(tmp) / f"none_{k}_{tag}.csv"
+            write(path, cols)
+            out.setdefault(j, []).append(path)
+    return [(d[1], out[j], d[2], d[3]) for j, d in enumerate(drawn)]
+
+
+def case_truth(kind: str, index: int, measured: bool) -> tuple[np.random.Generator, Truth, int, str]:
+    """Case `index`'s random stream, truth, logger rate and channel set."""
     rng = np.random.default_rng(1000 + 17 * index)
-    rate = RATES[index % len(RATES)]
+    rate = (MEASURED_RATES if measured else RATES)[index % len(MEASURED_RATES if measured else RATES)]
     sets = ["wheel_acc", "loads"] if kind == "v2_wheel_damper" else list(CHANNEL_SETS)
     set_name = sets[index % len(sets)]
+    truth = draw(kind, rng, CHANNEL_SETS[set_name])
+    if measured:
+        truth.inputs = draw_inputs(rng, index)
+        if kind == "none":
+            truth.noise = 0.005 + 0.055 * rng.random()
+    return rng, truth, rate, set_name
+
+
+def make_case(job: Job) -> tuple[Truth, list[Path], int, str]:
+    """One case's truth, drawn from its index's seed, written as fit and held-out CSVs;
+    with `measured`, its inputs measured as a ride test measures them ([`Inputs`])."""
+    kind, k, index, duration, tmp, measured = job
+    rng, truth, rate, set_name = case_truth(kind, index, measured)
     channels = CHANNEL_SETS[set_name]
-    truth = draw(kind, rng, channels)
     files = []
     for tag, speed in (("fit", 8.0 + 3.0 * rng.random()), ("holdout", 12.0 + 3.0 * rng.random())):
         cols = truth_run(rng, truth, speed, int(rng.integers(1, 10**6)), duration, rate, channels)
@@ -466,6 +694,30 @@ def false_alarms(nulls: list[dict[str, Any]]) -> str:
     for name, c in quality.items():
         lines.append(f"| data quality: {name} (run channels) | {c} | {runs_channels} | {c / runs_channels:.4f} |")
     lines.append(f"| **nulls called none** | {called} | {len(nulls)} | {called / len(nulls):.3f} (target ≥ 0.95) |")
+    return "\n".join(lines)
+
+
+def by_condition(conditions: list[tuple[Truth, int, str]]) -> str:
+    """The share of measured-input nulls called none in each condition cell (rate, sensor
+    noise, road class, road-channel noise, logger filter), as a Markdown table."""
+    cells: dict[tuple[str, str], list[bool]] = {}
+    for t, rate, kind in conditions:
+        i = t.inputs
+        if i is None:
+            continue
+        keys = {
+            "rate": f"{rate} Hz",
+            "sensor noise": "0.5-2 %" if t.noise < 0.02 else ("2-4 %" if t.noise < 0.04 else "4-6 %"),
+            "noise colour": i.colour,
+            "road class": i.road_class,
+            "road-channel noise": "0.1-0.25 mm" if i.road_noise < 2.5e-4 else "0.25-0.5 mm",
+            "logger filter": i.filter,
+        }
+        for name, value in keys.items():
+            cells.setdefault((name, value), []).append(kind == "none")
+    lines = ["| condition | cell | nulls | called none | share |", "|---|---|---|---|---|"]
+    for (name, value), got in sorted(cells.items()):
+        lines.append(f"| {name} | {value} | {len(got)} | {sum(got)} | {sum(got) / len(got):.2f} |")
     return "\n".join(lines)
 
 

@@ -432,6 +432,17 @@ pub fn summary(d: &Diagnosis) -> String {
     if let Some(rd) = &v.run_dependent {
         let _ = writeln!(s, "  changes between runs: {}", rd.message);
     }
+    for i in &d.inputs {
+        if let Some(e) = &i.road_error {
+            let _ = writeln!(
+                s,
+                "  road channel of {}: an error of {:.3} mm rms found in its spectrum (noise and folded texture; the road's waviness {:.2}): the model drove over its Wiener estimate",
+                i.run,
+                1e3 * e.rms,
+                e.waviness
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "  noise floors and residual tests (held-out run, NMSE units):"

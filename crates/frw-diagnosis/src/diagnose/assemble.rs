@@ -395,7 +395,17 @@ pub(super) fn assemble(
         between,
     };
     let limits = speed_bands(&corrected, &spread, cx.nominal, &opt.limits, opt.seed)?;
+    let inputs = cx
+        .fits
+        .iter()
+        .chain(&cx.holds)
+        .map(|c| InputRow {
+            run: c.run.label.clone(),
+            road_error: c.run.road_error,
+        })
+        .collect();
     Ok(Diagnosis {
+        inputs,
         fit_run: fit_case.run.label.clone(),
         holdout_run: hold_case.run.label.clone(),
         runs,

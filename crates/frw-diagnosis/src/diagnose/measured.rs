@@ -10,6 +10,7 @@
 
 use std::sync::Arc;
 
+use super::inputs::{self, RoadError};
 use crate::error::{Error, Result};
 use frw_core::channels::{NAMES, nearest};
 use frw_core::road::Profile;
@@ -69,6 +70,9 @@ pub struct MeasuredRun {
     pub sensors: Vec<Sensor>,
     /// The road.
     pub road: RoadInput,
+    /// The road channel's own error, where its spectrum shows one
+    /// ([`super::inputs::estimate`]); the road above is then its Wiener estimate.
+    pub road_error: Option<RoadError>,
 }
 
 impl MeasuredRun {
@@ -178,7 +182,28 @@ impl MeasuredRun {
             channels,
             sensors,
             road: RoadInput::Sampled { front, rear },
+            road_error: None,
         })
+    }
+
+    /// The run with its road channel's error estimated from the channel's own spectrum
+    /// and, where one is found, the road taken as the channel's Wiener estimate
+    /// ([`super::inputs`]): at the logged rate, before anything is resampled. A course
+    /// profile comes back as it is.
+    pub(crate) fn with_road_estimated(mut self) -> MeasuredRun {
+        if let RoadInput::Sampled { front, rear } = &self.road
+            && let Some(e) = inputs::estimate(front, self.fs)
+        {
+            let rear = rear.as_deref().map(|r| {
+                inputs::estimate(r, self.fs).map_or_else(|| r.to_vec(), |er| inputs::wiener(r, &er))
+            });
+            self.road = RoadInput::Sampled {
+                front: inputs::wiener(front, &e),
+                rear,
+            };
+            self.road_error = Some(e);
+        }
+        self
     }
 
     /// Leaves out the channels flagged in `drop` (one flag per channel).
@@ -228,6 +253,7 @@ impl MeasuredRun {
                 .collect(),
             sensors: self.sensors.clone(),
             road,
+            road_error: self.road_error,
         }
     }
 

@@ -43,6 +43,7 @@ pub mod compare;
 pub mod course;
 pub mod fit;
 pub mod gap;
+pub mod inputs;
 pub mod intervals;
 pub mod limits;
 pub mod measured;
@@ -398,8 +399,14 @@ fn prepare<'a>(
             hint: "give every run the same sensors".into(),
         });
     }
-    // data quality, at the logged rate, before anything is resampled or fitted
-    let (mut fit_runs, mut holdouts) = (fit_runs, holdouts);
+    // the road channel's own error, and the road as its Wiener estimate, at the logged
+    // rate; then data quality, before anything is resampled or fitted
+    let estimated = |runs: Vec<MeasuredRun>| -> Vec<MeasuredRun> {
+        runs.into_iter()
+            .map(MeasuredRun::with_road_estimated)
+            .collect()
+    };
+    let (mut fit_runs, mut holdouts) = (estimated(fit_runs), estimated(holdouts));
     let mut quality = vec![];
     let mut masks_of = |runs: &mut Vec<MeasuredRun>| -> Vec<Vec<Vec<[f64; 2]>>> {
         runs.iter_mut()

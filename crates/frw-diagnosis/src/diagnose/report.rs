@@ -231,6 +231,18 @@ pub struct SpectrumRow {
     pub corrected: Vec<f64>,
 }
 
+/// One run's measured inputs as the diagnosis took them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct InputRow {
+    /// Run label.
+    pub run: String,
+    /// The road channel's error estimated from its spectrum (its noise and folded texture
+    /// as one flat PSD), where one was found: the model then drove over the channel's
+    /// Wiener estimate ([`crate::diagnose::inputs`]). `None`: the road was taken as
+    /// measured.
+    pub road_error: Option<crate::diagnose::inputs::RoadError>,
+}
+
 /// The whole answer.
 #[derive(Debug, Clone, Serialize)]
 pub struct Diagnosis {
@@ -242,6 +254,8 @@ pub struct Diagnosis {
     pub runs: Vec<RunRow>,
     /// Whether the verdict holds on every held-out run.
     pub holds_on_every_run: bool,
+    /// Each run's measured inputs: the road channel's own error, where it was found.
+    pub inputs: Vec<InputRow>,
     /// Whether one run was split in time.
     pub split: bool,
     /// Scored times `[start, end]` (s) of the fit and held-out data.

@@ -48,11 +48,8 @@ const RANGE_Z: f64 = 1.645;
 /// and `n_max` (cycles/m), its level continuing the road's own spectrum just below n_c
 /// (referred to n_c at slope n⁻²) at slope n^−`w`.
 pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, w: f64, seed: u64) -> Result<Profile> {
-    let (dx, z) = (road.dx(), road.z());
-    let n = z.len();
-    let nyq = 0.5 / dx;
-    let seg = (n / 8).clamp(16, 8192);
-    let psd = welch(z, 1.0 / dx, seg)?;
+    let dx = road.dx();
+    let psd = welch(road.z(), 1.0 / dx, (road.z().len() / 8).clamp(16, 8192))?;
     // the road's level just below n_c, referred to n_c at slope n^-2
     let (lo, hi) = (0.5 * n_c, 0.9 * n_c);
     let picked: Vec<f64> = psd
@@ -62,20 +59,34 @@ pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, w: f64, seed: u64) 
         .filter(|(f, _)| **f >= lo && **f <= hi)
         .map(|(f, p)| p * (f / n_c).powi(2))
         .collect();
-    if picked.is_empty() || n_c >= nyq {
+    if picked.is_empty() || n_c >= 0.5 / dx {
         return Ok(road.clone());
     }
     let g_c = picked.iter().sum::<f64>() / picked.len() as f64;
+    with_random(road, seed, |f| {
+        if f < n_c || f > n_max {
+            0.0
+        } else {
+            g_c * (n_c / f).powf(w)
+        }
+    })
+}
+
+/// `road` with a random-phase realisation (seeded by `seed`) of the one-sided spatial
+/// PSD `g(n)` (m²/(cycles/m), n in cycles/m) added, up to the road's Nyquist wavenumber.
+pub(crate) fn with_random(road: &Profile, seed: u64, g: impl Fn(f64) -> f64) -> Result<Profile> {
+    let (dx, z) = (road.dx(), road.z());
+    let n = z.len();
     let mut rng = ChaCha20Rng::seed_from_u64(seed);
     let dn = 1.0 / (n as f64 * dx);
     let mut spec = vec![Complex64::new(0.0, 0.0); n];
     for k in 1..n.div_ceil(2) {
-        let f = k as f64 * dn;
-        if f < n_c || f > n_max.min(nyq) {
+        let level = g(k as f64 * dn);
+        if !(level > 0.0) {
             continue;
         }
         // one-sided G(n): amplitude of a bin sqrt(2 G dn), split over ±k
-        let amp = (2.0 * g_c * (n_c / f).powf(w) * dn).sqrt() * n as f64 / 2.0;
+        let amp = (2.0 * level * dn).sqrt() * n as f64 / 2.0;
         let phase = 2.0 * std::f64::consts::PI * rng.random::<f64>();
         let c = Complex64::from_polar(amp, phase);
         spec[k] = c;
@@ -92,6 +103,30 @@ pub(crate) fn textured(road: &Profile, n_c: f64, n_max: f64, w: f64, seed: u64) 
     Ok(Profile::new(road.x_start(), dx, zt)?)
 }
 
+/// One draw (seeded by `seed`) of what the vehicle drove over and `case`'s measured road
+/// does not hold: texture beyond the road's resolution `n_c` up to `n_max` (cycles/m),
+/// and, where the road channel's error was found ([`crate::diagnose::inputs`]), what its
+/// Wiener estimate misses below n_c. With an error found, the texture continues the
+/// channel's fitted road spectrum at its own waviness; without, the road's spectrum
+/// just below n_c at the standard one.
+fn unmeasured(case: &Case, n_c: f64, n_max: f64, seed: u64) -> Result<Profile> {
+    let Some(e) = case.run.road_error else {
+        return textured(&case.road, n_c, n_max, WAVINESS, seed);
+    };
+    // temporal PSDs at the run's mean speed, as spatial ones: G(n) = v·S(n·v)
+    let (lo, hi) = case.run.speed_range();
+    let v = (0.5 * (lo + hi)).max(0.1);
+    with_random(&case.road, seed, |n| {
+        if n < n_c {
+            v * e.error_psd(n * v)
+        } else if n <= n_max {
+            v * e.signal(n * v)
+        } else {
+            0.0
+        }
+    })
+}
+
 /// Each channel's texture floor on `case` under scenario `sc`, whose plain simulation on
 /// the case is `plain` (NMSE units; zeros when a simulation fails).
 pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
@@ -105,7 +140,7 @@ pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
     let w = case.window.clone();
     let mut out = vec![0.0; m];
     for seed in 0..REALISATIONS as u64 {
-        let Ok(road) = textured(&case.road, n_c, n_max, WAVINESS, 1000 + seed) else {
+        let Ok(road) = unmeasured(case, n_c, n_max, 1000 + seed) else {
             return zeros;
         };
         let Ok(sim) = case.simulate_on(sc, Arc::new(road)) else {

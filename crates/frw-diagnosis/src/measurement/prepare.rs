@@ -548,6 +548,7 @@ fn prepare_run(
             course: shared.clone(),
             start: 0.0,
         },
+        road_error: None,
     };
     let l = nominal.vehicle.stations;
     let wheelbase = l[0] - l[STATIONS - 1];
@@ -638,6 +639,7 @@ fn prepare_run(
                 course: shared.clone(),
                 start: start + travel.distance(a as f64 / fs),
             },
+            road_error: None,
         });
         used.push([t_of(a), t_of(b - 1)]);
     }

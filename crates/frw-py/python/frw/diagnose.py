@@ -67,6 +67,9 @@ class Diagnosis:
         #: verdict holds on each held-out run
         self.runs: list[dict[str, Any]] = data["runs"]
         self.holds_on_every_run: bool = data["holds_on_every_run"]
+        #: each run's measured inputs: {"run", "road_error"}, the road channel's error found
+        #: in its spectrum ({"level", "waviness", "noise", "fs", "rms", "source"}) or None
+        self.inputs: list[dict[str, Any]] = data["inputs"]
         #: for a measurement description: how each run was aligned and cut
         self.measurement: list[dict[str, Any]] = []
         self.corrected = Scenario.from_dict(data["corrected"], "<corrected>")
