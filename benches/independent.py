@@ -519,6 +519,7 @@ def main() -> int:
     ap.add_argument("--keep", type=Path, help="keep the runs and diagnoses in this directory")
     ap.add_argument("--inputs", choices=["exact", "measured"], default="exact",
                     help="measured: the road, the road channel and the logger's filter as a ride test measures them (Inputs)")
+    ap.add_argument("--reuse", action="store_true", help="take the runs already in --keep's directory instead of integrating them again (the truths are seeded)")
     ap.add_argument("--frw", type=Path, help="the frw binary to diagnose with (a baseline's); default: build target/release/frw")
     a = ap.parse_args()
     exe = a.frw or FRW
@@ -535,10 +536,16 @@ def main() -> int:
         with concurrent.futures.ProcessPoolExecutor(2) as pool:
             all_jobs: list[Job] = [(kind, k, index, a.duration, tmp, a.inputs == "measured") for index, (kind, k) in enumerate(jobs)]
             # measured-input nulls are integrated side by side, half on each core
+            if a.reuse:
+                kept = [kept_case(j) for j in all_jobs]
+                made_kept = [c for c in kept if c is not None]
+                all_jobs = [j for j, c in zip(all_jobs, kept, strict=True) if c is None]
             batched = [j for j in all_jobs if j[5] and j[0] == "none"]
             single = [j for j in all_jobs if j not in batched]
             halves = [batched[0::2], batched[1::2]]
             made = list(pool.map(make_case, single)) + [c for h in pool.map(make_batch, [h for h in halves if h]) for c in h]
+            if a.reuse:
+                made = made_kept + made
         for truth, files, rate, set_name in made:
             kind, k = truth.kind, files[0].name.rsplit("_", 2)[1]
             start = time.perf_counter()
@@ -608,6 +615,16 @@ def main() -> int:
 
 
 Job = tuple[str, int, int, float, Path, bool]
+
+
+def kept_case(job: Job) -> tuple[Truth, list[Path], int, str] | None:
+    """Job `job`'s case from the run files a seeded earlier run left, if both are there."""
+    kind, k, index, _, tmp, measured = job
+    files = [Path(tmp) / f"{kind}_{k}_{tag}.csv" for tag in ("fit", "holdout")]
+    if not all(f.exists() for f in files):
+        return None
+    _, truth, rate, set_name = case_truth(kind, index, measured)
+    return truth, files, rate, set_name
 
 
 def make_batch(jobs: list[Job]) -> list[tuple[Truth, list[Path], int, str]]:

@@ -432,6 +432,9 @@ pub fn summary(d: &Diagnosis) -> String {
     if let Some(rd) = &v.run_dependent {
         let _ = writeln!(s, "  changes between runs: {}", rd.message);
     }
+    if let Some(l) = &d.logger {
+        let _ = writeln!(s, "  logger's filter ({}): {}", l.source, l.description);
+    }
     for i in &d.inputs {
         if let Some(e) = &i.road_error {
             let _ = writeln!(

@@ -16,6 +16,7 @@
 
 #![warn(missing_docs)]
 
+pub mod antialias;
 pub mod channels;
 pub mod comfort;
 pub mod effects;

@@ -6,7 +6,7 @@ use super::report::*;
 use super::{Confidence, Context, Fits, NominalGap, gain, rows, verdict};
 use crate::diagnose::compare::{Case, GAIN_RANGE, Held, compare, sensor_intervals};
 use crate::diagnose::fit::{MAX_ITERATIONS, fit};
-use crate::diagnose::gap::locate;
+use crate::diagnose::gap::{Gap, locate};
 use crate::diagnose::intervals;
 use crate::diagnose::limits::{Spread, speed_bands};
 use crate::diagnose::residual;
@@ -109,6 +109,14 @@ pub(super) fn assemble(
         )
     } else {
         message
+    };
+    let message = match (kind, hold_case.run.road_error) {
+        (VerdictKind::None, Some(e)) => format!(
+            "{message}; input-limited: the road channel's error ({:.2} mm rms, found in its spectrum) and the texture finer than it resolves predict {:.0} % of the remaining residual",
+            1e3 * e.rms,
+            100.0 * input_share(hold_case, &gap_after, &checks)
+        ),
+        _ => message,
     };
     // a library form that explains each run on its own, with values that change
     // between them, instead of "unexplained" (not where a line shows what no library
@@ -406,6 +414,7 @@ pub(super) fn assemble(
         .collect();
     Ok(Diagnosis {
         inputs,
+        logger: cx.logger.clone(),
         fit_run: fit_case.run.label.clone(),
         holdout_run: hold_case.run.label.clone(),
         runs,
@@ -459,4 +468,17 @@ fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault]) -> Vec<Weigh
         .collect();
     rows.sort_by(|a, b| b.weight.total_cmp(&a.weight));
     rows
+}
+
+/// The share of held-out `case`'s remaining residual (weighted as the cost weighs the
+/// channels) that its input floors predict: what the road channel's error and the
+/// texture beyond its resolution leave ([`texture::floor`]) over each channel's NMSE.
+fn input_share(case: &Case, gap: &Gap, checks: &[residual::ResidualCheck]) -> f64 {
+    let (mut input, mut total) = (0.0, 0.0);
+    for ((ch, r), w) in gap.channels.iter().zip(checks).zip(&case.weights) {
+        let nmse = ch.nrmse * ch.nrmse;
+        input += w * r.floor_texture.min(nmse);
+        total += w * nmse;
+    }
+    if total > 0.0 { input / total } else { 0.0 }
 }

@@ -12,6 +12,7 @@ use crate::diagnose::compare::{
 };
 use crate::diagnose::measured::MeasuredRun;
 use crate::error::{Error, Result};
+use frw_core::antialias::AntiAlias;
 use frw_core::channels::Channels;
 use frw_core::ensemble::{self, LANES};
 use frw_core::road::Profile;
@@ -55,6 +56,9 @@ pub struct Case {
     /// Each channel's samples that count, where data-quality checks masked some
     /// ([`super::quality`]); `None`: every sample of the window.
     pub keep: Vec<Option<Vec<bool>>>,
+    /// The logger's anti-alias filter the model's outputs go through before they are
+    /// sampled as the run was: as described, else as detected ([`super::logger`]).
+    pub logger: AntiAlias,
 }
 
 impl Case {
@@ -95,6 +99,7 @@ impl Case {
             .iter()
             .map(|m| windowed_spectrum(m, &window))
             .collect();
+        let described = run.anti_alias.unwrap_or_default();
         Ok(Case {
             weights: weights(&names),
             priors: vec![Prior::default(); names.len()],
@@ -109,6 +114,7 @@ impl Case {
             dt_max,
             band,
             keep: vec![None; names.len()],
+            logger: described,
             spectra,
             measured,
         })
@@ -219,19 +225,35 @@ impl Case {
         Ok(self.filtered(self.simulation_at(sc, road, q)?.run_collect()?, q))
     }
 
-    /// `fine`, a simulation sampled at `q` times the run's rate, at the run's rate: the
-    /// columns the sensors read low-passed and decimated (by [`halved`]'s filter for
-    /// q = 2, else at the run's Nyquist frequency by [`decimate`]), the rest point
-    /// samples.
+    /// `fine`, a simulation sampled at `q` times the run's rate, at the run's rate as the
+    /// logger took it ([`Case::sampled`] with the case's own filter).
     fn filtered(&self, fine: Channels, q: usize) -> Channels {
+        self.sampled(&fine, q, &self.logger)
+    }
+
+    /// `fine`, a simulation sampled at `q` times the run's rate, at the run's rate through
+    /// anti-alias filter `logger`: the columns the sensors read through the filter's
+    /// analog sections, if it has them (at the fine rate), then point samples where
+    /// `logger` takes them and the run is at its logged rate, else low-passed and
+    /// decimated (by [`halved`]'s filter for q = 2, else at the run's Nyquist frequency
+    /// by [`decimate`]: a linear-phase FIR, or a run resampled to the analysis rate as its
+    /// measured channels were); the columns no sensor reads as point samples.
+    pub fn sampled(&self, fine: &Channels, q: usize, logger: &AntiAlias) -> Channels {
         let fs = self.run.fs;
         let read = |name: &str| self.run.sensors.iter().any(|s| s.columns().contains(&name));
+        let sections = logger.sections(q as f64 * fs);
+        let point = *logger != AntiAlias::LinearPhase && !self.run.resampled;
         let columns = fine
             .columns
             .iter()
             .zip(frw_core::channels::NAMES)
             .map(|(x, name)| {
                 if name == "t" || !read(name) {
+                    return x.iter().step_by(q).copied().collect();
+                }
+                let analog = sections.as_ref().map(|s| s.filter(x));
+                let x = analog.as_deref().unwrap_or(x);
+                if point {
                     x.iter().step_by(q).copied().collect()
                 } else if q == 2 {
                     halved(x)
@@ -241,6 +263,14 @@ impl Case {
             })
             .collect();
         Channels { columns }
+    }
+
+    /// Simulates `sc` on this run's road at [`OVERSAMPLE`] times its rate, the outputs
+    /// not yet sampled as the logger took them ([`Case::sampled`] does that).
+    pub(crate) fn simulate_fine(&self, sc: &Scenario) -> Result<Channels> {
+        Ok(self
+            .simulation_at(sc, self.road.clone(), OVERSAMPLE)?
+            .run_collect()?)
     }
 
     /// The simulation of `sc` on `road`, placed as this run is, sampled at `q` times the

@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use super::inputs::{self, RoadError};
 use crate::error::{Error, Result};
+use frw_core::antialias::AntiAlias;
 use frw_core::channels::{NAMES, nearest};
 use frw_core::road::Profile;
 use frw_core::sensors::Sensor;
@@ -70,6 +71,13 @@ pub struct MeasuredRun {
     pub sensors: Vec<Sensor>,
     /// The road.
     pub road: RoadInput,
+    /// The logger's anti-alias filter as described (`None`: not described, detected from
+    /// the data).
+    pub anti_alias: Option<AntiAlias>,
+    /// Whether the run was resampled from its logged rate to the analysis rate.
+    pub resampled: bool,
+    /// The rate it was logged at (Hz).
+    pub logged_fs: f64,
     /// The road channel's own error, where its spectrum shows one
     /// ([`super::inputs::estimate`]); the road above is then its Wiener estimate.
     pub road_error: Option<RoadError>,
@@ -183,6 +191,9 @@ impl MeasuredRun {
             sensors,
             road: RoadInput::Sampled { front, rear },
             road_error: None,
+            anti_alias: None,
+            resampled: false,
+            logged_fs: fs,
         })
     }
 
@@ -254,6 +265,9 @@ impl MeasuredRun {
             sensors: self.sensors.clone(),
             road,
             road_error: self.road_error,
+            anti_alias: self.anti_alias,
+            resampled: true,
+            logged_fs: self.logged_fs,
         }
     }
 

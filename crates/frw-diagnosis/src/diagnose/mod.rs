@@ -46,6 +46,7 @@ pub mod gap;
 pub mod inputs;
 pub mod intervals;
 pub mod limits;
+pub mod logger;
 pub mod measured;
 mod options;
 pub mod quality;
@@ -133,6 +134,8 @@ struct Context<'a> {
     split: bool,
     static_load: [f64; STATIONS],
     sims: usize,
+    /// The logger's filter the model's outputs go through ([`logger`]).
+    logger: Option<logger::LoggerFilter>,
 }
 
 /// Stage 2's result.
@@ -241,6 +244,13 @@ fn fit_stages<'a>(
     iterations: usize,
 ) -> Result<(Context<'a>, NominalGap, Fits)> {
     let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
+    // the logger's filter, found on the first fit and held-out runs, the same for every run
+    let (filter, n) = logger::detect(&cx.fits[0], &cx.holds[0], nominal)?;
+    cx.sims += n;
+    for c in cx.fits.iter_mut().chain(cx.holds.iter_mut()) {
+        c.logger = filter.anti_alias;
+    }
+    cx.logger = Some(filter);
     let ng = judge_gap(&mut cx, None)?;
     let fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
     if cx.fits[0].priors.iter().all(|p| *p == Prior::default()) {
@@ -570,6 +580,7 @@ fn prepare<'a>(
         split,
         static_load,
         sims: 0,
+        logger: None,
     })
 }
 

@@ -256,6 +256,9 @@ pub struct Diagnosis {
     pub holds_on_every_run: bool,
     /// Each run's measured inputs: the road channel's own error, where it was found.
     pub inputs: Vec<InputRow>,
+    /// The logger's anti-alias filter the model's outputs went through: described,
+    /// detected or assumed.
+    pub logger: Option<crate::diagnose::logger::LoggerFilter>,
     /// Whether one run was split in time.
     pub split: bool,
     /// Scored times `[start, end]` (s) of the fit and held-out data.

@@ -48,8 +48,8 @@ pub use self::prepare::{
     MAX_GRID_SAMPLES, OnGrid, Prepared, RawRun, RunPrep, Series, course_profile, on_grid,
 };
 pub use self::spec::{
-    AlignMethod, AlignSpec, CourseSpec, DropoutSpec, Dropouts, MeasurementSpec, Role, RunSpec,
-    SpeedKind, SpeedSpec, TimeSpec,
+    AlignMethod, AlignSpec, AntiAliasSpec, CourseSpec, DropoutSpec, Dropouts, LoggerSpec,
+    MeasurementSpec, Role, RunSpec, SpeedKind, SpeedSpec, TimeSpec,
 };
 use crate::diagnose::compare::{FINE_DELAY, MAX_DELAY, median};
 use crate::diagnose::fit::MAX_ITERATIONS;

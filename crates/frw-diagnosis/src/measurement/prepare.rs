@@ -515,6 +515,7 @@ fn prepare_run(
 ) -> Result<(Vec<MeasuredRun>, RunPrep)> {
     let course = shared.profile();
     let label = format!("{} ({})", rs.name, rr.file);
+    let anti_alias = spec.logger.anti_alias()?;
     let OnGrid {
         fs,
         t0: t_lo,
@@ -549,6 +550,9 @@ fn prepare_run(
             start: 0.0,
         },
         road_error: None,
+        anti_alias,
+        resampled: false,
+        logged_fs: fs,
     };
     let l = nominal.vehicle.stations;
     let wheelbase = l[0] - l[STATIONS - 1];
@@ -640,6 +644,9 @@ fn prepare_run(
                 start: start + travel.distance(a as f64 / fs),
             },
             road_error: None,
+            anti_alias,
+            resampled: false,
+            logged_fs: fs,
         });
         used.push([t_of(a), t_of(b - 1)]);
     }

@@ -3,6 +3,7 @@
 //! [`MeasurementSpec::validate`], which refuses a description no diagnosis could use,
 //! naming the key.
 
+use frw_core::antialias::AntiAlias;
 use serde::{Deserialize, Serialize};
 
 use crate::diagnose::measured::Between;
@@ -258,6 +259,87 @@ impl Default for DropoutSpec {
     }
 }
 
+/// `[logger]`: what the data logger did between its sensors and its samples.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoggerSpec {
+    /// The anti-alias filter of every channel: `"none"` (point samples),
+    /// `"linear_phase"` (a digital FIR) or `{ kind = "butterworth" | "bessel", order,
+    /// corner }` (an analog low-pass, corner in Hz). Left out: detected from the data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anti_alias: Option<AntiAliasSpec>,
+}
+
+/// A `[logger] anti_alias` as written: a name, or an analog filter's table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum AntiAliasSpec {
+    /// `"none"` or `"linear_phase"`.
+    Name(String),
+    /// `{ kind, order, corner }`.
+    Analog {
+        /// `"butterworth"` or `"bessel"`.
+        kind: String,
+        /// Order, 1–10.
+        order: usize,
+        /// −3 dB corner (Hz).
+        corner: f64,
+    },
+}
+
+impl LoggerSpec {
+    /// The filter described, checked, if one is.
+    pub fn anti_alias(&self) -> Result<Option<AntiAlias>> {
+        let key = "logger.anti_alias";
+        let Some(a) = &self.anti_alias else {
+            return Ok(None);
+        };
+        let hint = "write \"none\", \"linear_phase\" or { kind = \"butterworth\" | \"bessel\", order = 2..8, corner = Hz }";
+        Ok(Some(match a {
+            AntiAliasSpec::Name(n) if n == "none" => AntiAlias::None,
+            AntiAliasSpec::Name(n) if n == "linear_phase" => AntiAlias::LinearPhase,
+            AntiAliasSpec::Name(n) => {
+                return Err(Error::param(key, n, "not a filter name", hint));
+            }
+            AntiAliasSpec::Analog {
+                kind,
+                order,
+                corner,
+            } => {
+                if !(1..=10).contains(order) {
+                    return Err(Error::param(
+                        &format!("{key}.order"),
+                        order,
+                        "an analog filter's order is 1-10",
+                        hint,
+                    ));
+                }
+                if !(corner.is_finite() && *corner > 0.0) {
+                    return Err(Error::param(
+                        &format!("{key}.corner"),
+                        corner,
+                        "the corner must be a frequency > 0 (Hz)",
+                        hint,
+                    ));
+                }
+                let (order, corner) = (*order, *corner);
+                match kind.as_str() {
+                    "butterworth" => AntiAlias::Butterworth { order, corner },
+                    "bessel" => AntiAlias::Bessel { order, corner },
+                    _ => {
+                        return Err(Error::param(
+                            &format!("{key}.kind"),
+                            kind,
+                            "not an analog filter",
+                            hint,
+                        ));
+                    }
+                }
+            }
+        }))
+    }
+}
+
 /// `[[runs]]`: one run's file and use.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -299,6 +381,9 @@ pub struct MeasurementSpec {
     /// Dropouts.
     #[serde(default)]
     pub dropouts: DropoutSpec,
+    /// The logger's filter.
+    #[serde(default)]
+    pub logger: LoggerSpec,
     /// The sensors.
     pub sensors: Vec<SensorSpec>,
     /// The runs.

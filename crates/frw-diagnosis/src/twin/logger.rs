@@ -21,8 +21,8 @@ use super::{OVERSAMPLE, RECORDABLE, Truth, TwinOptions, draw_truth, record, simu
 use crate::diagnose::compare::decimate;
 use crate::error::{Error, Result};
 use crate::measurement::{
-    AlignSpec, Between, CourseSpec, DropoutSpec, MeasurementSpec, Role, RunSpec, SpeedKind,
-    SpeedSpec, TimeSpec,
+    AlignSpec, Between, CourseSpec, DropoutSpec, LoggerSpec, MeasurementSpec, Role, RunSpec,
+    SpeedKind, SpeedSpec, TimeSpec,
 };
 use crate::twin::{Answer, Hidden};
 use frw_core::channels::Columns;
@@ -267,6 +267,7 @@ pub fn make_logger_case(
             unit: "s".into(),
         },
         align: AlignSpec::default(),
+        logger: LoggerSpec::default(),
         dropouts: DropoutSpec::default(),
         sensors: picked
             .iter()

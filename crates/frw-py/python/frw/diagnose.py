@@ -70,6 +70,9 @@ class Diagnosis:
         #: each run's measured inputs: {"run", "road_error"}, the road channel's error found
         #: in its spectrum ({"level", "waviness", "noise", "fs", "rms", "source"}) or None
         self.inputs: list[dict[str, Any]] = data["inputs"]
+        #: the logger's anti-alias filter the model went through: {"anti_alias", "source"
+        #: (described, detected or assumed), "description", "cost_ratio"}
+        self.logger: dict[str, Any] | None = data["logger"]
         #: for a measurement description: how each run was aligned and cut
         self.measurement: list[dict[str, Any]] = []
         self.corrected = Scenario.from_dict(data["corrected"], "<corrected>")
