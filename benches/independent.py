@@ -66,6 +66,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -127,21 +128,23 @@ def iso_road(rng: np.random.Generator, road_class: str, waviness: float, length:
     bins = np.sqrt(g * df * n * n / 4.0) * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size))
     bins[-1] = bins[-1].real
     z = np.fft.irfft(bins, n)
-    return np.arange(n) * dx, np.asarray(z - z[0], dtype=np.float64)
+    return np.asarray(np.arange(n) * dx, dtype=np.float64), np.asarray(z - z[0], dtype=np.float64)
 
 
-def logger_filter(inputs: Inputs, fine: float, rate: float) -> Any:
+def logger_filter(inputs: Inputs, fine: float, rate: float) -> Callable[[Vec], Vec]:
     """The logger's filter of `inputs` at the truth's rate `fine` (Hz) before samples are
     taken at `rate`: a function of one channel's fine samples."""
     if inputs.filter == "point":
         return lambda v: v
     if inputs.filter == "linear_phase":
         taps = scipy.signal.firwin(8 * round(fine / rate) + 1, 0.4 * rate, fs=fine)
-        return lambda v: scipy.signal.lfilter(taps, 1.0, v)
-    make = scipy.signal.butter if inputs.filter == "butterworth" else scipy.signal.bessel
-    kw = {} if inputs.filter == "butterworth" else {"norm": "mag"}
-    sos = make(inputs.order, inputs.corner * rate, fs=fine, output="sos", **kw)
-    return lambda v: scipy.signal.sosfilt(sos, v)
+        return lambda v: np.asarray(scipy.signal.convolve(v, taps)[: v.size], dtype=np.float64)
+    corner = inputs.corner * rate
+    if inputs.filter == "butterworth":
+        sos = scipy.signal.butter(inputs.order, corner, fs=fine, output="sos")
+    else:
+        sos = scipy.signal.bessel(inputs.order, corner, fs=fine, output="sos", norm="mag")
+    return lambda v: np.asarray(scipy.signal.sosfilt(sos, v), dtype=np.float64)
 
 
 def draw_inputs(rng: np.random.Generator, index: int) -> Inputs:
@@ -610,7 +613,12 @@ def main() -> int:
         print()
         print(table)
         if a.write_docs:
-            report_md.write_section("independent-nulls", "Residual tests and data-quality checks on null cases", f"Written by `benches/independent.py --nulls {a.nulls}` {report_md.machine()}.\n\n{table}")
+            if a.inputs == "measured":
+                report_md.write_section("independent-nulls-measured", "Null cases whose inputs are measured as a ride test measures them",
+                                        f"Written by `benches/independent.py --inputs measured --nulls {a.nulls}` {report_md.machine()}, "
+                                        f"with `{exe.name}`{' against the baseline in the same files' if a.frw else ''}.\n\n{table}")
+            else:
+                report_md.write_section("independent-nulls", "Residual tests and data-quality checks on null cases", f"Written by `benches/independent.py --nulls {a.nulls}` {report_md.machine()}.\n\n{table}")
     return report(rows)
 
 
