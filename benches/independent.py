@@ -522,6 +522,7 @@ def main() -> int:
     ap.add_argument("--keep", type=Path, help="keep the runs and diagnoses in this directory")
     ap.add_argument("--inputs", choices=["exact", "measured"], default="exact",
                     help="measured: the road, the road channel and the logger's filter as a ride test measures them (Inputs)")
+    ap.add_argument("--baseline", type=Path, help="a baseline frw binary that diagnoses every null too; its share called none goes beside each condition cell")
     ap.add_argument("--reuse", action="store_true", help="take the runs already in --keep's directory instead of integrating them again (the truths are seeded)")
     ap.add_argument("--frw", type=Path, help="the frw binary to diagnose with (a baseline's); default: build target/release/frw")
     a = ap.parse_args()
@@ -531,7 +532,7 @@ def main() -> int:
     rows: list[tuple[str, bool, float, int, float | None]] = []
     jobs = [(kind, k) for kind in a.kinds for k in range(a.cases)] + [("none", a.cases + k) for k in range(a.nulls)]
     nulls: list[dict[str, Any]] = []
-    conditions: list[tuple[Truth, int, str]] = []
+    conditions: list[tuple[Truth, int, str, str | None]] = []
     with tempfile.TemporaryDirectory() as scratch:
         tmp = a.keep or Path(scratch)
         tmp.mkdir(parents=True, exist_ok=True)
@@ -571,7 +572,15 @@ def main() -> int:
             cls, hit, said = score(truth, d)
             if kind == "none":
                 nulls.append(d)
-                conditions.append((truth, rate, d["verdict"]["kind"]))
+                base_kind = None
+                if a.baseline is not None:
+                    base = subprocess.run(
+                        [str(a.baseline), "diagnose", "--model", str(MODEL), "--fit", str(files[0]), "--holdout", str(files[1]),
+                         "--corrected", str(Path(tmp) / "c.toml"), "--json"],
+                        capture_output=True, text=True,
+                    )
+                    base_kind = json.loads(base.stdout)["verdict"]["kind"] if base.returncode == 0 else "error"
+                conditions.append((truth, rate, d["verdict"]["kind"], base_kind))
             shrink = None
             if cls == "inside":
                 sh = d["shrink"]
@@ -608,15 +617,15 @@ def main() -> int:
             print(f"{label} {d['verdict']['kind']}  {seconds:5.1f} s  {'ok' if hit else 'MISS'}", flush=True)
     if nulls:
         table = false_alarms(nulls)
-        if any(t.inputs is not None for t, _, _ in conditions):
+        if any(c[0].inputs is not None for c in conditions):
             table += "\n\n" + by_condition(conditions)
         print()
         print(table)
         if a.write_docs:
             if a.inputs == "measured":
                 report_md.write_section("independent-nulls-measured", "Null cases whose inputs are measured as a ride test measures them",
-                                        f"Written by `benches/independent.py --inputs measured --nulls {a.nulls}` {report_md.machine()}, "
-                                        f"with `{exe.name}`{' against the baseline in the same files' if a.frw else ''}.\n\n{table}")
+                                        f"Written by `benches/independent.py --inputs measured --nulls {a.nulls}` {report_md.machine()}"
+                                        f"{'; the baseline share is the binary given as `--baseline` (the code before the inputs were measured), on the same files' if a.baseline else ''}.\n\n{table}")
             else:
                 report_md.write_section("independent-nulls", "Residual tests and data-quality checks on null cases", f"Written by `benches/independent.py --nulls {a.nulls}` {report_md.machine()}.\n\n{table}")
     return report(rows)
@@ -722,11 +731,12 @@ def false_alarms(nulls: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def by_condition(conditions: list[tuple[Truth, int, str]]) -> str:
+def by_condition(conditions: list[tuple[Truth, int, str, str | None]]) -> str:
     """The share of measured-input nulls called none in each condition cell (rate, sensor
-    noise, road class, road-channel noise, logger filter), as a Markdown table."""
-    cells: dict[tuple[str, str], list[bool]] = {}
-    for t, rate, kind in conditions:
+    noise, road class, road-channel noise, logger filter), as a Markdown table, with the
+    baseline binary's share on the same files where one was run."""
+    cells: dict[tuple[str, str], list[tuple[bool, bool | None]]] = {}
+    for t, rate, kind, base in conditions:
         i = t.inputs
         if i is None:
             continue
@@ -737,12 +747,19 @@ def by_condition(conditions: list[tuple[Truth, int, str]]) -> str:
             "road class": i.road_class,
             "road-channel noise": "0.1-0.25 mm" if i.road_noise < 2.5e-4 else "0.25-0.5 mm",
             "logger filter": i.filter,
+            "all": "every null",
         }
         for name, value in keys.items():
-            cells.setdefault((name, value), []).append(kind == "none")
-    lines = ["| condition | cell | nulls | called none | share |", "|---|---|---|---|---|"]
-    for (name, value), got in sorted(cells.items()):
-        lines.append(f"| {name} | {value} | {len(got)} | {sum(got)} | {sum(got) / len(got):.2f} |")
+            cells.setdefault((name, value), []).append((kind == "none", None if base is None else base == "none"))
+    with_base = any(b is not None for got in cells.values() for _, b in got)
+    head = "| condition | cell | nulls | called none | share |" + (" baseline share |" if with_base else "")
+    lines = [head, "|---|---|---|---|---|" + ("---|" if with_base else "")]
+    for (name, value), got in sorted(cells.items(), key=lambda kv: (kv[0][0] == "all", kv[0])):
+        n_none = sum(g for g, _ in got)
+        row = f"| {name} | {value} | {len(got)} | {n_none} | {n_none / len(got):.2f} |"
+        if with_base:
+            row += f" {sum(bool(b) for _, b in got) / len(got):.2f} |"
+        lines.append(row)
     return "\n".join(lines)
 
 
