@@ -114,17 +114,21 @@ pub(crate) fn detect(fit: &Case, hold: &Case, sc: &Scenario) -> Result<(LoggerFi
     let all = candidates(fs, !fit.run.resampled);
     let fine_fit = fit.simulate_fine(sc)?;
     let fine_hold = hold.simulate_fine(sc)?;
-    // each candidate's cost on a run over the linear-phase FIR's
-    let ratios = |case: &Case, fine: &Channels, cands: &[AntiAlias]| -> Vec<f64> {
-        let cost = |a: &AntiAlias| {
-            let sim = case.sampled(fine, OVERSAMPLE, a);
-            let mut c = case.clone();
-            c.set_priors(&sim);
-            compare(&c, &sim, Held::Nothing).cost()
-        };
-        let base = cost(&AntiAlias::LinearPhase);
-        cands.iter().map(|a| cost(a) / base).collect()
+    // each candidate's cost on a run, the sensors' priors set through it (on one copy of
+    // the case per call)
+    let costs = |case: &Case, fine: &Channels, cands: &[AntiAlias]| -> Vec<f64> {
+        let mut c = case.clone();
+        cands
+            .iter()
+            .map(|a| {
+                let sim = case.sampled(fine, OVERSAMPLE, a);
+                c.set_priors(&sim);
+                compare(&c, &sim, Held::Nothing).cost()
+            })
+            .collect()
     };
+    // over the linear-phase FIR's, the first candidate
+    let over = |v: Vec<f64>, base: f64| -> Vec<f64> { v.into_iter().map(|x| x / base).collect() };
     let best = |r: &[f64]| -> usize {
         r.iter()
             .enumerate()
@@ -132,23 +136,26 @@ pub(crate) fn detect(fit: &Case, hold: &Case, sc: &Scenario) -> Result<(LoggerFi
             .map(|(i, _)| i)
             .expect("candidates")
     };
-    let (rf, rh) = (ratios(fit, &fine_fit, &all), ratios(hold, &fine_hold, &all));
+    let (cf, ch) = (costs(fit, &fine_fit, &all), costs(hold, &fine_hold, &all));
+    let (base_fit, base_hold) = (cf[0], ch[0]);
+    let (rf, rh) = (over(cf, base_fit), over(ch, base_hold));
     let (a, b) = (best(&rf), best(&rh));
     // an analog filter's corner refined on each run alone: a logger's is the same on both
     // (a best corner at the refinement's edge is no corner found: `None`)
-    let refined = |case: &Case, fine: &Channels, x: AntiAlias| -> Option<(AntiAlias, f64)> {
-        let near: Vec<AntiAlias> = (-REFINE_STEPS..=REFINE_STEPS)
-            .map(|k| x.with_corner(x.corner().unwrap_or(0.0) * REFINE_RATIO.powi(k)))
-            .collect();
-        let r = ratios(case, fine, &near);
-        let i = best(&r);
-        (i > 0 && i + 1 < near.len()).then_some((near[i], r[i]))
-    };
+    let refined =
+        |case: &Case, fine: &Channels, x: AntiAlias, base: f64| -> Option<(AntiAlias, f64)> {
+            let near: Vec<AntiAlias> = (-REFINE_STEPS..=REFINE_STEPS)
+                .map(|k| x.with_corner(x.corner().unwrap_or(0.0) * REFINE_RATIO.powi(k)))
+                .collect();
+            let r = over(costs(case, fine, &near), base);
+            let i = best(&r);
+            (i > 0 && i + 1 < near.len()).then_some((near[i], r[i]))
+        };
     let same = all[a].same_form(&all[b]);
     let (found, anti_alias, ratio) = match (same, all[a].corner()) {
         (true, Some(_)) => match (
-            refined(fit, &fine_fit, all[a]),
-            refined(hold, &fine_hold, all[b]),
+            refined(fit, &fine_fit, all[a], base_fit),
+            refined(hold, &fine_hold, all[b], base_hold),
         ) {
             (Some((x, ra)), Some((y, rb))) => {
                 let (cx, cy) = (x.corner().expect("analog"), y.corner().expect("analog"));
