@@ -67,7 +67,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -569,6 +569,7 @@ def main() -> int:
                 continue
             d: dict[str, Any] = json.loads(out.stdout)
             (tmp / f"{kind}_{k}_diagnosis.json").write_text(out.stdout)
+            (tmp / f"{kind}_{k}_truth.json").write_text(json.dumps(truth_record(truth, rate, set_name)))
             cls, hit, said = score(truth, d)
             if kind == "none":
                 nulls.append(d)
@@ -632,6 +633,14 @@ def main() -> int:
 
 
 Job = tuple[str, int, int, float, Path, bool]
+
+
+def truth_record(truth: Truth, rate: int, set_name: str) -> dict[str, Any]:
+    """What a kept case's truth was, for scorers that read the kept runs and diagnoses
+    (`benches/uncertainty.py --independent`): the kind, the base parameters' factors in
+    the order of `parameters`, the logger's rate, the channel set and the measured inputs."""
+    return {"kind": truth.kind, "factors": [float(f) for f in truth.factors], "rate": rate, "channels": set_name,
+            "noise": truth.noise, "inputs": None if truth.inputs is None else asdict(truth.inputs)}
 
 
 def kept_case(job: Job) -> tuple[Truth, list[Path], int, str] | None:

@@ -24,7 +24,13 @@ only. The script then scores:
   is at least 0.9). Mechanisms outside the library are listed apart: no hypothesis in the
   weights is right for them, and the verdict says so by naming the channels left unfit.
 
-With `--write-docs` the tables go into docs/benchmarks.md (section `uncertainty`).
+With `--independent DIR`, the cases `benches/independent.py --keep DIR` left (their runs,
+diagnoses and `*_truth.json`) are scored too, as their own generator: with `--inputs
+measured` those are the truths whose road channel, texture and logger are measured as a
+ride test measures them. `--per-effect 0 --numpy 0` scores those alone.
+
+With `--write-docs` the tables go into docs/benchmarks.md (section `uncertainty`, or
+`uncertainty-independent` for `--independent` alone).
 """
 
 from __future__ import annotations
@@ -152,12 +158,28 @@ def numpy_cases(per_kind: int, work: Path) -> list[tuple[str, str, Path, Path, l
              Path(truths[f"{kind}_{k}"]["files"][1]), truths[f"{kind}_{k}"]["factors"]) for kind, k, *_ in jobs]
 
 
+def independent_cases(kept: Path) -> list[tuple[str, str, dict[str, Any], list[float], dict[str, Any]]]:
+    """(case, truth label, diagnosis, true base factors, truth record) of every case that
+    `benches/independent.py --keep` left in `kept` with its diagnosis and truth."""
+    out = []
+    for path in sorted(kept.glob("*_truth.json")):
+        case = path.name.removesuffix("_truth.json")
+        report = kept / f"{case}_diagnosis.json"
+        if not report.exists():
+            continue
+        truth = json.loads(path.read_text())
+        label = NUMPY_KINDS.get(truth["kind"], "outside")
+        out.append((case, label, json.loads(report.read_text()), truth["factors"], truth))
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--per-effect", type=int, default=3, help="twin cases per hidden effect, per wheel law")
     ap.add_argument("--numpy", type=int, default=2, help="NumPy cases per kind")
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--keep", type=Path, help="keep the cases and reports in this directory")
+    ap.add_argument("--independent", type=Path, help="score the cases benches/independent.py --keep left here too")
     ap.add_argument("--write-docs", action="store_true")
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
@@ -165,7 +187,7 @@ def main() -> int:
     work.mkdir(parents=True, exist_ok=True)
     coverage: list[dict[str, Any]] = []
     weights: list[dict[str, Any]] = []
-    for law, model in (("quadratic", QUADRATIC), ("linear", linear_model(work))):
+    for law, model in (("quadratic", QUADRATIC), ("linear", linear_model(work))) if a.per_effect > 0 else ():
         for label, fit, hold, answer in twin_cases(model, a.per_effect, a.seed, work / law):
             case = f"{law}/{fit.stem.removesuffix('_fit')}"
             d, wall = diagnose(model, fit, hold, work / "reports" / case)
@@ -178,6 +200,14 @@ def main() -> int:
         coverage += coverage_rows("NumPy, paper mode", f"numpy/{case}", label if label in ("none", "sensor") else "-", truths, d)
         weights.append(weight_row("NumPy", f"numpy/{case}", label, d, wall))
         print(f"numpy/{case:22s} {label:18s} -> {weights[-1]['top']:18s} w {weights[-1]['weight']:.2f}", flush=True)
+    if a.independent is not None:
+        for case, label, d, factors, truth in independent_cases(a.independent):
+            measured = "measured inputs" if truth["inputs"] is not None else "exact inputs"
+            source = f"independent, {measured}"
+            truths = dict(zip(RECAL, factors, strict=True))
+            coverage += coverage_rows(source, f"independent/{case}", label if label in ("none", "sensor") else "-", truths, d)
+            weights.append(weight_row("independent", f"independent/{case}", label, d, None))
+            print(f"independent/{case:22s} {label:18s} -> {weights[-1]['top']:18s} w {weights[-1]['weight']:.2f}", flush=True)
     (work / "coverage.json").write_text(json.dumps(coverage, indent=1))
     (work / "weights.json").write_text(json.dumps(weights, indent=1))
     body, ok = tables(coverage, weights)
@@ -185,8 +215,14 @@ def main() -> int:
     if a.write_docs:
         head = (f"Written by `benches/uncertainty.py --per-effect {a.per_effect} --numpy {a.numpy} --seed {a.seed}` "
                 f"{report_md.machine()}.\n\n")
-        report_md.write_section("uncertainty", "Uncertainty: interval coverage and the weights' reliability "
-                                "(`benches/uncertainty.py`)", head + body)
+        if a.per_effect == 0 and a.numpy == 0 and a.independent is not None:
+            head = (f"Written by `benches/uncertainty.py --per-effect 0 --numpy 0 --independent DIR` on the cases that "
+                    f"`benches/independent.py --keep DIR` left {report_md.machine()}.\n\n")
+            report_md.write_section("uncertainty-independent", "Uncertainty on the independent truths "
+                                    "(`benches/uncertainty.py --independent`)", head + body)
+        else:
+            report_md.write_section("uncertainty", "Uncertainty: interval coverage and the weights' reliability "
+                                    "(`benches/uncertainty.py`)", head + body)
     return 0 if ok else 1
 
 

@@ -107,20 +107,23 @@ pub(crate) fn with_random(road: &Profile, seed: u64, g: impl Fn(f64) -> f64) -> 
 /// does not hold: texture beyond the road's resolution `n_c` up to `n_max` (cycles/m),
 /// and, where the road channel's error was found ([`crate::diagnose::inputs`]), what its
 /// Wiener estimate misses below n_c. With an error found, the texture continues the
-/// channel's fitted road spectrum at its own waviness; without, the road's spectrum
-/// just below n_c at the standard one.
-fn unmeasured(case: &Case, n_c: f64, n_max: f64, seed: u64) -> Result<Profile> {
+/// channel's fitted road spectrum (not the estimate's, which the Wiener gain lowers
+/// towards n_c) from n_c at waviness `w`, by default the fitted one; without, the road's
+/// spectrum just below n_c at `w`, by default the standard one.
+fn unmeasured(case: &Case, n_c: f64, n_max: f64, w: Option<f64>, seed: u64) -> Result<Profile> {
     let Some(e) = case.run.road_error else {
-        return textured(&case.road, n_c, n_max, WAVINESS, seed);
+        return textured(&case.road, n_c, n_max, w.unwrap_or(WAVINESS), seed);
     };
     // temporal PSDs at the run's mean speed, as spatial ones: G(n) = v·S(n·v)
     let (lo, hi) = case.run.speed_range();
     let v = (0.5 * (lo + hi)).max(0.1);
+    let w = w.unwrap_or(e.waviness);
+    let at_c = e.signal(n_c * v);
     with_random(&case.road, seed, |n| {
         if n < n_c {
             v * e.error_psd(n * v)
         } else if n <= n_max {
-            v * e.signal(n * v)
+            v * at_c * (n / n_c).powf(-w)
         } else {
             0.0
         }
@@ -140,7 +143,7 @@ pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
     let w = case.window.clone();
     let mut out = vec![0.0; m];
     for seed in 0..REALISATIONS as u64 {
-        let Ok(road) = unmeasured(case, n_c, n_max, 1000 + seed) else {
+        let Ok(road) = unmeasured(case, n_c, n_max, None, 1000 + seed) else {
             return zeros;
         };
         let Ok(sim) = case.simulate_on(sc, Arc::new(road)) else {
@@ -180,15 +183,19 @@ fn finest(nominal: &Scenario) -> f64 {
 /// their roads held nothing beyond n_c). The vehicle's values, which the corrected
 /// scenario drives its own synthetic roads with, are those fitted on the measured road
 /// with that texture added. To first order they are the fitted values moved by
-/// `(JᵀJ)⁻¹Jᵀ·Δ`, Δ the prediction's change when texture continuing the measured road's
-/// spectrum at the standard slope ([`WAVINESS`]) is added from n_c up to [`finest`] (the
-/// model's outputs taken at a rate that resolves it and anti-aliased, as the logger's
-/// were), averaged over [`REALISATIONS`] textures. The runs drove over one unknown
-/// texture, so the spread of one texture's shift widens the intervals, and so does the
-/// shift between the ends of [`WAVINESS_RANGE`] (the texture's slope is assumed, not
-/// measured), as one more σ over 2·1.645 of it. A linear model
-/// moves by nothing: texture beyond the band reaches the band only through a
-/// nonlinearity. `f` itself when a simulation fails.
+/// `(JᵀJ)⁻¹Jᵀ·Δ`, Δ the prediction's change when what the measured road does not hold
+/// ([`unmeasured`]) is added: texture continuing the road's spectrum from n_c up to
+/// [`finest`] (at the standard slope [`WAVINESS`], or at the road channel's fitted one
+/// where its error was found) and, below n_c, the error the channel's Wiener estimate
+/// still carries (the model's outputs taken at a rate that resolves it and
+/// anti-aliased, as the logger's were), averaged over [`REALISATIONS`] draws. The runs
+/// drove over one unknown texture and one channel error, so the spread of one draw's
+/// shift widens the intervals (that is how the road channel's noise reaches them: it
+/// moves the values at random, not on average), and so does the shift between the ends
+/// of [`WAVINESS_RANGE`] (the texture's slope beyond n_c is extrapolated, not
+/// measured), as one more σ over 2·1.645 of it. A linear model moves on average by
+/// nothing: texture beyond the band reaches the band only through a nonlinearity. `f`
+/// itself when a simulation fails.
 pub(crate) fn corrected(
     st: &Structure,
     nominal: &Scenario,
@@ -198,12 +205,16 @@ pub(crate) fn corrected(
     let sc = st.scenario(nominal, &f.values);
     let n_max = finest(nominal);
     let w = 1.0 / (cases.len() as f64).sqrt();
-    // the realisations at the standard waviness, and the first one's phases at each end
-    // of the waviness range
-    let standard: Vec<(f64, u64)> = (0..REALISATIONS as u64)
-        .map(|k| (WAVINESS, 2000 + k))
+    // the realisations at the road's waviness (the channel's fitted one where its error
+    // was found, else the standard), and the first one's phases at each end of the
+    // waviness range
+    let standard: Vec<(Option<f64>, u64)> = (0..REALISATIONS as u64)
+        .map(|k| (None, 2000 + k))
         .collect();
-    let ends = [(WAVINESS_RANGE.0, 2000), (WAVINESS_RANGE.1, 2000)];
+    let ends = [
+        (Some(WAVINESS_RANGE.0), 2000),
+        (Some(WAVINESS_RANGE.1), 2000),
+    ];
     let mut deltas = vec![Vec::new(); REALISATIONS];
     let mut range: [Vec<f64>; 2] = Default::default();
     let mut sims = 0;
@@ -228,7 +239,7 @@ pub(crate) fn corrected(
         let base = residuals(&plain);
         let textures = standard.iter().chain(&ends);
         for (d, &(wav, seed)) in deltas.iter_mut().chain(range.iter_mut()).zip(textures) {
-            let Ok(road) = textured(&case.road, n_c, n_max, wav, seed) else {
+            let Ok(road) = unmeasured(case, n_c, n_max, wav, seed) else {
                 return (f.clone(), sims);
             };
             let Ok(sim) = case.simulate_filtered(&sc, Arc::new(road), q) else {
