@@ -8,7 +8,8 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::diagnose::compare::{
-    Prior, coarse, decimate, detrend, halved, shaped, weights, windowed_spectrum,
+    FINE_DELAY, MAX_DELAY, Prior, coarse, decimate, detrend_over, halved, shaped, weights,
+    windowed_spectrum,
 };
 use crate::diagnose::measured::MeasuredRun;
 use crate::error::{Error, Result};
@@ -53,6 +54,9 @@ pub struct Case {
     /// Each measured channel's spectrum over `window` (zero outside it), for the fine
     /// delay search ([`super::compare::windowed_spectrum`]).
     pub(crate) spectra: Vec<Vec<num_complex::Complex64>>,
+    /// Each measured channel, its line taken out, before [`settled_from`] (what a
+    /// simulation's start is blended into, [`Case::prepared`]).
+    lead: Vec<Vec<f64>>,
     /// Each channel's samples that count, where data-quality checks masked some
     /// ([`super::quality`]); `None`: every sample of the window.
     pub keep: Vec<Option<Vec<bool>>>,
@@ -76,8 +80,11 @@ impl Case {
         let mut energy = Vec::new();
         let mut slope = Vec::new();
         let mut measured = Vec::new();
+        let mut lead = Vec::new();
+        let settled = settled_from(&window, run.fs);
         for (name, c) in &run.channels {
-            let (flat, b) = detrend(c, run.fs);
+            let (flat, b) = detrend_over(c, run.fs, &window);
+            lead.push(flat[..settled].to_vec());
             let c = shaped(&flat, 0.0, run.fs, Some(band));
             let w = &c[window.clone()];
             let m = w.iter().sum::<f64>() / w.len() as f64;
@@ -117,6 +124,7 @@ impl Case {
             logger: described,
             spectra,
             measured,
+            lead,
         })
     }
 
@@ -293,9 +301,42 @@ impl Case {
     /// What sensor `c`'s virtual twin reads in simulation `sim`, drift taken out and
     /// limited to the band as the measured channel is, with the slope taken out (unit/s).
     pub fn simulated(&self, sim: &Channels, c: usize) -> (Vec<f64>, f64) {
-        let s = self.run.sensors[c].si_over(sim, &self.run.travel);
-        let (flat, b) = detrend(&s, self.run.fs);
+        let (flat, b) = self.prepared(sim, c);
         (shaped(&flat, 0.0, self.run.fs, Some(self.band)), b)
+    }
+
+    /// What sensor `c`'s virtual twin reads in simulation `sim`, before the band limit:
+    /// the line through its scored window taken out (unit/s, its slope), and its samples
+    /// before [`settled_from`] the window blended into the measured channel's (with the
+    /// channel's polarity) by a raised cosine over [`BLEND_SECONDS`].
+    ///
+    /// The model starts at rest where the vehicle was already driving, so a simulation's
+    /// first seconds differ from the measurement by a transient the warm-up leaves out of
+    /// every score. The band limit is a mask of the whole record's spectrum, whose lower
+    /// edge's kernel falls off only as 1/t: that transient would spread from the start
+    /// into the scored window and wrap around into its last seconds. On an independent
+    /// null's held-out run at 1 kHz, every channel's residual rose over the window's last
+    /// 15 s to 7–40× its middle level at 0.4 Hz (the band's lower edge), read as a
+    /// mechanism that is not stationary. Nothing before the blend is scored, nor shifted
+    /// into the window by any delay searched.
+    pub(crate) fn prepared(&self, sim: &Channels, c: usize) -> (Vec<f64>, f64) {
+        let raw = self.run.sensors[c].si_over(sim, &self.run.travel);
+        let (mut flat, b) = detrend_over(&raw, self.run.fs, &self.window);
+        let lead = &self.lead[c];
+        let ramp = ((BLEND_SECONDS * self.run.fs).round() as usize).clamp(1, lead.len().max(1));
+        let polarity = self.priors[c].polarity;
+        let start = lead.len().saturating_sub(ramp);
+        for (k, (s, m)) in flat.iter_mut().zip(lead).enumerate() {
+            let a = if k < start {
+                0.0
+            } else {
+                (0.5 * std::f64::consts::PI * (k - start) as f64 / ramp as f64)
+                    .sin()
+                    .powi(2)
+            };
+            *s = a * *s + (1.0 - a) * polarity * m;
+        }
+        (flat, b)
     }
 
     /// Each channel's polarity and coarse delay as simulation `sim` makes them
@@ -320,6 +361,19 @@ impl Case {
         v.iter().zip(&self.weights).map(|(a, w)| a * w).sum()
     }
 }
+/// Length (s) of the raised cosine over which a simulation's start is blended into the
+/// measured channel ([`Case::prepared`]).
+pub const BLEND_SECONDS: f64 = 1.0;
+
+/// The first sample a delay of up to [`MAX_DELAY`] + [`FINE_DELAY`] can shift into
+/// scored `window` at rate `fs` (Hz): before it, a simulation is blended into the
+/// measurement ([`Case::prepared`]).
+pub(crate) fn settled_from(window: &Range<usize>, fs: f64) -> usize {
+    window
+        .start
+        .saturating_sub(((MAX_DELAY + FINE_DELAY) * fs).ceil() as usize)
+}
+
 /// The multiple of the run's rate every model output is sampled at before its anti-alias
 /// filter and decimation, as a logger takes a run. A kink in a force law (a stop, a damper
 /// that switches between compression and rebound, dry friction, a wheel that lifts off)

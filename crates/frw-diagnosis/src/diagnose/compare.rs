@@ -2,8 +2,9 @@
 //! per channel) and the cost every candidate is fitted and ranked by.
 //!
 //! The prediction of a measured channel m from a simulated one s is
-//! `p(t) = gain·s(t − delay) + offset`, on both sides after a least-squares line over
-//! the whole record is taken out (a sensor's slow drift) and both are limited to the
+//! `p(t) = gain·s(t − delay) + offset`, on both sides after a least-squares line
+//! through the scored window is taken out (a sensor's slow drift; the simulation's start
+//! blended into the measurement, [`Case::prepared`]) and both are limited to the
 //! analysed band. Sensor artefacts are fitted here, apart from the physics, so that a
 //! sensor delay is never blamed on a damper:
 //! - **polarity and coarse delay** once per channel, from the nominal model: the peak of
@@ -151,15 +152,20 @@ impl Default for Prior {
     }
 }
 
-/// `x` less its least-squares line, and the line's slope (unit/s at rate `fs`).
-pub fn detrend(x: &[f64], fs: f64) -> (Vec<f64>, f64) {
-    let n = x.len() as f64;
-    let mid = (n - 1.0) / 2.0;
-    let mean = x.iter().sum::<f64>() / n;
+/// `x` less the least-squares line through its samples in `w` (the whole record's line
+/// taken out, fitted over `w` alone), and the line's slope (unit/s at rate `fs`).
+pub(crate) fn detrend_over(x: &[f64], fs: f64, w: &Range<usize>) -> (Vec<f64>, f64) {
+    let w = w.start.min(x.len())..w.end.min(x.len());
+    let n = w.len() as f64;
+    if n < 1.0 {
+        return (x.to_vec(), 0.0);
+    }
+    let mid = w.start as f64 + (n - 1.0) / 2.0;
+    let mean = x[w.clone()].iter().sum::<f64>() / n;
     let (mut sxy, mut sxx) = (0.0, 0.0);
-    for (k, v) in x.iter().enumerate() {
+    for k in w {
         let u = k as f64 - mid;
-        sxy += u * (v - mean);
+        sxy += u * (x[k] - mean);
         sxx += u * u;
     }
     let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
@@ -649,8 +655,7 @@ pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
     };
     for c in 0..run.channels.len() {
         let m = &case.measured[c];
-        let raw = run.sensors[c].si_over(sim, &run.travel);
-        let (s, slope) = detrend(&raw, run.fs);
+        let (s, slope) = case.prepared(sim, c);
         let prior = case.priors[c];
         // m is band-limited, so its correlation with s is that with s's in-band part
         // one transform of s serves the delay's search and the shaping
