@@ -79,11 +79,6 @@ impl AntiAlias {
         }
     }
 
-    /// Whether `other` is the same kind of filter of the same order, whatever its corner.
-    pub fn same_form(&self, other: &AntiAlias) -> bool {
-        self.with_corner(0.0) == other.with_corner(0.0)
-    }
-
     /// The analog filter as sections at `fs` (Hz), if it is one.
     pub fn sections(&self, fs: f64) -> Option<Sos> {
         match *self {

@@ -8,9 +8,10 @@
 //! simulation is sampled through
 //! each candidate filter ([`CANDIDATES`]: a linear-phase FIR, point samples, Butterworth
 //! and Bessel low-passes of orders 2–8 with corners at 0.2–0.4 of the logged rate), each
-//! compared with the run with its own sensor priors. The best is taken where it is the
-//! same on both runs and lowers each one's cost by at least [`DETECT_GAIN`] below the
-//! linear-phase FIR, the diagnosis's default ([`detect`] says why both); the report says
+//! compared with the run with its own sensor priors. The candidate whose worse run fits
+//! best is taken where it lowers each run's cost by at least [`DETECT_GAIN`] below the
+//! linear-phase FIR, the diagnosis's default, and an analog one's corner, refined on each
+//! run alone, comes out the same on both ([`detect`] says why both); the report says
 //! what was assumed. A filter whose corner lies
 //! far above the analysed band changes nothing there but a delay, so a run logged fast
 //! enough ([`SKIP_OVER_BAND`]) keeps the default without a search.
@@ -79,7 +80,7 @@ pub fn candidates(fs: f64, point: bool) -> Vec<AntiAlias> {
 
 /// The filter of the logger of fit run `fit` and held-out run `hold`: as described,
 /// else detected by the nominal model `sc` (module doc), with the simulations it took.
-/// A filter is detected only where the same one fits both runs best: a logger's filter
+/// A filter is detected only where one fits both runs, at one corner: a logger's filter
 /// has its corner in Hz at every speed, where a low-pass of the road (a contact patch
 /// averaging it) has its corner in wavenumber, in Hz proportional to the speed, which
 /// differs between the runs.
@@ -151,11 +152,16 @@ pub(crate) fn detect(fit: &Case, hold: &Case, sc: &Scenario) -> Result<(LoggerFi
             let i = best(&r);
             (i > 0 && i + 1 < near.len()).then_some((near[i], r[i]))
         };
-    let same = all[a].same_form(&all[b]);
-    let (found, anti_alias, ratio) = match (same, all[a].corner()) {
-        (true, Some(_)) => match (
-            refined(fit, &fine_fit, all[a], base_fit),
-            refined(hold, &fine_hold, all[b], base_hold),
+    // the candidate whose worse run fits best: one logger's filter serves both runs, and
+    // two orders of one kind at one corner can share the lead run by run (an order-7
+    // Butterworth at 49 Hz was best as order 6 on one run and order 8 on the other)
+    let joint = (0..all.len())
+        .min_by(|&i, &j| rf[i].max(rh[i]).total_cmp(&rf[j].max(rh[j])))
+        .expect("candidates");
+    let (found, anti_alias, ratio) = match all[joint].corner() {
+        Some(_) => match (
+            refined(fit, &fine_fit, all[joint], base_fit),
+            refined(hold, &fine_hold, all[joint], base_hold),
         ) {
             (Some((x, ra)), Some((y, rb))) => {
                 let (cx, cy) = (x.corner().expect("analog"), y.corner().expect("analog"));
@@ -165,11 +171,10 @@ pub(crate) fn detect(fit: &Case, hold: &Case, sc: &Scenario) -> Result<(LoggerFi
             }
             _ => (false, assumed, 1.0),
         },
-        (true, None) => {
-            let r = rf[a].max(rh[b]);
-            (r < 1.0 - DETECT_GAIN, all[a], r)
+        None => {
+            let r = rf[joint].max(rh[joint]);
+            (r < 1.0 - DETECT_GAIN, all[joint], r)
         }
-        _ => (false, assumed, 1.0),
     };
     let (anti_alias, ratio) = if found {
         (anti_alias, ratio)
@@ -184,7 +189,7 @@ pub(crate) fn detect(fit: &Case, hold: &Case, sc: &Scenario) -> Result<(LoggerFi
         )
     } else {
         format!(
-            "{} (no other filter fits both runs best, at one corner, and {:.0} % better: the fit run's best {} ({:.0} %), the held-out run's {} ({:.0} %))",
+            "{} (no other filter fits both runs, at one corner, {:.0} % better: the fit run's best {} ({:.0} %), the held-out run's {} ({:.0} %))",
             assumed.describe(),
             100.0 * DETECT_GAIN,
             all[a].describe(),
