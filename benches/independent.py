@@ -617,7 +617,7 @@ def main() -> int:
             rows.append(("null", hit, seconds, rate, None))
             print(f"{label} {d['verdict']['kind']}  {seconds:5.1f} s  {'ok' if hit else 'MISS'}", flush=True)
     if nulls:
-        table = false_alarms(nulls)
+        table = false_alarms(nulls, a.inputs == "measured")
         if any(c[0].inputs is not None for c in conditions):
             table += "\n\n" + by_condition(conditions)
         print()
@@ -709,7 +709,7 @@ def make_case(job: Job) -> tuple[Truth, list[Path], int, str]:
     return truth, files, rate, set_name
 
 
-def false_alarms(nulls: list[dict[str, Any]]) -> str:
+def false_alarms(nulls: list[dict[str, Any]], measured: bool = False) -> str:
     """Each residual test's and data-quality check's false-alarm rate over the null
     cases' channels, and the share of nulls called none, as a Markdown table."""
     channels = sum(len(d["verdict"]["residual_tests"]) for d in nulls)
@@ -727,7 +727,9 @@ def false_alarms(nulls: list[dict[str, Any]]) -> str:
     called = sum(d["verdict"]["kind"] == "none" for d in nulls)
     rates = sorted({round(d["analysis_rate"]) for d in nulls})
     lines = [
-        f"{len(nulls)} null cases (NumPy truths and `frw twin` cases with no hidden effect; sensor noise 1–6 % coloured, logger rates 100 Hz – 2 kHz, analysed at {', '.join(map(str, rates))} Hz).",
+        f"{len(nulls)} null cases (NumPy truths and `frw twin` cases with no hidden effect; sensor noise "
+        f"{'0.5–6 %, white and coloured, the inputs measured (Inputs)' if measured else '1–6 % coloured'}, logger rates "
+        f"100 Hz – 2 kHz, analysed at {', '.join(map(str, rates))} Hz).",
         "",
         "| test | flagged | of | false-alarm rate |",
         "|---|---|---|---|",
