@@ -208,9 +208,8 @@ pub(crate) fn corrected(
     // the realisations at the road's waviness (the channel's fitted one where its error
     // was found, else the standard), and the first one's phases at each end of the
     // waviness range
-    let standard: Vec<(Option<f64>, u64)> = (0..REALISATIONS as u64)
-        .map(|k| (None, 2000 + k))
-        .collect();
+    let standard: Vec<(Option<f64>, u64)> =
+        (0..REALISATIONS as u64).map(|k| (None, 2000 + k)).collect();
     let ends = [
         (Some(WAVINESS_RANGE.0), 2000),
         (Some(WAVINESS_RANGE.1), 2000),
