@@ -140,3 +140,17 @@ fn the_half_band_filter_passes_the_band_and_stops_what_would_fold_into_it() {
         assert!(a.hypot(b) < 1.5e-4, "stopband {f}: {a} {b}");
     }
 }
+
+#[test]
+fn the_line_is_fitted_over_the_window_alone() {
+    // a line through the window, and a start far off it (a simulation's start from rest)
+    let fs = 10.0;
+    let x: Vec<f64> = (0..200)
+        .map(|k| if k < 50 { 5.0 } else { 0.3 + 0.02 * k as f64 })
+        .collect();
+    let (flat, slope) = detrend_over(&x, fs, &(50..200));
+    assert!((slope - 0.2).abs() < 1e-12, "slope {slope} unit/s");
+    assert!(flat[50..].iter().all(|v| v.abs() < 1e-12));
+    // the whole record's line is taken out before the window too
+    assert!((flat[0] - (5.0 - 0.3)).abs() < 1e-12, "{}", flat[0]);
+}
