@@ -211,6 +211,53 @@ impl Channels {
     }
 }
 
+/// A recorder of some of the dictionary's columns only: a run read for a few channels (a
+/// fit's simulations, read for the channels it compares) writes those alone. A run's
+/// columns are written once each, so at a fit's rates (every step a sample) their memory
+/// traffic costs as much as the steps do; the others are left empty in
+/// [`Recorder::into_channels`].
+#[derive(Debug, Clone)]
+pub struct Recorder {
+    /// Indices into [`NAMES`] of the columns kept, ascending.
+    keep: Vec<usize>,
+    /// Their samples, in the order of `keep`.
+    columns: Vec<Vec<f64>>,
+}
+
+impl Recorder {
+    /// A recorder of the columns named `keep` (every one when `keep` is `None`), with
+    /// room for `capacity` samples. Names outside the dictionary are ignored.
+    pub fn new(keep: Option<&[&str]>, capacity: usize) -> Self {
+        let mut keep: Vec<usize> = match keep {
+            Some(names) => names.iter().filter_map(|n| index(n)).collect(),
+            None => (0..N_CHANNELS).collect(),
+        };
+        keep.sort_unstable();
+        keep.dedup();
+        let columns = keep.iter().map(|_| Vec::with_capacity(capacity)).collect();
+        Recorder { keep, columns }
+    }
+
+    /// The run as [`Channels`]: the columns kept, and the others empty.
+    pub fn into_channels(self) -> Channels {
+        let mut columns = vec![Vec::new(); N_CHANNELS];
+        for (i, col) in self.keep.into_iter().zip(self.columns) {
+            columns[i] = col;
+        }
+        Channels { columns }
+    }
+}
+
+impl Sink for Recorder {
+    fn record(&mut self, sample: &Sample) -> ControlFlow<()> {
+        let v = sample.values();
+        for (col, &i) in self.columns.iter_mut().zip(&self.keep) {
+            col.push(v[i]);
+        }
+        ControlFlow::Continue(())
+    }
+}
+
 /// Named columns of equal length: a CSV table, a log read back, a twin run. (The
 /// simulation's own output is [`Channels`], indexed by the dictionary.)
 #[derive(Debug, Clone, PartialEq, Default)]

@@ -23,8 +23,8 @@
 
 use std::sync::Arc;
 
-use crate::channels::Channels;
 use crate::channels::Sink;
+use crate::channels::{Channels, Recorder};
 use crate::error::{Error, Result};
 use crate::metrics::{Accumulator, Summary};
 use crate::simulate::{RunInfo, Simulation, StageRoad};
@@ -327,15 +327,21 @@ fn run_group<S: Sink, const W: usize>(
 
 /// Runs every member and keeps its samples ([`Simulation::run_collect`]).
 pub fn run_collect(sims: &[Simulation]) -> Result<Vec<Result<Channels>>> {
-    let mut sinks: Vec<Channels> = sims
+    run_keeping(sims, None)
+}
+
+/// Runs every member and keeps its samples of the columns named `keep` (all with
+/// `None`), the others empty ([`Simulation::run_keeping`]).
+pub fn run_keeping(sims: &[Simulation], keep: Option<&[&str]>) -> Result<Vec<Result<Channels>>> {
+    let mut sinks: Vec<Recorder> = sims
         .iter()
-        .map(|s| Channels::with_capacity((s.steps / s.decimation + 1) as usize))
+        .map(|s| Recorder::new(keep, (s.steps / s.decimation + 1) as usize))
         .collect();
     let infos = run(sims, &mut sinks)?;
     Ok(infos
         .into_iter()
         .zip(sinks)
-        .map(|(r, ch)| r.map(|_| ch))
+        .map(|(r, rec)| r.map(|_| rec.into_channels()))
         .collect())
 }
 

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use crate::channels::{Channels, Sample, Sink, Tee};
+use crate::channels::{Channels, Recorder, Sample, Sink, Tee};
 use crate::error::{Error, Result};
 use crate::integrate::{Rhs, max_stable_step, rk4_step, rk4_step_from};
 use crate::modal::LinearModel;
@@ -329,9 +329,15 @@ impl Simulation {
 
     /// Runs and keeps every sample in memory.
     pub fn run_collect(&self) -> Result<Channels> {
-        let mut ch = Channels::with_capacity((self.steps / self.decimation + 1) as usize);
-        self.run(&mut ch)?;
-        Ok(ch)
+        self.run_keeping(None)
+    }
+
+    /// Runs and keeps every sample of the columns named `keep` in memory (all with
+    /// `None`), the others empty ([`Recorder`]).
+    pub fn run_keeping(&self, keep: Option<&[&str]>) -> Result<Channels> {
+        let mut rec = Recorder::new(keep, (self.steps / self.decimation + 1) as usize);
+        self.run(&mut rec)?;
+        Ok(rec.into_channels())
     }
 
     /// Runs, streaming statistics and comfort (seat `seat_x` m ahead of the centre of

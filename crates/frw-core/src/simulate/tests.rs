@@ -74,6 +74,25 @@ fn the_run_is_the_textbook_rk4_bit_for_bit() {
 }
 
 #[test]
+fn a_run_keeping_some_columns_keeps_them_bit_for_bit_and_leaves_the_others_empty() {
+    let sim = Simulation::new(&scenarios()[1], None).unwrap();
+    let all = sim.run_collect().unwrap();
+    let keep = ["t", "defl_3", "body_acc", "not_a_channel", "defl_3"];
+    let some = sim.run_keeping(Some(&keep)).unwrap();
+    assert_eq!(some.columns.len(), all.columns.len());
+    for (name, (a, b)) in crate::channels::NAMES
+        .iter()
+        .zip(some.columns.iter().zip(&all.columns))
+    {
+        if keep.contains(name) {
+            assert!(a == b && !a.is_empty(), "{name} differs");
+        } else {
+            assert!(a.is_empty(), "{name} was kept");
+        }
+    }
+}
+
+#[test]
 fn the_stage_road_reads_again_only_at_a_new_time() {
     let sim = Simulation::new(&scenarios()[0], None).unwrap();
     let mut road = StageRoad::default();

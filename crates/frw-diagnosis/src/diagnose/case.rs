@@ -179,32 +179,40 @@ impl Case {
         self.simulate_on(sc, self.road.clone())
     }
 
-    /// Simulates every scenario of `scs` as [`Case::simulate`] does, on all threads;
-    /// when they can share an ensemble (the same road, speed and rate, no mechanism
-    /// inside the equations: a fit's Jacobian columns, its line search, its starts), they
-    /// run [`LANES`] at a time in lockstep, with the same numbers.
+    /// Simulates every scenario of `scs` as [`Case::simulate`] does, on all threads, and
+    /// keeps only the columns the run's sensors read (the others empty): what a fit
+    /// compares. When they can share an ensemble (the same road, speed and rate, no
+    /// mechanism inside the equations: a fit's Jacobian columns, its line search, its
+    /// starts), they run [`LANES`] at a time in lockstep, with the same numbers.
     pub fn simulate_many(&self, scs: &[Scenario]) -> Vec<Result<Channels>> {
+        let keep: Vec<&str> = self
+            .run
+            .sensors
+            .iter()
+            .flat_map(|s| s.columns().iter().copied())
+            .collect();
+        let keep = Some(&keep[..]);
         let sims: Vec<Result<Simulation>> = scs
             .par_iter()
             .map(|sc| self.simulation_at(sc, self.road.clone(), OVERSAMPLE))
             .collect();
         let runs: Vec<Result<Channels>> = if sims.len() < 2 || sims.iter().any(Result::is_err) {
             sims.into_par_iter()
-                .map(|s| s.and_then(|s| Ok(s.run_collect()?)))
+                .map(|s| s.and_then(|s| Ok(s.run_keeping(keep)?)))
                 .collect()
         } else {
             let sims: Vec<Simulation> = sims.into_iter().flatten().collect();
             if sims[1..].iter().all(|s| ensemble::compatible(&sims[0], s)) {
                 sims.par_chunks(LANES)
                     .flat_map_iter(|group| {
-                        ensemble::run_collect(group)
-                            .unwrap_or_else(|_| group.iter().map(Simulation::run_collect).collect())
+                        ensemble::run_keeping(group, keep)
+                            .unwrap_or_else(|_| group.iter().map(|s| s.run_keeping(keep)).collect())
                             .into_iter()
                             .map(|r| r.map_err(Error::from))
                     })
                     .collect()
             } else {
-                sims.par_iter().map(|s| Ok(s.run_collect()?)).collect()
+                sims.par_iter().map(|s| Ok(s.run_keeping(keep)?)).collect()
             }
         };
         runs.into_par_iter()
