@@ -38,7 +38,11 @@ them is the most expensive answer to get wrong):
   of 300–800 N (F·tanh(v/0.02)), and with 30–60 % more damping in rebound (expect every
   one of them named, and each one's share of the gain);
 - `speed_friction`: a Coulomb friction whose force grows as the square of the speed,
-  300–600 N at 10 m/s (expect friction named, its change between the runs reported).
+  300–600 N at 10 m/s (expect friction named, its change between the runs reported);
+- `gain_drift`: one channel's gain drifts linearly by 15–40 % (either way) along each
+  run, a sensor warming up (expect *sensor*, the channel named with its gain drift);
+- `gyro_delay`: the pitch-rate gyro delayed by 20–60 ms (expect *sensor*, pitch_rate
+  named as delayed).
 
 `--nulls N` adds N null cases (`none`) drawn across sensor noise of 1–6 % and the rates
 100–1000 Hz, `--twin-nulls N` N null `frw twin` cases across 1–6 % and 100 Hz – 2 kHz,
@@ -93,7 +97,8 @@ CHANNEL_SETS = {
 RATES = [200, 500, 1000, 100]
 MEASURED_RATES = [100, 200, 500, 1000, 2000, 200, 100]
 KINDS = ["progressive_stop", "none", "v2_wheel_damper", "hull_bending", "sensor_delay", "sensor_flip", "stop+delay"]
-NEW_KINDS = ["hysteresis", "periodic", "clipping", "stuck", "spikes", "stop+friction", "stop+friction+asymmetry", "speed_friction"]
+NEW_KINDS = ["hysteresis", "periodic", "clipping", "stuck", "spikes", "stop+friction", "stop+friction+asymmetry", "speed_friction",
+             "gain_drift", "gyro_delay"]
 TARGETS = {"inside": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0,
            "new": 0.90, "quality": 0.90, "several": 0.90}
 DT = 1e-3
@@ -168,7 +173,7 @@ class Truth:
     stop: tuple[float, float] | None = None
     c2: float = 0.0
     bending: tuple[float, float] | None = None
-    fault: tuple[str, str, float] | None = None  # (channel, "delay" | "flip", delay s)
+    fault: tuple[str, str, float] | None = None  # (channel, "delay" | "flip" | "drift", delay s or drift share)
     noise: float = 0.03
     hysteresis: tuple[float, float] | None = None  # (k_h N/m, beta = gamma 1/m)
     periodic: tuple[float, float] | None = None  # (F0 N, shoe pitch m)
@@ -319,8 +324,12 @@ def logged(rng: np.random.Generator, truth: Truth, rec: Vec, loads: Vec, zr1: Ve
         if how == "delay":
             k = round(delay / dt)
             clean[ch] = np.concatenate([np.full(k, clean[ch][0]), clean[ch][:-k]])
-        else:
+        elif how == "flip":
             clean[ch] = -clean[ch]
+        else:
+            # a gain from 1 - drift/2 to 1 + drift/2 over the logged run (the lead dropped)
+            tau = np.clip((np.arange(n + 1) - round(LEAD / dt)) / (n - round(LEAD / dt)), 0.0, 1.0) - 0.5
+            clean[ch] = clean[ch] * (1.0 + delay * tau)
     q = round(1.0 / (dt * rate))
     start = round(LEAD / dt)
     keep = slice(start // q, None)
@@ -442,6 +451,10 @@ def draw(kind: str, rng: np.random.Generator, channels: list[str]) -> Truth:
         t.fault = (channels[int(rng.integers(len(channels)))], "delay", 0.02 + 0.18 * rng.random())
     if kind == "sensor_flip":
         t.fault = (channels[int(rng.integers(len(channels)))], "flip", 0.0)
+    if kind == "gain_drift":
+        t.fault = (channels[int(rng.integers(len(channels)))], "drift", (0.15 + 0.25 * rng.random()) * rng.choice([-1.0, 1.0]))
+    if kind == "gyro_delay":
+        t.fault = ("pitch_rate", "delay", 0.02 + 0.04 * rng.random())
     if kind == "none":
         t.noise = 0.01 + 0.05 * rng.random()
     if kind in ("stop+friction", "stop+friction+asymmetry"):
@@ -497,9 +510,13 @@ def score(truth: Truth, d: dict[str, Any]) -> tuple[str, bool, str]:
     if k == "stop+delay":
         assert truth.fault is not None
         return "inside", v["kind"] == "effect" and v["effects"][:1] == ["bump_stop"] and truth.fault[0] in faults, said
-    if k in ("sensor_delay", "sensor_flip"):
+    if k in ("sensor_delay", "sensor_flip", "gyro_delay"):
         assert truth.fault is not None
         return "sensor", v["kind"] == "sensor" and faults == [truth.fault[0]], said
+    if k == "gain_drift":
+        assert truth.fault is not None
+        drifting = [f["channel"] for f in v["sensor_faults"] if "gain_drift" in f.get("faults", [])]
+        return "sensor", v["kind"] == "sensor" and drifting == [truth.fault[0]], said
     if k == "hull_bending":
         assert truth.bending is not None
         first = v["unfit"][0] if v["unfit"] else None
@@ -638,9 +655,11 @@ Job = tuple[str, int, int, float, Path, bool]
 def truth_record(truth: Truth, rate: int, set_name: str) -> dict[str, Any]:
     """What a kept case's truth was, for scorers that read the kept runs and diagnoses
     (`benches/uncertainty.py --independent`): the kind, the base parameters' factors in
-    the order of `parameters`, the logger's rate, the channel set and the measured inputs."""
+    the order of `parameters`, the logger's rate, the channel set, the sensor fault
+    (channel, how, size) and the measured inputs."""
     return {"kind": truth.kind, "factors": [float(f) for f in truth.factors], "rate": rate, "channels": set_name,
-            "noise": truth.noise, "inputs": None if truth.inputs is None else asdict(truth.inputs)}
+            "noise": truth.noise, "fault": None if truth.fault is None else [truth.fault[0], truth.fault[1], float(truth.fault[2])],
+            "inputs": None if truth.inputs is None else asdict(truth.inputs)}
 
 
 def kept_case(job: Job) -> tuple[Truth, list[Path], int, str] | None:

@@ -19,15 +19,17 @@ only. The script then scores:
   and the effect's parameters when the chosen structure is the true one — the share of the
   identified values whose 90 % interval holds the truth, by generator and wheel law (target
   85–95 %), and how many values were reported as not identified;
-- **reliability of the weights**: the cases binned by their top weight, and in each bin the
-  share whose top hypothesis is the truth (target: at least 90 % right where the top weight
-  is at least 0.9). Mechanisms outside the library are listed apart: no hypothesis in the
-  weights is right for them, and the verdict says so by naming the channels left unfit.
+- **reliability of the weights**: every case binned by its top weight, and in each bin the
+  share whose top hypothesis is the truth — `outside` (none of those compared) is right when
+  no hypothesis compared is (targets: every bin of 5 cases or more within 10 points of its
+  mean weight, and at least a fifth of the cases below 0.9).
 
 With `--independent DIR`, the cases `benches/independent.py --keep DIR` left (their runs,
 diagnoses and `*_truth.json`) are scored too, as their own generator: with `--inputs
 measured` those are the truths whose road channel, texture and logger are measured as a
-ride test measures them. `--per-effect 0 --numpy 0` scores those alone.
+ride test measures them. `--per-effect 0 --numpy 0` scores those alone; `--rediagnose`
+diagnoses them again with the binary built now (one at a time, timed) instead of reading
+the diagnoses left beside them.
 
 With `--write-docs` the tables go into docs/benchmarks.md (section `uncertainty`, or
 `uncertainty-independent` for `--independent` alone).
@@ -60,8 +62,19 @@ LIBRARY = ["bump_stop", "rubber_damping", "friction", "damper_asymmetry", "conta
            "contact_loss"]
 NUMPY_KINDS = {"none": "none", "sensor_delay": "sensor", "sensor_flip": "sensor", "progressive_stop": "bump_stop",
                "stop+friction": "bump_stop+friction"}
+# the hypothesis each independent truth's kind is, in the weights' names: a data-quality
+# fault changes no mechanism (none); a stop behind a delayed sensor is the stop, the fault
+# corrected; kinds no hypothesis can be are `outside`
+LABELS = NUMPY_KINDS | {"stop+delay": "bump_stop", "stop+friction+asymmetry": "bump_stop+friction+damper_asymmetry",
+                        "speed_friction": "friction", "clipping": "none", "stuck": "none", "spikes": "none",
+                        "gain_drift": "sensor", "gyro_delay": "sensor"}
+OUTSIDE = "outside"
 TARGET_COVERAGE = (0.85, 0.95)
-TARGET_RELIABLE = 0.90
+# every bin of at least RELIABILITY_BIN cases within this of its mean top weight
+TARGET_RELIABLE = 0.10
+RELIABILITY_BIN = 5
+# and at least this share of the cases below 0.9: weights that say when they doubt
+TARGET_DOUBT = 0.2
 
 
 def diagnose(model: Path, fit: Path, holdout: Path, work: Path) -> tuple[dict[str, Any], float | None]:
@@ -137,9 +150,21 @@ def coverage_rows(source: str, case: str, truth_label: str, truths: dict[str, fl
 
 
 def weight_row(source: str, case: str, truth_label: str, d: dict[str, Any], wall: float | None) -> dict[str, Any]:
-    top = d["verdict"]["weights"][0]
+    """A case's top weight and whether its hypothesis is the truth: the same effects
+    (in any order), or `outside` where no hypothesis compared is the truth."""
+    weights = d["verdict"]["weights"]
+    top = weights[0]
+
+    def same(a: str, b: str) -> bool:
+        return set(a.split("+")) == set(b.split("+"))
+
+    compared = [w["hypothesis"] for w in weights if w["hypothesis"] != OUTSIDE]
+    if top["hypothesis"] == OUTSIDE:
+        right = not any(same(h, truth_label) for h in compared)
+    else:
+        right = same(top["hypothesis"], truth_label)
     return {"source": source, "case": case, "truth": truth_label, "top": top["hypothesis"], "weight": top["weight"],
-            "right": top["hypothesis"] == truth_label, "kind": d["verdict"]["kind"], "seconds": wall}
+            "right": right, "kind": d["verdict"]["kind"], "seconds": wall}
 
 
 def numpy_cases(per_kind: int, work: Path) -> list[tuple[str, str, Path, Path, list[float]]]:
@@ -158,18 +183,29 @@ def numpy_cases(per_kind: int, work: Path) -> list[tuple[str, str, Path, Path, l
              Path(truths[f"{kind}_{k}"]["files"][1]), truths[f"{kind}_{k}"]["factors"]) for kind, k, *_ in jobs]
 
 
-def independent_cases(kept: Path) -> list[tuple[str, str, dict[str, Any], list[float], dict[str, Any]]]:
-    """(case, truth label, diagnosis, true base factors, truth record) of every case that
-    `benches/independent.py --keep` left in `kept` with its diagnosis and truth."""
+def independent_cases(kept: Path, rediagnose: Path | None) -> list[tuple[str, str, dict[str, Any], list[float], dict[str, Any], float | None]]:
+    """(case, truth label, diagnosis, true base factors, truth record, wall time) of every
+    case that `benches/independent.py --keep` left in `kept` with its diagnosis and
+    truth; with `rediagnose` (a work directory) each is diagnosed again by the binary
+    built now, one at a time, and timed."""
     out = []
     for path in sorted(kept.glob("*_truth.json")):
         case = path.name.removesuffix("_truth.json")
         report = kept / f"{case}_diagnosis.json"
-        if not report.exists():
+        if not report.exists() and not rediagnose:
             continue
         truth = json.loads(path.read_text())
-        label = NUMPY_KINDS.get(truth["kind"], "outside")
-        out.append((case, label, json.loads(report.read_text()), truth["factors"], truth))
+        label = LABELS.get(truth["kind"], OUTSIDE)
+        if rediagnose is not None:
+            try:
+                d, wall = diagnose(NUMPY_MODEL, kept / f"{case}_fit.csv", kept / f"{case}_holdout.csv",
+                                   rediagnose / case)
+            except SystemExit as refused:  # a run the diagnosis refuses has no weights to score
+                print(f"independent/{case}: {refused}", flush=True)
+                continue
+        else:
+            d, wall = json.loads(report.read_text()), None
+        out.append((case, label, d, truth["factors"], truth, wall))
     return out
 
 
@@ -180,6 +216,8 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--keep", type=Path, help="keep the cases and reports in this directory")
     ap.add_argument("--independent", type=Path, help="score the cases benches/independent.py --keep left here too")
+    ap.add_argument("--rediagnose", action="store_true",
+                    help="diagnose the --independent cases again with the binary built now, one at a time, timed")
     ap.add_argument("--write-docs", action="store_true")
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "--bin", "frw"], cwd=ROOT, check=True)
@@ -192,7 +230,7 @@ def main() -> int:
             case = f"{law}/{fit.stem.removesuffix('_fit')}"
             d, wall = diagnose(model, fit, hold, work / "reports" / case)
             coverage += coverage_rows(f"twin, {law} wheel", case, label, twin_truths(answer), d)
-            weights.append(weight_row("twin", case, label if label != "hull_bending" else "outside", d, wall))
+            weights.append(weight_row("twin", case, label if label != "hull_bending" else OUTSIDE, d, wall))
             print(f"{case:28s} {label:18s} -> {weights[-1]['top']:18s} w {weights[-1]['weight']:.2f}", flush=True)
     for case, label, fit, hold, factors in numpy_cases(a.numpy, work / "numpy"):
         d, wall = diagnose(NUMPY_MODEL, fit, hold, work / "reports" / "numpy" / case)
@@ -201,12 +239,13 @@ def main() -> int:
         weights.append(weight_row("NumPy", f"numpy/{case}", label, d, wall))
         print(f"numpy/{case:22s} {label:18s} -> {weights[-1]['top']:18s} w {weights[-1]['weight']:.2f}", flush=True)
     if a.independent is not None:
-        for case, label, d, factors, truth in independent_cases(a.independent):
+        again = work / "reports" / "independent" if a.rediagnose else None
+        for case, label, d, factors, truth, wall in independent_cases(a.independent, again):
             measured = "measured inputs" if truth["inputs"] is not None else "exact inputs"
             source = f"independent, {measured}"
             truths = dict(zip(RECAL, factors, strict=True))
             coverage += coverage_rows(source, f"independent/{case}", label if label in ("none", "sensor") else "-", truths, d)
-            weights.append(weight_row("independent", f"independent/{case}", label, d, None))
+            weights.append(weight_row("independent", f"independent/{case}", label, d, wall))
             print(f"independent/{case:22s} {label:18s} -> {weights[-1]['top']:18s} w {weights[-1]['weight']:.2f}", flush=True)
     (work / "coverage.json").write_text(json.dumps(coverage, indent=1))
     (work / "weights.json").write_text(json.dumps(weights, indent=1))
@@ -250,31 +289,35 @@ def tables(coverage: list[dict[str, Any]], weights: list[dict[str, Any]]) -> tup
         ratio = statistics.median(abs(r["value"] - r["truth"]) / max(0.5 * (r["hi"] - r["lo"]), 1e-300) for r in rows)
         out.append(f"| `{key}` | {len(rows)} | {sum(r['covered'] for r in rows)} | {ratio:.2f} |")
     out += ["", "### Reliability of the weights", "",
-            "Cases whose mechanism is in the library (or none, or a sensor fault), binned by their top weight:", "",
-            "| top weight | cases | top hypothesis right | share right |", "|---|---:|---:|---:|"]
-    inside = [w for w in weights if w["truth"] != "outside"]
+            "Every case binned by its top weight; its top hypothesis is right when it names the true effects, or "
+            f"when it is `{OUTSIDE}` (none of those compared) and no hypothesis compared is the truth:", "",
+            "| top weight | cases | mean top weight | top hypothesis right | share right |", "|---|---:|---:|---:|---:|"]
     reliable = True
     for lo, hi in ((0.0, 0.5), (0.5, 0.7), (0.7, 0.9), (0.9, 1.01)):
-        rows = [w for w in inside if lo <= w["weight"] < hi]
+        rows = [w for w in weights if lo <= w["weight"] < hi]
         right = sum(w["right"] for w in rows)
         share = right / len(rows) if rows else float("nan")
-        if lo >= 0.9 and rows and share < TARGET_RELIABLE:
+        mean = statistics.fmean(w["weight"] for w in rows) if rows else float("nan")
+        if len(rows) >= RELIABILITY_BIN and abs(share - mean) > TARGET_RELIABLE:
             reliable = False
         label = f"{lo:.1f}–{min(hi, 1.0):.1f}"
-        out.append(f"| {label} | {len(rows)} | {right} | {'-' if not rows else f'{100 * share:.0f} %'} |")
-    outside = [w for w in weights if w["truth"] == "outside"]
-    if outside:
-        called = sum(w["kind"] == "unexplained" for w in outside)
-        out += ["", f"Outside the library (hull bending): {len(outside)} cases, {called} called *unexplained*; their top "
-                "weights went to " + ", ".join(sorted({f"{w['top']} ({w['weight']:.2f})" for w in outside})) + "."]
+        out.append(f"| {label} | {len(rows)} | {'-' if not rows else f'{mean:.2f}'} | {right} | "
+                   f"{'-' if not rows else f'{100 * share:.0f} %'} |")
+    doubt = sum(w["weight"] < 0.9 for w in weights) / max(len(weights), 1)
+    wrong = [w for w in weights if not w["right"]]
+    if wrong:
+        out += ["", "Wrong tops: " + ", ".join(f"{w['case'].rsplit('/', 1)[-1]} (truth {w['truth']}: {w['top']} "
+                                              f"{w['weight']:.2f})" for w in wrong) + "."]
     secs = [w["seconds"] for w in weights if w["seconds"] is not None]
     if secs:
         out += ["", f"Wall time of a diagnosis with intervals, weights and limited speeds (each in its own "
                 f"process, one at a time): median {statistics.median(secs):.1f} s, max {max(secs):.1f} s over "
                 f"{len(secs)} cases."]
-    ok = TARGET_COVERAGE[0] <= total <= TARGET_COVERAGE[1] and reliable
+    ok = TARGET_COVERAGE[0] <= total <= TARGET_COVERAGE[1] and reliable and doubt >= TARGET_DOUBT
     out += ["", f"Targets: coverage {100 * total:.0f} % (85–95 %): {'met' if TARGET_COVERAGE[0] <= total <= TARGET_COVERAGE[1] else 'NOT met'}; "
-            f"top weight ≥ 0.9 right ≥ 90 %: {'met' if reliable else 'NOT met'}."]
+            f"every bin of {RELIABILITY_BIN}+ cases within {100 * TARGET_RELIABLE:.0f} points of its mean weight: "
+            f"{'met' if reliable else 'NOT met'}; cases below 0.9 {100 * doubt:.0f} % (at least "
+            f"{100 * TARGET_DOUBT:.0f} %): {'met' if doubt >= TARGET_DOUBT else 'NOT met'}."]
     return "\n".join(out) + "\n", ok
 
 

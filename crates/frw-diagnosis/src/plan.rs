@@ -43,7 +43,7 @@ use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::shaped;
 use crate::diagnose::limits::Limits;
 use crate::diagnose::measured::MeasuredRun;
-use crate::diagnose::report::{CandidateRow, Diagnosis, Weight};
+use crate::diagnose::report::{CandidateRow, Diagnosis, OUTSIDE, Weight};
 use crate::diagnose::{Options, diagnose};
 use crate::error::{Error, Result};
 use crate::twin::{Hidden, RECORDABLE, TwinOptions, make_case};
@@ -463,7 +463,9 @@ fn separation(
 /// model `nominal`.
 pub fn next_test(nominal: &Scenario, ev: &Evidence, plan: &Plan) -> Result<NextTest> {
     plan.validate()?;
+    // the hypotheses compared: a mechanism outside them has no twin to rehearse
     let mut weights = ev.weights.clone();
+    weights.retain(|w| w.hypothesis != OUTSIDE);
     weights.sort_by(|a, b| b.weight.total_cmp(&a.weight));
     // the leading hypotheses by weight, then by held-out score among those never selected
     let mut names: Vec<String> = weights

@@ -9,7 +9,8 @@ use frw_core::wheel::Contact;
 use frw_diagnosis::diagnose::compare::delayed;
 use frw_diagnosis::diagnose::fit::MAX_ITERATIONS;
 use frw_diagnosis::diagnose::{
-    Diagnosis, Options, VerdictKind, diagnose, diagnose_again, diagnose_runs, measured::MeasuredRun,
+    Diagnosis, OUTSIDE, Options, VerdictKind, diagnose, diagnose_again, diagnose_runs,
+    measured::MeasuredRun,
 };
 use frw_diagnosis::twin::{Answer, Hidden, RECORDABLE, TwinOptions, make_case};
 
@@ -65,6 +66,14 @@ fn every_channel() -> TwinOptions {
 fn column<'a>(run: &'a mut Columns, name: &str) -> &'a mut Vec<f64> {
     let k = run.names.iter().position(|n| n == name).unwrap();
     &mut run.columns[k]
+}
+
+fn weight(d: &Diagnosis, hypothesis: &str) -> f64 {
+    d.verdict
+        .weights
+        .iter()
+        .find(|w| w.hypothesis == hypothesis)
+        .map_or(0.0, |w| w.weight)
 }
 
 fn param(d: &Diagnosis, key: &str) -> f64 {
@@ -176,6 +185,9 @@ fn no_structural_effect_is_claimed_when_none_is_hidden() {
     let (_, d) = case("none", 12);
     assert_eq!(d.verdict.kind, VerdictKind::None, "{:?}", d.verdict);
     assert!(d.verdict.unfit.is_empty() && d.verdict.sensor_faults.is_empty());
+    // every channel within its floor: nothing is left for a mechanism outside those compared
+    assert_eq!(weight(&d, OUTSIDE), 0.0, "{:?}", d.verdict.weights);
+    assert!(weight(&d, "none") > 0.9, "{:?}", d.verdict.weights);
     assert!(d.verdict.effects.is_empty());
     assert!(d.corrected.effects.is_none());
 }
@@ -234,6 +246,14 @@ fn bad_measurements_are_refused_not_guessed() {
 fn a_hull_bending_mode_is_not_blamed_on_a_library_effect() {
     let (_, d) = case("hull_bending", 13);
     assert_eq!(d.verdict.kind, VerdictKind::Unexplained, "{:?}", d.verdict);
+    // the weights leave the mode to a mechanism outside the hypotheses compared
+    assert_eq!(
+        d.verdict.weights[0].hypothesis, OUTSIDE,
+        "{:?}",
+        d.verdict.weights
+    );
+    let sum: f64 = d.verdict.weights.iter().map(|w| w.weight).sum();
+    assert!((sum - 1.0).abs() < 1e-9, "{sum}");
     assert_eq!(
         d.verdict.unfit[0].channel, "body_acc",
         "{:?}",
@@ -298,6 +318,35 @@ fn a_velocity_squared_wheel_damper_is_unexplained_with_the_loads_named() {
         .filter(|u| u.channel.starts_with("load_"))
         .count();
     assert!(loads >= 3, "{:?}", d.verdict.unfit);
+}
+
+/// Issue 43's item 6: a gain that drifts along each run (a sensor warming up, +30 % over
+/// the run) is a sensor fault with its drift, not a mechanism: every other channel fits.
+#[test]
+fn a_drifting_gain_is_a_sensor_fault_with_its_drift() {
+    let (_, d) = case_with("none", 24, TwinOptions::default(), |run| {
+        let n = run.rows() as f64;
+        let c = column(run, "defl_2");
+        for (k, v) in c.iter_mut().enumerate() {
+            *v *= 1.0 + 0.3 * (k as f64 / n - 0.5);
+        }
+    });
+    assert_eq!(d.verdict.kind, VerdictKind::Sensor, "{:?}", d.verdict);
+    assert!(d.verdict.effects.is_empty() && d.verdict.unfit.is_empty());
+    let f = &d.verdict.sensor_faults;
+    assert_eq!(f.len(), 1, "{f:?}");
+    assert_eq!(
+        (f[0].channel.as_str(), &f[0].faults[..]),
+        ("defl_2", &["gain_drift".to_string()][..])
+    );
+    // over the scored window, most of the run
+    let [t0, t1] = d.windows[1];
+    let expected = 0.3 * (t1 - t0) / 30.0;
+    assert!(
+        (f[0].gain_drift / expected - 1.0).abs() < 0.25,
+        "{f:?} against {expected}"
+    );
+    assert!(f[0].nmse_uncorrected > 2.0 * f[0].nmse_corrected, "{f:?}");
 }
 
 /// Failure 3: one channel's 20 ms delay and 8 % gain error were fitted at the old

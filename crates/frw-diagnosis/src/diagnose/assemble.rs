@@ -30,9 +30,12 @@ pub(super) fn assemble(
     let chosen = fits.chosen();
     let null = &fits.null;
     let (fit_case, hold_case) = (&cx.fits[0], &cx.holds[0]);
+    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.holdout);
+    // the verdict judges the chosen model with its sensors' drifting gains corrected
+    let holdout = verdict::drift_corrected(hold_case, &chosen.holdout, &faults);
     let mut gap_after = locate(
         hold_case,
-        &chosen.holdout,
+        &holdout,
         &chosen.holdout_sim,
         &cx.static_load,
         cx.bands,
@@ -47,7 +50,6 @@ pub(super) fn assemble(
     // the noise floor belongs to the measurement: the least of what each model's
     // prediction leaves incoherent
     verdict::share_floor(&mut [&mut ng.gap_holdout, &mut gap_null, &mut gap_after]);
-    let faults = verdict::sensor_faults(hold_case, &chosen.holdout_sim, &chosen.holdout);
     // the residual tests: the chosen model's held-out residual, with its fit-run
     // residual for the lines' scaling with speed
     let fit_cmp = fit_case
@@ -59,7 +61,7 @@ pub(super) fn assemble(
     let described = residual::described_floors(hold_case);
     let checks = residual::check(
         hold_case,
-        &chosen.holdout,
+        &holdout,
         &chosen.holdout_sim,
         fit_cmp.as_ref().map(|c| (fit_case, c)),
         &incoherent,
@@ -165,7 +167,11 @@ pub(super) fn assemble(
             vec![]
         },
         confidence,
-        weights: weight_rows(weights, &faults),
+        weights: weight_rows(
+            weights,
+            &faults,
+            verdict::beyond_floor(&gap_after, &checks, &hold_case.weights),
+        ),
         margin,
         best: best.map_or("-".into(), |b| b.st.name()),
         best_gain,
@@ -452,8 +458,11 @@ pub(super) fn assemble(
 }
 
 /// The weights' rows, heaviest first: the null named `none`, or `sensor` when sensor
-/// faults were found (recalibration with them corrected).
-fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault]) -> Vec<Weight> {
+/// faults were found (recalibration with them corrected), and [`OUTSIDE`] with share
+/// `outside` of the whole, the hypotheses compared sharing the rest as their bootstrap
+/// shares do.
+fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault], outside: f64) -> Vec<Weight> {
+    let outside = outside.clamp(0.0, 1.0);
     let mut rows: Vec<Weight> = weights
         .into_iter()
         .enumerate()
@@ -463,8 +472,12 @@ fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault]) -> Vec<Weigh
                 (0, false) => "sensor".into(),
                 _ => name,
             },
-            weight,
+            weight: weight * (1.0 - outside),
         })
+        .chain(std::iter::once(Weight {
+            hypothesis: OUTSIDE.into(),
+            weight: outside,
+        }))
         .collect();
     rows.sort_by(|a, b| b.weight.total_cmp(&a.weight));
     rows

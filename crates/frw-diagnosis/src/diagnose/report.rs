@@ -103,16 +103,23 @@ pub struct RunRow {
     pub holds: Option<bool>,
 }
 
-/// One hypothesis's weight: the share of bootstrap resamples of the held-out segments in
-/// which the selection, made again on the resample, picks it. The weights add up to one.
+/// One hypothesis's weight: [`OUTSIDE`]'s share of the remaining residual, and for each
+/// hypothesis compared the rest times the share of bootstrap resamples of the held-out
+/// segments in which the selection, made again on the resample, picks it. The weights
+/// add up to one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Weight {
     /// `none` (recalibration alone), `sensor` (recalibration with the sensor faults
-    /// found corrected), an effect, or effects joined by `+`.
+    /// found corrected), an effect, effects joined by `+`, or [`OUTSIDE`].
     pub hypothesis: String,
     /// Its weight (0–1).
     pub weight: f64,
 }
+
+/// The hypothesis "none of those compared": a mechanism outside them. Its weight is the
+/// share of the chosen model's held-out residual beyond the channels' floors (their
+/// noise and their inputs' errors), which no hypothesis compared explains.
+pub const OUTSIDE: &str = "outside";
 
 /// The answer to "which effect".
 #[derive(Debug, Clone, PartialEq, Serialize)]

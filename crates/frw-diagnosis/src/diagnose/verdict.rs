@@ -103,13 +103,18 @@ pub struct Unfit {
 pub struct SensorFault {
     /// Channel.
     pub channel: String,
-    /// What is wrong: `delay`, `polarity`, or both.
+    /// What is wrong: `delay`, `polarity`, `gain_drift`, or several.
     pub faults: Vec<String>,
     /// Fitted delay (s).
     pub delay: f64,
     /// Fitted gain (negative: flipped).
     pub gain: f64,
-    /// Held-out NMSE with a normal sensor (the other channels' delay, positive polarity).
+    /// The gain's change along the held-out window, a share of its mean ([`gain_drift`]:
+    /// the gain is g·(1 + β·τ), τ the time from the window's middle over its length);
+    /// 0 when it does not drift.
+    pub gain_drift: f64,
+    /// Held-out NMSE with a normal sensor (the other channels' delay, positive polarity,
+    /// a steady gain).
     pub nmse_uncorrected: f64,
     /// Held-out NMSE with the fitted sensor.
     pub nmse_corrected: f64,
@@ -141,13 +146,32 @@ pub const DESCRIBED_MARGIN: f64 = 0.001;
 /// of its residual tests `check`: its NMSE within the floor's multiple and margin, its
 /// road-coherent residual below the level, and every residual test passed.
 pub fn fits(ch: &ChannelGap, check: &ResidualCheck, unexplained: f64) -> bool {
+    ch.nrmse.powi(2) <= fit_level(check) && ch.coherent_nmse <= unexplained && check.passed
+}
+
+/// The NMSE up to which a channel with residual tests `check` fits: its floor's
+/// multiple and the margin of the floor's source.
+fn fit_level(check: &ResidualCheck) -> f64 {
     let margin = match check.floor_source {
         FloorSource::Description => DESCRIBED_MARGIN,
         FloorSource::Residual => FLOOR_MARGIN,
     };
-    ch.nrmse.powi(2) <= FLOOR_FACTOR * check.floor + margin
-        && ch.coherent_nmse <= unexplained
-        && check.passed
+    FLOOR_FACTOR * check.floor + margin
+}
+
+/// The share of the remaining residual on `gap` (channels weighted by `weights`, as in
+/// the cost) that lies beyond what each channel's floor allows ([`fit_level`]: its
+/// noise and its inputs' errors): what no hypothesis compared explains, the weight of
+/// "a mechanism outside them" (0 when every channel fits, towards 1 when the floor
+/// is a small part of what is left).
+pub(crate) fn beyond_floor(gap: &Gap, checks: &[ResidualCheck], weights: &[f64]) -> f64 {
+    let (mut beyond, mut total) = (0.0, 0.0);
+    for ((ch, check), w) in gap.channels.iter().zip(checks).zip(weights) {
+        let nmse = ch.nrmse.powi(2);
+        beyond += w * (nmse - fit_level(check)).max(0.0);
+        total += w * nmse;
+    }
+    if total > 0.0 { beyond / total } else { 0.0 }
 }
 
 /// Gives every gap in `gaps` (one run, one channel list) the least floor of each channel
@@ -268,8 +292,67 @@ pub fn unfit(gap: &Gap, checks: &[ResidualCheck], unexplained: f64) -> Vec<Unfit
     out
 }
 
+/// Least change of a channel's gain along the held-out window, a share of its mean gain,
+/// that is reported as a drift (a sensor's calibration holds to a few per cent).
+pub const GAIN_DRIFT_MIN: f64 = 0.05;
+
+/// Most of a channel's held-out residual (its NMSE) a drifting gain may leave: the drift
+/// must explain at least the rest (half). A residual a wrong model leaves, stationary
+/// along a run, projects on the prediction times the time by chance alone (a share of
+/// order 1/N of it); a gain drift of 15 % leaves 0.2 % NMSE, less than the margin a
+/// fitting channel may keep ([`FLOOR_MARGIN`]), so the floor's test would miss it.
+pub const GAIN_DRIFT_LEAVES: f64 = 0.5;
+
+/// Time from `case`'s window's middle at sample `k`, over the window's length (−½ to ½
+/// across the window).
+fn window_time(case: &Case, k: usize) -> f64 {
+    let w = &case.window;
+    (k as f64 - 0.5 * (w.start + w.end) as f64) / w.len() as f64
+}
+
+/// Channel `c`'s gain drifting along held-out `case` under comparison `cmp`: the measured
+/// channel read as g·(1 + β·τ)·x where the prediction is g·x (τ from [`window_time`]),
+/// β fitted to the residual by least squares. Returns β and the channel's NMSE with that
+/// drift in the prediction. (A residual from a wrong model is stationary along a run at
+/// one speed, and projects on the prediction times τ no more than by chance.)
+pub(crate) fn gain_drift(case: &Case, cmp: &Comparison, c: usize) -> (f64, f64) {
+    let (m, p, offset) = (&case.measured[c], &cmp.predicted[c], cmp.sensors[c].offset);
+    let kept: Vec<usize> = case.window.clone().filter(|&k| case.kept(c, k)).collect();
+    let u = |k: usize| (p[k] - offset) * window_time(case, k);
+    let (sru, suu) = kept.iter().fold((0.0, 0.0), |(a, b), &k| {
+        (a + (m[k] - p[k]) * u(k), b + u(k) * u(k))
+    });
+    let beta = if suu > 0.0 { sru / suu } else { 0.0 };
+    let rss: f64 = kept
+        .iter()
+        .map(|&k| (m[k] - p[k] - beta * u(k)).powi(2))
+        .sum();
+    (beta, rss / case.energy[c])
+}
+
+/// `cmp` with each drifting gain of `faults` put into its channel's prediction (and its
+/// NMSE): what the residual tests and the verdict judge once the fault is corrected.
+pub(crate) fn drift_corrected(case: &Case, cmp: &Comparison, faults: &[SensorFault]) -> Comparison {
+    let mut out = cmp.clone();
+    for f in faults.iter().filter(|f| f.gain_drift != 0.0) {
+        let Some(c) = case.run.channels.iter().position(|(n, _)| *n == f.channel) else {
+            continue;
+        };
+        let offset = cmp.sensors[c].offset;
+        for (k, v) in out.predicted[c].iter_mut().enumerate() {
+            *v += f.gain_drift * (*v - offset) * window_time(case, k);
+        }
+        out.nmse[c] = f.nmse_corrected;
+    }
+    out
+}
+
 /// The sensor faults among the sensors of `fitted` (the chosen model's comparison on
-/// held-out `case`, simulated by `sim`, with the sensors fitted on the fit run).
+/// held-out `case`, simulated by `sim`, with the sensors fitted on the fit run): a
+/// delay off the channels' median or a flipped polarity that the comparison with a
+/// normal sensor confirms, and a gain drifting along the run ([`gain_drift`]) by at
+/// least [`GAIN_DRIFT_MIN`] that explains most of the channel's residual
+/// ([`GAIN_DRIFT_LEAVES`]).
 pub fn sensor_faults(
     case: &Case,
     sim: &frw_core::channels::Channels,
@@ -277,6 +360,9 @@ pub fn sensor_faults(
 ) -> Vec<SensorFault> {
     let sensors = &fitted.sensors;
     let median = median(sensors.iter().map(|s| s.delay).collect());
+    // a correction counts where the channel's NMSE without it exceeds what a floor
+    // allows over its NMSE with it
+    let matters = |before: f64, after: f64| before > FLOOR_FACTOR * after + FLOOR_MARGIN;
     sensors
         .iter()
         .enumerate()
@@ -288,18 +374,27 @@ pub fn sensor_faults(
             if s.gain < 0.0 {
                 faults.push("polarity".to_string());
             }
-            if faults.is_empty() {
-                return None;
+            let (mut before, mut after) = (fitted.nmse[c], fitted.nmse[c]);
+            if !faults.is_empty() {
+                let mut normal = sensors.to_vec();
+                normal[c] = Sensor {
+                    delay: median,
+                    gain: s.gain.abs(),
+                    ..*s
+                };
+                before = compare(case, sim, Held::Sensors(&normal)).nmse[c];
+                if !matters(before, after) {
+                    faults.clear();
+                    before = after;
+                }
             }
-            let mut normal = sensors.to_vec();
-            normal[c] = Sensor {
-                delay: median,
-                gain: s.gain.abs(),
-                ..*s
-            };
-            let before = compare(case, sim, Held::Sensors(&normal)).nmse[c];
-            let after = fitted.nmse[c];
-            if before <= FLOOR_FACTOR * after + FLOOR_MARGIN {
+            let (beta, drifted) = gain_drift(case, fitted, c);
+            let drifting = beta.abs() >= GAIN_DRIFT_MIN && drifted < GAIN_DRIFT_LEAVES * after;
+            if drifting {
+                faults.push("gain_drift".to_string());
+                after = drifted;
+            }
+            if faults.is_empty() {
                 return None;
             }
             let mut words = vec![];
@@ -315,11 +410,20 @@ pub fn sensor_faults(
                 words.push("polarity flipped: multiply it by −1".to_string());
             }
             words.push(format!("gain {:.3}", s.gain.abs()));
+            if drifting {
+                words.push(format!(
+                    "its gain drifts {:+.0} % along the run (from {:.3} to {:.3} over the scored window): divide it by the drift",
+                    100.0 * beta,
+                    s.gain.abs() * (1.0 - 0.5 * beta),
+                    s.gain.abs() * (1.0 + 0.5 * beta)
+                ));
+            }
             Some(SensorFault {
                 channel: case.run.channels[c].0.clone(),
                 faults,
                 delay: s.delay,
                 gain: s.gain,
+                gain_drift: if drifting { beta } else { 0.0 },
                 nmse_uncorrected: before,
                 nmse_corrected: after,
                 correction: words.join(", "),

@@ -46,7 +46,8 @@ class Diagnosis:
     - ``shrink``, ``params``, ``drift``, ``corrected``: how far the held-out gap shrinks,
       the fitted parameters, and the corrected model as a :class:`Scenario`;
     - ``intervals``, ``weights``: how well each fitted value is known, and how strongly
-      the held-out data prefer each hypothesis;
+      the held-out data prefer each hypothesis (``weights["outside"]``: a mechanism
+      outside every hypothesis compared);
     - ``spectra``: channel -> {"f", "measured", "nominal", "corrected"} PSD arrays.
     """
 
