@@ -200,15 +200,20 @@ pub const PREDICT_MIN: f64 = 0.05;
 pub(crate) struct Features {
     x: Vec<Vec<f64>>,
     group: Vec<usize>,
+    /// Whether each feature is linear in a model state: what the recalibration's own
+    /// error leaves, which the test credits before the rest ([`predictability`]).
+    linear: Vec<bool>,
     names: Vec<String>,
 }
 
 impl Features {
-    /// From `states` (name, samples) at rate `fs`: each standardised state z gives z and
-    /// z·|z|, a rate also tanh(3z) (a smoothed sign), each at every lag.
+    /// From `states` (name, samples) at rate `fs`: each standardised state z gives z (the
+    /// linear features) and z·|z|, a rate also tanh(3z) (a smoothed sign), each at every
+    /// lag.
     pub(crate) fn new(states: &[(String, Vec<f64>)], fs: f64) -> Features {
         let mut x = vec![];
         let mut group = vec![];
+        let mut linear = vec![];
         for (g, (name, s)) in states.iter().enumerate() {
             let n = s.len() as f64;
             let m = s.iter().sum::<f64>() / n;
@@ -221,7 +226,7 @@ impl Features {
             if name.ends_with("rate") {
                 forms.push(z.iter().map(|v| (3.0 * v).tanh()).collect());
             }
-            for f in forms {
+            for (form, f) in forms.into_iter().enumerate() {
                 for lag in LAGS {
                     let l = (lag * fs).round() as usize;
                     let col: Vec<f64> = (0..f.len()).map(|k| f[k.saturating_sub(l)]).collect();
@@ -230,6 +235,7 @@ impl Features {
                     if cs > 0.0 {
                         x.push(col.iter().map(|v| (v - cm) / cs).collect());
                         group.push(g);
+                        linear.push(form == 0);
                     }
                 }
             }
@@ -237,6 +243,7 @@ impl Features {
         Features {
             x,
             group,
+            linear,
             names: states.iter().map(|s| s.0.clone()).collect(),
         }
     }
@@ -261,6 +268,7 @@ impl Features {
             }
         }
         Features {
+            linear: vec![false; x.len()],
             x,
             group,
             names: series.iter().map(|s| s.0.clone()).collect(),
@@ -286,17 +294,53 @@ impl Features {
 /// How far residual `r` is predicted by `features` (with their two halves' Gram
 /// matrices `grams`, [`grams`]) out of sample: fitted on each half of the window by ridge
 /// least squares, judged on the other half. Features of group `exclude` are left out (a
-/// channel's own residual, when the others' predict it).
+/// channel's own residual, when the others' predict it). The share is what the features
+/// predict beyond what their linear ones alone do: a residual linear in the states and
+/// their recent history is what a recalibration that fits one run better than the
+/// other leaves (an independent null on a class E road at 200 Hz had 64 % of a
+/// deflection's residual predicted by its states, every part of it linear), not a
+/// mechanism's form.
 pub(crate) fn predictability(
     r: &[f64],
     features: &Features,
     grams: &[DMatrix<f64>; 2],
     exclude: Option<usize>,
 ) -> Option<Predictability> {
-    let n = r.len();
     let cols: Vec<usize> = (0..features.x.len())
         .filter(|&j| Some(features.group[j]) != exclude)
         .collect();
+    let (r2, contribution) = out_of_sample(r, features, grams, &cols)?;
+    let linear: Vec<usize> = cols
+        .iter()
+        .copied()
+        .filter(|&j| features.linear[j])
+        .collect();
+    let base = if linear.is_empty() || linear.len() == cols.len() {
+        0.0
+    } else {
+        out_of_sample(r, features, grams, &linear).map_or(0.0, |(b, _)| b)
+    };
+    let top = contribution
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |t| t.0);
+    Some(Predictability {
+        r2: (r2 - base.max(0.0)).max(0.0),
+        state: features.names[top].clone(),
+    })
+}
+
+/// The out-of-sample share of `r`'s variance that features `cols` predict (the mean over
+/// the two halves, each predicted by a ridge regression fitted on the other), and each
+/// group's summed |coefficient|.
+fn out_of_sample(
+    r: &[f64],
+    features: &Features,
+    grams: &[DMatrix<f64>; 2],
+    cols: &[usize],
+) -> Option<(f64, Vec<f64>)> {
+    let n = r.len();
     let p = cols.len();
     if p == 0 || n < 4 * p {
         return None;
@@ -335,15 +379,7 @@ pub(crate) fn predictability(
             contribution[features.group[j]] += beta[i].abs();
         }
     }
-    let top = contribution
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .map_or(0, |t| t.0);
-    Some(Predictability {
-        r2,
-        state: features.names[top].clone(),
-    })
+    Some((r2, contribution))
 }
 
 /// The two halves' Gram matrices of `features` over a window of `n` samples, a ridge of
