@@ -255,8 +255,9 @@ def main() -> int:
         head = (f"Written by `benches/uncertainty.py --per-effect {a.per_effect} --numpy {a.numpy} --seed {a.seed}` "
                 f"{report_md.machine()}.\n\n")
         if a.per_effect == 0 and a.numpy == 0 and a.independent is not None:
-            head = (f"Written by `benches/uncertainty.py --per-effect 0 --numpy 0 --independent DIR` on the cases that "
-                    f"`benches/independent.py --keep DIR` left {report_md.machine()}.\n\n")
+            again = " --rediagnose" if a.rediagnose else ""
+            head = (f"Written by `benches/uncertainty.py --per-effect 0 --numpy 0 --independent DIR{again}` on the cases "
+                    f"that `benches/independent.py --keep DIR` left {report_md.machine()}.\n\n")
             report_md.write_section("uncertainty-independent", "Uncertainty on the independent truths "
                                     "(`benches/uncertainty.py --independent`)", head + body)
         else:
