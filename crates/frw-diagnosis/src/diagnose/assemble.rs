@@ -487,11 +487,7 @@ fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault], outside: f64
 /// channels) that its input floors predict: what the road channel's error and the
 /// texture beyond its resolution leave ([`texture::floor`]) over each channel's NMSE.
 fn input_share(case: &Case, gap: &Gap, checks: &[residual::ResidualCheck]) -> f64 {
-    let (mut input, mut total) = (0.0, 0.0);
-    for ((ch, r), w) in gap.channels.iter().zip(checks).zip(&case.weights) {
-        let nmse = ch.nrmse * ch.nrmse;
-        input += w * r.floor_texture.min(nmse);
-        total += w * nmse;
-    }
-    if total > 0.0 { input / total } else { 0.0 }
+    verdict::residual_share(gap, checks, &case.weights, |nmse, check| {
+        check.floor_texture.min(nmse)
+    })
 }

@@ -165,13 +165,26 @@ fn fit_level(check: &ResidualCheck) -> f64 {
 /// "a mechanism outside them" (0 when every channel fits, towards 1 when the floor
 /// is a small part of what is left).
 pub(crate) fn beyond_floor(gap: &Gap, checks: &[ResidualCheck], weights: &[f64]) -> f64 {
-    let (mut beyond, mut total) = (0.0, 0.0);
+    residual_share(gap, checks, weights, |nmse, check| {
+        (nmse - fit_level(check)).max(0.0)
+    })
+}
+
+/// The share of the remaining residual on `gap` (channels weighted by `weights`, as in
+/// the cost) that `part` takes of each channel's NMSE, given its residual tests.
+pub(crate) fn residual_share(
+    gap: &Gap,
+    checks: &[ResidualCheck],
+    weights: &[f64],
+    part: impl Fn(f64, &ResidualCheck) -> f64,
+) -> f64 {
+    let (mut taken, mut total) = (0.0, 0.0);
     for ((ch, check), w) in gap.channels.iter().zip(checks).zip(weights) {
         let nmse = ch.nrmse.powi(2);
-        beyond += w * (nmse - fit_level(check)).max(0.0);
+        taken += w * part(nmse, check);
         total += w * nmse;
     }
-    if total > 0.0 { beyond / total } else { 0.0 }
+    if total > 0.0 { taken / total } else { 0.0 }
 }
 
 /// Gives every gap in `gaps` (one run, one channel list) the least floor of each channel
@@ -317,16 +330,18 @@ fn window_time(case: &Case, k: usize) -> f64 {
 /// one speed, and projects on the prediction times τ no more than by chance.)
 pub(crate) fn gain_drift(case: &Case, cmp: &Comparison, c: usize) -> (f64, f64) {
     let (m, p, offset) = (&case.measured[c], &cmp.predicted[c], cmp.sensors[c].offset);
-    let kept: Vec<usize> = case.window.clone().filter(|&k| case.kept(c, k)).collect();
-    let u = |k: usize| (p[k] - offset) * window_time(case, k);
-    let (sru, suu) = kept.iter().fold((0.0, 0.0), |(a, b), &k| {
-        (a + (m[k] - p[k]) * u(k), b + u(k) * u(k))
-    });
-    let beta = if suu > 0.0 { sru / suu } else { 0.0 };
-    let rss: f64 = kept
+    // (residual, regressor) of every kept sample of the window
+    let ru: Vec<(f64, f64)> = case
+        .window
+        .clone()
+        .filter(|&k| case.kept(c, k))
+        .map(|k| (m[k] - p[k], (p[k] - offset) * window_time(case, k)))
+        .collect();
+    let (sru, suu) = ru
         .iter()
-        .map(|&k| (m[k] - p[k] - beta * u(k)).powi(2))
-        .sum();
+        .fold((0.0, 0.0), |(a, b), &(r, u)| (a + r * u, b + u * u));
+    let beta = if suu > 0.0 { sru / suu } else { 0.0 };
+    let rss: f64 = ru.iter().map(|&(r, u)| (r - beta * u).powi(2)).sum();
     (beta, rss / case.energy[c])
 }
 
