@@ -39,6 +39,11 @@ them is the most expensive answer to get wrong):
   one of them named, and each one's share of the gain);
 - `speed_friction`: a Coulomb friction whose force grows as the square of the speed,
   300–600 N at 10 m/s (expect friction named, its change between the runs reported);
+- `speed_coupling`: the track belt as a string under a tension that grows as the square
+  of the speed (the belt's centrifugal tension), 1.0–2.0e5 N at 10 m/s: each wheel is
+  pulled towards its neighbours by T·(z_j − z_i)/d_ij over the span d_ij between their
+  stations (0.66–0.68 m), a stiffness of 1.5–3e5 N/m at 10 m/s and 2.25× that at 15
+  m/s (expect track_coupling named, with its change between the runs);
 - `gain_drift`: one channel's gain drifts linearly by 15–40 % (either way) along each
   run, a sensor warming up (expect *sensor*, the channel named with its gain drift);
 - `gyro_delay`: the pitch-rate gyro delayed by 20–60 ms (expect *sensor*, pitch_rate
@@ -98,7 +103,7 @@ RATES = [200, 500, 1000, 100]
 MEASURED_RATES = [100, 200, 500, 1000, 2000, 200, 100]
 KINDS = ["progressive_stop", "none", "v2_wheel_damper", "hull_bending", "sensor_delay", "sensor_flip", "stop+delay"]
 NEW_KINDS = ["hysteresis", "periodic", "clipping", "stuck", "spikes", "stop+friction", "stop+friction+asymmetry", "speed_friction",
-             "gain_drift", "gyro_delay"]
+             "speed_coupling", "gain_drift", "gyro_delay"]
 TARGETS = {"inside": 0.90, "null": 0.90, "outside": 0.90, "sensor": 0.90, "shrink": 0.80, "seconds": 30.0,
            "new": 0.90, "quality": 0.90, "several": 0.90}
 DT = 1e-3
@@ -179,6 +184,7 @@ class Truth:
     periodic: tuple[float, float] | None = None  # (F0 N, shoe pitch m)
     quality: tuple[str, str, float] | None = None  # (channel, "clipping" | "stuck" | "spikes", size)
     friction: float | None = None  # Coulomb force N (at 10 m/s for speed_friction)
+    tension: float | None = None  # the track belt's tension N at 10 m/s (speed_coupling)
     asymmetry: float = 0.0  # extra rebound damping, a fraction of c_s
     inputs: Inputs | None = None  # the inputs measured as a ride test measures them
 
@@ -277,7 +283,20 @@ def truth_run(rng: np.random.Generator, truth: Truth, speed: float, seed: int, d
             return out
 
         wheel_time = shoes
-    rhs = paper_rhs(p, l, road, progressive if truth.stop else None, v2 if truth.c2 else None, bend, wheel_time, internal)
+    belt = None
+    if truth.tension is not None:
+        tension = truth.tension * (speed / 10.0) ** 2
+        spans = -np.diff(l)  # m, front to rear
+
+        def belt(zw: Vec) -> Vec:
+            pull = tension * np.diff(zw) / spans  # N, span i's pull up on wheel i
+            out = np.zeros(5)
+            out[:-1] += pull
+            out[1:] -= pull
+            return out
+
+    rhs = paper_rhs(p, l, road, progressive if truth.stop else None, v2 if truth.c2 else None, bend, wheel_time, internal,
+                    belt)
     n = round(total / dt)
     y = np.zeros(16 if bend else 14 + (internal[0] if internal else 0))
     # start from the static state on a flat road: the first LEAD seconds are dropped
@@ -464,6 +483,8 @@ def draw(kind: str, rng: np.random.Generator, channels: list[str]) -> Truth:
         t.asymmetry = 0.3 + 0.3 * rng.random()
     if kind == "speed_friction":
         t.friction = 300.0 + 300.0 * rng.random()
+    if kind == "speed_coupling":
+        t.tension = 1.0e5 + 1.0e5 * rng.random()
     if kind == "hysteresis":
         # k_h 0.3-0.8 of the suspension's stiffness, saturating at k_h/(2 beta): a yield
         # deflection 1/(2 beta) of 3-8 mm, about half the RMS suspension deflection
@@ -494,6 +515,11 @@ def score(truth: Truth, d: dict[str, Any]) -> tuple[str, bool, str]:
         trend = v.get("run_dependent")
         said += f" trend {trend['message'] if trend else '-'}"
         return "several", v["kind"] == "effect" and "friction" in v["effects"], said
+    if k == "speed_coupling":
+        trend = v.get("run_dependent")
+        said += f" trend {trend['message'] if trend else '-'}"
+        named = v["kind"] == "effect" and "track_coupling" in v["effects"]
+        return "several", named and trend is not None and trend["effect"] == "track_coupling", said
     if k == "hysteresis":
         return "new", v["kind"] not in ("none", "sensor", "error"), said
     if k == "periodic":
@@ -803,7 +829,7 @@ def report(rows: list[tuple[str, bool, float, int, float | None]]) -> int:
         "sensor": "sensor faults named as sensor, with the channel",
         "new": "new kinds (hysteresis, periodic) not called none",
         "quality": "clipping, stuck, spikes named as data quality",
-        "several": "two or three effects all named; a speed-dependent friction named",
+        "several": "two or three effects all named; a speed-dependent friction or coupling named with its trend",
     }
     for cls, name in names.items():
         got = [hit for c, hit, *_ in rows if c == cls]

@@ -52,6 +52,7 @@ def paper_rhs(
     bending: Bending | None = None,
     wheel_time: Callable[[float], Vec] | None = None,
     internal: tuple[int, Callable[[Vec, Vec, Vec], tuple[Vec, Vec]]] | None = None,
+    wheel_state: Callable[[Vec], Vec] | None = None,
 ) -> Callable[[float, Vec], Vec]:
     """dy/dt of the 14-state model (paper mode: no gravity, bilateral quadratic wheel),
     16 states with a bending mode. `p` holds mb, inertia, mw, ks, cs, cw, k1, k2 (SI; the
@@ -62,7 +63,9 @@ def paper_rhs(
     `wheel_time(t)` an added force (N, on each wheel, up) at time t, an excitation the
     road does not carry; `internal = (n, f)` n more states (after the 14 rigid ones, not
     with a bending mode) of an element with internal state in each suspension, `f(defl,
-    rate, s)` giving its force on the hull (N, up) and the states' rates."""
+    rate, s)` giving its force on the hull (N, up) and the states' rates;
+    `wheel_state(zw)` an added force (N, on each wheel, up) for the wheels' heights zw
+    (m), one wheel pulling on another."""
     l = stations
 
     def rhs(t: float, y: Vec) -> Vec:
@@ -88,7 +91,7 @@ def paper_rhs(
         out[:7] = y[7:14]
         out[7] = fs.sum() / p["mb"]
         out[8] = (l * fs).sum() / p["inertia"]
-        out[9:14] = (fc - fs) / p["mw"]
+        out[9:14] = (fc - fs + (wheel_state(zw) if wheel_state is not None else 0.0)) / p["mw"]
         if internal is not None:
             out[14 : 14 + internal[0]] = ds
         if bending is not None:

@@ -66,7 +66,7 @@ NUMPY_KINDS = {"none": "none", "sensor_delay": "sensor", "sensor_flip": "sensor"
 # fault changes no mechanism (none); a stop behind a delayed sensor is the stop, the fault
 # corrected; kinds no hypothesis can be are `outside`
 LABELS = NUMPY_KINDS | {"stop+delay": "bump_stop", "stop+friction+asymmetry": "bump_stop+friction+damper_asymmetry",
-                        "speed_friction": "friction", "clipping": "none", "stuck": "none", "spikes": "none",
+                        "speed_friction": "friction", "speed_coupling": "track_coupling", "clipping": "none", "stuck": "none", "spikes": "none",
                         "gain_drift": "sensor", "gyro_delay": "sensor"}
 OUTSIDE = "outside"
 TARGET_COVERAGE = (0.85, 0.95)
