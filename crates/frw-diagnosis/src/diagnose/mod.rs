@@ -158,6 +158,9 @@ struct Fits {
     /// Whether the best single candidate is claimed.
     claimed: bool,
     candidates: Vec<CandidateRow>,
+    /// Every structure fitted, the combinations not kept too: where a second round on
+    /// the same runs starts each one from ([`fit_stages`]).
+    tried: Vec<CandidateRow>,
     /// Each chosen effect's share of the held-out score's fall from the null's, in the
     /// order chosen.
     shares: Vec<(String, f64)>,
@@ -231,7 +234,11 @@ pub fn diagnose_again(
 /// delayed or flipped, the candidates are fitted a second time with every sensor
 /// normal, and the two are judged as two hypotheses about the sensors: the one
 /// whose chosen structure scores better on the held-out runs stands, and the
-/// simulations of both are counted. A real sensor fault survives a better model: when
+/// simulations of both are counted. The second round starts each structure from its
+/// first-round fit alone ([`fit()`]'s warm start): the sensors' priors move the fitted
+/// physics little, and every start was tried in the first round (on the slowest case
+/// of the independent bench, a three-effect truth, the second round took as long as
+/// the first, 50 s of a 120 s diagnosis). A real sensor fault survives a better model: when
 /// the first round's chosen model, correlated with the first fit run, makes every
 /// sensor as the nominal did ([`confirms`]), that round stands at the cost of one
 /// simulation.
@@ -265,7 +272,7 @@ fn fit_stages<'a>(
     let mut normal = cx.clone();
     let priors = vec![Prior::default(); cx.fits[0].priors.len()];
     let ng_normal = judge_gap(&mut normal, Some(&priors))?;
-    let fits_normal = fit_candidates(&mut normal, &ng_normal, earlier, iterations)?;
+    let fits_normal = fit_candidates(&mut normal, &ng_normal, &fits.tried, iterations)?;
     if fits_normal.chosen().score < fits.chosen().score {
         Ok((normal, ng_normal, fits_normal))
     } else {
@@ -753,6 +760,7 @@ fn fit_candidates(
             && (open || helped.contains(e) || !e.applies(nominal, &[]))
     };
     let mut combined: Option<Judged> = None;
+    let mut tried = candidates.clone();
     let mut steps = vec![];
     if claimed {
         let first = &ranked[0];
@@ -778,6 +786,7 @@ fn fit_candidates(
                 })
                 .collect();
             sims += spent(&more);
+            tried.extend(more.iter().map(|j| row(j, score)));
             let Some(top) = more.into_iter().min_by(|a, b| a.score.total_cmp(&b.score)) else {
                 break;
             };
@@ -809,6 +818,7 @@ fn fit_candidates(
         combined,
         claimed,
         candidates,
+        tried,
         shares,
     })
 }
