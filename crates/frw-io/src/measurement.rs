@@ -367,5 +367,32 @@ role = "fit"
             "profile = \"course.csv\"\nbetween = \"cubic\"",
         ));
         assert!(e.contains("m.toml:4") && e.contains("band-limited"), "{e}");
+        // the course's own noise and footprint: physical values only, with the key
+        let course = |extra: &str| {
+            err(&GOOD.replace(
+                "profile = \"course.csv\"",
+                &format!("profile = \"course.csv\"\n{extra}"),
+            ))
+        };
+        let e = course("noise = -0.3");
+        assert!(e.contains("m.toml:4") && e.contains("course.noise"), "{e}");
+        let e = course("footprint = 0.0");
+        assert!(
+            e.contains("m.toml:4") && e.contains("course.footprint"),
+            "{e}"
+        );
+        let e = course("footprint = \"wide\"");
+        assert!(e.contains("m.toml:4") && e.contains("footprint"), "{e}");
+    }
+
+    #[test]
+    fn a_course_s_noise_and_footprint_are_read() {
+        let text = GOOD.replace(
+            "profile = \"course.csv\"",
+            "profile = \"course.csv\"\nz_unit = \"mm\"\nnoise = 0.3\nfootprint = 0.1",
+        );
+        let m = MeasurementFile::parse(&text, Path::new("m.toml")).unwrap();
+        assert_eq!(m.spec.course.noise, Some(0.3));
+        assert_eq!(m.spec.course.footprint, Some(0.1));
     }
 }

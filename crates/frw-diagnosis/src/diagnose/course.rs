@@ -4,6 +4,7 @@
 
 use std::sync::{Arc, Mutex};
 
+use crate::diagnose::inputs::RoadError;
 use crate::error::Result;
 use frw_core::road::Profile;
 
@@ -14,6 +15,8 @@ use frw_core::road::Profile;
 pub struct Course {
     profile: Arc<Profile>,
     between: Between,
+    error: Option<RoadError>,
+    footprint: Option<f64>,
     roads: Mutex<Vec<([u64; 4], Arc<Profile>)>>,
 }
 
@@ -37,18 +40,45 @@ const STRETCH_MARGIN: f64 = 10.0;
 const STRETCH_GRID: f64 = 50.0;
 
 impl Course {
-    /// Course `profile`, read as `between` says, with no road read from it yet.
+    /// Course `profile`, read as `between` says, with no road read from it yet, taken as
+    /// exact.
     pub fn new(profile: Arc<Profile>, between: Between) -> Arc<Course> {
+        Course::measured(profile, between, None, None)
+    }
+
+    /// Course `profile`, read as `between` says, whose own error is `error` (in space:
+    /// [`RoadError::fs`] in samples per metre; the profile then its Wiener estimate) and
+    /// whose profilometer averaged the road over `footprint` (m).
+    pub fn measured(
+        profile: Arc<Profile>,
+        between: Between,
+        error: Option<RoadError>,
+        footprint: Option<f64>,
+    ) -> Arc<Course> {
         Arc::new(Course {
             profile,
             between,
+            error,
+            footprint,
             roads: Mutex::new(Vec::new()),
         })
     }
 
-    /// The profile as given.
+    /// The profile as given (its Wiener estimate where its error was found).
     pub fn profile(&self) -> &Arc<Profile> {
         &self.profile
+    }
+
+    /// The profile's own error, in space ([`Course::measured`]).
+    pub fn error(&self) -> Option<RoadError> {
+        self.error
+    }
+
+    /// The finest wavenumber the profile resolves (cycles/m): 0.4 of its sampling
+    /// wavenumber, or its footprint's −3 dB point (0.44/footprint) where that is coarser.
+    pub fn resolution(&self) -> f64 {
+        let sampled = 0.4 / self.profile.dx();
+        self.footprint.map_or(sampled, |l| sampled.min(0.44 / l))
     }
 
     /// [`course_road`] of the profile at `cut` (cycles/m) and spacing `fine` (m), over

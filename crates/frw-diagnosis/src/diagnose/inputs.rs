@@ -50,6 +50,9 @@ const SEGMENT: f64 = 8.0;
 pub enum ErrorSource {
     /// The road channel's own spectrum, where it stops following the road's slope.
     Spectrum,
+    /// The measurement description's `noise` (the course's or the road channel's), the
+    /// road's level and slope fitted to the spectrum with that noise held.
+    Description,
 }
 
 /// A road channel's spectrum as a road and an error independent of it: S(f) = A·f^−w
@@ -87,12 +90,49 @@ impl RoadError {
     pub fn error_psd(&self, f: f64) -> f64 {
         self.gain(f) * self.noise
     }
+
+    /// This error, estimated on a profile sampled in space (`fs` samples per metre,
+    /// PSDs per cycle/m, [`estimate`] on a course), as a road channel in time at speed
+    /// `v` (m/s) would show it: S(f) = G(f/v)/v, so the level becomes A·v^(w−1), the
+    /// noise N/v and the rate fs·v; the rms is the same.
+    pub fn at_speed(&self, v: f64) -> RoadError {
+        RoadError {
+            level: self.level * v.powf(self.waviness - 1.0),
+            noise: self.noise / v,
+            fs: self.fs * v,
+            ..*self
+        }
+    }
 }
 
 /// The error of road channel `z` sampled at `fs` (Hz), if its spectrum shows one
 /// (module doc). `None` for a channel too short to fit, or whose spectrum follows the
 /// road's slope to the top of its band.
 pub fn estimate(z: &[f64], fs: f64) -> Option<RoadError> {
+    let (e, f) = fitted(z, fs, None)?;
+    let top: Vec<f64> = f
+        .iter()
+        .filter(|fi| **fi >= 0.25 * fs)
+        .map(|fi| 1.0 - e.gain(*fi))
+        .collect();
+    let share = top.iter().sum::<f64>() / top.len().max(1) as f64;
+    (e.noise > 0.0 && share >= DETECT_SHARE).then_some(e)
+}
+
+/// The error of road channel `z` sampled at `fs` (Hz) whose noise is known (a
+/// measurement description's `noise`): white, `rms` (m) over the channel's band, N =
+/// 2·rms²/fs, the road's level and slope fitted to the spectrum with N held. `None` for
+/// a channel too short to fit.
+pub fn described(z: &[f64], fs: f64, rms: f64) -> Option<RoadError> {
+    fitted(z, fs, Some(2.0 * rms * rms / fs)).map(|(e, _)| RoadError {
+        source: ErrorSource::Description,
+        ..e
+    })
+}
+
+/// `A·f^−w + N` fitted to the Welch PSD of `z` (module doc), N held at `noise` where
+/// given, and the frequencies it was fitted at.
+fn fitted(z: &[f64], fs: f64, noise: Option<f64>) -> Option<(RoadError, Vec<f64>)> {
     let seg = ((SEGMENT * fs).round() as usize).min(z.len() / 4);
     if seg < 64 {
         return None;
@@ -123,11 +163,18 @@ pub fn estimate(z: &[f64], fs: f64) -> Option<RoadError> {
             sa += a * y;
             sn += n * y;
         }
-        let det = saa * snn - san * san;
-        let (mut big_a, mut big_n) = ((sa * snn - sn * san) / det, (saa * sn - san * sa) / det);
-        if !(big_n > 0.0) || !(big_a > 0.0) {
-            (big_a, big_n) = (sa / saa, 0.0);
-        }
+        let (big_a, big_n) = match noise {
+            Some(held) => ((sa - held * san) / saa, held),
+            None => {
+                let det = saa * snn - san * san;
+                let (a, n) = ((sa * snn - sn * san) / det, (saa * sn - san * sa) / det);
+                if n > 0.0 && a > 0.0 {
+                    (a, n)
+                } else {
+                    (sa / saa, 0.0)
+                }
+            }
+        };
         let cost = f
             .iter()
             .zip(&p)
@@ -161,13 +208,7 @@ pub fn estimate(z: &[f64], fs: f64) -> Option<RoadError> {
         rms: (noise * 0.5 * fs).sqrt(),
         source: ErrorSource::Spectrum,
     };
-    let top: Vec<f64> = f
-        .iter()
-        .filter(|fi| **fi >= 0.25 * fs)
-        .map(|fi| 1.0 - e.gain(*fi))
-        .collect();
-    let share = top.iter().sum::<f64>() / top.len().max(1) as f64;
-    (noise > 0.0 && share >= DETECT_SHARE).then_some(e)
+    (level > 0.0).then_some((e, f))
 }
 
 /// The Wiener estimate of the road under channel `z` with error `e` (module doc): the
@@ -202,7 +243,7 @@ pub fn wiener(z: &[f64], e: &RoadError) -> Vec<f64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha20Rng;
@@ -210,7 +251,14 @@ mod tests {
 
     /// A road of temporal PSD A·f^−w (random-phase bins with Gaussian amplitudes) at `fs`
     /// for `secs` s, and white noise of rms `sigma` on it.
-    fn road(a: f64, w: f64, fs: f64, secs: f64, sigma: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    pub(crate) fn road(
+        a: f64,
+        w: f64,
+        fs: f64,
+        secs: f64,
+        sigma: f64,
+        seed: u64,
+    ) -> (Vec<f64>, Vec<f64>) {
         let n = (fs * secs) as usize;
         let mut rng = ChaCha20Rng::seed_from_u64(seed);
         let df = fs / n as f64;
@@ -253,6 +301,44 @@ mod tests {
                 e.waviness
             );
         }
+    }
+
+    #[test]
+    fn a_described_noise_is_held_and_the_road_fitted_around_it() {
+        let (sigma, w, fs) = (3e-4, 2.2, 200.0);
+        let (_, noisy) = road(1e-5, w, fs, 60.0, sigma, 9);
+        let e = described(&noisy, fs, sigma).expect("fitted");
+        assert_eq!(e.source, ErrorSource::Description);
+        assert!((e.rms - sigma).abs() < 1e-15, "{}", e.rms);
+        assert!((e.noise - 2.0 * sigma * sigma / fs).abs() < 1e-18);
+        // the road's slope and level, fitted around the noise held, are the truth's
+        assert!((e.waviness - w).abs() < 0.15, "waviness {}", e.waviness);
+        assert!((e.level / 1e-5 - 1.0).abs() < 0.25, "level {}", e.level);
+        // a description overrides the spectrum: twice the noise is taken as given
+        let twice = described(&noisy, fs, 2.0 * sigma).expect("fitted");
+        assert!((twice.rms - 2.0 * sigma).abs() < 1e-15);
+    }
+
+    #[test]
+    fn an_error_in_space_reads_in_time_as_the_speed_maps_it() {
+        // a course's error at 40 samples per metre, G(n) = A n^-w + N
+        let e = RoadError {
+            level: 3e-6,
+            waviness: 2.3,
+            noise: 4e-9,
+            fs: 40.0,
+            rms: (4e-9f64 * 20.0).sqrt(),
+            source: ErrorSource::Spectrum,
+        };
+        let v = 12.5;
+        let t = e.at_speed(v);
+        for f in [0.5, 3.0, 40.0, 200.0] {
+            // S(f) = G(f/v)/v, for the road and for the error the estimate misses
+            assert!((t.signal(f) / (e.signal(f / v) / v) - 1.0).abs() < 1e-12);
+            assert!((t.error_psd(f) / (e.error_psd(f / v) / v) - 1.0).abs() < 1e-12);
+        }
+        assert!((t.fs - 500.0).abs() < 1e-12);
+        assert!((t.rms - (t.noise * 0.5 * t.fs).sqrt()).abs() < 1e-15);
     }
 
     #[test]

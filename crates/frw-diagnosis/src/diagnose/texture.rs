@@ -24,6 +24,7 @@ use rand_chacha::ChaCha20Rng;
 use crate::diagnose::candidates::Structure;
 use crate::diagnose::compare::{Case, Held, compare};
 use crate::diagnose::fit::{Fitted, shifted};
+use crate::diagnose::measured::RoadInput;
 use crate::error::Result;
 use frw_core::channels::Channels;
 use frw_core::road::Profile;
@@ -160,10 +161,16 @@ pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
 }
 
 /// The wavenumber up to which `case`'s road is measured (cycles/m: 0.4 of its rate at
-/// its mean speed), and its fastest speed (m/s).
+/// its mean speed, or a course's own resolution where that is coarser: its spacing's,
+/// or its profilometer's footprint's), and its fastest speed (m/s).
 fn resolved(case: &Case) -> (f64, f64) {
     let (lo, hi) = case.run.speed_range();
-    (0.4 * case.run.fs / (0.5 * (lo + hi)).max(0.1), hi)
+    let sampled = 0.4 * case.run.fs / (0.5 * (lo + hi)).max(0.1);
+    let n_c = match &case.run.road {
+        RoadInput::Course { course, .. } => sampled.min(course.resolution()),
+        RoadInput::Sampled { .. } => sampled,
+    };
+    (n_c, hi)
 }
 
 /// Finest road wavenumber the texture is taken to reach (cycles/m): the nominal

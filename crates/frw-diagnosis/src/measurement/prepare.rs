@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::align::{ALIGN_RATE, align};
 use super::{AlignMethod, CourseSpec, Dropouts, MeasurementSpec, Role, RunSpec, SpeedKind};
+use crate::diagnose::inputs::{self, RoadError};
 use crate::diagnose::measured::{Course, MeasuredRun, RoadInput, low_passed, speed_travel};
 use crate::error::{Error, Result};
 use frw_core::road::Profile;
@@ -122,6 +123,33 @@ pub fn course_profile(spec: &CourseSpec, x: &[f64], z: &[f64]) -> Result<Profile
     Ok(Profile::through(&x, &z, dx)?)
 }
 
+/// Course `p` as `spec` measured it: with the description's `noise` (rms, in the
+/// elevation's unit), its error in space ([`inputs::described`], wavenumber for
+/// frequency) and its Wiener estimate in its place; as it is, taken as exact, without
+/// one (or with `noise = 0`).
+///
+/// A course's noise is not searched for in its spectrum as a road channel's is: a
+/// profile resolves wavelengths down to centimetres, where real roads leave ISO 8608's
+/// slope (macrotexture flattens the spectrum just as noise does), and the search found
+/// 1.6 mm of "noise" on the exact 25-mm course of an `frw twin --layout logger` case,
+/// whose synthetic road flattens above 8 cycles/m. The profilometer's specification
+/// says what its noise is.
+fn measured_course(
+    spec: &CourseSpec,
+    p: Arc<Profile>,
+) -> Result<(Arc<Profile>, Option<RoadError>)> {
+    let (_, fz) = spec.scales()?;
+    let Some(e) = spec
+        .noise
+        .and_then(|n| inputs::described(p.z(), 1.0 / p.dx(), n * fz))
+        .filter(|e| e.noise > 0.0)
+    else {
+        return Ok((p, None));
+    };
+    let z = inputs::wiener(p.z(), &e);
+    Ok((Arc::new(Profile::new(p.x_start(), p.dx(), z)?), Some(e)))
+}
+
 /// Prepares every run of `spec` (data in `raw`, one per `spec.runs`) on `course` for
 /// the nominal model `nominal`. `min_seconds` is the shortest segment worth keeping.
 pub(crate) fn prepare(
@@ -133,7 +161,13 @@ pub(crate) fn prepare(
 ) -> Result<Prepared> {
     let sensors = spec.validate(nominal.comfort.seat_x)?;
     let speed_cols = spec.speed_columns()?;
-    let shared = Course::new(course, spec.course.between);
+    let (course, error) = measured_course(&spec.course, course)?;
+    let shared = Course::measured(
+        course.clone(),
+        spec.course.between,
+        error,
+        spec.course.footprint,
+    );
     let mut out = Prepared {
         fit: vec![],
         holdout: vec![],
@@ -621,6 +655,8 @@ fn prepare_run(
             continue;
         }
         let seg_travel = speed_travel(&label, fs, &speed[a..b])?;
+        // the course's error as this segment's wheels meet it, at its mean speed
+        let seg_speed = seg_travel.distance(secs) / secs.max(1e-9);
         let tag = if segments.len() > 1 || a > 0 || b < n {
             format!("{} [{:.1}–{:.1} s]", rs.name, t_of(a), t_of(b - 1))
         } else {
@@ -643,7 +679,7 @@ fn prepare_run(
                 course: shared.clone(),
                 start: start + travel.distance(a as f64 / fs),
             },
-            road_error: None,
+            road_error: shared.error().map(|e| e.at_speed(seg_speed)),
             anti_alias,
             resampled: false,
             logged_fs: fs,
@@ -668,6 +704,7 @@ fn prepare_run(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diagnose::measured::Between;
 
     #[test]
     fn a_course_in_m_and_mm_is_read_at_its_own_units() {
@@ -680,6 +717,8 @@ mod tests {
             z_unit: z_unit.map(Into::into),
             dx: None,
             between: Default::default(),
+            noise: None,
+            footprint: None,
         };
         // a profilometer's file: x in m every 5 cm, z in mm
         let x: Vec<f64> = (0..200).map(|k| 0.05 * k as f64).collect();
@@ -695,6 +734,88 @@ mod tests {
         assert!((cm.dx() - 5e-4).abs() < 1e-15);
         let e = course_profile(&spec("m", None, Some("inch")), &x, &z).unwrap_err();
         assert!(e.to_string().contains("course.z_unit"), "{e}");
+    }
+
+    fn course_spec(noise: Option<f64>, footprint: Option<f64>) -> CourseSpec {
+        CourseSpec {
+            profile: "course.csv".into(),
+            x_column: "x".into(),
+            z_column: "z".into(),
+            unit: "m".into(),
+            x_unit: None,
+            z_unit: Some("mm".into()),
+            dx: None,
+            between: Default::default(),
+            noise,
+            footprint,
+        }
+    }
+
+    /// A class D road of 600 m at 25 mm (G(n) = 1.024e-5·n^−2 m²/(cycles/m), random
+    /// phases up to its Nyquist wavenumber, not frw's ISO-band synthesis), and the same
+    /// with white noise of `sigma` m on it, as a profilometer with that noise gives it.
+    fn courses(sigma: f64) -> (Arc<Profile>, Arc<Profile>) {
+        let dx = 0.025;
+        let (clean, noisy) = inputs::tests::road(1.024e-5, 2.0, 1.0 / dx, 600.0, sigma, 5);
+        let p = |z: Vec<f64>| Arc::new(Profile::new(0.0, dx, z).unwrap());
+        (p(clean), p(noisy))
+    }
+
+    fn rms_from(a: &[f64], b: &[f64]) -> f64 {
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+    }
+
+    #[test]
+    fn a_described_course_noise_is_taken_in_the_elevation_s_unit_and_its_estimate_driven() {
+        let sigma = 1e-3;
+        let (clean, noisy) = courses(sigma);
+        // 1 mm described (z in mm)
+        let (est, e) = measured_course(&course_spec(Some(1.0), None), noisy.clone()).unwrap();
+        let e = e.expect("described");
+        assert_eq!(e.source, inputs::ErrorSource::Description);
+        assert!((e.rms - sigma).abs() < 1e-12, "{}", e.rms);
+        // in space: the rate is the course's samples per metre
+        assert!((e.fs - 1.0 / clean.dx()).abs() < 1e-9);
+        // the profile the model drives is its Wiener estimate, nearer the road (the
+        // noise is removed only above ~14 cycles/m, where it exceeds the road), by as
+        // much as the error it still misses says
+        let (before, after) = (rms_from(noisy.z(), clean.z()), rms_from(est.z(), clean.z()));
+        assert!(after < 0.9 * before, "{after} against {before}");
+        let dn = 0.01;
+        let missed: f64 = (1..(0.5 * e.fs / dn) as usize)
+            .map(|k| e.error_psd(k as f64 * dn) * dn)
+            .sum();
+        let ratio = after * after / missed;
+        assert!(
+            (0.7..1.4).contains(&ratio),
+            "measured over predicted {ratio}"
+        );
+        // noise = 0 says the course is exact: nothing estimated, nothing filtered
+        let (same, none) = measured_course(&course_spec(Some(0.0), None), noisy.clone()).unwrap();
+        assert!(none.is_none() && Arc::ptr_eq(&same, &noisy));
+    }
+
+    #[test]
+    fn a_course_without_a_described_noise_is_taken_as_exact() {
+        // frw's own synthetic road at 25 mm flattens above 8 cycles/m, as a noisy
+        // profile would: no noise is read into it
+        let synthetic = Arc::new(Scenario::default().road.spec().synthesize(600.0).unwrap());
+        let (same, none) = measured_course(&course_spec(None, None), synthetic.clone()).unwrap();
+        assert!(none.is_none() && Arc::ptr_eq(&same, &synthetic));
+        let (_, noisy) = courses(1e-3);
+        let (same, none) = measured_course(&course_spec(None, None), noisy.clone()).unwrap();
+        assert!(none.is_none() && Arc::ptr_eq(&same, &noisy));
+    }
+
+    #[test]
+    fn a_footprint_coarser_than_the_spacing_sets_the_course_s_resolution() {
+        let (clean, _) = courses(0.0);
+        let sampled = Course::measured(clean.clone(), Between::Linear, None, None);
+        assert!((sampled.resolution() - 0.4 / clean.dx()).abs() < 1e-9);
+        let wide = Course::measured(clean.clone(), Between::Linear, None, Some(0.25));
+        assert!((wide.resolution() - 0.44 / 0.25).abs() < 1e-9);
+        let narrow = Course::measured(clean.clone(), Between::Linear, None, Some(0.001));
+        assert!((narrow.resolution() - 0.4 / clean.dx()).abs() < 1e-9);
     }
 
     #[test]

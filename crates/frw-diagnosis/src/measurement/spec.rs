@@ -89,6 +89,16 @@ pub struct CourseSpec {
     /// samples).
     #[serde(default)]
     pub between: Between,
+    /// The profile's own noise, rms in the elevation's unit (optional): the course's
+    /// error is then this, not one searched for in its spectrum (docs/diagnosis.md
+    /// "Inputs measured as a ride test measures them").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<f64>,
+    /// The profilometer's footprint along the road (m, optional): the length it
+    /// averages the road over, so the profile resolves wavenumbers up to about
+    /// 0.44/footprint cycles/m (its moving average's −3 dB point) and no finer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub footprint: Option<f64>,
 }
 
 impl CourseSpec {
@@ -415,6 +425,26 @@ impl MeasurementSpec {
         }
         self.speed_columns()?;
         self.course.scales()?;
+        if let Some(n) = self.course.noise
+            && !(n >= 0.0 && n.is_finite())
+        {
+            return Err(Error::param(
+                "course.noise",
+                n,
+                "must be a finite rms >= 0, in the elevation's unit",
+                "e.g. 0.3 with z in mm, or leave it out to estimate it from the profile",
+            ));
+        }
+        if let Some(l) = self.course.footprint
+            && !(l > 0.0 && l.is_finite())
+        {
+            return Err(Error::param(
+                "course.footprint",
+                l,
+                "must be a finite length > 0 m",
+                "e.g. 0.1 for a 10 cm contact wheel or laser footprint, or leave it out",
+            ));
+        }
         self.time.scale()?;
         if !(self.dropouts.max_gap >= 0.0 && self.dropouts.max_gap.is_finite()) {
             return Err(Error::param(

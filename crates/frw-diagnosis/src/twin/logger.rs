@@ -252,6 +252,8 @@ pub fn make_logger_case(
             dx: None,
             // the truth drove the course's linear interpolant
             between: Between::Linear,
+            noise: None,
+            footprint: None,
         },
         speed: SpeedSpec {
             source: SpeedKind::Speed,

@@ -129,6 +129,8 @@ pub fn course_csv(data: &[u8]) {
         z_unit: (pick & 8 != 0).then(|| UNITS[((pick >> 6) & 3) as usize].into()),
         dx: (pick & 0x30 == 0x30).then_some(0.01),
         between: Between::Linear,
+        noise: None,
+        footprint: None,
     };
     // a spacing far finer than the course is long is refused before it is allocated
     if let Ok(p) = course_profile(&spec, x, z) {
