@@ -9,7 +9,9 @@ use frw_core::channels::Columns;
 use frw_core::road::Profile;
 use frw_core::scenario::Scenario;
 use frw_core::wheel::Contact;
+use frw_diagnosis::diagnose::inputs::ErrorSource;
 use frw_diagnosis::diagnose::measured::MeasuredRun;
+use frw_diagnosis::diagnose::verdict::VerdictKind;
 use frw_diagnosis::diagnose::{Diagnosis, Options, diagnose};
 use frw_diagnosis::measurement::{RawRun, RunPrep, Series, diagnose_measurement};
 use frw_diagnosis::twin::logger::{LoggerCase, make_logger_case};
@@ -118,6 +120,47 @@ fn a_logger_twin_without_an_effect_says_none_as_its_ideal_layout() {
         "{:?}",
         log.shrink.chosen_cost
     );
+}
+
+#[test]
+fn a_described_course_noise_reaches_every_run_as_its_wheels_meet_it_and_none_stays_none() {
+    let opt = TwinOptions {
+        duration: 30.0,
+        ..TwinOptions::default()
+    };
+    let (_, mut case) = make_logger_case(&nominal(), Hidden::None, 5, &opt, "c").unwrap();
+    // a profilometer of 0.2 mm noise (the course is in m); the course itself is exact,
+    // so its Wiener estimate loses true content, which the floor then carries
+    case.spec.course.noise = Some(2e-4);
+    let course = Profile::from_samples(&case.course.0, &case.course.1).unwrap();
+    let dx = course.dx();
+    let raws: Vec<RawRun> = case.runs.iter().map(|r| raw(r, &case)).collect();
+    let md = diagnose_measurement(
+        &case.spec,
+        &nominal(),
+        Arc::new(course),
+        &raws,
+        &Options::default(),
+    )
+    .unwrap();
+    let d = md.diagnosis;
+    assert!(!d.inputs.is_empty());
+    // every segment of every run (a dropout splits one), at a speed the runs drove
+    let lo = md
+        .runs
+        .iter()
+        .map(|r| r.speed[1])
+        .fold(f64::INFINITY, f64::min);
+    let hi = md.runs.iter().map(|r| r.speed[2]).fold(0.0, f64::max);
+    for row in &d.inputs {
+        let e = row.road_error.expect("described");
+        assert_eq!(e.source, ErrorSource::Description);
+        assert!((e.rms - 2e-4).abs() < 1e-12, "{}", e.rms);
+        // in time at the segment's mean speed: the course's samples per metre times it
+        let v = e.fs * dx;
+        assert!(v > lo && v < hi, "{v} m/s against {lo}-{hi} m/s");
+    }
+    assert_eq!(d.verdict.kind, VerdictKind::None, "{:?}", d.verdict);
 }
 
 #[test]

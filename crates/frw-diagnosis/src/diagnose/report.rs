@@ -244,9 +244,9 @@ pub struct InputRow {
     /// Run label.
     pub run: String,
     /// The road channel's error estimated from its spectrum (its noise and folded texture
-    /// as one flat PSD), where one was found: the model then drove over the channel's
-    /// Wiener estimate ([`crate::diagnose::inputs`]). `None`: the road was taken as
-    /// measured.
+    /// as one flat PSD), where one was found, or a course's described one (in time, as
+    /// the run's wheels met it): the model then drove over the road's Wiener estimate
+    /// ([`crate::diagnose::inputs`]). `None`: the road was taken as measured.
     pub road_error: Option<crate::diagnose::inputs::RoadError>,
 }
 
