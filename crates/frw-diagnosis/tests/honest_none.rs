@@ -331,4 +331,19 @@ fn a_friction_whose_force_changes_with_speed_is_named_with_its_trend() {
         "{rd:?}"
     );
     assert!(rd.message.contains("would tell"), "{}", rd.message);
+    // the weights say what the verdict says: the form at each run's own size, not a
+    // mechanism outside those compared (one size for both runs leaves the held-out
+    // run's residual beyond its floor, the form refitted there does not)
+    let w = |h: &str| {
+        d.verdict
+            .weights
+            .iter()
+            .find(|r| r.hypothesis == h)
+            .map_or(0.0, |r| r.weight)
+    };
+    assert!(
+        w("friction") > 0.5 && w("friction") > w("outside"),
+        "{:?}",
+        d.verdict.weights
+    );
 }

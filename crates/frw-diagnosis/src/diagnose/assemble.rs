@@ -170,7 +170,14 @@ pub(super) fn assemble(
         weights: weight_rows(
             weights,
             &faults,
-            verdict::beyond_floor(&gap_after, &checks, &hold_case.weights),
+            verdict::beyond_floor(&verdict::nmse_of(&gap_after), &checks, &hold_case.weights),
+            run_dependent
+                .as_ref()
+                .filter(|rd| rd.holdout_nmse.len() == checks.len())
+                .map(|rd| {
+                    let left = verdict::beyond_floor(&rd.holdout_nmse, &checks, &hold_case.weights);
+                    (rd.effect.as_str(), left)
+                }),
         ),
         margin,
         best: best.map_or("-".into(), |b| b.st.name()),
@@ -459,10 +466,27 @@ pub(super) fn assemble(
 
 /// The weights' rows, heaviest first: the null named `none`, or `sensor` when sensor
 /// faults were found (recalibration with them corrected), and [`OUTSIDE`] with share
-/// `outside` of the whole, the hypotheses compared sharing the rest as their bootstrap
-/// shares do.
-fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault], outside: f64) -> Vec<Weight> {
+/// `outside` of the whole (the chosen model's held-out residual beyond its floors,
+/// [`verdict::beyond_floor`]), the hypotheses compared sharing the rest as their
+/// bootstrap shares do. With `trend`, an effect named with its trend and the share
+/// beyond the floors it leaves refitted on the held-out runs: that form at each run's
+/// own size is a hypothesis the bootstrap does not compare (one size for both runs is
+/// another), and the trend test found it gaining the claim threshold over
+/// recalibration on each run on its own. It takes the null's weight (recalibration
+/// alone is what that test refuted) and what it explains of `outside`, added to its
+/// own; the other hypotheses keep theirs.
+fn weight_rows(
+    weights: Vec<(String, f64)>,
+    faults: &[SensorFault],
+    outside: f64,
+    trend: Option<(&str, f64)>,
+) -> Vec<Weight> {
     let outside = outside.clamp(0.0, 1.0);
+    // what an effect named with its trend explains at each run's own size
+    let (trend, left) = trend.map_or((None, outside), |(e, left)| {
+        let left = left.clamp(0.0, outside);
+        (Some((e, outside - left)), left)
+    });
     let mut rows: Vec<Weight> = weights
         .into_iter()
         .enumerate()
@@ -476,9 +500,22 @@ fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault], outside: f64
         })
         .chain(std::iter::once(Weight {
             hypothesis: OUTSIDE.into(),
-            weight: outside,
+            weight: left,
         }))
         .collect();
+    if let Some((e, explained)) = trend {
+        let null = rows
+            .iter_mut()
+            .find(|r| r.hypothesis == "none" || r.hypothesis == "sensor")
+            .map_or(0.0, |r| std::mem::take(&mut r.weight));
+        match rows.iter_mut().find(|r| r.hypothesis == e) {
+            Some(r) => r.weight += explained + null,
+            None => rows.push(Weight {
+                hypothesis: e.into(),
+                weight: explained + null,
+            }),
+        }
+    }
     rows.sort_by(|a, b| b.weight.total_cmp(&a.weight));
     rows
 }
@@ -487,7 +524,10 @@ fn weight_rows(weights: Vec<(String, f64)>, faults: &[SensorFault], outside: f64
 /// channels) that its input floors predict: what the road channel's error and the
 /// texture beyond its resolution leave ([`texture::floor`]) over each channel's NMSE.
 fn input_share(case: &Case, gap: &Gap, checks: &[residual::ResidualCheck]) -> f64 {
-    verdict::residual_share(gap, checks, &case.weights, |nmse, check| {
-        check.floor_texture.min(nmse)
-    })
+    verdict::residual_share(
+        &verdict::nmse_of(gap),
+        checks,
+        &case.weights,
+        |nmse, check| check.floor_texture.min(nmse),
+    )
 }

@@ -13,7 +13,7 @@
 
 use serde::Serialize;
 
-use super::{Judged, gain};
+use super::{Judged, gain, held_out};
 use crate::diagnose::compare::Case;
 use crate::diagnose::fit::{MAX_ITERATIONS, fit};
 use frw_core::scenario::Scenario;
@@ -55,6 +55,10 @@ pub struct RunDependence {
     pub holdout_gain: f64,
     /// In words, with the run that would settle speed against road.
     pub message: String,
+    /// Each channel's NMSE on the first held-out run under the form refitted on the
+    /// held-out runs (the residual the form leaves at that run's own size).
+    #[serde(skip)]
+    pub holdout_nmse: Vec<f64>,
 }
 
 fn mean_speed(cases: &[Case]) -> f64 {
@@ -151,6 +155,12 @@ pub(super) fn run_dependence(
             100.0 * fit_gain,
             100.0 * holdout_gain
         );
+        // what the form at the held-out run's own size leaves there
+        let holdout_nmse = holds[0]
+            .simulate(&j.st.scenario(nominal, &f_h.values))
+            .map(|sim| held_out(&holds[0], &sim, &f_h.sensors).nmse)
+            .unwrap_or_default();
+        sims += 1;
         return (
             Some(RunDependence {
                 effect,
@@ -160,6 +170,7 @@ pub(super) fn run_dependence(
                 fit_gain,
                 holdout_gain,
                 message,
+                holdout_nmse,
             }),
             sims,
         );

@@ -164,25 +164,29 @@ fn fit_level(check: &ResidualCheck) -> f64 {
 /// noise and its inputs' errors): what no hypothesis compared explains, the weight of
 /// "a mechanism outside them" (0 when every channel fits, towards 1 when the floor
 /// is a small part of what is left).
-pub(crate) fn beyond_floor(gap: &Gap, checks: &[ResidualCheck], weights: &[f64]) -> f64 {
-    residual_share(gap, checks, weights, |nmse, check| {
+pub(crate) fn beyond_floor(nmse: &[f64], checks: &[ResidualCheck], weights: &[f64]) -> f64 {
+    residual_share(nmse, checks, weights, |nmse, check| {
         (nmse - fit_level(check)).max(0.0)
     })
 }
 
-/// The share of the remaining residual on `gap` (channels weighted by `weights`, as in
-/// the cost) that `part` takes of each channel's NMSE, given its residual tests.
+/// Each channel's held-out NMSE on `gap`.
+pub(crate) fn nmse_of(gap: &Gap) -> Vec<f64> {
+    gap.channels.iter().map(|c| c.nrmse.powi(2)).collect()
+}
+
+/// The share of the remaining residual, each channel's NMSE `nmse` (weighted by
+/// `weights`, as in the cost), that `part` takes of it, given its residual tests.
 pub(crate) fn residual_share(
-    gap: &Gap,
+    nmse: &[f64],
     checks: &[ResidualCheck],
     weights: &[f64],
     part: impl Fn(f64, &ResidualCheck) -> f64,
 ) -> f64 {
     let (mut taken, mut total) = (0.0, 0.0);
-    for ((ch, check), w) in gap.channels.iter().zip(checks).zip(weights) {
-        let nmse = ch.nrmse.powi(2);
-        taken += w * part(nmse, check);
-        total += w * nmse;
+    for ((&e, check), w) in nmse.iter().zip(checks).zip(weights) {
+        taken += w * part(e, check);
+        total += w * e;
     }
     if total > 0.0 { taken / total } else { 0.0 }
 }
