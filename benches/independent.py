@@ -8,6 +8,8 @@ Kinds of truth (`--kinds`, all by default):
 
 - `progressive_stop`: F = k_p·max(0, |defl| − c)², signed, a smooth stop that the
   library's piecewise-linear `bump_stop` approximates (in-library: expect bump_stop);
+  c is 12–16 mm for a class D road and, with `--inputs measured`, scales with the road's
+  deflections (half on class C, twice on E; k_p inversely), so every stop is touched;
 - `none`: only parameter errors and sensor artefacts (expect nothing claimed);
 - `v2_wheel_damper`: a velocity-squared wheel damper c2·δ̇·|δ̇| (outside the library:
   expect *unexplained*, with a wheel or load channel among those named);
@@ -734,6 +736,13 @@ def case_truth(kind: str, index: int, measured: bool) -> tuple[np.random.Generat
     truth = draw(kind, rng, CHANNEL_SETS[set_name])
     if measured:
         truth.inputs = draw_inputs(rng, index)
+        if truth.stop is not None:
+            # the stop's travel drawn for class D, scaled with the road's deflections (as
+            # the square root of the class's level: half on C, twice on E), its rate as
+            # one over it: a stop that touches on a class C road as often as on a class D
+            # one, not one never reached (C) or engaged half the time (E)
+            scale = float(np.sqrt(ISO_CLASSES[truth.inputs.road_class] / ISO_CLASSES["D"]))
+            truth.stop = (truth.stop[0] * scale, truth.stop[1] / scale)
         if kind == "none":
             truth.noise = 0.005 + 0.055 * rng.random()
     return rng, truth, rate, set_name
