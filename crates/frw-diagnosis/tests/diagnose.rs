@@ -230,6 +230,20 @@ fn bad_measurements_are_refused_not_guessed() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("body_acc") && e.contains("in g"), "{e}");
+    // a deflection in mm: still refused with the bound raised to 25
+    let (_, [mut a, _]) = make_case(&nominal(), Hidden::None, 15, &opt).unwrap();
+    let k = a.names.iter().position(|n| n == "defl_2").unwrap();
+    for v in &mut a.columns[k] {
+        *v *= 1000.0;
+    }
+    let fit = MeasuredRun::new("mm.csv", &a.names, &a.columns, None).unwrap();
+    let e = diagnose(&nominal(), fit, Some(hold.clone()), &Options::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("defl_2") && e.contains("times the nominal model's"),
+        "{e}"
+    );
     // too short for the lowest band
     let short: Vec<Vec<f64>> = b.columns.iter().map(|c| c[..3000].to_vec()).collect();
     let s = MeasuredRun::new("short.csv", &b.names, &short, None).unwrap();

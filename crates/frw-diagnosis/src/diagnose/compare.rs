@@ -704,11 +704,18 @@ pub fn compare(case: &Case, sim: &Channels, held: Held) -> Comparison {
     }
     out
 }
+/// The range of a channel's RMS over the nominal model's that can be physics. Below, the
+/// commonest unit error: g for m/s² (×0.102). Above, nothing a unit gives under degrees
+/// for rad (×57) or cm for m (×100), while physics reaches well past 8: a hull bending
+/// mode makes the hull accelerometer read up to about 4.5× the rigid model, and a
+/// velocity-squared wheel damper read a wheel load 8.3× the nominal model's, through
+/// point samples of a 5-mm road at 200 Hz (`benches/independent.py --inputs measured`,
+/// refused as a unit error at the earlier bound of 8).
+pub const UNIT_RANGE: (f64, f64) = (0.125, 25.0);
+
 /// Refuses a channel whose RMS in the compared band is far from the nominal model's
-/// (outside ×1/8–8, beyond any model error worth fitting; a hull bending mode makes the
-/// hull accelerometer read up to about 4.5× the rigid model): most likely a unit
-/// error (g for m/s², mm for m, degrees for rad), which the diagnosis must not read as
-/// physics.
+/// (outside ×[`UNIT_RANGE`]): most likely a unit error (g for m/s², mm for m, degrees
+/// for rad), which the diagnosis must not read as physics.
 pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
     for (c, (name, _)) in case.run.channels.iter().enumerate() {
         let (full, _) = case.simulated(sim, c);
@@ -717,7 +724,7 @@ pub(crate) fn check_units(case: &Case, sim: &Channels) -> Result<()> {
         let ss = (s.iter().map(|v| (v - sm).powi(2)).sum::<f64>() / s.len() as f64).sqrt();
         let ms = (case.energy[c] / case.window.len() as f64).sqrt();
         let ratio = ms / ss;
-        if !(0.125..=8.0).contains(&ratio) {
+        if !(UNIT_RANGE.0..=UNIT_RANGE.1).contains(&ratio) {
             let guess = [
                 (1.0 / 9.81, "in g rather than m/s² (multiply by 9.81)"),
                 (1000.0, "in mm rather than m (divide by 1000)"),
