@@ -49,8 +49,9 @@ def test_a_page_quotes_benchmark_figures_as_benchmarks_md_has_them(root: Path) -
 
 
 def test_the_check_finds_a_stale_figure(root: Path) -> None:
-    # the same search on a page written the way docs/speed.md once was
-    stale = "frw runs 11 850× faster than solve_ivp and 311× NumPy; a sweep stays at 11.0 MB flat."
+    # the same search on a page written the way docs/speed.md once was (its figures
+    # chosen to be none that benchmarks.md writes: 11.0 became one, a median wall time)
+    stale = "frw runs 11 850× faster than solve_ivp and 311× NumPy; a sweep stays at 17.3 MB flat."
     found = {_number(m.group(1)) for _, pattern in FIGURES for m in re.finditer(pattern, stale)}
-    assert found == {"11850", "311", "11.0"}
+    assert found == {"11850", "311", "17.3"}
     assert not found & _at_home(root)
