@@ -137,8 +137,8 @@ def against_c(tmp: Path, quick: bool) -> list[str]:
 
 
 def criterion_ms(group: str) -> dict[str, float]:
-    """Median times (ms) of the criterion benchmarks of `group` (`cargo bench -p frw-core`)."""
-    out = subprocess.run(["cargo", "bench", "-q", "-p", "frw-core", "--bench", "simulate", "--", group],
+    """Median times (ms) of the criterion benchmarks of `group` (`cargo bench -p frw-bench --bench simulate`)."""
+    out = subprocess.run(["cargo", "bench", "-q", "-p", "frw-bench", "--bench", "simulate", "--", group],
                          cwd=ROOT, check=True, capture_output=True, text=True).stdout
     times: dict[str, float] = {}
     name = ""

@@ -20,8 +20,10 @@ pip_job=$!
 echo "== Rust: cargo test (release)"
 # one build: `cargo test` builds the frw binary the CLI tests and pytest run (a separate
 # `cargo build` first compiled frw-core, frw-io and frw-cli twice, 5 min on 2 cores, as
-# the test build unifies the dev-dependencies' features)
-cargo test --release --workspace --exclude frw-py 2>&1 | tee "$log"
+# the test build unifies the dev-dependencies' features). frw-py is in it (it has no Rust
+# tests) so that its dependencies' features are unified with the rest, and the wheel's
+# build below reuses every library; the criterion benchmarks (frw-bench) are not.
+cargo test --release --workspace --exclude frw-bench 2>&1 | tee "$log"
 took "cargo test"
 
 echo "== Python: .venv with requirements-dev.txt; the frw wheel (abi3, CPython >= 3.10) and sdist"

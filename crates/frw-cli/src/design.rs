@@ -3,12 +3,13 @@
 //! bar per stage, and Ctrl-C stopping the search with the front so far kept.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
 use frw_ops::design::{DesignReport, DesignRequest, DesignRow, Method, design};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use signal_hook::consts::SIGINT;
 
 use crate::plot::{Frame, Series, scatter};
 
@@ -29,13 +30,13 @@ pub struct DesignArgs {
     pub grid: bool,
 }
 
-/// Set by Ctrl-C: the search stops after its running generation.
-static STOP: AtomicBool = AtomicBool::new(false);
-
 /// Runs `frw design`.
 pub fn run(a: DesignArgs, json: bool) -> Result<()> {
-    // a second Ctrl-C (or a handler already set) leaves the default behaviour
-    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    // Set by Ctrl-C: the search stops after its running generation; a second Ctrl-C
+    // exits at once (code 1). Were the handlers not installed, Ctrl-C keeps its default.
+    let stop = Arc::new(AtomicBool::new(false));
+    let _ = signal_hook::flag::register_conditional_shutdown(SIGINT, 1, Arc::clone(&stop))
+        .and_then(|_| signal_hook::flag::register(SIGINT, Arc::clone(&stop)));
     let bar: Mutex<Option<(String, ProgressBar)>> = Mutex::new(None);
     let show = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let progress = |stage: &str, done: usize, total: usize| {
@@ -71,7 +72,7 @@ pub fn run(a: DesignArgs, json: bool) -> Result<()> {
         },
         grid: a.grid,
     };
-    let mut report = design(&req, &progress, &STOP)?;
+    let mut report = design(&req, &progress, &stop)?;
     if let Some((_, p)) = bar
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)

@@ -1184,6 +1184,34 @@ fn design_writes_the_front_its_scenarios_and_plot_and_answers_the_papers_questio
     assert_eq!(again["front"], v["front"]);
 }
 
+/// Ctrl-C (SIGINT) stops the search after its running generation: the front so far is
+/// reported, marked interrupted, with a zero exit.
+#[cfg(unix)]
+#[test]
+fn a_design_stopped_by_ctrl_c_reports_its_front_so_far() {
+    let d = tempfile::tempdir().unwrap();
+    let file = small_design(d.path(), "");
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, text.replacen("budget = 48", "budget = 100000", 1)).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_frw"))
+        .args(["design", file.to_str().unwrap(), "--json"])
+        .current_dir(d.path())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{:?}", out.status);
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["interrupted"], true, "{v}");
+    assert!(!v["front"].as_array().unwrap().is_empty());
+}
+
 #[test]
 fn a_bad_design_file_is_refused_with_its_line_and_key() {
     let d = tempfile::tempdir().unwrap();

@@ -2,7 +2,7 @@
 //! quadratic wheel in paper and physical mode with statistics streamed (no log), and
 //! eight 10 s runs of different vehicles on one road, one after another against
 //! together in an ensemble (`frw_core::ensemble`), on one thread.
-//! `cargo bench -p frw-core`.
+//! `cargo bench -p frw-bench --bench simulate`.
 
 use std::hint::black_box;
 use std::ops::ControlFlow;

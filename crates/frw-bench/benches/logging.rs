@@ -1,5 +1,5 @@
 //! A 100 s run with and without the MCAP log (JSON and protobuf `/state`): what logging
-//! costs. `cargo bench -p frw-io`.
+//! costs. `cargo bench -p frw-bench --bench logging`.
 
 use std::ops::ControlFlow;
 
