@@ -108,6 +108,49 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(frw_core::ensemble::summarize(&members, &[0.5; 8]).unwrap()))
     });
     g.finish();
+    let mut g = c.benchmark_group("4 vehicles with stops and friction x 10 s, one thread");
+    g.sample_size(20);
+    let members: Vec<Simulation> = eight_vehicles()
+        .into_iter()
+        .take(4)
+        .map(|mut s| {
+            s.model.effects.bump_stop = Some(frw_core::effects::BumpStop {
+                compression: 0.01,
+                rebound: 0.01,
+                stiffness: 4e5,
+            });
+            s.model.effects.friction = Some(frw_core::effects::Friction {
+                force: 900.0,
+                velocity_scale: 0.02,
+            });
+            s
+        })
+        .collect();
+    g.bench_function("one after another, no sink work", |b| {
+        b.iter(|| {
+            for sim in &members {
+                sim.run(&mut |s: &Sample| {
+                    black_box(s);
+                    ControlFlow::Continue(())
+                })
+                .unwrap();
+            }
+        })
+    });
+    g.bench_function("ensemble, no sink work", |b| {
+        b.iter(|| {
+            let mut sinks: Vec<_> = (0..4)
+                .map(|_| {
+                    |s: &Sample| {
+                        black_box(s);
+                        ControlFlow::Continue(())
+                    }
+                })
+                .collect();
+            frw_core::ensemble::run(&members, &mut sinks).unwrap()
+        })
+    });
+    g.finish();
 }
 
 /// Eight hull masses and suspension dampings on one class D road at 10 m/s.

@@ -222,7 +222,7 @@ impl Effects {
 /// relative accuracy near 0 that a force never needs, and on a fit with friction it was
 /// a third of the run time.
 #[inline]
-fn tanh(x: f64) -> f64 {
+pub(crate) fn tanh(x: f64) -> f64 {
     let e = (-2.0 * x.abs()).exp();
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }

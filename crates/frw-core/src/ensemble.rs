@@ -17,14 +17,18 @@
 //! the member's own [`Simulation`], so they are exactly the single run's.
 //!
 //! **Who can join.** Members share the step, the number of steps and samples, the start,
-//! the travel, the stations and the road the wheels feel ([`compatible`]); their models
-//! carry no mechanism inside the equations of motion (`[effects]` other than the contact
-//! patch, which acts on the road). Anything else runs alone ([`Simulation::run`]).
+//! the travel, the stations and the road the wheels feel ([`compatible`]). Their models
+//! may differ in anything else, the mechanisms of `[effects]` among them: a group where
+//! any member has one inside the equations of motion steps them all through the
+//! equations with effects, each lane's absent mechanisms at values that add a zero (no
+//! stop travel is ever reached, a rebound ratio of one, no friction force, no track or
+//! rubber), as [`Model::derivatives`](crate::vehicle::Model::derivatives) compiles them.
 
 use std::sync::Arc;
 
 use crate::channels::Sink;
 use crate::channels::{Channels, Recorder};
+use crate::effects::tanh;
 use crate::error::{Error, Result};
 use crate::metrics::{Accumulator, Summary};
 use crate::simulate::{RunInfo, Simulation, StageRoad};
@@ -44,20 +48,13 @@ type LaneState<const W: usize> = [[f64; W]; STATE_LEN];
 
 /// Whether `b` can run in an ensemble with `a` (see the module docs).
 pub fn compatible(a: &Simulation, b: &Simulation) -> bool {
-    eligible(a)
-        && eligible(b)
-        && a.dt == b.dt
+    a.dt == b.dt
         && a.steps == b.steps
         && a.decimation == b.decimation
         && a.x0 == b.x0
         && a.travel == b.travel
         && a.model.params.stations == b.model.params.stations
         && (Arc::ptr_eq(&a.felt_road, &b.felt_road) || a.felt_road == b.felt_road)
-}
-
-/// Whether a simulation's model can run in lanes: no mechanism inside the equations.
-fn eligible(s: &Simulation) -> bool {
-    !s.model.effects.in_equations() && s.model.wheels.iter().all(|w| w.loss_time == 0.0)
 }
 
 /// The parameters of one group of lanes, station by station.
@@ -76,6 +73,29 @@ struct Params<const W: usize> {
     /// a mask the contact force is and-ed with, kept as integers so that the lanes need
     /// no conversion from bytes (a `[bool; W]` cost 14 % of an ensemble's time).
     bilateral: [[u64; W]; STATIONS],
+    /// The mechanisms of `[effects]`, lane by lane ([`Mechanisms`]).
+    effects: Mechanisms<W>,
+}
+
+/// The mechanisms inside the equations of motion, lane by lane, each absent one at the
+/// value that adds a zero ([`crate::effects`] has their laws).
+struct Mechanisms<const W: usize> {
+    /// Bump-stop free travel in compression and rebound (m; infinite without a stop) and
+    /// stiffness (N/m).
+    stop_compression: [f64; W],
+    stop_rebound: [f64; W],
+    stop_stiffness: [f64; W],
+    /// Damper rebound over compression ratio (1 without asymmetry).
+    rebound_ratio: [f64; W],
+    /// Friction force (N; 0 without friction) and its velocity scale (m/s).
+    friction_force: [f64; W],
+    friction_scale: [f64; W],
+    /// Track coupling stiffness (N/m; 0 without).
+    track: [f64; W],
+    /// The rubber's loss time of each wheel (s; 0 without).
+    loss_time: [[f64; W]; STATIONS],
+    /// Which of them some lane has.
+    any: Any,
 }
 
 impl<const W: usize> Params<W> {
@@ -107,14 +127,37 @@ impl<const W: usize> Params<W> {
                     Contact::Unilateral => 0,
                 })
             }),
+            effects: {
+                let e = |l: usize| &m(l).effects;
+                let stop = |l: usize| e(l).bump_stop;
+                let friction = |l: usize| e(l).friction;
+                Mechanisms {
+                    stop_compression: lane(&|l| stop(l).map_or(f64::INFINITY, |b| b.compression)),
+                    stop_rebound: lane(&|l| stop(l).map_or(f64::INFINITY, |b| b.rebound)),
+                    stop_stiffness: lane(&|l| stop(l).map_or(0.0, |b| b.stiffness)),
+                    rebound_ratio: lane(&|l| e(l).damper.map_or(1.0, |d| d.rebound_ratio)),
+                    friction_force: lane(&|l| friction(l).map_or(0.0, |f| f.force)),
+                    friction_scale: lane(&|l| friction(l).map_or(1.0, |f| f.velocity_scale)),
+                    track: lane(&|l| e(l).track.map_or(0.0, |t| t.stiffness)),
+                    loss_time: station(&|i, l| m(l).wheels[i].loss_time),
+                    any: Any {
+                        stop: sims.iter().any(|s| s.model.effects.bump_stop.is_some()),
+                        damper: sims.iter().any(|s| s.model.effects.damper.is_some()),
+                        friction: sims.iter().any(|s| s.model.effects.friction.is_some()),
+                        track: sims.iter().any(|s| s.model.effects.track.is_some()),
+                        rubber: sims.iter().any(|s| s.model.effects.rubber.is_some()),
+                    },
+                }
+            },
         }
     }
 
-    /// The state derivative of every lane: [`crate::vehicle::Model::derivatives`] without
-    /// effects, operation for operation, for the road `zr` (m) and its rate `vr` (m/s)
-    /// under each station, which all lanes share.
+    /// The state derivative of every lane: [`crate::vehicle::Model::derivatives`],
+    /// operation for operation, for the road `zr` (m) and its rate `vr` (m/s) under each
+    /// station, which all lanes share; with `EFFECTS` false, no lane has a mechanism
+    /// inside the equations, and theirs are compiled out.
     #[inline(always)]
-    fn derivatives(
+    fn derivatives<const EFFECTS: bool>(
         &self,
         stations: &[f64; STATIONS],
         y: &LaneState<W>,
@@ -125,27 +168,92 @@ impl<const W: usize> Params<W> {
         let (zb, th, vb, om) = (V(y[0]), V(y[1]), V(y[DOF]), V(y[DOF + 1]));
         let mut fb = V([0.0; W]);
         let mut mb = V([0.0; W]);
+        let e = &self.effects;
         for i in 0..STATIONS {
             let li = V([stations[i]; W]);
             let (zw, vw) = (V(y[2 + i]), V(y[DOF + 2 + i]));
             let defl = zw - zb - li * th;
             let rate = vw - vb - li * om;
-            let fs = V(self.ks[i]) * defl + V(self.cs[i]) * rate;
+            let mut fs = V(self.ks[i]) * defl + V(self.cs[i]) * rate;
             let delta = V(self.delta0[i]) + V([zr[i]; W]) - zw;
+            let mut cw = V(self.cw[i]);
+            let mut track = V([0.0; W]);
+            if EFFECTS {
+                fs = fs + e.suspension(defl, rate, V(self.cs[i]));
+                if e.any.rubber {
+                    let tangent = V(self.k1[i]) + V([2.0; W]) * V(self.k2[i]) * delta.abs();
+                    cw = cw + V(e.loss_time[i]) * tangent;
+                }
+                if e.any.track {
+                    let k = V(e.track);
+                    if i > 0 {
+                        track = track + k * (V(y[2 + i - 1]) - zw);
+                    }
+                    if i + 1 < STATIONS {
+                        track = track + k * (V(y[2 + i + 1]) - zw);
+                    }
+                }
+            }
             let f = V(self.k1[i]) * delta
                 + V(self.k2[i]) * delta * delta.abs()
-                + V(self.cw[i]) * (V([vr[i]; W]) - vw);
+                + cw * (V([vr[i]; W]) - vw);
             let fc = f.contact(delta, &self.bilateral[i]);
             fb = fb + fs;
             mb = mb + li * fs;
             dy[2 + i] = vw.0;
-            dy[DOF + 2 + i] = ((fc - V(self.static_load[i]) - fs + V([0.0; W])) / V(self.mw[i])).0;
+            dy[DOF + 2 + i] = ((fc - V(self.static_load[i]) - fs + track) / V(self.mw[i])).0;
         }
         dy[0] = vb.0;
         dy[1] = om.0;
         dy[DOF] = (fb / V(self.hull_mass)).0;
         dy[DOF + 1] = (mb / V(self.pitch_inertia)).0;
     }
+}
+
+impl<const W: usize> Mechanisms<W> {
+    /// [`crate::effects::Effects::suspension_force`] lane by lane: the stops', the damper
+    /// asymmetry's and the friction's force (N, upward on the hull), added in its order.
+    /// Each runs only if some lane has it (an absent one adds a zero), the stops and the
+    /// damper as selects the compiler keeps in vector lanes, the friction's `exp` apart.
+    #[inline(always)]
+    fn suspension(&self, defl: V<W>, v: V<W>, c_s: V<W>) -> V<W> {
+        let mut f = V([0.0; W]);
+        if self.any.stop {
+            f = f + V(std::array::from_fn(|l| {
+                let d = defl.0[l];
+                let bump = self.stop_stiffness[l] * (d - self.stop_compression[l]);
+                let rebound = self.stop_stiffness[l] * (d + self.stop_rebound[l]);
+                if d > self.stop_compression[l] {
+                    bump
+                } else if d < -self.stop_rebound[l] {
+                    rebound
+                } else {
+                    0.0
+                }
+            }));
+        }
+        if self.any.damper {
+            f = V(std::array::from_fn(|l| {
+                let extra = (self.rebound_ratio[l] - 1.0) * c_s.0[l] * v.0[l];
+                if v.0[l] < 0.0 { f.0[l] + extra } else { f.0[l] }
+            }));
+        }
+        if self.any.friction {
+            let x: [f64; W] = std::array::from_fn(|l| v.0[l] / self.friction_scale[l]);
+            f = f + V(self.friction_force) * V(x.map(tanh));
+        }
+        f
+    }
+}
+
+/// Which mechanisms some lane of a group has.
+#[derive(Clone, Copy)]
+struct Any {
+    stop: bool,
+    damper: bool,
+    friction: bool,
+    track: bool,
+    rubber: bool,
 }
 
 /// One value per lane, with lane-wise arithmetic the compiler keeps in vector registers.
@@ -216,8 +324,7 @@ pub fn run<S: Sink>(sims: &[Simulation], sinks: &mut [S]) -> Result<Vec<Result<R
     if let Some(k) = (1..sims.len()).find(|&k| !compatible(&sims[0], &sims[k])) {
         return Err(Error::InvalidInput(format!(
             "simulation {k} cannot share an ensemble with simulation 0: they differ in step, \
-             length, start, travel, stations or road, or one has mechanisms inside the \
-             equations of motion ([effects])"
+             length, start, travel, stations or the road the wheels feel"
         )));
     }
     let mut out = Vec::with_capacity(sims.len());
@@ -238,8 +345,21 @@ pub fn run<S: Sink>(sims: &[Simulation], sinks: &mut [S]) -> Result<Vec<Result<R
     Ok(out)
 }
 
-/// Runs up to `W` compatible members in lockstep.
+/// Runs up to `W` compatible members in lockstep, through the equations with effects if
+/// any member has a mechanism inside them.
 fn run_group<S: Sink, const W: usize>(
+    sims: &[Simulation],
+    sinks: &mut [S],
+) -> Vec<Result<RunInfo>> {
+    if sims.iter().any(|s| s.model.effects.in_equations()) {
+        run_lanes::<S, W, true>(sims, sinks)
+    } else {
+        run_lanes::<S, W, false>(sims, sinks)
+    }
+}
+
+/// [`run_group`] with the effects compiled in when `EFFECTS` is true.
+fn run_lanes<S: Sink, const W: usize, const EFFECTS: bool>(
     sims: &[Simulation],
     sinks: &mut [S],
 ) -> Vec<Result<RunInfo>> {
@@ -281,16 +401,16 @@ fn run_group<S: Sink, const W: usize>(
             break;
         }
         let (zr, vr) = road.at(lead, t);
-        p.derivatives(&stations, &y, zr, vr, &mut k1);
+        p.derivatives::<EFFECTS>(&stations, &y, zr, vr, &mut k1);
         stage(&y, 0.5 * dt, &k1, &mut tmp);
         let (zr, vr) = road.at(lead, t + 0.5 * dt);
-        p.derivatives(&stations, &tmp, zr, vr, &mut k2);
+        p.derivatives::<EFFECTS>(&stations, &tmp, zr, vr, &mut k2);
         stage(&y, 0.5 * dt, &k2, &mut tmp);
         let (zr, vr) = road.at(lead, t + 0.5 * dt);
-        p.derivatives(&stations, &tmp, zr, vr, &mut k3);
+        p.derivatives::<EFFECTS>(&stations, &tmp, zr, vr, &mut k3);
         stage(&y, dt, &k3, &mut tmp);
         let (zr, vr) = road.at(lead, t + dt);
-        p.derivatives(&stations, &tmp, zr, vr, &mut k4);
+        p.derivatives::<EFFECTS>(&stations, &tmp, zr, vr, &mut k4);
         for i in 0..STATE_LEN {
             for l in 0..W {
                 y[i][l] += dt / 6.0 * (k1[i][l] + 2.0 * k2[i][l] + 2.0 * k3[i][l] + k4[i][l]);

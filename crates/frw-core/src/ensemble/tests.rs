@@ -1,7 +1,7 @@
 //! Tests of `ensemble`: every member's run is the single run's.
 
 use super::*;
-use crate::effects::BumpStop;
+use crate::effects::{BumpStop, Damper, Friction, Rubber, Track};
 use crate::scenario::Scenario;
 use crate::vehicle::Mode;
 
@@ -62,6 +62,77 @@ fn every_member_is_alone(sims: &[Simulation]) {
     }
 }
 
+/// Members with each mechanism of `[effects]` inside the equations, alone and together,
+/// beside members without any: stops that engage, an asymmetric damper, friction, the
+/// track belt, the rubber's loss, and all five at once.
+fn members_with_effects() -> Vec<Simulation> {
+    let all = members();
+    let road = Arc::clone(&all[0].road);
+    let mut base = Scenario::default();
+    base.run.duration = 3.0;
+    base.road.class = crate::road::RoadClass::E;
+    let stop = BumpStop {
+        compression: 0.004,
+        rebound: 0.003,
+        stiffness: 4e5,
+    };
+    let with = |f: &dyn Fn(&mut crate::effects::Effects), linear: bool| {
+        let mut sc = base.clone();
+        f(&mut sc.effects);
+        if linear {
+            sc.wheel.law = crate::scenario::LawKind::Linear;
+            sc.wheel.k = Some(6.0e5);
+        }
+        Simulation::on_road(&sc, Arc::clone(&road)).unwrap()
+    };
+    let friction = Friction {
+        force: 900.0,
+        velocity_scale: 0.02,
+    };
+    let mut out = vec![
+        all[1].clone(),
+        with(&|e| e.bump_stop = Some(stop), false),
+        with(&|e| e.damper = Some(Damper { rebound_ratio: 2.5 }), true),
+        with(&|e| e.friction = Some(friction), false),
+        with(&|e| e.track = Some(Track { stiffness: 3e5 }), false),
+        with(&|e| e.rubber = Some(Rubber { loss_time: 2e-3 }), true),
+        with(
+            &|e| {
+                e.bump_stop = Some(stop);
+                e.damper = Some(Damper { rebound_ratio: 0.6 });
+                e.friction = Some(friction);
+                e.track = Some(Track { stiffness: 2e5 });
+                e.rubber = Some(Rubber { loss_time: 1e-3 });
+            },
+            false,
+        ),
+        all[4].clone(),
+    ];
+    out[0].model.params.hull_mass *= 1.05;
+    out
+}
+
+#[test]
+fn members_with_mechanisms_are_their_single_runs_bit_for_bit() {
+    let sims = members_with_effects();
+    let stops = sims[1].run_collect().unwrap();
+    let defl = stops.get("defl_1").unwrap();
+    assert!(
+        defl.iter().any(|&d| d > 0.004) && defl.iter().any(|&d| d < -0.003),
+        "the stops never engage: the test would not see their law"
+    );
+    // eight in one wide group; the mechanisms in a narrow group of four, and two without
+    // any beside two with them
+    every_member_is_alone(&sims);
+    every_member_is_alone(&sims[1..5]);
+    every_member_is_alone(&[
+        sims[0].clone(),
+        sims[3].clone(),
+        sims[6].clone(),
+        sims[7].clone(),
+    ]);
+}
+
 #[test]
 fn a_member_that_diverges_leaves_the_others_running() {
     let mut sims = members();
@@ -81,11 +152,7 @@ fn a_member_that_diverges_leaves_the_others_running() {
 fn members_that_cannot_share_are_refused() {
     let mut sims = members();
     let mut other = sims[1].clone();
-    other.model.effects.bump_stop = Some(BumpStop {
-        compression: 0.05,
-        rebound: 0.05,
-        stiffness: 1e6,
-    });
+    other.felt_road = Arc::new(other.road.averaged(0.3));
     assert!(!compatible(&sims[0], &other));
     sims.push(other);
     let e = run_collect(&sims).unwrap_err().to_string();

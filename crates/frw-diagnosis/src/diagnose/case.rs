@@ -181,9 +181,10 @@ impl Case {
 
     /// Simulates every scenario of `scs` as [`Case::simulate`] does, on all threads, and
     /// keeps only the columns the run's sensors read (the others empty): what a fit
-    /// compares. When they can share an ensemble (the same road, speed and rate, no
-    /// mechanism inside the equations: a fit's Jacobian columns, its line search, its
-    /// starts), they run [`LANES`] at a time in lockstep, with the same numbers.
+    /// compares. When they can share an ensemble (the same road the wheels feel, speed
+    /// and rate: a fit's Jacobian columns, its line search, its starts, with or without
+    /// the mechanisms of `[effects]`), they run [`LANES`] at a time in lockstep, with the
+    /// same numbers.
     pub fn simulate_many(&self, scs: &[Scenario]) -> Vec<Result<Channels>> {
         let keep: Vec<&str> = self
             .run
