@@ -17,14 +17,14 @@ took() { phases="$phases$1 $((SECONDS - phase_start)) s; "; echo "   ($1 took $(
 ( .venv/bin/python -m pip install --quiet --upgrade pip && .venv/bin/python -m pip install --quiet -r requirements-dev.txt ) > .venv/pip.log 2>&1 &
 pip_job=$!
 
-echo "== Rust: cargo test (release)"
+echo "== Rust: cargo test --no-run (release)"
 # one build: `cargo test` builds the frw binary the CLI tests and pytest run (a separate
 # `cargo build` first compiled frw-core, frw-io and frw-cli twice, 5 min on 2 cores, as
 # the test build unifies the dev-dependencies' features). frw-py is in it (it has no Rust
 # tests) so that its dependencies' features are unified with the rest, and the wheel's
 # build below reuses every library; the criterion benchmarks (frw-bench) are not.
-cargo test --release --workspace --exclude frw-bench 2>&1 | tee "$log"
-took "cargo test"
+cargo test --release --workspace --exclude frw-bench --no-run 2>&1 | sed "/^  Executable/d" || { echo "the Rust build failed"; exit 1; }
+took "Rust build"
 
 echo "== Python: .venv with requirements-dev.txt; the frw wheel (abi3, CPython >= 3.10) and sdist"
 wait "$pip_job" || { cat .venv/pip.log; echo "pip could not install requirements-dev.txt"; exit 1; }
@@ -36,33 +36,58 @@ ls target/wheels/frw-*.tar.gz >/dev/null
 .venv/bin/python -m pip install --quiet --force-reinstall --no-deps "$wheel"
 took "wheel and sdist"
 
-echo "== Python: the wheel in a fresh venv without a Rust toolchain, on the oldest Python here"
-oldest=""
-for cand in python3.10 "$(pyenv root 2>/dev/null)"/versions/3.10*/bin/python3.10; do
-  if "$cand" -c "import sys; assert sys.version_info[:2] == (3, 10)" 2>/dev/null; then oldest=$cand; break; fi
-done
-if [ -z "$oldest" ]; then oldest=python3; echo "no Python 3.10 here: the fresh venv runs $(python3 --version)"; fi
-fresh=$(mktemp -d)
-"$oldest" -m venv "$fresh/venv"
-"$fresh/venv/bin/python" -m pip install --quiet "$wheel" matplotlib
-(
-  cd "$fresh"
-  PATH="$fresh/venv/bin:/usr/bin:/bin"
-  python -c "import sys, frw; print('frw', frw.__version__ if hasattr(frw, '__version__') else '', 'on Python', sys.version.split()[0])"
-  python "$OLDPWD/examples/fig7.py" "$fresh/fig7.png"
-  python -c "import frw, sys; m = frw.Measurement.load(sys.argv[1]); print('measurement description read:', sorted(m.spec))" "$OLDPWD/configs/measurement_example.toml"
-  if command -v cargo >/dev/null; then echo "cargo is on the fresh venv's PATH: the wheel test proves nothing"; exit 1; fi
-)
-rm -rf "$fresh"
-took "fresh venv"
+# The Python phases run beside the Rust tests: those keep both cores busy only in part
+# (one test binary at a time, each ending on its slowest test), and the fresh venv and
+# mypy mostly wait on the disk or use one core.
+python_phases() {
+  phase_start=$SECONDS
+  echo "== Python: the wheel in a fresh venv without a Rust toolchain, on the oldest Python here"
+  oldest=""
+  for cand in python3.10 "$(pyenv root 2>/dev/null)"/versions/3.10*/bin/python3.10; do
+    if "$cand" -c "import sys; assert sys.version_info[:2] == (3, 10)" 2>/dev/null; then oldest=$cand; break; fi
+  done
+  if [ -z "$oldest" ]; then oldest=python3; echo "no Python 3.10 here: the fresh venv runs $(python3 --version)"; fi
+  fresh=$(mktemp -d)
+  "$oldest" -m venv "$fresh/venv"
+  "$fresh/venv/bin/python" -m pip install --quiet "$wheel" matplotlib
+  (
+    cd "$fresh"
+    PATH="$fresh/venv/bin:/usr/bin:/bin"
+    python -c "import sys, frw; print('frw', frw.__version__ if hasattr(frw, '__version__') else '', 'on Python', sys.version.split()[0])"
+    python "$OLDPWD/examples/fig7.py" "$fresh/fig7.png"
+    python -c "import frw, sys; m = frw.Measurement.load(sys.argv[1]); print('measurement description read:', sorted(m.spec))" "$OLDPWD/configs/measurement_example.toml"
+    if command -v cargo >/dev/null; then echo "cargo is on the fresh venv's PATH: the wheel test proves nothing"; exit 1; fi
+  )
+  rm -rf "$fresh"
+  took "fresh venv"
 
-echo "== Python: mypy --strict"
-.venv/bin/python -m mypy --strict crates/frw-py/python/frw tests/python examples benches
-took "mypy"
+  echo "== Python: mypy --strict"
+  .venv/bin/python -m mypy --strict crates/frw-py/python/frw tests/python examples benches
+  took "mypy"
 
-echo "== Python: pytest"
-FRW_BIN="$PWD/target/release/frw" .venv/bin/python -m pytest tests/python -q 2>&1 | tee -a "$log"
-took "pytest"
+  echo "== Python: pytest"
+  FRW_BIN="$PWD/target/release/frw" .venv/bin/python -m pytest tests/python -q 2>&1
+  took "pytest"
+}
+pylog=$(mktemp)
+trap 'rm -f "$log" "$pylog"; [ -n "${py_job:-}" ] && kill "$py_job" 2>/dev/null; true' EXIT
+( set -euo pipefail; python_phases ) > "$pylog" 2>&1 &
+py_job=$!
+
+echo "== Rust: cargo test (release), the Python phases beside it (shown when it ends)"
+rust_rc=0
+cargo test --release --workspace --exclude frw-bench 2>&1 | tee "$log" || rust_rc=$?
+took "cargo test"
+py_rc=0
+wait "$py_job" || py_rc=$?
+py_job=""
+took "the Python phases' remainder"
+cat "$pylog"
+cat "$pylog" >> "$log"
+if [ "$rust_rc" != 0 ] || [ "$py_rc" != 0 ]; then
+  echo "frw: the Rust tests exited $rust_rc, the Python phases $py_rc"
+  exit 1
+fi
 
 # Every committed corpus input is replayed through its target's check by `cargo test`
 # (crates/frw-io/tests/fuzz_corpora.rs). Fuzzing proper (a nightly toolchain, libFuzzer)
