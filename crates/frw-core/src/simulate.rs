@@ -6,7 +6,7 @@ use crate::channels::{Channels, Recorder, Sample, Sink, Tee};
 use crate::error::{Error, Result};
 use crate::integrate::{Rhs, max_stable_step, rk4_step, rk4_step_from};
 use crate::modal::LinearModel;
-use crate::road::Profile;
+use crate::road::{FeltRoads, Profile};
 use crate::scenario::Scenario;
 use crate::travel::Travel;
 use crate::vehicle::{DOF, Model, STATE_LEN, STATE_NAMES, STATIONS, State};
@@ -145,11 +145,15 @@ impl Simulation {
     /// As [`Simulation::on_road`], driven by `travel` instead of the scenario's speed:
     /// a measured run's speed profile, built once and shared by every simulation of it.
     pub fn on_road_with(sc: &Scenario, road: Arc<Profile>, travel: Travel) -> Result<Self> {
+        Self::on_felt_roads(sc, &FeltRoads::new(road), travel)
+    }
+
+    /// As [`Simulation::on_road_with`], on `roads`' road, the contact patch's average
+    /// taken from `roads` (computed there once for every simulation that asks).
+    pub fn on_felt_roads(sc: &Scenario, roads: &FeltRoads, travel: Travel) -> Result<Self> {
         let model = sc.model()?;
-        let felt_road = match model.effects.patch {
-            Some(p) if p.length > 0.0 => Arc::new(road.averaged(p.length)),
-            _ => road.clone(),
-        };
+        let road = Arc::clone(roads.road());
+        let felt_road = roads.felt(model.effects.patch.map(|p| p.length));
         let max_stable_dt = check_step(&model, sc.run.dt)?;
         let l = model.params.stations;
         let x0 = road.x_start() - l[STATIONS - 1];

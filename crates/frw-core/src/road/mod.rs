@@ -15,7 +15,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result, require_positive};
 use crate::spectra;
 
+mod felt;
 mod obstacle;
+pub use felt::FeltRoads;
 pub use obstacle::Obstacle;
 
 /// Reference spatial frequency n0 (cycles/m).

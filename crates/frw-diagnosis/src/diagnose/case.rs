@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use frw_core::antialias::AntiAlias;
 use frw_core::channels::Channels;
 use frw_core::ensemble::{self, LANES};
-use frw_core::road::Profile;
+use frw_core::road::{FeltRoads, Profile};
 use frw_core::scenario::Scenario;
 use frw_core::simulate::Simulation;
 
@@ -27,6 +27,8 @@ pub struct Case {
     pub run: Arc<MeasuredRun>,
     /// Its road.
     pub road: Arc<Profile>,
+    /// `road` and its contact-patch averages, shared by every simulation on it.
+    felt: Arc<FeltRoads>,
     /// Position of the hull's centre of mass on `road` at the first sample (m).
     pub x0: f64,
     /// The road under the front station at every sample (m), for the coherence.
@@ -111,6 +113,7 @@ impl Case {
             weights: weights(&names),
             priors: vec![Prior::default(); names.len()],
             run,
+            felt: Arc::new(FeltRoads::new(Arc::clone(&road))),
             road,
             x0,
             road_front,
@@ -203,18 +206,48 @@ impl Case {
                 .collect()
         } else {
             let sims: Vec<Simulation> = sims.into_iter().flatten().collect();
-            if sims[1..].iter().all(|s| ensemble::compatible(&sims[0], s)) {
-                sims.par_chunks(LANES)
-                    .flat_map_iter(|group| {
+            // those that can share go LANES at a time (a patch length's Jacobian column
+            // feels another road than the others), each result back in its place
+            let mut groups: Vec<Vec<usize>> = Vec::new();
+            for k in 0..sims.len() {
+                match groups
+                    .iter_mut()
+                    .find(|g| ensemble::compatible(&sims[g[0]], &sims[k]))
+                {
+                    Some(g) => g.push(k),
+                    None => groups.push(vec![k]),
+                }
+            }
+            // each group's members side by side, run LANES at a time
+            let order: Vec<usize> = groups.concat();
+            let mut slots: Vec<Option<Simulation>> = sims.into_iter().map(Some).collect();
+            let sorted: Vec<Simulation> = order.iter().filter_map(|&k| slots[k].take()).collect();
+            let mut chunks = Vec::new();
+            let mut at = 0;
+            for g in &groups {
+                for c in g.chunks(LANES) {
+                    chunks.push(at..at + c.len());
+                    at += c.len();
+                }
+            }
+            let ran: Vec<Result<Channels>> = chunks
+                .par_iter()
+                .flat_map_iter(|r| {
+                    let group = &sorted[r.clone()];
+                    let out = if group.len() > 1 {
                         ensemble::run_keeping(group, keep)
                             .unwrap_or_else(|_| group.iter().map(|s| s.run_keeping(keep)).collect())
-                            .into_iter()
-                            .map(|r| r.map_err(Error::from))
-                    })
-                    .collect()
-            } else {
-                sims.par_iter().map(|s| Ok(s.run_keeping(keep)?)).collect()
+                    } else {
+                        vec![group[0].run_keeping(keep)]
+                    };
+                    out.into_iter().map(|r| r.map_err(Error::from))
+                })
+                .collect();
+            let mut runs: Vec<Option<Result<Channels>>> = (0..order.len()).map(|_| None).collect();
+            for (&k, r) in order.iter().zip(ran) {
+                runs[k] = Some(r);
             }
+            runs.into_iter().flatten().collect()
         };
         runs.into_par_iter()
             .map(|r| r.map(|c| self.filtered(c, OVERSAMPLE)))
@@ -300,8 +333,13 @@ impl Case {
         sc.run.output_rate = rate;
         sc.run.dt = 1.0 / (rate * sub);
         sc.run.duration = run.duration();
-        // the run's own travel, shared (a speed profile is not rebuilt per simulation)
-        let mut sim = Simulation::on_road_with(&sc, road, run.travel.clone())?;
+        // the run's own travel, shared (a speed profile is not rebuilt per simulation),
+        // and on its own road the patch's average computed once
+        let mut sim = if Arc::ptr_eq(&road, self.felt.road()) {
+            Simulation::on_felt_roads(&sc, &self.felt, run.travel.clone())?
+        } else {
+            Simulation::on_road_with(&sc, road, run.travel.clone())?
+        };
         // where the run starts on its road (see MeasuredRun::profile)
         sim.x0 = self.x0;
         Ok(sim)
