@@ -7,7 +7,8 @@
 use std::hint::black_box;
 use std::ops::ControlFlow;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
 use frw_core::channels::Sample;
 use frw_core::integrate::rk4_step;
 use frw_core::metrics::Accumulator;
@@ -80,30 +81,7 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
-    g.bench_function("one after another, no sink work", |b| {
-        b.iter(|| {
-            for sim in &members {
-                sim.run(&mut |s: &Sample| {
-                    black_box(s);
-                    ControlFlow::Continue(())
-                })
-                .unwrap();
-            }
-        })
-    });
-    g.bench_function("ensemble, no sink work", |b| {
-        b.iter(|| {
-            let mut sinks: Vec<_> = (0..8)
-                .map(|_| {
-                    |s: &Sample| {
-                        black_box(s);
-                        ControlFlow::Continue(())
-                    }
-                })
-                .collect();
-            frw_core::ensemble::run(&members, &mut sinks).unwrap()
-        })
-    });
+    no_sink_work(&mut g, &members);
     g.bench_function("ensemble", |b| {
         b.iter(|| black_box(frw_core::ensemble::summarize(&members, &[0.5; 8]).unwrap()))
     });
@@ -126,31 +104,29 @@ fn bench(c: &mut Criterion) {
             s
         })
         .collect();
+    no_sink_work(&mut g, &members);
+    g.finish();
+}
+
+/// `members` one after another against together in an ensemble, their samples dropped.
+fn no_sink_work(g: &mut BenchmarkGroup<'_, WallTime>, members: &[Simulation]) {
+    let drop = |s: &Sample| {
+        black_box(s);
+        ControlFlow::Continue(())
+    };
     g.bench_function("one after another, no sink work", |b| {
         b.iter(|| {
-            for sim in &members {
-                sim.run(&mut |s: &Sample| {
-                    black_box(s);
-                    ControlFlow::Continue(())
-                })
-                .unwrap();
+            for sim in members {
+                sim.run(&mut { drop }).unwrap();
             }
         })
     });
     g.bench_function("ensemble, no sink work", |b| {
         b.iter(|| {
-            let mut sinks: Vec<_> = (0..4)
-                .map(|_| {
-                    |s: &Sample| {
-                        black_box(s);
-                        ControlFlow::Continue(())
-                    }
-                })
-                .collect();
-            frw_core::ensemble::run(&members, &mut sinks).unwrap()
+            let mut sinks: Vec<_> = members.iter().map(|_| drop).collect();
+            frw_core::ensemble::run(members, &mut sinks).unwrap()
         })
     });
-    g.finish();
 }
 
 /// Eight hull masses and suspension dampings on one class D road at 10 m/s.
