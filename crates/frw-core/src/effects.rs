@@ -216,15 +216,60 @@ impl Effects {
     }
 }
 
-/// tanh(x) from one `exp` of −2|x|: (1 − e)/(1 + e), with the sign of x. Within 2.3e-16
-/// of `f64::tanh` everywhere (in absolute terms; the law is a force, so that is the
-/// error that matters) at under half its cost: `f64::tanh` goes through `expm1` for a
-/// relative accuracy near 0 that a force never needs, and on a fit with friction it was
-/// a third of the run time.
-#[inline]
+/// tanh(x) from one exponential of −2|x|: (1 − e)/(1 + e), with the sign of x. Within
+/// 2.3e-16 of `f64::tanh` everywhere (in absolute terms; the law is a force, so that is
+/// the error that matters). `f64::tanh` goes through `expm1` for a relative accuracy near
+/// 0 that a force never needs, and libm's `exp` is a call per value that the ensemble's
+/// lanes cannot vectorise: on a fit with friction either was a sixth to a third of the
+/// run time.
+#[inline(always)]
 pub(crate) fn tanh(x: f64) -> f64 {
-    let e = (-2.0 * x.abs()).exp();
-    ((1.0 - e) / (1.0 + e)).copysign(x)
+    tanh_lanes([x])[0]
+}
+
+/// [`tanh`] of each lane, each step a loop over the lanes so that they go through it in
+/// one vector: the exponential is fdlibm's `e_exp.c` (Sun Microsystems, 1993), within
+/// 1 ulp. x = k·ln 2 + r with |r| ≤ ln 2 / 2, e^r from a degree-5 Remez form in r², and
+/// 2^k built from k's bits. Arguments below −40 are taken as −40: e^−40 = 4.2e-18 is
+/// below half an ulp of 1, so (1 − e)/(1 + e) rounds to 1 either way. NaN stays NaN.
+/// No FMA (Rust never fuses by itself), so the result is the same bit for bit on every
+/// x86-64 target and for every lane count.
+#[inline(always)]
+pub(crate) fn tanh_lanes<const W: usize>(x: [f64; W]) -> [f64; W] {
+    // adding 1.5·2^52 rounds to an integer, which then sits in the low bits
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    // fdlibm's constants, bit for bit: ln 2 in two parts (the high one's low bits zero,
+    // so k·LN2_HI is exact) and the Remez coefficients
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    const P: [f64; 5] = [
+        f64::from_bits(0x3fc5_5555_5555_553e),
+        f64::from_bits(0xbf66_c16c_16be_bd93),
+        f64::from_bits(0x3f11_566a_af25_de2c),
+        f64::from_bits(0xbebb_bd41_c5d2_6bf1),
+        f64::from_bits(0x3e66_3769_72be_a4d0),
+    ];
+    let mut e = [0.0; W];
+    for l in 0..W {
+        let a = -2.0 * x[l].abs();
+        let a = if a < -40.0 { -40.0 } else { a };
+        let t = a * std::f64::consts::LOG2_E + ROUND;
+        let k = t - ROUND;
+        let hi = a - k * LN2_HI;
+        let lo = k * LN2_LO;
+        let r = hi - lo;
+        let r2 = r * r;
+        let c = r - r2 * (P[0] + r2 * (P[1] + r2 * (P[2] + r2 * (P[3] + r2 * P[4]))));
+        let y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi);
+        // 2^k: k (−58 ≤ k ≤ 0) is t's bits less ROUND's, in two's complement
+        let k_bits = t.to_bits().wrapping_sub(ROUND.to_bits());
+        e[l] = y * f64::from_bits(k_bits.wrapping_add(1023) << 52);
+    }
+    let mut out = [0.0; W];
+    for l in 0..W {
+        out[l] = ((1.0 - e[l]) / (1.0 + e[l])).copysign(x[l]);
+    }
+    out
 }
 
 /// Requires 0 ≤ `value` ≤ `max`.
@@ -248,9 +293,26 @@ mod tests {
             worst = worst.max((tanh(x) - x.tanh()).abs());
         }
         assert!(worst < 2.3e-16, "{worst:e}");
+        assert!(tanh(f64::NAN).is_nan());
         assert_eq!(tanh(1e3), 1.0);
         assert_eq!(tanh(-1e3), -1.0);
         assert_eq!(tanh(0.0), 0.0);
+    }
+
+    #[test]
+    fn four_lanes_of_tanh_are_four_scalar_ones_bit_for_bit() {
+        for k in -2_000..=2_000 {
+            let x = [
+                k as f64 * 1e-2,
+                k as f64 * -3.7e-3,
+                k as f64 * 1e-5,
+                k as f64 * 40.1,
+            ];
+            let lanes = tanh_lanes(x);
+            for l in 0..4 {
+                assert_eq!(lanes[l].to_bits(), tanh(x[l]).to_bits(), "{}", x[l]);
+            }
+        }
     }
 
     #[test]

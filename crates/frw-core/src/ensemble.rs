@@ -28,7 +28,7 @@ use std::sync::Arc;
 
 use crate::channels::Sink;
 use crate::channels::{Channels, Recorder};
-use crate::effects::tanh;
+use crate::effects::tanh_lanes;
 use crate::error::{Error, Result};
 use crate::metrics::{Accumulator, Summary};
 use crate::simulate::{RunInfo, Simulation, StageRoad};
@@ -240,7 +240,7 @@ impl<const W: usize> Mechanisms<W> {
         }
         if self.any.friction {
             let x: [f64; W] = std::array::from_fn(|l| v.0[l] / self.friction_scale[l]);
-            f = f + V(self.friction_force) * V(x.map(tanh));
+            f = f + V(self.friction_force) * V(tanh_lanes(x));
         }
         f
     }
