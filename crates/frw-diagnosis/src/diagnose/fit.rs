@@ -129,6 +129,147 @@ pub fn fit(
     warm: Option<&[f64]>,
     iterations: usize,
 ) -> Option<Fitted> {
+    let mut d = Descent::start(st, sc, cases, lead, warm, iterations)?;
+    d.run(st, sc, cases, usize::MAX);
+    Some(d.fitted(st, cases))
+}
+
+/// A [`fit()`] under way: the Levenberg–Marquardt state after each iteration, so a fit
+/// can be paused, judged, and continued exactly as if it had never stopped.
+pub(crate) struct Descent {
+    /// Unit coordinates now.
+    u: Vec<f64>,
+    cur: Eval,
+    lambda: f64,
+    iterations: usize,
+    most: usize,
+    sims: usize,
+    /// The Jacobian of the last iteration (0 × 0 before the first).
+    jac: DMatrix<f64>,
+    /// Stalled, or the damping ran away: no iteration would move it.
+    stopped: bool,
+    /// The relative cost gain of the last iteration (infinite before the first).
+    last_gain: f64,
+}
+
+impl Descent {
+    /// [`fit()`]'s starting points, evaluated, at the best of them: at most `iterations`
+    /// to come (with `warm`, at most [`WARM_ITERATIONS`]).
+    pub(crate) fn start(
+        st: &Structure,
+        sc: &Scenario,
+        cases: &[Case],
+        lead: &[f64],
+        warm: Option<&[f64]>,
+        iterations: usize,
+    ) -> Option<Self> {
+        let (starts, most) = starts(st, lead, warm, iterations);
+        let sims = starts.len();
+        let evals = evaluate_many(st, sc, cases, &starts);
+        let (u, cur) = starts
+            .into_iter()
+            .zip(evals)
+            .filter_map(|(u, e)| e.map(|e| (u, e)))
+            .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))?;
+        Some(Self {
+            u,
+            cur,
+            lambda: 1e-2,
+            iterations: 0,
+            most,
+            sims,
+            jac: DMatrix::zeros(0, 0),
+            stopped: false,
+            last_gain: f64::INFINITY,
+        })
+    }
+
+    /// Whether it has ended: stalled, the damping ran away, or every iteration taken.
+    pub(crate) fn done(&self) -> bool {
+        self.stopped || self.iterations >= self.most
+    }
+
+    /// The relative cost gain of its last iteration (infinite before the first, 0 when
+    /// it found no better point).
+    pub(crate) fn last_gain(&self) -> f64 {
+        self.last_gain
+    }
+
+    /// Iterates until it has taken `upto` iterations in all, or [`Self::done`].
+    pub(crate) fn run(&mut self, st: &Structure, sc: &Scenario, cases: &[Case], upto: usize) {
+        while !self.done() && self.iterations < upto {
+            self.iterate(st, sc, cases);
+        }
+    }
+
+    /// One Levenberg–Marquardt iteration: the Jacobian (n simulations) and three
+    /// damped steps, λ/10, λ and 10λ (three more), the best taken if it gains.
+    fn iterate(&mut self, st: &Structure, sc: &Scenario, cases: &[Case]) {
+        let n = st.params.len();
+        self.iterations += 1;
+        self.jac = jacobian(st, sc, cases, &self.u, &self.cur.residuals);
+        self.sims += n;
+        let a = self.jac.transpose() * &self.jac;
+        let g = self.jac.transpose() * DVector::from_column_slice(&self.cur.residuals);
+        let lambdas = [self.lambda / 10.0, self.lambda, self.lambda * 10.0];
+        let points: Vec<Vec<f64>> = lambdas
+            .iter()
+            .map(|&lam| {
+                let mut m = a.clone();
+                for k in 0..n {
+                    m[(k, k)] += lam * a[(k, k)].max(1e-12) + 1e-15;
+                }
+                let step = m.lu().solve(&(-&g)).unwrap_or_else(|| DVector::zeros(n));
+                (0..n)
+                    .map(|k| (self.u[k] + step[k]).clamp(0.0, 1.0))
+                    .collect()
+            })
+            .collect();
+        let evals = evaluate_many(st, sc, cases, &points);
+        self.sims += 3;
+        let best = lambdas
+            .into_iter()
+            .zip(points)
+            .zip(evals)
+            .filter_map(|((l, ut), e)| e.map(|e| (l, ut, e)))
+            .min_by(|a, b| a.2.cost.total_cmp(&b.2.cost));
+        match best {
+            Some((lam, ut, e)) if e.cost < self.cur.cost => {
+                let gain = (self.cur.cost - e.cost) / self.cur.cost;
+                self.u = ut;
+                self.cur = e;
+                self.lambda = (lam / 3.0).max(1e-7);
+                self.stopped = gain < STALL;
+                self.last_gain = gain;
+            }
+            _ => {
+                self.last_gain = 0.0;
+                self.lambda *= 100.0;
+                self.stopped = self.lambda > 1e4;
+            }
+        }
+    }
+
+    /// The fit as it stands, with its intervals (no simulation).
+    pub(crate) fn fitted(&self, st: &Structure, cases: &[Case]) -> Fitted {
+        let rest = Rest {
+            cost: self.cur.cost,
+            costs: self.cur.costs.clone(),
+            sensors: self.cur.sensors.clone(),
+            iterations: self.iterations,
+            simulations: self.sims,
+        };
+        intervals(st, cases, &self.u, &self.jac, &self.cur.residuals).fitted(&self.u, rest)
+    }
+}
+
+/// [`fit()`]'s starting points (unit coordinates) and the most iterations from them.
+fn starts(
+    st: &Structure,
+    lead: &[f64],
+    warm: Option<&[f64]>,
+    iterations: usize,
+) -> (Vec<Vec<f64>>, usize) {
     let n = st.params.len();
     if let Some(w) = warm.filter(|w| w.len() == n) {
         let u: Vec<f64> = w
@@ -136,7 +277,7 @@ pub fn fit(
             .zip(&st.params)
             .map(|(&v, p)| p.to_unit(v))
             .collect();
-        return descend(st, sc, cases, vec![u], WARM_ITERATIONS);
+        return (vec![u], WARM_ITERATIONS);
     }
     // starting points: the leading values given and the nominal recalibration (factors
     // of 1: the given one may already lean on the very mechanism the effect models),
@@ -170,7 +311,7 @@ pub fn fit(
             })
             .collect();
     }
-    descend(st, sc, cases, starts, iterations)
+    (starts, iterations)
 }
 
 /// The Jacobian (residuals × parameters) at unit coordinates `u` of the stacked
@@ -277,83 +418,6 @@ pub(crate) fn shifted(
         spans(st, &moved, cov, blocks(cases).1).fitted(&moved, rest),
         n + 1,
     ))
-}
-
-/// Levenberg–Marquardt from the best of `starts` (unit coordinates).
-fn descend(
-    st: &Structure,
-    sc: &Scenario,
-    cases: &[Case],
-    starts: Vec<Vec<f64>>,
-    max_iterations: usize,
-) -> Option<Fitted> {
-    let n = st.params.len();
-    let mut sims = starts.len();
-    let evals = evaluate_many(st, sc, cases, &starts);
-    let (mut u, mut cur) = starts
-        .into_iter()
-        .zip(evals)
-        .filter_map(|(u, e)| e.map(|e| (u, e)))
-        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))?;
-    let mut lambda = 1e-2;
-    let mut iterations = 0;
-    let mut jac = DMatrix::<f64>::zeros(0, 0);
-    for _ in 0..max_iterations {
-        iterations += 1;
-        jac = jacobian(st, sc, cases, &u, &cur.residuals);
-        sims += n;
-        let a = jac.transpose() * &jac;
-        let g = jac.transpose() * DVector::from_column_slice(&cur.residuals);
-        let lambdas = [lambda / 10.0, lambda, lambda * 10.0];
-        let points: Vec<Vec<f64>> = lambdas
-            .iter()
-            .map(|&lam| {
-                let mut m = a.clone();
-                for k in 0..n {
-                    m[(k, k)] += lam * a[(k, k)].max(1e-12) + 1e-15;
-                }
-                let step = m.lu().solve(&(-&g)).unwrap_or_else(|| DVector::zeros(n));
-                (0..n).map(|k| (u[k] + step[k]).clamp(0.0, 1.0)).collect()
-            })
-            .collect();
-        let evals = evaluate_many(st, sc, cases, &points);
-        let trials: Vec<(f64, Vec<f64>, Option<Eval>)> = lambdas
-            .into_iter()
-            .zip(points)
-            .zip(evals)
-            .map(|((lam, ut), e)| (lam, ut, e))
-            .collect();
-        sims += 3;
-        let best = trials
-            .into_iter()
-            .filter_map(|(l, ut, e)| e.map(|e| (l, ut, e)))
-            .min_by(|a, b| a.2.cost.total_cmp(&b.2.cost));
-        match best {
-            Some((lam, ut, e)) if e.cost < cur.cost => {
-                let gain = (cur.cost - e.cost) / cur.cost;
-                u = ut;
-                cur = e;
-                lambda = (lam / 3.0).max(1e-7);
-                if gain < STALL {
-                    break;
-                }
-            }
-            _ => {
-                lambda *= 100.0;
-                if lambda > 1e4 {
-                    break;
-                }
-            }
-        }
-    }
-    let rest = Rest {
-        cost: cur.cost,
-        costs: cur.costs,
-        sensors: cur.sensors,
-        iterations,
-        simulations: sims,
-    };
-    Some(intervals(st, cases, &u, &jac, &cur.residuals).fitted(&u, rest))
 }
 
 /// What [`intervals`] gives, one entry per parameter (physical units).
@@ -517,5 +581,60 @@ fn spans(st: &Structure, u: &[f64], cov: DMatrix<f64>, m: usize) -> Spans {
         interval,
         identified,
         cov,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::diagnose::candidates::Effect;
+    use crate::diagnose::measured::MeasuredRun;
+    use crate::twin::{Hidden, TwinOptions, make_case};
+    use frw_core::wheel::Contact;
+
+    /// A fit paused after two iterations, judged, and continued is the fit that never
+    /// stopped, bit for bit: what screening a round of combinations relies on.
+    #[test]
+    fn a_paused_descent_continued_is_the_uninterrupted_one_bit_for_bit() {
+        let mut nominal = Scenario::default();
+        nominal.wheel.contact = Some(Contact::Bilateral);
+        let opt = TwinOptions {
+            duration: 20.0,
+            ..TwinOptions::default()
+        };
+        let (_, [a, _]) =
+            make_case(&nominal, Hidden::parse("bump_stop").unwrap(), 5, &opt).unwrap();
+        let run = MeasuredRun::new("fit.csv", &a.names, &a.columns, None).unwrap();
+        let n = run.len;
+        let warm = (2.0 * run.fs) as usize;
+        let stations = nominal.vehicle.stations;
+        let case = Case::new(Arc::new(run), &stations, warm..n - warm, 1e-3, (0.45, 20.0));
+        let cases = [case.unwrap()];
+        let st = Structure::new(&nominal, &[Effect::BumpStop], 0.01);
+        let lead = vec![1.0; st.n_recal];
+        let whole = fit(&st, &nominal, &cases, &lead, None, 4).unwrap();
+        let mut d = Descent::start(&st, &nominal, &cases, &lead, None, 4).unwrap();
+        d.run(&st, &nominal, &cases, 2);
+        let paused = d.fitted(&st, &cases);
+        assert_eq!(paused.iterations, 2);
+        assert!(!d.done() && d.last_gain() > 0.0, "{}", d.last_gain());
+        d.run(&st, &nominal, &cases, usize::MAX);
+        let went_on = d.fitted(&st, &cases);
+        assert!(went_on.iterations > 2 && went_on.cost < paused.cost);
+        let bits = |f: &Fitted| -> Vec<u64> {
+            f.values
+                .iter()
+                .chain(&f.sigma)
+                .chain([&f.cost])
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&went_on), bits(&whole));
+        assert_eq!(
+            (went_on.iterations, went_on.simulations),
+            (whole.iterations, whole.simulations)
+        );
     }
 }

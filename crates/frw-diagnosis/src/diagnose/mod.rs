@@ -66,7 +66,7 @@ use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::{
     Case, Comparison, FINE_DELAY, Held, MAX_DELAY, Prior, compare, compare_shifted,
 };
-use crate::diagnose::fit::{Fitted, MAX_ITERATIONS, fit};
+use crate::diagnose::fit::{Descent, Fitted, MAX_ITERATIONS};
 use crate::diagnose::gap::{Bands, Gap, locate};
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
 pub use crate::diagnose::options::Options;
@@ -84,6 +84,20 @@ pub const MORE_THRESHOLD: f64 = 0.03;
 /// Most Levenberg–Marquardt iterations of a combination: it starts from the fitted
 /// structure it grows, so only the added effect's parameters start afar.
 pub const COMBINE_ITERATIONS: usize = 6;
+/// Iterations every combination of a round takes before the round is screened: each is
+/// judged on the held-out runs there, and only the [`SCREEN_KEEP`] best, and those still
+/// descending ([`SCREEN_DESCENDING`]), go on to [`COMBINE_ITERATIONS`], continued exactly
+/// as if they had never stopped. The rest keep the fit they have (their rows say how
+/// many iterations it took): they crawl, and a crawl does not overtake the best. An
+/// effect whose parameters start far from their values (a rebound asymmetry) is still
+/// descending there and goes on: on a stop + friction + asymmetry truth, screening by
+/// the score alone cut the very combination that won.
+pub const SCREEN_ITERATIONS: usize = 2;
+/// Combinations of a round that go on after screening whatever their last gain.
+pub const SCREEN_KEEP: usize = 2;
+/// Relative cost gain of its last screening iteration at which a combination outside
+/// the [`SCREEN_KEEP`] best goes on: it is descending, not crawling.
+pub const SCREEN_DESCENDING: f64 = 0.05;
 /// The analysis rate over the highest band centre.
 pub const RATE_OVER_BAND: f64 = 4.0;
 /// Highest band centre when none is given (Hz).
@@ -674,7 +688,8 @@ fn fit_candidates(
 ) -> Result<Fits> {
     let (nominal, opt) = (cx.nominal, cx.opt);
     let (fit_cases, hold_cases) = (&cx.fits, &cx.holds);
-    let judge = |effects: &[Effect], lead: &[f64]| -> Option<Judged> {
+    // a structure's fit under way, from its starts (or its earlier row's values)
+    let start = |effects: &[Effect], lead: &[f64]| -> Option<(Structure, Descent)> {
         let st = Structure::new(nominal, effects, ng.defl_rms);
         let warm: Option<Vec<f64>> = earlier
             .iter()
@@ -690,7 +705,11 @@ fn fit_candidates(
         } else {
             iterations
         };
-        let fitted = fit(&st, nominal, fit_cases, lead, warm.as_deref(), most)?;
+        let d = Descent::start(&st, nominal, fit_cases, lead, warm.as_deref(), most)?;
+        Some((st, d))
+    };
+    // a fit as it stands, judged on the held-out runs
+    let judged = |st: Structure, fitted: Fitted| -> Option<Judged> {
         let scenario = st.scenario(nominal, &fitted.values);
         let mut holdout_sim = None;
         let mut holdouts = Vec::with_capacity(hold_cases.len());
@@ -713,6 +732,12 @@ fn fit_candidates(
             holdout_cost,
             score,
         })
+    };
+    let judge = |effects: &[Effect], lead: &[f64]| -> Option<Judged> {
+        let (st, mut d) = start(effects, lead)?;
+        d.run(&st, nominal, fit_cases, usize::MAX);
+        let fitted = d.fitted(&st, fit_cases);
+        judged(st, fitted)
     };
     let spent = |js: &[Judged]| {
         js.iter()
@@ -774,18 +799,40 @@ fn fit_candidates(
         ));
         let mut open = leaves_unfit(first);
         while effects.len() < opt.max_effects {
-            let more: Vec<Judged> = Effect::ALL
+            // every combination of the round takes SCREEN_ITERATIONS and is judged on
+            // the held-out runs there; the SCREEN_KEEP best of those not yet done, and
+            // any still descending, go on
+            let screen: Vec<(Judged, Descent)> = Effect::ALL
                 .into_iter()
                 .filter(|e| worth(e, &effects, open))
                 .collect::<Vec<_>>()
                 .into_par_iter()
                 .filter_map(|e| {
-                    let mut effs = effects.clone();
-                    effs.push(e);
-                    judge(&effs, &values)
+                    let (st, mut d) = start(&[effects.as_slice(), &[e]].concat(), &values)?;
+                    d.run(&st, nominal, fit_cases, SCREEN_ITERATIONS);
+                    let fitted = d.fitted(&st, fit_cases);
+                    Some((judged(st, fitted)?, d))
                 })
                 .collect();
-            sims += spent(&more);
+            let mut going: Vec<usize> =
+                (0..screen.len()).filter(|&i| !screen[i].1.done()).collect();
+            going.sort_by(|&a, &b| screen[a].0.score.total_cmp(&screen[b].0.score));
+            let best: Vec<usize> = going.iter().copied().take(SCREEN_KEEP).collect();
+            going.retain(|&i| best.contains(&i) || screen[i].1.last_gain() >= SCREEN_DESCENDING);
+            let screening = going.len() * hold_cases.len();
+            let more: Vec<Judged> = screen
+                .into_par_iter()
+                .enumerate()
+                .filter_map(|(i, (j, mut d))| {
+                    if !going.contains(&i) {
+                        return Some(j);
+                    }
+                    d.run(&j.st, nominal, fit_cases, usize::MAX);
+                    let fitted = d.fitted(&j.st, fit_cases);
+                    judged(j.st, fitted)
+                })
+                .collect();
+            sims += spent(&more) + screening;
             tried.extend(more.iter().map(|j| row(j, score)));
             let Some(top) = more.into_iter().min_by(|a, b| a.score.total_cmp(&b.score)) else {
                 break;
