@@ -776,6 +776,7 @@ def false_alarms(nulls: list[dict[str, Any]], measured: bool = False) -> str:
         "shared with other channels": sum(r.get("shared") is not None for r in tests),
         "nonstationarity": sum(r["nonstationarity"] is not None for r in tests),
         "predicted or shared on one physical group only (reported, not counted)": sum(bool(r.get("uncounted")) for r in tests),
+        "spectral line the fit run does not replicate, short of the one-run rate (reported, not counted)": sum(bool(r.get("held_out_only")) for r in tests),
     }
     quality = {p: sum(q["problem"] == p for d in nulls for q in d["verdict"]["data_quality"]) for p in ("clipping", "stuck", "spikes", "noisy")}
     called = sum(d["verdict"]["kind"] == "none" for d in nulls)

@@ -8,7 +8,7 @@ use frw_core::scenario::Scenario;
 use frw_core::sensors::{Noise, Sensor};
 use frw_core::wheel::Contact;
 use frw_diagnosis::diagnose::quality::Problem;
-use frw_diagnosis::diagnose::residual::FloorSource;
+use frw_diagnosis::diagnose::residual::{FloorSource, HELD_OUT_ONLY};
 use frw_diagnosis::diagnose::{Diagnosis, Options, VerdictKind, diagnose, measured::MeasuredRun};
 use frw_diagnosis::twin::{Hidden, RECORDABLE, TwinOptions, make_case};
 
@@ -101,6 +101,50 @@ fn a_track_shoe_order_the_road_does_not_carry_is_a_line_and_an_order_of_distance
         .expect("a line on a wheel accelerometer");
     assert_eq!(line.scaling, "order", "{line:?}");
     assert!((line.spatial_period / pitch - 1.0).abs() < 0.03, "{line:?}");
+}
+
+#[test]
+fn a_tone_the_held_out_run_alone_carries_counts_as_one_run_s_line() {
+    // a 7 Hz tone on the deflections of the held-out run only (the second run edited):
+    // the fit run's band holds 7 Hz both as an order and as a fixed frequency and shows
+    // neither, yet at hundreds of times its local level it passes even the stricter rate
+    // a line the fit run does not replicate must pass
+    let calls = std::cell::Cell::new(0);
+    let (fit, hold) = runs(21, 0.02, |run, _| {
+        calls.set(calls.get() + 1);
+        if calls.get() < 2 {
+            return;
+        }
+        let t = run.columns[0].clone();
+        for i in 1..=5 {
+            let c = column(run, &format!("defl_{i}"));
+            let a = 0.1 * sd(c);
+            for (x, t) in c.iter_mut().zip(&t) {
+                *x += a * (2.0 * std::f64::consts::PI * 7.0 * t).sin();
+            }
+        }
+    });
+    let d = diagnose(&nominal(), fit, Some(hold), &Options::default()).unwrap();
+    let lines: Vec<_> = d
+        .verdict
+        .residual_tests
+        .iter()
+        .filter(|r| r.channel.starts_with("defl"))
+        .flat_map(|r| r.lines.iter())
+        .collect();
+    assert!(
+        !lines.is_empty()
+            && lines
+                .iter()
+                .all(|l| l.scaling == HELD_OUT_ONLY && (l.frequency - 7.0).abs() < 0.2),
+        "{lines:?}"
+    );
+    assert_ne!(d.verdict.kind, VerdictKind::None, "{}", d.verdict.message);
+    assert!(
+        d.verdict.message.contains("held-out run only"),
+        "{}",
+        d.verdict.message
+    );
 }
 
 #[test]

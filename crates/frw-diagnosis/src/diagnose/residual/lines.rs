@@ -7,6 +7,12 @@ use frw_core::spectra::welch;
 
 /// Family-wise false-alarm rate of the line test over the bins of one channel's band.
 pub const LINE_ALPHA: f64 = 1e-3;
+/// Family-wise false-alarm rate a line the fit run does not replicate
+/// ([`HELD_OUT_ONLY`]) must still pass to count: one run's phenomenon must be
+/// unmistakable. At [`LINE_ALPHA`] the fit run's silence says a line just past the
+/// threshold is the residual's own scatter (a null's 3× line on two deflections at
+/// 100 Hz); a tone that one run alone carries stands at hundreds of times its level.
+pub const LINE_ALPHA_HELD_OUT_ONLY: f64 = 1e-6;
 /// Widest half-power width of a line (bins).
 pub const MAX_WIDTH: usize = 3;
 /// Bins at either end of the band that are not judged (the band limit's roll-off).
@@ -26,8 +32,9 @@ pub struct Line {
     /// The same line's frequency on the fit run (Hz), where the fit run's residual has it.
     pub fit_frequency: Option<f64>,
     /// `order` (f/v the same on both runs: an order of the distance travelled),
-    /// `fixed` (the same frequency at both speeds), or `unknown` (one run only, or the
-    /// runs' speeds too close to tell).
+    /// `fixed` (the same frequency at both speeds), `unknown` (the runs' speeds too
+    /// close to tell, or the fit run's band does not reach it), or [`HELD_OUT_ONLY`]
+    /// (the fit run's band holds both, and it shows neither).
     pub scaling: String,
     /// Spatial period v/f (m) at the held-out run's mean speed.
     pub spatial_period: f64,
@@ -176,6 +183,15 @@ pub(crate) fn spectral_lines(r: &[f64], fs: f64, band: (f64, f64)) -> Vec<Line> 
         .collect()
 }
 
+/// Whether residual `r` still has a line at `frequency` (Hz, within a bin) at the
+/// stricter rate [`LINE_ALPHA_HELD_OUT_ONLY`].
+pub(crate) fn strict_line_at(r: &[f64], fs: f64, band: (f64, f64), frequency: f64) -> bool {
+    let bin = fs / line_nperseg(r.len(), fs) as f64;
+    peaks(r, fs, band, LINE_ALPHA_HELD_OUT_ONLY)
+        .iter()
+        .any(|p| p.2 >= LINE_SHARE && (p.0 - frequency).abs() <= bin)
+}
+
 /// The fit run's lines for matching: a looser rate (the held-out run already found the
 /// line; this only asks where it is on the other run).
 pub(crate) fn spectral_lines_loose(r: &[f64], fs: f64, band: (f64, f64)) -> Vec<f64> {
@@ -187,8 +203,17 @@ pub(crate) fn spectral_lines_loose(r: &[f64], fs: f64, band: (f64, f64)) -> Vec<
 }
 
 /// Whether line `l` (held-out run at `v_hold` m/s) is an order of the distance (its
-/// spatial frequency f/v the same on the fit run at `v_fit`) or a fixed frequency.
-pub(crate) fn scale_with_speed(l: &mut Line, fit_lines: &[f64], v_hold: f64, v_fit: f64) {
+/// spatial frequency f/v the same on the fit run at `v_fit`) or a fixed frequency, from
+/// `fit_lines`, the fit run's lines over its band `fit_band` (Hz). A line the fit run
+/// would show in its band either way, as an order or at the same frequency, and shows
+/// neither way, is [`HELD_OUT_ONLY`]: a mechanism the model lacks drives both runs.
+pub(crate) fn scale_with_speed(
+    l: &mut Line,
+    fit_lines: &[f64],
+    fit_band: (f64, f64),
+    v_hold: f64,
+    v_fit: f64,
+) {
     let tol = 0.03;
     let distinct = (v_hold / v_fit - 1.0).abs() > 2.0 * tol;
     let order = l.frequency * v_fit / v_hold;
@@ -203,11 +228,21 @@ pub(crate) fn scale_with_speed(l: &mut Line, fit_lines: &[f64], v_hold: f64, v_f
                     .total_cmp(&(b / target - 1.0).abs())
             })
     };
+    let seen = |f: f64| f >= fit_band.0 && f <= fit_band.1;
     if let Some(f) = near(order).filter(|_| distinct) {
         l.fit_frequency = Some(f);
         l.scaling = "order".into();
     } else if let Some(f) = near(l.frequency).filter(|_| distinct) {
         l.fit_frequency = Some(f);
         l.scaling = "fixed".into();
+    } else if near(order).is_none()
+        && near(l.frequency).is_none()
+        && seen(order)
+        && seen(l.frequency)
+    {
+        l.scaling = HELD_OUT_ONLY.into();
     }
 }
+
+/// The scaling of a line the fit run does not replicate ([`scale_with_speed`]).
+pub const HELD_OUT_ONLY: &str = "held_out_only";

@@ -17,7 +17,9 @@
 //!   resonance's is wider).
 //!   Its frequency on the fit run, where the fit run shows it too, says whether it is an
 //!   order of the distance travelled (f/v the same: a spatial period v/f, as track
-//!   shoes, sprocket teeth and wheel out-of-roundness give) or a fixed frequency.
+//!   shoes, sprocket teeth and wheel out-of-roundness give) or a fixed frequency. One
+//!   the fit run's band could show either way and does not ([`HELD_OUT_ONLY`]) counts
+//!   only at [`LINE_ALPHA_HELD_OUT_ONLY`]; short of it, it is reported, not counted.
 //! - **Dependence on state.** The residual's conditional mean and variance over
 //!   [`BINS`] quantile bins of each of the model's states (each station's deflection, its
 //!   rate, the wheel's rubber compression rate) and of the channel's own predicted level:
@@ -61,8 +63,9 @@ use serde::Serialize;
 
 use self::drift::drift;
 pub use self::drift::{DRIFT_ALPHA, DRIFT_RATIO, Nonstationarity, SEGMENTS};
+pub use self::lines::{HELD_OUT_ONLY, LINE_ALPHA_HELD_OUT_ONLY};
 pub use self::lines::{LINE_ALPHA, LINE_SHARE, Line};
-use self::lines::{scale_with_speed, spectral_lines, spectral_lines_loose};
+use self::lines::{scale_with_speed, spectral_lines, spectral_lines_loose, strict_line_at};
 use self::state::{Features, grams, predictability, state_dependence};
 
 /// Lags of the other channels' residuals in the shared-residual test (s).
@@ -132,6 +135,10 @@ pub struct ResidualCheck {
     /// What the states or the other residuals predict where it showed on one physical
     /// group of channels only: reported, not counted (empty otherwise).
     pub uncounted: String,
+    /// Lines of the held-out run's residual that the fit run does not replicate
+    /// ([`HELD_OUT_ONLY`]) and that fall short of [`LINE_ALPHA_HELD_OUT_ONLY`]:
+    /// reported, not counted.
+    pub held_out_only: Vec<Line>,
     /// The nearest library form of what was found, if any.
     pub nearest: Option<String>,
 }
@@ -203,7 +210,7 @@ pub(crate) fn check(
                 let v_fit = 0.5 * (v_fit.0 + v_fit.1);
                 let fit_lines = spectral_lines_loose(&rf, fc.run.fs, fc.band);
                 for l in &mut lines {
-                    scale_with_speed(l, &fit_lines, v_hold, v_fit);
+                    scale_with_speed(l, &fit_lines, fc.band, v_hold, v_fit);
                 }
             }
             for l in &mut lines {
@@ -237,8 +244,13 @@ pub(crate) fn check(
             // what each test found, in NMSE units: below STRUCTURE_MIN it does not count
             let matters = |share: f64| share * nmse >= STRUCTURE_MIN;
             // a line is told from noise by its narrowness and its significance: its
-            // size need only reach LINE_MIN, a tenth of the broadband tests' gate
+            // size need only reach LINE_MIN, a tenth of the broadband tests' gate; one
+            // the fit run does not replicate counts only at the stricter rate, and is
+            // reported otherwise
             lines.retain(|l| l.share * nmse >= LINE_MIN);
+            let (lines, unreplicated): (Vec<Line>, Vec<Line>) = lines.into_iter().partition(|l| {
+                l.scaling != HELD_OUT_ONLY || strict_line_at(&r, fs, case.band, l.frequency)
+            });
             // what follows the states, or is shared, must also stand above what road
             // texture finer than the measured road would leave
             let beyond = |share: f64| matters(share) && share * nmse >= TEXTURE_FACTOR * texture[c];
@@ -250,6 +262,7 @@ pub(crate) fn check(
             Found {
                 channel: case.run.channels[c].0.clone(),
                 lines,
+                unreplicated,
                 state,
                 predicted,
                 shared,
@@ -279,6 +292,8 @@ pub(crate) fn check(
 struct Found {
     channel: String,
     lines: Vec<Line>,
+    /// Lines the fit run does not replicate, short of the stricter rate: not counted.
+    unreplicated: Vec<Line>,
     state: Option<StateDependence>,
     predicted: Option<Predictability>,
     shared: Option<Predictability>,
@@ -295,6 +310,7 @@ impl Found {
         let Found {
             channel,
             lines,
+            unreplicated,
             state,
             predicted,
             shared,
@@ -355,6 +371,7 @@ impl Found {
             passed,
             finding,
             uncounted,
+            held_out_only: unreplicated,
             nearest,
         }
     }
@@ -407,8 +424,9 @@ fn words(
                 l.fit_frequency.unwrap_or(f64::NAN)
             ),
             "fixed" => " at the same frequency at both speeds: an excitation or a resonance not driven by the road".to_string(),
+            HELD_OUT_ONLY => " on the held-out run only (the fit run's band holds it as an order of the distance and at the same frequency, and shows neither): something one run alone carries".to_string(),
             _ => format!(
-                " (spatial period {:.3} m if it is an order of the distance travelled; the fit run does not show it)",
+                " (spatial period {:.3} m if it is an order of the distance travelled; the runs cannot tell an order from a fixed frequency)",
                 l.spatial_period
             ),
         };

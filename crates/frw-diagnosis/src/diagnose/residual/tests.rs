@@ -6,7 +6,7 @@ use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::drift::drift;
-use super::lines::{chi2_over_nu_quantile, probit, spectral_lines};
+use super::lines::{chi2_over_nu_quantile, probit, spectral_lines, strict_line_at};
 use super::state::state_dependence;
 
 /// White noise through a first-order low-pass at `fc` Hz: coloured sensor noise.
@@ -102,4 +102,35 @@ fn a_burst_is_nonstationary_and_stationary_noise_is_not() {
         *v *= 3.0;
     }
     assert!(drift(&x, &loud, fs, 0.0).is_none());
+}
+
+#[test]
+fn a_line_just_past_the_usual_rate_fails_the_one_run_rate_and_a_clear_one_passes() {
+    // noise piled at low frequency (a 1 Hz first-order low-pass, 60 s at 100 Hz) with a
+    // 2.1 Hz tone: at 0.4 sd it stands 3.1× over its background, a line at the
+    // family-wise 0.1 % but not at the stricter rate a line one run alone shows must
+    // pass; at 0.6 sd (6.7×) it passes both
+    let (fs, n) = (100.0, 6_000);
+    let band = (0.45, 31.5);
+    let x = coloured(n, fs, 1.0, 5);
+    let sd = (x.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
+    let tone = |a: f64| -> Vec<f64> {
+        x.iter()
+            .enumerate()
+            .map(|(k, v)| v + a * sd * (2.0 * std::f64::consts::PI * 2.1 * k as f64 / fs).sin())
+            .collect()
+    };
+    for (a, strict) in [(0.4, false), (0.6, true)] {
+        let y = tone(a);
+        let found = spectral_lines(&y, fs, band);
+        assert!(
+            found.len() == 1 && (found[0].frequency - 2.1).abs() < 0.1,
+            "{a}: {found:?}"
+        );
+        assert_eq!(
+            strict_line_at(&y, fs, band, found[0].frequency),
+            strict,
+            "{a}: {found:?}"
+        );
+    }
 }
