@@ -129,7 +129,7 @@ pub fn fit(
     warm: Option<&[f64]>,
     iterations: usize,
 ) -> Option<Fitted> {
-    let mut d = Descent::start(st, sc, cases, lead, warm, iterations)?;
+    let mut d = Descent::start(st, sc, cases, starts(st, lead, warm, iterations))?;
     d.run(st, sc, cases, usize::MAX);
     Some(d.fitted(st, cases))
 }
@@ -153,17 +153,14 @@ pub(crate) struct Descent {
 }
 
 impl Descent {
-    /// [`fit()`]'s starting points, evaluated, at the best of them: at most `iterations`
-    /// to come (with `warm`, at most [`WARM_ITERATIONS`]).
+    /// At the best of `starts` (unit coordinates, [`starts()`]'s), each evaluated, with at
+    /// most `most` iterations to come.
     pub(crate) fn start(
         st: &Structure,
         sc: &Scenario,
         cases: &[Case],
-        lead: &[f64],
-        warm: Option<&[f64]>,
-        iterations: usize,
+        (starts, most): (Vec<Vec<f64>>, usize),
     ) -> Option<Self> {
-        let (starts, most) = starts(st, lead, warm, iterations);
         let sims = starts.len();
         let evals = evaluate_many(st, sc, cases, &starts);
         let (u, cur) = starts
@@ -263,8 +260,9 @@ impl Descent {
     }
 }
 
-/// [`fit()`]'s starting points (unit coordinates) and the most iterations from them.
-fn starts(
+/// [`fit()`]'s starting points (unit coordinates) and the most iterations from them:
+/// with `warm`, that point alone and at most [`WARM_ITERATIONS`].
+pub(crate) fn starts(
     st: &Structure,
     lead: &[f64],
     warm: Option<&[f64]>,
@@ -615,7 +613,7 @@ mod tests {
         let st = Structure::new(&nominal, &[Effect::BumpStop], 0.01);
         let lead = vec![1.0; st.n_recal];
         let whole = fit(&st, &nominal, &cases, &lead, None, 4).unwrap();
-        let mut d = Descent::start(&st, &nominal, &cases, &lead, None, 4).unwrap();
+        let mut d = Descent::start(&st, &nominal, &cases, starts(&st, &lead, None, 4)).unwrap();
         d.run(&st, &nominal, &cases, 2);
         let paused = d.fitted(&st, &cases);
         assert_eq!(paused.iterations, 2);

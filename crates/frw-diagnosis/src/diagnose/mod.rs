@@ -66,7 +66,7 @@ use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::{
     Case, Comparison, FINE_DELAY, Held, MAX_DELAY, Prior, compare, compare_shifted,
 };
-use crate::diagnose::fit::{Descent, Fitted, MAX_ITERATIONS};
+use crate::diagnose::fit::{Descent, Fitted, MAX_ITERATIONS, starts};
 use crate::diagnose::gap::{Bands, Gap, locate};
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
 pub use crate::diagnose::options::Options;
@@ -705,7 +705,12 @@ fn fit_candidates(
         } else {
             iterations
         };
-        let d = Descent::start(&st, nominal, fit_cases, lead, warm.as_deref(), most)?;
+        let d = Descent::start(
+            &st,
+            nominal,
+            fit_cases,
+            starts(&st, lead, warm.as_deref(), most),
+        )?;
         Some((st, d))
     };
     // a fit as it stands, judged on the held-out runs
