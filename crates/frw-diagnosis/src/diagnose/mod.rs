@@ -52,6 +52,7 @@ mod options;
 pub mod quality;
 pub mod report;
 pub mod residual;
+pub mod road_estimate;
 pub mod texture;
 pub mod trend;
 pub mod verdict;
