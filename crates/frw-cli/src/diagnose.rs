@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use frw_diagnosis::diagnose::candidates::Effect;
-use frw_diagnosis::diagnose::{Diagnosis, Options};
+use frw_diagnosis::diagnose::{Diagnosis, Options, RoadSource};
 use frw_diagnosis::measurement::{Role, RunPrep};
 use frw_diagnosis::plan::NextTest;
 use frw_ops::diagnose::{DiagnoseRequest, Measured};
@@ -53,6 +53,11 @@ pub struct DiagnoseArgs {
     /// Least relative held-out improvement that counts as evidence.
     #[arg(long, default_value_t = Options::default().threshold)]
     pub threshold: f64,
+    /// Where the road comes from: `measured` (the run's road channel or course, and
+    /// estimated from the vehicle's channels where it has neither) or `estimate` (always
+    /// estimated, and a measured road compared with the estimate).
+    #[arg(long, value_enum, default_value_t = RoadArg::Measured)]
+    pub road: RoadArg,
     /// Write the held-out run, measured and as the nominal, recalibrated and corrected
     /// models predict it, and the residual, as an MCAP log for Foxglove (with the
     /// layout beside it).
@@ -67,6 +72,15 @@ pub struct DiagnoseArgs {
     /// measurement plan beside the corrected scenario (docs/diagnosis.md "The next test")
     #[arg(long)]
     pub plan: Option<PathBuf>,
+}
+
+/// `--road`: where the road comes from.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum RoadArg {
+    /// The run's road channel or course; estimated where it has neither.
+    Measured,
+    /// Estimated from the vehicle's own channels.
+    Estimate,
 }
 
 /// Runs `frw diagnose`: the request from the arguments, the diagnosis by the library,
@@ -91,6 +105,10 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
             f_low: a.f_low,
             f_high: a.f_high,
             threshold: a.threshold,
+            road: match a.road {
+                RoadArg::Measured => RoadSource::Measured,
+                RoadArg::Estimate => RoadSource::Estimate,
+            },
             only: a
                 .only
                 .iter()
@@ -434,6 +452,48 @@ pub fn summary(d: &Diagnosis) -> String {
     }
     if let Some(l) = &d.logger {
         let _ = writeln!(s, "  logger's filter ({}): {}", l.source, l.description);
+    }
+    for r in &d.roads {
+        let e = &r.estimate;
+        let resolved = e.bands.iter().filter(|b| b.resolved).count();
+        let _ = writeln!(
+            s,
+            "  road of {} estimated from the vehicle's channels: class {:?} (Gd(n0) = {:.3e} m³), {} of {} bands resolved, posterior error {:.3} mm rms, {:.1} % of the channels' variance left",
+            e.run,
+            e.class,
+            e.gd_n0,
+            resolved,
+            e.bands.len(),
+            1e3 * e.error_rms,
+            100.0 * e.unexplained
+        );
+        if !e.blind_spots.is_empty() {
+            let spots: Vec<String> = e
+                .blind_spots
+                .iter()
+                .map(|(a, b)| format!("{a:.2}–{b:.2} m"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "    wavelengths the layout cannot resolve: {}",
+                spots.join(", ")
+            );
+        }
+        if let Some(c) = &r.against_measured {
+            let _ = writeln!(
+                s,
+                "    its measured road against it: gain {:.3}, delay {:+.1} ms, offset {:+.2} mm, {:.3} mm rms more ({:.0} %){}",
+                c.gain,
+                1e3 * c.delay,
+                1e3 * c.offset,
+                1e3 * c.extra_noise,
+                100.0 * c.extra_share,
+                c.finding
+                    .as_deref()
+                    .map(|f| format!(" — data quality: {f}"))
+                    .unwrap_or_default()
+            );
+        }
     }
     for i in &d.inputs {
         if let Some(e) = &i.road_error {

@@ -428,6 +428,7 @@ pub(super) fn assemble(
     Ok(Diagnosis {
         inputs,
         logger: cx.logger.clone(),
+        roads: cx.roads.clone(),
         fit_run: fit_case.run.label.clone(),
         holdout_run: hold_case.run.label.clone(),
         runs,

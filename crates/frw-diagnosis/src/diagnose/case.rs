@@ -131,6 +131,20 @@ impl Case {
         })
     }
 
+    /// This case on `run`, the same run over another road (a road estimated again): the
+    /// road's fields rebuilt, the measured channels and all prepared from them kept.
+    pub(crate) fn on_road_of(&self, run: Arc<MeasuredRun>, stations: &[f64; 5]) -> Result<Case> {
+        let (road, x0) = run.profile(stations)?;
+        Ok(Case {
+            road_front: run.road_front(),
+            felt: Arc::new(FeltRoads::new(Arc::clone(&road))),
+            road,
+            x0,
+            run,
+            ..self.clone()
+        })
+    }
+
     /// Whether sample `k` of channel `c` counts (not masked by a data-quality check).
     pub fn kept(&self, c: usize, k: usize) -> bool {
         self.keep[c].as_ref().is_none_or(|m| m[k])

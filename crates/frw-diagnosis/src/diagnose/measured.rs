@@ -47,6 +47,9 @@ pub enum RoadInput {
         /// The front station's position on the course at the first sample (m).
         start: f64,
     },
+    /// Not logged: the diagnosis estimates it from the vehicle's own channels
+    /// ([`super::road_estimate`]) before anything is simulated on it.
+    Unknown,
 }
 
 /// A measured run, validated: channels in SI on one uniform time grid, each with the
@@ -85,8 +88,8 @@ pub struct MeasuredRun {
 
 impl MeasuredRun {
     /// Checks `names`/`columns` in the ideal layout of `docs/model.md` (as read from a CSV or
-    /// MCAP file): time regular and increasing, every value finite, every name known, a
-    /// road present, a speed given by a `speed` column (m/s, which may vary) or by
+    /// MCAP file): time regular and increasing, every value finite, every name known (a
+    /// run without a road column has its road [`RoadInput::Unknown`]), a speed given by a `speed` column (m/s, which may vary) or by
     /// `speed` (the scenario's constant one).
     pub fn new(
         label: &str,
@@ -157,15 +160,13 @@ impl MeasuredRun {
                 Travel::Constant(v)
             }
         };
-        let front = col("road_1")
-            .ok_or_else(|| {
-                bad(
-                    "no road column".into(),
-                    "add road_1, the road elevation (m) under the front station, or all five road_i",
-                )
-            })?
-            .clone();
-        let rear = col(&format!("road_{STATIONS}")).cloned();
+        let road = match col("road_1") {
+            Some(front) => RoadInput::Sampled {
+                front: front.clone(),
+                rear: col(&format!("road_{STATIONS}")).cloned(),
+            },
+            None => RoadInput::Unknown,
+        };
         let mut channels = Vec::new();
         let mut sensors = Vec::new();
         for name in NAMES.iter().filter(|n| is_response(n)) {
@@ -189,7 +190,7 @@ impl MeasuredRun {
             travel,
             channels,
             sensors,
-            road: RoadInput::Sampled { front, rear },
+            road,
             road_error: None,
             anti_alias: None,
             resampled: false,
@@ -282,9 +283,10 @@ impl MeasuredRun {
         }
     }
 
-    /// The road under the front station at every sample (m).
+    /// The road under the front station at every sample (m); zero where it is unknown.
     pub(crate) fn road_front(&self) -> Vec<f64> {
         match &self.road {
+            RoadInput::Unknown => vec![0.0; self.len],
             RoadInput::Sampled { front, .. } => front.clone(),
             RoadInput::Course { course, start } => (0..self.len)
                 .map(|k| {
@@ -331,6 +333,13 @@ impl MeasuredRun {
                 return Ok((course.road(cut, fine, start - w, to)?, start - stations[0]));
             }
             RoadInput::Sampled { front, rear } => (front, rear),
+            RoadInput::Unknown => {
+                return Err(Error::MeasuredData {
+                    run: self.label.clone(),
+                    reason: "its road is unknown and was not estimated".into(),
+                    hint: "estimate it first (road_estimate::estimate)".into(),
+                });
+            }
         };
         let x0 = -stations[STATIONS - 1];
         let up = upsampling(self.fs);

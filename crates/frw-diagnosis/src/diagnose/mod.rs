@@ -67,11 +67,12 @@ use crate::diagnose::candidates::{Effect, Structure};
 use crate::diagnose::compare::{
     Case, Comparison, FINE_DELAY, Held, MAX_DELAY, Prior, compare, compare_shifted,
 };
-use crate::diagnose::fit::{Descent, Fitted, MAX_ITERATIONS, starts};
+use crate::diagnose::fit::{Descent, Fitted, MAX_ITERATIONS, fit, starts};
 use crate::diagnose::gap::{Bands, Gap, locate};
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
-pub use crate::diagnose::options::Options;
+pub use crate::diagnose::options::{Options, RoadSource};
 pub use crate::diagnose::report::*;
+use crate::diagnose::road_estimate::EstimatedRoad;
 use crate::error::{Error, Result};
 use frw_core::channels::Channels;
 use frw_core::scenario::Scenario;
@@ -103,6 +104,9 @@ pub const SCREEN_DESCENDING: f64 = 0.05;
 pub const RATE_OVER_BAND: f64 = 4.0;
 /// Highest band centre when none is given (Hz).
 pub const DEFAULT_F_HIGH: f64 = 50.0;
+/// Rounds of estimated roads and recalibration in turn before the candidates are fitted
+/// ([`refine_roads`]).
+pub const ROAD_ROUNDS: usize = 2;
 
 /// One fitted structure, judged on the held-out runs.
 struct Judged {
@@ -151,6 +155,11 @@ struct Context<'a> {
     sims: usize,
     /// The logger's filter the model's outputs go through ([`logger`]).
     logger: Option<logger::LoggerFilter>,
+    /// The roads estimated from the runs' own channels, fit runs first.
+    roads: Vec<EstimatedRoad>,
+    /// Each estimated road's run as measured (at the analysis rate), and the cases it is
+    /// the road of: `(true, i)` fit case i, `(false, i)` held-out case i.
+    road_runs: Vec<(Arc<MeasuredRun>, Vec<(bool, usize)>)>,
 }
 
 /// Stage 2's result.
@@ -266,6 +275,9 @@ fn fit_stages<'a>(
     iterations: usize,
 ) -> Result<(Context<'a>, NominalGap, Fits)> {
     let mut cx = prepare(nominal, fit_runs, holdouts, opt)?;
+    if !cx.roads.is_empty() {
+        refine_roads(&mut cx)?;
+    }
     // the logger's filter, found on the first fit and held-out runs, the same for every run
     let (filter, n) = logger::detect(&cx.fits[0], &cx.holds[0], nominal)?;
     cx.sims += n;
@@ -273,8 +285,17 @@ fn fit_stages<'a>(
         c.logger = filter.anti_alias;
     }
     cx.logger = Some(filter);
-    let ng = judge_gap(&mut cx, None)?;
-    let fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
+    let mut ng = judge_gap(&mut cx, None)?;
+    let mut fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
+    if !cx.roads.is_empty() && !fits.chosen().st.effects.is_empty() {
+        // a road estimated under the recalibrated model takes up part of a mechanism that
+        // model lacks: the roads once more under the model chosen, and every structure
+        // fitted again over them, from its fit over the roads before
+        let chosen = fits.chosen().scenario.clone();
+        roads_under(&mut cx, &chosen)?;
+        ng = judge_gap(&mut cx, None)?;
+        fits = fit_candidates(&mut cx, &ng, &fits.tried, iterations)?;
+    }
     if cx.fits[0].priors.iter().all(|p| *p == Prior::default()) {
         return Ok((cx, ng, fits));
     }
@@ -399,7 +420,9 @@ pub(crate) fn run_cost(
 fn held_out(case: &Case, sim: &Channels, sensors: &[compare::Sensor]) -> Comparison {
     match case.run.road {
         RoadInput::Course { .. } => compare_shifted(case, sim, Held::Sensors(sensors)),
-        RoadInput::Sampled { .. } => compare(case, sim, Held::Sensors(sensors)),
+        RoadInput::Sampled { .. } | RoadInput::Unknown => {
+            compare(case, sim, Held::Sensors(sensors))
+        }
     }
 }
 
@@ -543,6 +566,40 @@ fn prepare<'a>(
     let warm = |r: &MeasuredRun| (opt.warmup.max(edge) * r.fs).ceil() as usize;
     let tail = |r: &MeasuredRun| ((edge * r.fs).ceil() as usize + 2).min(r.len);
     let stations = nominal.vehicle.stations;
+    // the road, where it is unknown or is to be estimated, from each run's own channels
+    // with the nominal model's parameters held (the held-out run's as well: no road is
+    // fitted to a candidate), at the analysis rate; [`refine_roads`] estimates them again
+    // with the recalibrated model
+    let mut roads = Vec::new();
+    let mut road_runs = Vec::new();
+    let mut estimated_road = |r: MeasuredRun, cases: Vec<(bool, usize)>| -> Result<MeasuredRun> {
+        let r = r.at_analysis_rate(rate);
+        if matches!(r.road, RoadInput::Unknown) || opt.road == RoadSource::Estimate {
+            let (road, run) = road_estimated(&r, nominal, opt, band, warm(&r)..r.len - tail(&r))?;
+            roads.push(road);
+            road_runs.push((Arc::new(r), cases));
+            return Ok(run);
+        }
+        Ok(r)
+    };
+    let split = holdouts.is_empty() && fit_runs.len() == 1;
+    let fit_runs = fit_runs
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let cases = if split {
+                vec![(true, 0), (false, 0)]
+            } else {
+                vec![(true, i)]
+            };
+            estimated_road(r, cases)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let holdouts = holdouts
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| estimated_road(r, vec![(false, i)]))
+        .collect::<Result<Vec<_>>>()?;
     let whole = |(r, masks): (MeasuredRun, Vec<Vec<[f64; 2]>>)| -> Result<Case> {
         let r = Arc::new(r.at_analysis_rate(rate));
         let w = warm(&r)..r.len - tail(&r);
@@ -551,7 +608,6 @@ fn prepare<'a>(
         case.exclude(&masks)?;
         Ok(case)
     };
-    let split = holdouts.is_empty() && fit_runs.len() == 1;
     let (fits, holds) = if split {
         let run = Arc::new(
             fit_runs
@@ -603,7 +659,88 @@ fn prepare<'a>(
         static_load,
         sims: 0,
         logger: None,
+        roads,
+        road_runs,
     })
+}
+
+/// The road of `run` (at the analysis rate) estimated from its channels under `model`,
+/// with the run's measured road, if it has one, set against it over samples `window`;
+/// and the run over the estimate.
+fn road_estimated(
+    run: &MeasuredRun,
+    model: &Scenario,
+    opt: &Options,
+    band: (f64, f64),
+    window: std::ops::Range<usize>,
+) -> Result<(EstimatedRoad, MeasuredRun)> {
+    let estimate = road_estimate::estimate(run, model, opt.dt_max, band)?;
+    let against_measured = (!matches!(run.road, RoadInput::Unknown)).then(|| {
+        road_estimate::compare_roads(&run.road_front(), &estimate.front, run.fs, band, window)
+    });
+    let over = estimate.applied(run);
+    Ok((
+        EstimatedRoad {
+            estimate,
+            against_measured,
+        },
+        over,
+    ))
+}
+
+/// The estimated roads again, [`ROAD_ROUNDS`] times, each under the model recalibrated
+/// on the fit runs over the roads before it: the road and the base parameters fitted in
+/// turn (the errors-in-variables fit), the held-out runs' roads estimated with the
+/// parameters held as the fit runs left them.
+fn refine_roads(cx: &mut Context) -> Result<()> {
+    let nominal = cx.nominal;
+    let n_recal = candidates::recal_params(nominal).len();
+    for _ in 0..ROAD_ROUNDS {
+        let st = Structure::new(nominal, &[], 0.01);
+        let fitted = fit(
+            &st,
+            nominal,
+            &cx.fits,
+            &vec![1.0; n_recal],
+            None,
+            MAX_ITERATIONS,
+        )
+        .ok_or_else(|| diverged("recalibration"))?;
+        cx.sims += fitted.simulations;
+        roads_under(cx, &st.scenario(nominal, &fitted.values))?;
+    }
+    Ok(())
+}
+
+/// Every estimated road estimated again under `model`, on all threads, and the cases
+/// it is the road of moved onto it.
+fn roads_under(cx: &mut Context, model: &Scenario) -> Result<()> {
+    let (opt, stations) = (cx.opt, cx.nominal.vehicle.stations);
+    let runs: Vec<(EstimatedRoad, Arc<MeasuredRun>)> = cx
+        .road_runs
+        .par_iter()
+        .map(|(run, cases)| {
+            let case = if cases[0].0 {
+                &cx.fits[cases[0].1]
+            } else {
+                &cx.holds[cases[0].1]
+            };
+            let (road, over) = road_estimated(run, model, opt, case.band, case.window.clone())?;
+            Ok((road, Arc::new(over)))
+        })
+        .collect::<Result<_>>()?;
+    for (k, (road, over)) in runs.into_iter().enumerate() {
+        for &(fit_side, i) in &cx.road_runs[k].1 {
+            let slot = if fit_side {
+                &mut cx.fits[i]
+            } else {
+                &mut cx.holds[i]
+            };
+            *slot = slot.on_road_of(over.clone(), &stations)?;
+        }
+        cx.roads[k] = road;
+    }
+    Ok(())
 }
 
 /// Stage 2: the nominal model on both runs, the sensors' polarity and coarse delay, and

@@ -40,6 +40,21 @@ pub struct Options {
     pub only: Vec<Effect>,
     /// The limited speeds reported with a band ([`Limits`]).
     pub limits: Limits,
+    /// Where the road under the vehicle comes from ([`RoadSource`]).
+    pub road: RoadSource,
+}
+
+/// Where the diagnosis takes the road under the vehicle from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadSource {
+    /// The run's road channel or course profile; estimated from the vehicle's own
+    /// channels where the run has neither.
+    #[default]
+    Measured,
+    /// Estimated from the vehicle's own channels even where the run has a road, which is
+    /// then compared with the estimate ([`crate::diagnose::road_estimate`]).
+    Estimate,
 }
 
 impl Default for Options {
@@ -58,6 +73,7 @@ impl Default for Options {
             split: 0.6,
             only: vec![],
             limits: Limits::default(),
+            road: RoadSource::default(),
         }
     }
 }

@@ -266,6 +266,9 @@ pub struct Diagnosis {
     /// The logger's anti-alias filter the model's outputs went through: described,
     /// detected or assumed.
     pub logger: Option<crate::diagnose::logger::LoggerFilter>,
+    /// The roads estimated from the vehicle's own channels (runs without a road, or
+    /// every run under `road = "estimate"`), fit runs first.
+    pub roads: Vec<crate::diagnose::road_estimate::EstimatedRoad>,
     /// Whether one run was split in time.
     pub split: bool,
     /// Scored times `[start, end]` (s) of the fit and held-out data.

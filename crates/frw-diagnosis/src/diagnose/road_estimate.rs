@@ -19,12 +19,21 @@
 //! - **The estimate** minimises Σ_c ‖y_c − g_c ∗ u‖²/σ_c² + uᵀΣ⁻¹u, the posterior mean
 //!   under a Gaussian road and white sensor noise, solved by conjugate gradients on a
 //!   circular grid long enough that the convolution does not wrap onto the record
-//!   (preconditioned by its circulant part). Each channel's noise σ_c² is its residual's
-//!   mean square, re-estimated after each solve (a channel that the model fits badly
-//!   counts for less), never below [`NOISE_FLOOR`] of its variance.
-//! - **The nonlinear model.** The linear estimate is corrected by Gauss–Newton steps: the
-//!   full model is simulated on the estimate, and the same linear solve is applied to
-//!   what it leaves, for [`OUTER`] steps or until the residual stops falling.
+//!   (preconditioned by its circulant part). Channels and responses are compared in the
+//!   diagnosis's band (from half its lower edge: a wheel off the track shifts a channel's
+//!   mean, which no road explains). [`PASSES`] linear passes each re-estimate every
+//!   channel's noise σ_c² (its residual's mean square, never below [`NOISE_FLOOR`] of its
+//!   variance: a channel the model fits badly counts for less), every sensor's own delay
+//!   against the others (within ±[`FINE_DELAY`]; their median is held at zero, since a
+//!   delay common to all cannot be told from the road's own timing) and the prior's level.
+//! - **The nonlinear model.** The linear estimate is then corrected by steps on the full
+//!   model (unilateral contact, the quadratic wheel), at most [`OUTER`], while each lowers
+//!   the weighted residual by [`STEP_GAIN`]: [`SUBSPACE`] directions, each the linear
+//!   solve of what the ones before it leave, combined by the model's own responses to them
+//!   (J·d ≈ r(u) − r(u + d): where wheels are off the track the linear response is not
+//!   the model's), with one set of coefficients for the run or one per [`BLOCK`] seconds,
+//!   whichever leaves less. The first [`SETTLE`] seconds are left out of these steps (the
+//!   model starts at rest where the vehicle was driving).
 //!
 //! The estimate's uncertainty is the posterior's, per frequency: E(f) = 2/(f_s·C(f)), C
 //! the data's information Σ_c |G_c|²·(N/M)/σ_c² plus the prior's. A band is **resolved**
@@ -36,9 +45,11 @@
 
 use num_complex::Complex64;
 use serde::Serialize;
+use std::f64::consts::PI;
 use std::sync::Arc;
 
 use crate::diagnose::case::Case;
+use crate::diagnose::compare::shaped;
 use crate::diagnose::measured::{MeasuredRun, RoadInput};
 use crate::error::{Error, Result};
 use frw_core::road::RoadClass;
@@ -56,22 +67,37 @@ pub const PRIOR_FLOOR: f64 = 0.25;
 /// Least noise of a channel, as a share of its variance (a 1 % rms noise).
 pub const NOISE_FLOOR: f64 = 1e-4;
 
-/// Gauss–Newton steps on the nonlinear model after the linear estimate.
-pub const OUTER: usize = 3;
+/// Most steps on the nonlinear model after the linear estimate (module doc).
+pub const OUTER: usize = 16;
+
+/// Directions of each nonlinear step's subspace.
+pub const SUBSPACE: usize = 2;
+
+/// Stretch of the run (s) with step coefficients of its own.
+pub const BLOCK: f64 = 5.0;
+
+/// Least relative fall of the weighted residual a nonlinear step must bring.
+pub const STEP_GAIN: f64 = 0.01;
 
 /// Longest stretch of a response kept (s): the vehicle's modes have died out by then.
 const RESPONSE: f64 = 8.0;
 
 /// Seconds of a simulation's start left out of the nonlinear steps (the model starts at
 /// rest).
-const SETTLE: f64 = 3.0;
+pub const SETTLE: f64 = 3.0;
+
+/// Linear passes, each re-estimating the channels' noise and delays and the road's level.
+pub const PASSES: usize = 4;
+
+/// Largest delay of one sensor against the others that the estimate takes up (s).
+pub const FINE_DELAY: f64 = 0.02;
 
 /// Welch segment of the band PSDs (s).
 const SEGMENT: f64 = 8.0;
 
 /// Conjugate-gradient iterations per solve, and the relative residual they stop at.
 const CG_ITERATIONS: usize = 200;
-const CG_TOLERANCE: f64 = 1e-6;
+const CG_TOLERANCE: f64 = 1e-3;
 
 /// ISO 8608's reference wavenumber (cycles/m).
 const N0: f64 = 0.1;
@@ -127,7 +153,7 @@ pub struct RoadEstimate {
     /// Share of each channel's variance the estimated road leaves after the start, the
     /// mean over channels.
     pub unexplained: f64,
-    /// Gauss–Newton steps taken on the nonlinear model.
+    /// Steps taken on the nonlinear model.
     pub steps: usize,
 }
 
@@ -140,8 +166,119 @@ impl RoadEstimate {
                 front: self.front.clone(),
                 rear: Some(self.rear.clone()),
             },
+            road_error: None,
             ..run.clone()
         }
+    }
+}
+
+/// A road the diagnosis estimated for one of its runs, with the run's measured road set
+/// against it where the run has one.
+#[derive(Debug, Clone, Serialize)]
+pub struct EstimatedRoad {
+    /// The estimate.
+    #[serde(flatten)]
+    pub estimate: RoadEstimate,
+    /// The measured road compared with it (`road = "estimate"` on a run with a road).
+    pub against_measured: Option<RoadComparison>,
+}
+
+/// A measured road (a road channel or a course under the front station) set against the
+/// road the vehicle's channels imply: a profilometer with an offset, a delay, a gain or
+/// noise of its own shows here.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RoadComparison {
+    /// Mean of measured less estimated over the window (m).
+    pub offset: f64,
+    /// How late the measured road is against the estimate (s), from their
+    /// cross-correlation in the band.
+    pub delay: f64,
+    /// Measured over estimated, in the band, once delayed: the least-squares gain.
+    pub gain: f64,
+    /// Rms of what the measured road carries beyond gain × the estimate, in the band (m).
+    pub extra_noise: f64,
+    /// That rms as a share of the measured road's in the band.
+    pub extra_share: f64,
+    /// What it says about the measured road, when something is off (a data-quality note).
+    pub finding: Option<String>,
+}
+
+/// Least gain error that [`compare_roads`] reports as a finding.
+pub const GAIN_FINDING: f64 = 0.1;
+/// Least delay (s) that [`compare_roads`] reports as a finding.
+pub const DELAY_FINDING: f64 = 0.01;
+/// Least share of extra noise that [`compare_roads`] reports as a finding.
+pub const EXTRA_FINDING: f64 = 0.3;
+
+/// `measured` (the run's road under the front station, m) against `estimated`, both at
+/// `fs` (Hz), over samples `window`, in `band` (Hz).
+pub fn compare_roads(
+    measured: &[f64],
+    estimated: &[f64],
+    fs: f64,
+    band: (f64, f64),
+    window: std::ops::Range<usize>,
+) -> RoadComparison {
+    let w = window;
+    let len = w.len() as f64;
+    let offset = w.clone().map(|k| measured[k] - estimated[k]).sum::<f64>() / len;
+    let m = shaped(measured, 0.0, fs, Some(band));
+    let e = shaped(estimated, 0.0, fs, Some(band));
+    // the delay: the cross-correlation's peak within ±0.25 s, refined by a parabola
+    let reach = ((0.25 * fs) as i64).min(w.len() as i64 / 4);
+    let corr = |lag: i64| -> f64 {
+        w.clone()
+            .filter_map(|k| {
+                let j = k as i64 - lag;
+                (j >= 0 && (j as usize) < e.len()).then(|| m[k] * e[j as usize])
+            })
+            .sum()
+    };
+    let cs: Vec<f64> = (-reach..=reach).map(corr).collect();
+    let (i, _) = cs
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .expect("lags");
+    let frac = if i > 0 && i + 1 < cs.len() {
+        let (a, b, c) = (cs[i - 1], cs[i], cs[i + 1]);
+        let d = a - 2.0 * b + c;
+        if d < 0.0 { 0.5 * (a - c) / d } else { 0.0 }
+    } else {
+        0.0
+    };
+    let delay = ((i as i64 - reach) as f64 + frac) / fs;
+    let e = shaped(&e, delay, fs, None);
+    let (me, ee, mm) = w.clone().fold((0.0, 0.0, 0.0), |(a, b, c), k| {
+        (a + m[k] * e[k], b + e[k] * e[k], c + m[k] * m[k])
+    });
+    let gain = me / ee.max(f64::MIN_POSITIVE);
+    let extra = (w.clone().map(|k| (m[k] - gain * e[k]).powi(2)).sum::<f64>() / len).sqrt();
+    let extra_share = extra / (mm / len).sqrt().max(f64::MIN_POSITIVE);
+    let mut notes = Vec::new();
+    if (gain - 1.0).abs() > GAIN_FINDING {
+        notes.push(format!(
+            "reads {:.0} % of the road the vehicle felt",
+            100.0 * gain
+        ));
+    }
+    if delay.abs() > DELAY_FINDING {
+        notes.push(format!("lags it by {:.0} ms", 1e3 * delay));
+    }
+    if extra_share > EXTRA_FINDING {
+        notes.push(format!(
+            "carries {:.2} mm rms ({:.0} % of its own) that the vehicle did not feel",
+            1e3 * extra,
+            100.0 * extra_share
+        ));
+    }
+    RoadComparison {
+        offset,
+        delay,
+        gain,
+        extra_noise: extra,
+        extra_share,
+        finding: (!notes.is_empty()).then(|| format!("the measured road {}", notes.join(", "))),
     }
 }
 
@@ -213,11 +350,7 @@ impl Problem<'_> {
     fn apply(&self, u: &[f64]) -> Vec<f64> {
         let grid = self.grid;
         let us = grid.spectrum(u);
-        let mut acc: Vec<Complex64> = us
-            .iter()
-            .zip(&self.lambda)
-            .map(|(x, l)| x / l)
-            .collect();
+        let mut acc: Vec<Complex64> = us.iter().zip(&self.lambda).map(|(x, l)| x / l).collect();
         for (g, s2) in self.g.iter().zip(&self.sigma2) {
             let pred: Vec<Complex64> = us.iter().zip(g).map(|(a, b)| a * b).collect();
             let mut y = grid.signal(pred);
@@ -277,18 +410,22 @@ impl Problem<'_> {
             .collect()
     }
 
+    /// Solves C·x = b for A's circulant part C (A without the record's ends): A's solve
+    /// away from the ends, in one division per bin.
+    fn circulant_solve(&self, b: &[f64], info: &[f64]) -> Vec<f64> {
+        let s = self.grid.spectrum(b);
+        self.grid.signal(
+            s.iter()
+                .enumerate()
+                .map(|(k, v)| v / (info[k] + 1.0 / self.lambda[k]))
+                .collect(),
+        )
+    }
+
     /// Solves A·x = b by conjugate gradients, preconditioned by A's circulant part.
     fn solve(&self, b: &[f64]) -> Vec<f64> {
         let info = self.information();
-        let precondition = |r: &[f64]| -> Vec<f64> {
-            let s = self.grid.spectrum(r);
-            self.grid.signal(
-                s.iter()
-                    .enumerate()
-                    .map(|(k, v)| v / (info[k] + 1.0 / self.lambda[k]))
-                    .collect(),
-            )
-        };
+        let precondition = |r: &[f64]| -> Vec<f64> { self.circulant_solve(r, &info) };
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let mut x = vec![0.0; b.len()];
         let mut r = b.to_vec();
@@ -311,7 +448,9 @@ impl Problem<'_> {
             let rz_new = dot(&r, &z);
             let beta = rz_new / rz;
             rz = rz_new;
-            p.iter_mut().zip(&z).for_each(|(pi, zi)| *pi = zi + beta * *pi);
+            p.iter_mut()
+                .zip(&z)
+                .for_each(|(pi, zi)| *pi = zi + beta * *pi);
         }
         x
     }
@@ -324,12 +463,19 @@ fn prior_psd(gd_n0: f64, v: f64, f: f64) -> f64 {
     gd_n0 * (n / N0).powi(-2) / v
 }
 
-/// What `sc` makes each of the run's sensors read when driven over the run's road as
-/// `road` gives it, each less its mean over the run.
-fn responses(run: &MeasuredRun, sc: &Scenario, dt_max: f64, band: (f64, f64)) -> Result<Vec<Vec<f64>>> {
-    let run = Arc::new(run.clone());
-    let case = Case::new(run.clone(), &sc.vehicle.stations, 0..run.len, dt_max, band)?;
-    let sim = case.simulate(sc)?;
+/// What `sc` makes each of `case`'s sensors read when driven over `road` (the road of
+/// `case`'s run, under the front and rear stations, m), each less its mean.
+fn responses(case: &Case, sc: &Scenario, front: Vec<f64>, rear: Vec<f64>) -> Result<Vec<Vec<f64>>> {
+    let run = MeasuredRun {
+        road: RoadInput::Sampled {
+            front,
+            rear: Some(rear),
+        },
+        road_error: None,
+        ..(*case.run).clone()
+    };
+    let (profile, _) = run.profile(&sc.vehicle.stations)?;
+    let sim = case.simulate_on(sc, profile)?;
     Ok(run
         .sensors
         .iter()
@@ -354,7 +500,8 @@ pub fn estimate(
         return Err(Error::MeasuredData {
             run: run.label.clone(),
             reason: "the road can be estimated only on a run at constant speed".into(),
-            hint: "give the road (a road channel or a course profile), or a run at one speed".into(),
+            hint: "give the road (a road channel or a course profile), or a run at one speed"
+                .into(),
         });
     };
     let fs = run.fs;
@@ -366,28 +513,36 @@ pub fn estimate(
     if keep < (2.0 * fs) as usize {
         return Err(Error::MeasuredData {
             run: run.label.clone(),
-            reason: format!("{:.1} s is too short to estimate the road from", run.duration()),
+            reason: format!(
+                "{:.1} s is too short to estimate the road from",
+                run.duration()
+            ),
             hint: "give a run of at least 10 s".into(),
         });
     }
     let grid = Grid::new(n, keep + pre, fs);
+    // the channels are compared in the band (from half its lower edge: a wheel off the
+    // track shifts a channel's mean, which no road explains), as the diagnosis compares
+    // them
+    let (bottom, top) = (0.5 * band.0, band.1);
     let m = grid.m;
     // each channel's response to one road sample at `pre`, placed at lag 0 of the grid
     // (its precursor, from a zero-phase filter, at the grid's end)
     let flat = vec![0.0; n];
     let mut bump = flat.clone();
     bump[pre] = IMPULSE;
-    let with_road = |front: Vec<f64>, rear: Vec<f64>| MeasuredRun {
+    let on_flat = Arc::new(MeasuredRun {
         road: RoadInput::Sampled {
-            front,
-            rear: Some(rear),
+            front: flat.clone(),
+            rear: Some(flat.clone()),
         },
         road_error: None,
         ..run.clone()
-    };
-    let base = responses(&with_road(flat.clone(), flat.clone()), sc, dt_max, band)?;
-    let hit = responses(&with_road(bump, flat.clone()), sc, dt_max, band)?;
-    let g: Vec<Vec<Complex64>> = base
+    });
+    let case = Case::new(on_flat, &stations, 0..n, dt_max, band)?;
+    let base = responses(&case, sc, flat.clone(), flat.clone())?;
+    let hit = responses(&case, sc, bump, flat.clone())?;
+    let g0: Vec<Vec<Complex64>> = base
         .iter()
         .zip(&hit)
         .map(|(b, h)| {
@@ -396,17 +551,27 @@ pub fn estimate(
                 // a raised-cosine taper over the last second of the kept stretch
                 let from_end = (pre + keep - k) as f64 / fs;
                 let taper = if from_end < 1.0 {
-                    (0.5 * std::f64::consts::PI * from_end).sin().powi(2)
+                    (0.5 * PI * from_end).sin().powi(2)
                 } else {
                     1.0
                 };
                 let d = (h[k] - b[k]) / IMPULSE * taper;
                 resp[(k + m - pre) % m] += d;
             }
-            grid.spectrum(&resp)
+            let mut g = grid.spectrum(&resp);
+            for (b, x) in g.iter_mut().enumerate() {
+                if grid.freq(b) > top || grid.freq(b) < bottom {
+                    *x = Complex64::new(0.0, 0.0);
+                }
+            }
+            g
         })
         .collect();
-    let measured: Vec<Vec<f64>> = run.channels.iter().map(|(_, c)| centred(c)).collect();
+    let measured: Vec<Vec<f64>> = run
+        .channels
+        .iter()
+        .map(|(_, c)| shaped(&centred(c), 0.0, fs, Some((bottom, top))))
+        .collect();
     let variance: Vec<f64> = measured
         .iter()
         .map(|c| c.iter().map(|x| x * x).sum::<f64>() / n as f64)
@@ -419,7 +584,7 @@ pub fn estimate(
     };
     let mut problem = Problem {
         grid: &grid,
-        g,
+        g: g0.clone(),
         sigma2: variance.iter().map(|s| 0.03f64.powi(2) * s).collect(),
         lambda: lambda_of(gd_n0),
     };
@@ -434,12 +599,35 @@ pub fn estimate(
             .collect()
     };
     let mut u = vec![0.0; m];
-    for _ in 0..3 {
+    let mut delays = vec![0.0; measured.len()];
+    for _ in 0..PASSES {
         u = problem.solve(&problem.project(&measured));
         let pred = predict(&problem, &u);
         problem.sigma2 = residual_power(&measured, &pred, &variance);
         gd_n0 = fitted_level(&problem, &u, v).unwrap_or(gd_n0);
         problem.lambda = lambda_of(gd_n0);
+        // each sensor's own delay against the others' (their median held at zero: a
+        // delay common to all is the road's, and cannot be told from it)
+        let more: Vec<f64> = measured
+            .iter()
+            .zip(&pred)
+            .map(|(y, p)| fine_delay(y, p, fs))
+            .collect();
+        delays.iter_mut().zip(&more).for_each(|(d, e)| *d += e);
+        let mut sorted = delays.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        delays.iter_mut().for_each(|d| *d -= median);
+        problem.g = g0
+            .iter()
+            .zip(&delays)
+            .map(|(g, d)| {
+                g.iter()
+                    .enumerate()
+                    .map(|(b, x)| x * Complex64::from_polar(1.0, -2.0 * PI * grid.freq(b) * d))
+                    .collect()
+            })
+            .collect();
     }
     // Gauss–Newton on the nonlinear model
     let sampled = |u: &[f64]| -> (Vec<f64>, Vec<f64>) {
@@ -465,44 +653,156 @@ pub fn estimate(
     };
     let nonlinear_residual = |u: &[f64]| -> Result<Vec<Vec<f64>>> {
         let (front, rear) = sampled(u);
-        let sim = responses(&with_road(front, rear), sc, dt_max, band)?;
+        let sim = responses(&case, sc, front, rear)?;
         Ok(measured
             .iter()
             .zip(&sim)
             .zip(&base)
-            .map(|((y, s), b)| y.iter().zip(s).zip(b).map(|((y, s), b)| y - (s - b)).collect())
+            .zip(&delays)
+            .map(|(((y, s), b), d)| {
+                let s: Vec<f64> = s.iter().zip(b).map(|(s, b)| s - b).collect();
+                let s = shaped(&s, *d, fs, Some((bottom, top)));
+                y.iter().zip(&s).map(|(y, s)| y - s).collect()
+            })
             .collect())
     };
     let mut r = nonlinear_residual(&u)?;
     let mut best = misfit(&r, &problem.sigma2);
     let mut steps = 0;
-    'outer: for _ in 0..OUTER {
-        let settled: Vec<Vec<f64>> = r
-            .iter()
+    let zero_start = |x: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        x.iter()
             .map(|c| {
                 let mut c = c.clone();
-                c[..settle].iter_mut().for_each(|x| *x = 0.0);
+                c[..settle].iter_mut().for_each(|v| *v = 0.0);
                 c
             })
-            .collect();
-        let mut rhs = problem.project(&settled);
+            .collect()
+    };
+    for _ in 0..OUTER {
+        // a step in the span of SUBSPACE directions, each the linear solve of what the
+        // directions before it leave: the step's coefficients from the model's own
+        // responses to the directions, J·d ≈ r(u) − r(u + d) (where wheels are off the
+        // track, the linear response the directions come from is not the model's)
+        let settled = zero_start(&r);
         let prior = {
             let us = grid.spectrum(&u);
             grid.signal(us.iter().zip(&problem.lambda).map(|(a, l)| a / l).collect())
         };
-        rhs.iter_mut().zip(&prior).for_each(|(a, p)| *a -= p);
-        let du = problem.solve(&rhs);
-        // the step, halved while it does not lower the residual
-        let mut alpha = 1.0;
-        for _ in 0..3 {
-            let next: Vec<f64> = u.iter().zip(&du).map(|(a, b)| a + alpha * b).collect();
-            let r_next = nonlinear_residual(&next)?;
-            let cost = misfit(&r_next, &problem.sigma2);
-            if cost < best * (1.0 - 1e-3) {
-                (u, r, best, steps) = (next, r_next, cost, steps + 1);
-                continue 'outer;
+        let mut target = settled.clone();
+        let info = problem.information();
+        let mut dirs: Vec<Vec<f64>> = Vec::new();
+        let mut jds: Vec<Vec<Vec<f64>>> = Vec::new();
+        let mut first: Option<(Vec<f64>, Vec<Vec<f64>>, f64)> = None;
+        let mut coef = Vec::new();
+        for j in 0..SUBSPACE {
+            let mut rhs = problem.project(&target);
+            if j == 0 {
+                rhs.iter_mut().zip(&prior).for_each(|(a, p)| *a -= p);
             }
-            alpha *= 0.5;
+            let d = problem.circulant_solve(&rhs, &info);
+            let next: Vec<f64> = u.iter().zip(&d).map(|(a, b)| a + b).collect();
+            let r_d = nonlinear_residual(&next)?;
+            let jd: Vec<Vec<f64>> = zero_start(
+                &r.iter()
+                    .zip(&r_d)
+                    .map(|(a, b)| a.iter().zip(b).map(|(x, y)| x - y).collect())
+                    .collect::<Vec<Vec<f64>>>(),
+            );
+            if j == 0 {
+                let cost = misfit(&r_d, &problem.sigma2);
+                first = Some((next, r_d, cost));
+            }
+            dirs.push(d);
+            jds.push(jd);
+            coef = subspace_fit(&jds, &settled, &problem.sigma2);
+            target = settled
+                .iter()
+                .enumerate()
+                .map(|(ch, c)| {
+                    c.iter()
+                        .enumerate()
+                        .map(|(k, v)| {
+                            v - coef
+                                .iter()
+                                .zip(&jds)
+                                .map(|(a, jd)| a * jd[ch][k])
+                                .sum::<f64>()
+                        })
+                        .collect()
+                })
+                .collect();
+        }
+        let mut pick = first.expect("one direction at least");
+        let mut combine = |coef_at: &dyn Fn(usize, usize) -> f64| -> Result<()> {
+            let next: Vec<f64> = (0..m)
+                .map(|k| {
+                    // the grid's samples beyond the run are the stretch before its start
+                    let t = if k < n { k } else { 0 };
+                    u[k] + (0..dirs.len())
+                        .map(|j| coef_at(j, t) * dirs[j][k])
+                        .sum::<f64>()
+                })
+                .collect();
+            if next.iter().all(|v| v.is_finite()) {
+                let r_next = nonlinear_residual(&next)?;
+                let cost = misfit(&r_next, &problem.sigma2);
+                if cost < pick.2 {
+                    pick = (next, r_next, cost);
+                }
+            }
+            Ok(())
+        };
+        combine(&|j, _| coef[j])?;
+        // and with coefficients of their own in each stretch of BLOCK seconds, linear
+        // between the stretches' centres: a road the linear solve gets wrong in one
+        // stretch (a wheel off the track there for long) is mended there alone
+        let block = ((BLOCK * fs) as usize).max(1);
+        let count = (n - settle).div_ceil(block);
+        if count > 1 {
+            let local: Vec<Vec<f64>> = (0..count)
+                .map(|b| {
+                    let span = settle + b * block..(settle + (b + 1) * block).min(n);
+                    let cut = |x: &[Vec<f64>]| -> Vec<Vec<f64>> {
+                        x.iter()
+                            .map(|c| {
+                                let mut c = c.clone();
+                                for (k, v) in c.iter_mut().enumerate() {
+                                    if !span.contains(&k) {
+                                        *v = 0.0;
+                                    }
+                                }
+                                c
+                            })
+                            .collect()
+                    };
+                    let jb: Vec<Vec<Vec<f64>>> = jds.iter().map(|jd| cut(jd)).collect();
+                    subspace_fit(&jb, &cut(&settled), &problem.sigma2)
+                })
+                .collect();
+            if local.iter().flatten().all(|c| c.is_finite()) {
+                let centre = |b: usize| settle as f64 + (b as f64 + 0.5) * block as f64;
+                combine(&|j, t| {
+                    let x = (t as f64 - centre(0)) / block as f64;
+                    if x <= 0.0 {
+                        return local[0][j];
+                    }
+                    let b = x.floor() as usize;
+                    if b + 1 >= count {
+                        return local[count - 1][j];
+                    }
+                    let f = x - b as f64;
+                    (1.0 - f) * local[b][j] + f * local[b + 1][j]
+                })?;
+            }
+        }
+        if pick.2 < best * (1.0 - STEP_GAIN) {
+            (u, r, steps) = (pick.0, pick.1, steps + 1);
+            // the channels reweighted by what the step left
+            let left: Vec<Vec<f64>> = r.iter().map(|c| c[settle..].to_vec()).collect();
+            let zero: Vec<Vec<f64>> = left.iter().map(|c| vec![0.0; c.len()]).collect();
+            problem.sigma2 = residual_power(&left, &zero, &variance);
+            best = misfit(&r, &problem.sigma2);
+            continue;
         }
         break;
     }
@@ -596,6 +896,70 @@ fn at(pairs: &[(f64, f64)], f: f64) -> f64 {
         k
     };
     pairs[k].1
+}
+
+/// The coefficients c minimising Σ_ch ‖r_ch − Σ_j c_j·jd_j,ch‖²/σ²_ch: the step in a
+/// subspace of directions whose responses are `jds`.
+fn subspace_fit(jds: &[Vec<Vec<f64>>], r: &[Vec<f64>], sigma2: &[f64]) -> Vec<f64> {
+    let k = jds.len();
+    let mut a = nalgebra::DMatrix::<f64>::zeros(k, k);
+    let mut b = nalgebra::DVector::<f64>::zeros(k);
+    for (ch, s2) in sigma2.iter().enumerate() {
+        for i in 0..k {
+            b[i] += jds[i][ch]
+                .iter()
+                .zip(&r[ch])
+                .map(|(x, y)| x * y)
+                .sum::<f64>()
+                / s2;
+            for j in 0..=i {
+                let v = jds[i][ch]
+                    .iter()
+                    .zip(&jds[j][ch])
+                    .map(|(x, y)| x * y)
+                    .sum::<f64>()
+                    / s2;
+                a[(i, j)] += v;
+                if i != j {
+                    a[(j, i)] += v;
+                }
+            }
+        }
+    }
+    let ridge = 1e-9 * a.trace().max(f64::MIN_POSITIVE);
+    for i in 0..k {
+        a[(i, i)] += ridge;
+    }
+    a.cholesky().map_or_else(
+        || vec![f64::NAN; k],
+        |c| c.solve(&b).iter().copied().collect(),
+    )
+}
+
+/// The delay (s) of `y` behind `p` (both at `fs` Hz) within ±[`FINE_DELAY`]: their
+/// cross-correlation's peak, refined by a parabola through it and its neighbours.
+fn fine_delay(y: &[f64], p: &[f64], fs: f64) -> f64 {
+    let reach = (FINE_DELAY * fs).ceil() as i64;
+    let n = y.len() as i64;
+    let corr = |lag: i64| -> f64 {
+        (reach..n - reach)
+            .map(|k| y[k as usize] * p[(k - lag) as usize])
+            .sum()
+    };
+    let cs: Vec<f64> = (-reach..=reach).map(corr).collect();
+    let (i, _) = cs
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .expect("lags");
+    let frac = if i > 0 && i + 1 < cs.len() {
+        let (a, b, c) = (cs[i - 1], cs[i], cs[i + 1]);
+        let d = a - 2.0 * b + c;
+        if d < 0.0 { 0.5 * (a - c) / d } else { 0.0 }
+    } else {
+        0.0
+    };
+    ((i as i64 - reach) as f64 + frac) / fs
 }
 
 /// Each channel's residual mean square `measured − predicted`, floored at

@@ -168,7 +168,7 @@ fn resolved(case: &Case) -> (f64, f64) {
     let sampled = 0.4 * case.run.fs / (0.5 * (lo + hi)).max(0.1);
     let n_c = match &case.run.road {
         RoadInput::Course { course, .. } => sampled.min(course.resolution()),
-        RoadInput::Sampled { .. } => sampled,
+        RoadInput::Sampled { .. } | RoadInput::Unknown => sampled,
     };
     (n_c, hi)
 }
