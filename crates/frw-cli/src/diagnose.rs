@@ -141,6 +141,12 @@ pub fn run(a: DiagnoseArgs, json_out: bool) -> Result<()> {
     }
     print!("{}", summary(d));
     println!("corrected scenario: {}", done.corrected.display());
+    for p in &done.road_files {
+        println!(
+            "estimated road: {} (x, z, z_sd in m; frw run takes it as road.profile)",
+            p.display()
+        );
+    }
     if let Some(p) = index {
         println!("report: {}", p.display());
     }

@@ -158,6 +158,8 @@ pub struct Diagnosed {
     pub seconds: f64,
     /// With a plan: the next test ranked, and the scenario and measurement plan written.
     pub next_test: Option<(NextTest, PathBuf, PathBuf)>,
+    /// Each estimated road as a course profile, beside the corrected scenario.
+    pub road_files: Vec<PathBuf>,
 }
 
 impl Diagnosed {
@@ -172,6 +174,7 @@ impl Diagnosed {
             report,
             seconds: self.seconds,
             measurement: self.measurement.as_deref(),
+            road_files: self.road_files.clone(),
             next_test: self.next_test.as_ref().map(|(nt, s, p)| NextTestReport {
                 next_test: nt,
                 scenario: s.clone(),
@@ -244,6 +247,7 @@ pub fn diagnose(req: &DiagnoseRequest) -> Result<Diagnosed> {
         .collect();
     let text = header + &bands + &to_toml(&d.corrected);
     frw_io::atomic::write_atomic(&req.corrected, |w| w.write_all(text.as_bytes()))?;
+    let road_files = write_roads(&d, &req.corrected)?;
     let (log, layout) = match &req.log {
         Some(p) => {
             frw_io::diagnosis_log::write(p, &d, req.encoding)?;
@@ -270,7 +274,27 @@ pub fn diagnose(req: &DiagnoseRequest) -> Result<Diagnosed> {
         layout,
         seconds,
         next_test,
+        road_files,
     })
+}
+
+/// Writes each road of `d` estimated from the vehicle's channels as a course profile
+/// beside `corrected`: `road_estimate_<k>.csv` (k from 1, fit runs first), columns `x`
+/// and `z` (m, as `road.profile` reads them) and `z_sd`, the estimate's posterior error
+/// rms over its resolved bands (m).
+fn write_roads(d: &Diagnosis, corrected: &std::path::Path) -> Result<Vec<PathBuf>> {
+    let dir = corrected.parent().unwrap_or(std::path::Path::new(""));
+    d.roads
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let path = dir.join(format!("road_estimate_{}.csv", k + 1));
+            let (x, z) = r.estimate.profile();
+            let sd = vec![r.estimate.error_rms; x.len()];
+            frw_io::csv::write_table(&path, &["x", "z", "z_sd"], &[&x, &z, &sd])?;
+            Ok(path)
+        })
+        .collect()
 }
 
 /// Writes the best test of `nt`: as a scenario under the leading hypothesis (a ready
@@ -349,6 +373,9 @@ pub struct DiagnoseReport<'a> {
     /// With a plan: the next test, and where it was written.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub next_test: Option<NextTestReport<'a>>,
+    /// Each estimated road written as a course profile (x, z, z_sd in m), in the order of
+    /// `roads`.
+    pub road_files: Vec<PathBuf>,
 }
 
 /// The next test of a diagnosis with a plan, and its files.

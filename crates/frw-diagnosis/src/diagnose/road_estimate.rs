@@ -127,6 +127,9 @@ pub struct RoadEstimate {
     pub run: String,
     /// Its speed (m/s).
     pub speed: f64,
+    /// The wheelbase the stations span (m): the rear station's stretch before the front
+    /// one's first sample.
+    pub wheelbase: f64,
     /// The run's rate (Hz).
     pub fs: f64,
     /// The road under the front station at every sample (m).
@@ -158,6 +161,22 @@ pub struct RoadEstimate {
 }
 
 impl RoadEstimate {
+    /// The estimate as a course profile (x, z) in m, spaced v/f_s: x = 0 under the rear
+    /// station at the run's first sample, x = W under the front one, then the front
+    /// station's road as it travelled. `frw run` takes it back as `road.profile`.
+    pub fn profile(&self) -> (Vec<f64>, Vec<f64>) {
+        let dx = self.speed / self.fs;
+        let before = ((self.wheelbase / dx).floor() as usize).min(self.rear.len());
+        let z: Vec<f64> = self.rear[..before]
+            .iter()
+            .chain(&self.front)
+            .copied()
+            .collect();
+        let x0 = self.wheelbase - before as f64 * dx;
+        let x = (0..z.len()).map(|k| x0 + k as f64 * dx).collect();
+        (x, z)
+    }
+
     /// The run with this estimate as its road (sampled under the front and rear
     /// stations).
     pub fn applied(&self, run: &MeasuredRun) -> MeasuredRun {
@@ -850,6 +869,7 @@ pub fn estimate(
     Ok(RoadEstimate {
         run: run.label.clone(),
         speed: v,
+        wheelbase: stations[0] - stations[STATIONS - 1],
         fs,
         front,
         rear,

@@ -186,10 +186,9 @@ fn bad_runs_are_refused_with_the_place() {
     assert!(e.contains("did you mean `body_acc`"), "{e}");
     n[2] = "body_acc".into();
     n[1] = "pitch".into();
-    let e = MeasuredRun::new("a.csv", &n, &c, Some(10.0))
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("road_1"), "{e}");
+    // no road column: the road is unknown, for the diagnosis to estimate
+    let r = MeasuredRun::new("a.csv", &n, &c, Some(10.0)).unwrap();
+    assert!(matches!(r.road, RoadInput::Unknown), "{:?}", r.road);
     n[1] = "road_1".into();
     let e = MeasuredRun::new("a.csv", &n, &c, None)
         .unwrap_err()
