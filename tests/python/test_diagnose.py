@@ -148,3 +148,26 @@ def test_the_next_test_is_ranked_and_its_twin_drives_the_same_truth(stop_case: t
     assert again["runs"][0][1] == best["speed"]
     with pytest.raises(frw.InputError, match="plan `speeds`"):
         d.next_test(speeds=[-1.0])
+
+
+def test_a_road_left_out_is_estimated_and_its_band_psd_is_scipy_s() -> None:
+    """A twin's runs without their road channel: the diagnosis estimates the road from
+    the vehicle's channels, and each band it calls resolved in 0.5-20 Hz holds the true
+    road's PSD (scipy.signal.welch of the channel left out) within 1.5 dB."""
+    _, fit, holdout = frw.twin(MODEL, "none", seed=23, duration=25.0, **{"class": "D"})
+    road = fit.pop("road_1")
+    holdout.pop("road_1")
+    d = frw.diagnose(MODEL, fit=fit, holdout=holdout)
+    assert [r["against_measured"] for r in d.roads] == [None, None]
+    fs = 1.0 / float(fit["t"][1] - fit["t"][0])
+    f, p = scipy.signal.welch(road, fs=fs, nperseg=int(8 * fs))
+    checked = 0
+    for b in d.roads[0]["bands"]:
+        if not (0.5 <= b["center"] <= 20.0):
+            continue
+        assert b["resolved"], b
+        sel = (f >= b["center"] * 10**-0.05) & (f < b["center"] * 10**0.05)
+        db = 10.0 * np.log10(b["psd"] / p[sel].mean())
+        assert abs(db) <= 1.5, (b["center"], db)
+        checked += 1
+    assert checked >= 15

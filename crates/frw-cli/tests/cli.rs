@@ -801,6 +801,64 @@ fn twin_then_diagnose_in_separate_processes_finds_the_hidden_effect() {
     }
 }
 
+/// `--road estimate`: the road estimated from the channels of both runs, the road
+/// channel set against it, each estimate written as a course profile that `frw run`
+/// drives over.
+#[test]
+fn an_estimated_road_is_reported_and_written_as_a_course_frw_run_takes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let model = config("diagnose_nominal.toml");
+    let t = twin(d, &["--effects", "none", "--class", "D", "--seed", "4"]);
+    let case = &t["cases"][0];
+    let v = json(
+        &[
+            "diagnose",
+            "--model",
+            &model,
+            "--fit",
+            case["fit"].as_str().unwrap(),
+            "--holdout",
+            case["holdout"].as_str().unwrap(),
+            "--road",
+            "estimate",
+        ],
+        d,
+    );
+    let roads = v["roads"].as_array().unwrap();
+    assert_eq!(roads.len(), 2, "{roads:?}");
+    for r in roads {
+        // a twin's road channel is the road: the estimate reads it at its own gain
+        let c = &r["against_measured"];
+        assert!((c["gain"].as_f64().unwrap() - 1.0).abs() < 0.1, "{c}");
+        assert!(c["finding"].is_null(), "{c}");
+        // with deflections at every station, every band up to 20 Hz
+        let bands = r["bands"].as_array().unwrap();
+        let low: Vec<_> = bands
+            .iter()
+            .filter(|b| b["center"].as_f64().unwrap() <= 20.0)
+            .collect();
+        assert!(
+            low.len() >= 15 && low.iter().all(|b| b["resolved"] == true),
+            "{low:?}"
+        );
+    }
+    let files = v["road_files"].as_array().unwrap();
+    assert_eq!(files.len(), 2);
+    let file = files[0].as_str().unwrap();
+    std::fs::write(
+        d.join("over_it.toml"),
+        format!(
+            "mode = \"physical\"\n[road]\nprofile = \"{file}\"\n[run]\nspeed = {}\nduration = 10.0\n",
+            roads[0]["speed"].as_f64().unwrap()
+        ),
+    )
+    .unwrap();
+    let run = json(&["run", "over_it.toml", "-o", "over_it.mcap"], d);
+    assert!(run["samples"].as_u64().unwrap() > 0, "{run}");
+    assert!(run.get("metrics").is_some(), "{run}");
+}
+
 #[test]
 fn diagnose_refuses_bad_runs_with_the_place_and_a_fix() {
     let dir = tempfile::tempdir().unwrap();

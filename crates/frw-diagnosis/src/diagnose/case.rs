@@ -65,6 +65,10 @@ pub struct Case {
     /// The logger's anti-alias filter the model's outputs go through before they are
     /// sampled as the run was: as described, else as detected ([`super::logger`]).
     pub logger: AntiAlias,
+    /// Where the road was estimated from the channels: what the estimate leaves on each
+    /// channel when the model is right (NMSE units, [`super::road_estimate`]); empty for
+    /// a measured road.
+    pub road_floor: Vec<f64>,
 }
 
 impl Case {
@@ -125,6 +129,7 @@ impl Case {
             band,
             keep: vec![None; names.len()],
             logger: described,
+            road_floor: Vec::new(),
             spectra,
             measured,
             lead,

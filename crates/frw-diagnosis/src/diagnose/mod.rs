@@ -287,14 +287,24 @@ fn fit_stages<'a>(
     cx.logger = Some(filter);
     let mut ng = judge_gap(&mut cx, None)?;
     let mut fits = fit_candidates(&mut cx, &ng, earlier, iterations)?;
-    if !cx.roads.is_empty() && !fits.chosen().st.effects.is_empty() {
-        // a road estimated under the recalibrated model takes up part of a mechanism that
-        // model lacks: the roads once more under the model chosen, and every structure
-        // fitted again over them, from its fit over the roads before
-        let chosen = fits.chosen().scenario.clone();
-        roads_under(&mut cx, &chosen)?;
+    // a road estimated under the recalibrated model takes up part of a mechanism that
+    // model lacks: the roads once more under the model chosen (or, where none was, under
+    // the best-ranked single effect as fitted, which is the recalibrated model again when
+    // the runs hold no such effect), and every structure fitted again over them, from its
+    // fit over the roads before
+    let under = if fits.chosen().st.effects.is_empty() {
+        fits.ranked.first().map(|j| j.scenario.clone())
+    } else {
+        Some(fits.chosen().scenario.clone())
+    };
+    if let Some(under) = under.filter(|_| !cx.roads.is_empty()) {
+        roads_under(&mut cx, &under)?;
         ng = judge_gap(&mut cx, None)?;
         fits = fit_candidates(&mut cx, &ng, &fits.tried, iterations)?;
+    }
+    if !cx.roads.is_empty() {
+        let chosen = fits.chosen().scenario.clone();
+        road_floors(&mut cx, &chosen)?;
     }
     if cx.fits[0].priors.iter().all(|p| *p == Prior::default()) {
         return Ok((cx, ng, fits));
@@ -708,6 +718,55 @@ fn refine_roads(cx: &mut Context) -> Result<()> {
         .ok_or_else(|| diverged("recalibration"))?;
         cx.sims += fitted.simulations;
         roads_under(cx, &st.scenario(nominal, &fitted.values))?;
+    }
+    Ok(())
+}
+
+/// What each estimated road leaves on its held-out cases when the model is right: the
+/// channels `model` makes on the estimated road, their road estimated again from them
+/// alone under `model`, and each channel's difference between `model` on the one road and
+/// on the other (NMSE units over the case's window and band): the estimate's own floor,
+/// which the residual tests add to the texture's ([`texture::floor`]).
+fn road_floors(cx: &mut Context, model: &Scenario) -> Result<()> {
+    let (opt, stations) = (cx.opt, cx.nominal.vehicle.stations);
+    let holds = &cx.holds;
+    let floors: Vec<Option<(usize, Vec<f64>)>> = cx
+        .road_runs
+        .par_iter()
+        .map(|(_, cases)| {
+            let Some(&(_, i)) = cases.iter().find(|c| !c.0) else {
+                return Ok(None);
+            };
+            let case = &holds[i];
+            let plain = case.simulate(model)?;
+            let run = &case.run;
+            let synthetic = MeasuredRun {
+                channels: run
+                    .channels
+                    .iter()
+                    .zip(&run.sensors)
+                    .map(|((name, _), s)| (name.clone(), s.si_over(&plain, &run.travel)))
+                    .collect(),
+                road: RoadInput::Unknown,
+                ..(**run).clone()
+            };
+            let again = road_estimate::estimate(&synthetic, model, opt.dt_max, case.band)?;
+            let other = case.on_road_of(Arc::new(again.applied(run)), &stations)?;
+            let sim = other.simulate(model)?;
+            let floor = (0..case.measured.len())
+                .map(|c| {
+                    let (a, _) = case.simulated(&plain, c);
+                    let (b, _) = case.simulated(&sim, c);
+                    let e: f64 = case.window.clone().map(|k| (a[k] - b[k]).powi(2)).sum();
+                    e / case.energy[c]
+                })
+                .collect();
+            Ok(Some((i, floor)))
+        })
+        .collect::<Result<_>>()?;
+    for (i, floor) in floors.into_iter().flatten() {
+        cx.sims += 2;
+        cx.holds[i].road_floor = floor;
     }
     Ok(())
 }

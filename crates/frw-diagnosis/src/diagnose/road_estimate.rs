@@ -243,30 +243,9 @@ pub fn compare_roads(
     let offset = w.clone().map(|k| measured[k] - estimated[k]).sum::<f64>() / len;
     let m = shaped(measured, 0.0, fs, Some(band));
     let e = shaped(estimated, 0.0, fs, Some(band));
-    // the delay: the cross-correlation's peak within ±0.25 s, refined by a parabola
-    let reach = ((0.25 * fs) as i64).min(w.len() as i64 / 4);
-    let corr = |lag: i64| -> f64 {
-        w.clone()
-            .filter_map(|k| {
-                let j = k as i64 - lag;
-                (j >= 0 && (j as usize) < e.len()).then(|| m[k] * e[j as usize])
-            })
-            .sum()
-    };
-    let cs: Vec<f64> = (-reach..=reach).map(corr).collect();
-    let (i, _) = cs
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .expect("lags");
-    let frac = if i > 0 && i + 1 < cs.len() {
-        let (a, b, c) = (cs[i - 1], cs[i], cs[i + 1]);
-        let d = a - 2.0 * b + c;
-        if d < 0.0 { 0.5 * (a - c) / d } else { 0.0 }
-    } else {
-        0.0
-    };
-    let delay = ((i as i64 - reach) as f64 + frac) / fs;
+    // the delay: the cross-correlation's peak within ±0.25 s
+    let reach = ((0.25 * fs) as usize).min(w.len() / 4);
+    let delay = peak_delay(&m, &e, fs, reach, w.clone());
     let e = shaped(&e, delay, fs, None);
     let (me, ee, mm) = w.clone().fold((0.0, 0.0, 0.0), |(a, b, c), k| {
         (a + m[k] * e[k], b + e[k] * e[k], c + m[k] * m[k])
@@ -630,7 +609,7 @@ pub fn estimate(
         let more: Vec<f64> = measured
             .iter()
             .zip(&pred)
-            .map(|(y, p)| fine_delay(y, p, fs))
+            .map(|(y, p)| peak_delay(y, p, fs, (FINE_DELAY * fs).ceil() as usize, 0..n))
             .collect();
         delays.iter_mut().zip(&more).for_each(|(d, e)| *d += e);
         let mut sorted = delays.clone();
@@ -956,17 +935,18 @@ fn subspace_fit(jds: &[Vec<Vec<f64>>], r: &[Vec<f64>], sigma2: &[f64]) -> Vec<f6
     )
 }
 
-/// The delay (s) of `y` behind `p` (both at `fs` Hz) within ±[`FINE_DELAY`]: their
-/// cross-correlation's peak, refined by a parabola through it and its neighbours.
-fn fine_delay(y: &[f64], p: &[f64], fs: f64) -> f64 {
-    let reach = (FINE_DELAY * fs).ceil() as i64;
-    let n = y.len() as i64;
+/// The delay (s) of `y` behind `p` (both at `fs` Hz) within ±`reach` samples, summed
+/// over samples `over` (kept `reach` inside `p`'s ends): their cross-correlation's peak,
+/// refined by a parabola through it and its neighbours.
+fn peak_delay(y: &[f64], p: &[f64], fs: f64, reach: usize, over: std::ops::Range<usize>) -> f64 {
+    let over = over.start.max(reach)..over.end.min(p.len().saturating_sub(reach));
     let corr = |lag: i64| -> f64 {
-        (reach..n - reach)
-            .map(|k| y[k as usize] * p[(k - lag) as usize])
+        over.clone()
+            .map(|k| y[k] * p[(k as i64 - lag) as usize])
             .sum()
     };
-    let cs: Vec<f64> = (-reach..=reach).map(corr).collect();
+    let r = reach as i64;
+    let cs: Vec<f64> = (-r..=r).map(corr).collect();
     let (i, _) = cs
         .iter()
         .enumerate()
@@ -979,7 +959,7 @@ fn fine_delay(y: &[f64], p: &[f64], fs: f64) -> f64 {
     } else {
         0.0
     };
-    ((i as i64 - reach) as f64 + frac) / fs
+    ((i as i64 - r) as f64 + frac) / fs
 }
 
 /// Each channel's residual mean square `measured − predicted`, floored at

@@ -132,7 +132,8 @@ fn unmeasured(case: &Case, n_c: f64, n_max: f64, w: Option<f64>, seed: u64) -> R
 }
 
 /// Each channel's texture floor on `case` under scenario `sc`, whose plain simulation on
-/// the case is `plain` (NMSE units; zeros when a simulation fails).
+/// the case is `plain` (NMSE units; zeros when a simulation fails), with what a road
+/// estimated from the channels leaves when the model is right ([`Case::road_floor`]).
 pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
     let m = case.measured.len();
     let zeros = vec![0.0; m];
@@ -156,6 +157,10 @@ pub(crate) fn floor(case: &Case, sc: &Scenario, plain: &Channels) -> Vec<f64> {
             let e: f64 = w.clone().map(|k| (a[k] - b[k]).powi(2)).sum();
             *o += e / case.energy[c] / REALISATIONS as f64;
         }
+    }
+    // a road estimated from the channels misses what the estimate leaves
+    for (o, r) in out.iter_mut().zip(&case.road_floor) {
+        *o += r;
     }
     out
 }

@@ -74,6 +74,11 @@ class Diagnosis:
         #: the logger's anti-alias filter the model went through: {"anti_alias", "source"
         #: (described, detected or assumed), "description", "cost_ratio"}
         self.logger: dict[str, Any] | None = data["logger"]
+        #: the roads estimated from the vehicle's own channels (a run without a road, or
+        #: ``road="estimate"``), fit runs first: {"run", "class", "gd_n0", "bands"
+        #: [{"center", "wavelength", "psd", "error_psd", "prior_psd", "resolved"}],
+        #: "blind_spots", "error_rms", "noise", "unexplained", "against_measured"}
+        self.roads: list[dict[str, Any]] = data["roads"]
         #: for a measurement description: how each run was aligned and cut
         self.measurement: list[dict[str, Any]] = []
         self.corrected = Scenario.from_dict(data["corrected"], "<corrected>")
@@ -183,7 +188,9 @@ def diagnose(
     ``Options``: ``f_low``, ``f_high`` (Hz; by default 50, or the highest band the
     data's rate allows), ``threshold``, ``only`` (candidate names),
     ``warmup`` (s), ``bootstrap``, ``seed``, ``max_effects``, ``split``, ``dt_max``,
-    ``unexplained``, ``segments``; they are checked by the library, as for the CLI. The
+    ``unexplained``, ``segments``, ``road`` (``"measured"``, or ``"estimate"`` to
+    estimate the road from the vehicle's channels even where the run has one; a run
+    without a road is always estimated: :attr:`Diagnosis.roads`); they are checked by the library, as for the CLI. The
     verdict's ``kind`` is ``effect``, ``none``, ``sensor`` or ``unexplained``, with the
     channels left above their noise floor in ``unfit`` and the faulty sensors in
     ``sensor_faults``. The GIL is released while it runs.
