@@ -157,10 +157,13 @@ struct Context<'a> {
     logger: Option<logger::LoggerFilter>,
     /// The roads estimated from the runs' own channels, fit runs first.
     roads: Vec<EstimatedRoad>,
-    /// Each estimated road's run as measured (at the analysis rate), and the cases it is
-    /// the road of: `(true, i)` fit case i, `(false, i)` held-out case i.
-    road_runs: Vec<(Arc<MeasuredRun>, Vec<(bool, usize)>)>,
+    /// Each estimated road's run as measured, and the cases it is the road of.
+    road_runs: Vec<RoadRun>,
 }
+
+/// An estimated road's run as measured (at the analysis rate), and the cases it is the
+/// road of: `(true, i)` fit case i, `(false, i)` held-out case i.
+type RoadRun = (Arc<MeasuredRun>, Vec<(bool, usize)>);
 
 /// Stage 2's result.
 struct NominalGap {
