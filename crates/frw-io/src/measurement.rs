@@ -281,6 +281,20 @@ role = "fit"
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/measurement_example.toml");
         let m = MeasurementFile::load(&p).unwrap();
         assert_eq!(m.spec.sensors.len(), 4);
+        assert_eq!(m.spec.road, None);
+        // its commented `road` key, given, says what the option says
+        let text = std::fs::read_to_string(&p).unwrap();
+        let on = text.replace("# road = \"estimate\"", "road = \"estimate\"");
+        assert_ne!(on, text);
+        let m = MeasurementFile::parse(&on, &p).unwrap();
+        assert_eq!(
+            m.spec.road,
+            Some(frw_diagnosis::diagnose::RoadSource::Estimate)
+        );
+        let e = MeasurementFile::parse(&on.replace("road = \"estimate\"", "road = \"guess\""), &p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("road") && e.contains("estimate"), "{e}");
         assert!(
             m.scenario_path()
                 .unwrap()

@@ -45,7 +45,8 @@ pub struct Options {
 }
 
 /// Where the diagnosis takes the road under the vehicle from.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+/// (`Estimate` orders after `Measured`: of two asked for, the estimate wins.)
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RoadSource {
     /// The run's road channel or course profile; estimated from the vehicle's own

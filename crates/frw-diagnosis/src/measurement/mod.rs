@@ -94,6 +94,11 @@ pub fn diagnose_measurement(
     opt: &Options,
 ) -> Result<MeasurementDiagnosis> {
     opt.validate()?;
+    // the description's `road = "estimate"` as the option's
+    let opt = &Options {
+        road: spec.road.unwrap_or(opt.road).max(opt.road),
+        ..opt.clone()
+    };
     let min = min_seconds(opt);
     let first = prepare(spec, nominal, course, raw, min)?;
     let first_copy = first.clone();

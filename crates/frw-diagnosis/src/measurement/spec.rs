@@ -378,6 +378,10 @@ pub struct MeasurementSpec {
     /// The nominal model's scenario (relative to the description), if not given apart.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scenario: Option<String>,
+    /// `road = "estimate"`: the road under each run estimated from the vehicle's own
+    /// channels, the course only compared with it (as `frw diagnose --road estimate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub road: Option<crate::diagnose::RoadSource>,
     /// The course.
     pub course: CourseSpec,
     /// The speed source.

@@ -241,6 +241,7 @@ pub fn make_logger_case(
         .map(|k| course.x_start() + k as f64 * course.dx())
         .collect();
     let spec = MeasurementSpec {
+        road: None,
         scenario: None,
         course: CourseSpec {
             profile: format!("{id}_course.csv"),
